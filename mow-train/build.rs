@@ -1,0 +1,5 @@
+include!("../build-support/mujoco_link.rs");
+
+fn main() {
+    link_mujoco();
+}

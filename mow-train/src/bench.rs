@@ -1,0 +1,216 @@
+//! `mow-train bench-env`: env steps per second beside raw MuJoCo physics, in the same run.
+//!
+//! Both loops drive the same model through the same trajectories: uniform random actions
+//! (one fixed sequence per thread), the same seeded reset noise, resets at the same steps
+//! (termination or the 1000-step limit). The raw loop does only what the physics needs
+//! (`ctrl = a`, `frame_skip` x `mj_step`, `mj_rnePostConstraint`, the torso-height test and the
+//! reset); the env loop is [`Env::step`] with its observation, reward terms and reward vector.
+//! So their ratio is the cost of the env layer. Runs are interleaved (env, raw, env, raw, ...)
+//! and medians are reported, because this machine's speed drifts.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use mujoco_rs::prelude::{MjData, MjModel};
+use rand::{Rng, SeedableRng};
+
+use crate::env::seeding::Pcg64;
+use crate::env::{Env, EnvConfig, EnvError, EnvKind, load_model};
+
+/// One row of the benchmark: K threads, each with one env.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct BenchRow {
+    pub env: String,
+    pub threads: usize,
+    pub steps_per_thread: u64,
+    pub reps: usize,
+    /// Median over reps of total env steps per second (all threads).
+    pub env_steps_per_s: f64,
+    /// Median over reps of the raw physics loop's steps per second (all threads).
+    pub raw_physics_steps_per_s: f64,
+    /// Median over reps of env / raw (1.0 means the env layer costs nothing).
+    pub env_over_raw: f64,
+    /// `1 - env_over_raw`, in percent.
+    pub env_overhead_percent: f64,
+    /// Episodes ended per thread in one run (the same in both loops).
+    pub episodes_per_thread: u64,
+}
+
+const ACTION_CYCLE: usize = 4096;
+
+fn actions_for(thread: usize) -> Vec<f64> {
+    let mut rng = rand::rngs::StdRng::seed_from_u64(0x6d6f_7700 + thread as u64);
+    (0..ACTION_CYCLE * 17)
+        .map(|_| rng.random_range(-0.4f32..0.4f32) as f64)
+        .collect()
+}
+
+fn env_loop(
+    kind: EnvKind,
+    model: Arc<MjModel>,
+    steps: u64,
+    seed: u64,
+    actions: &[f64],
+) -> Result<u64, EnvError> {
+    let mut env = Env::with_model(kind, EnvConfig::default_for(kind), model)?;
+    let mut obs = vec![0.0; env.obs_dim()];
+    env.reset(Some(seed), &mut obs)?;
+    let mut episodes = 0;
+    for t in 0..steps as usize {
+        let a = &actions[(t % ACTION_CYCLE) * 17..][..17];
+        let s = env.step(a, &mut obs)?;
+        if s.done() {
+            episodes += 1;
+            env.reset(None, &mut obs)?;
+        }
+    }
+    Ok(episodes)
+}
+
+fn raw_loop(kind: EnvKind, model: Arc<MjModel>, steps: u64, seed: u64, actions: &[f64]) -> u64 {
+    let cfg = EnvConfig::default_for(kind);
+    let qpos0: Vec<f64> = model.qpos0().to_vec();
+    let mut data = MjData::new(model);
+    let mut rng = Pcg64::from_seed(seed);
+    let s = cfg.reset_noise_scale;
+    let reset = |data: &mut MjData<Arc<MjModel>>, rng: &mut Pcg64| {
+        data.reset();
+        for (q, q0) in data.qpos_mut().iter_mut().zip(&qpos0) {
+            *q = q0 + rng.uniform(-s, s);
+        }
+        for v in data.qvel_mut().iter_mut() {
+            *v = 0.0 + rng.uniform(-s, s);
+        }
+        data.forward();
+    };
+    reset(&mut data, &mut rng);
+    let mut elapsed = 0u32;
+    let mut episodes = 0;
+    for t in 0..steps as usize {
+        let a = &actions[(t % ACTION_CYCLE) * 17..][..17];
+        data.ctrl_mut().copy_from_slice(a);
+        for _ in 0..cfg.frame_skip {
+            data.step();
+        }
+        data.rne_post_constraint();
+        elapsed += 1;
+        let z = data.qpos()[2];
+        let terminated = kind != EnvKind::HumanoidStandup
+            && !(cfg.healthy_z_range.0 < z && z < cfg.healthy_z_range.1);
+        if terminated || elapsed >= cfg.max_episode_steps {
+            episodes += 1;
+            elapsed = 0;
+            reset(&mut data, &mut rng);
+        }
+    }
+    episodes
+}
+
+/// Runs `threads` copies of `f` at once and returns (total steps/s, episodes of thread 0).
+fn timed<F>(threads: usize, steps: u64, f: F) -> Result<(f64, u64), EnvError>
+where
+    F: Fn(usize) -> Result<u64, EnvError> + Sync,
+{
+    let start = Instant::now();
+    let results: Vec<Result<u64, EnvError>> = std::thread::scope(|s| {
+        let f = &f;
+        let handles: Vec<_> = (0..threads).map(|i| s.spawn(move || f(i))).collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().expect("benchmark thread panicked"))
+            .collect()
+    });
+    let secs = start.elapsed().as_secs_f64();
+    let mut episodes = 0;
+    for (i, r) in results.into_iter().enumerate() {
+        let e = r?;
+        if i == 0 {
+            episodes = e;
+        }
+    }
+    Ok(((threads as u64 * steps) as f64 / secs, episodes))
+}
+
+fn median(xs: &mut [f64]) -> f64 {
+    xs.sort_by(|a, b| a.total_cmp(b));
+    let n = xs.len();
+    if n % 2 == 1 {
+        xs[n / 2]
+    } else {
+        0.5 * (xs[n / 2 - 1] + xs[n / 2])
+    }
+}
+
+/// Measures env and raw-physics throughput for each thread count in `thread_counts`.
+pub fn bench_env(
+    kind: EnvKind,
+    thread_counts: &[usize],
+    steps_per_thread: u64,
+    reps: usize,
+    seed: u64,
+) -> Result<Vec<BenchRow>, EnvError> {
+    let model = load_model(kind)?;
+    let max_threads = thread_counts.iter().copied().max().unwrap_or(1);
+    let actions: Vec<Vec<f64>> = (0..max_threads).map(actions_for).collect();
+    let reps = reps.max(1);
+    let mut env_rates = vec![Vec::new(); thread_counts.len()];
+    let mut raw_rates = vec![Vec::new(); thread_counts.len()];
+    let mut ratios = vec![Vec::new(); thread_counts.len()];
+    let mut episodes = vec![0; thread_counts.len()];
+    for _ in 0..reps {
+        for (row, &k) in thread_counts.iter().enumerate() {
+            let (env_rate, e1) = timed(k, steps_per_thread, |i| {
+                env_loop(
+                    kind,
+                    model.clone(),
+                    steps_per_thread,
+                    seed + i as u64,
+                    &actions[i],
+                )
+            })?;
+            let (raw_rate, e2) = timed(k, steps_per_thread, |i| {
+                Ok(raw_loop(
+                    kind,
+                    model.clone(),
+                    steps_per_thread,
+                    seed + i as u64,
+                    &actions[i],
+                ))
+            })?;
+            debug_assert_eq!(e1, e2, "env and raw loops must visit the same episodes");
+            episodes[row] = e1;
+            env_rates[row].push(env_rate);
+            raw_rates[row].push(raw_rate);
+            ratios[row].push(env_rate / raw_rate);
+        }
+    }
+    Ok(thread_counts
+        .iter()
+        .enumerate()
+        .map(|(row, &k)| {
+            let ratio = median(&mut ratios[row]);
+            BenchRow {
+                env: kind.name().to_string(),
+                threads: k,
+                steps_per_thread,
+                reps,
+                env_steps_per_s: median(&mut env_rates[row]),
+                raw_physics_steps_per_s: median(&mut raw_rates[row]),
+                env_over_raw: ratio,
+                env_overhead_percent: 100.0 * (1.0 - ratio),
+                episodes_per_thread: episodes[row],
+            }
+        })
+        .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::median;
+
+    #[test]
+    fn median_of_odd_and_even() {
+        assert_eq!(median(&mut [3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median(&mut [4.0, 1.0, 2.0, 3.0]), 2.5);
+    }
+}

@@ -1,0 +1,227 @@
+//! N environments stepped on K worker threads.
+//!
+//! One `MjModel` is shared; each env owns its `MjData`. Env `i` is seeded with `seed + i` at
+//! [`VecEnv::reset`] and then continues its own generator on every automatic reset, so the
+//! numbers depend only on (seed, N), never on K or on thread timing: the envs are split into
+//! K contiguous chunks and no two threads touch the same env.
+//!
+//! Episodes reset automatically within the step that ends them (as Stable-Baselines3's
+//! vector envs do): the returned observation is the first of the new episode and the last
+//! observation of the old one is kept in [`VecEnv::final_obs`].
+
+use std::sync::Arc;
+
+use mow_core::objectives::MAX_OBJECTIVES;
+use mujoco_rs::prelude::MjModel;
+
+use super::{Env, EnvConfig, EnvError, EnvKind, Step, load_model};
+
+/// What one env did in the last [`VecEnv::step`].
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct EnvStep {
+    pub reward: f64,
+    pub vector: [f64; MAX_OBJECTIVES],
+    pub terminated: bool,
+    pub truncated: bool,
+    /// Steps of the episode that this step belongs to (before any reset).
+    pub episode_len: u32,
+}
+
+impl EnvStep {
+    fn from(step: &Step, episode_len: u32) -> EnvStep {
+        let mut vector = [0.0; MAX_OBJECTIVES];
+        vector[..step.vector().len()].copy_from_slice(step.vector());
+        EnvStep {
+            reward: step.reward,
+            vector,
+            terminated: step.terminated,
+            truncated: step.truncated,
+            episode_len,
+        }
+    }
+
+    pub fn done(&self) -> bool {
+        self.terminated || self.truncated
+    }
+}
+
+pub struct VecEnv {
+    kind: EnvKind,
+    envs: Vec<Env>,
+    obs: Vec<f64>,
+    final_obs: Vec<f64>,
+    steps: Vec<EnvStep>,
+    obs_dim: usize,
+    threads: usize,
+    pool: Option<rayon::ThreadPool>,
+    was_reset: bool,
+}
+
+impl VecEnv {
+    /// `n_envs` envs of `kind` with Gymnasium's default arguments on `threads` worker threads
+    /// (1 steps them on the calling thread).
+    pub fn new(kind: EnvKind, n_envs: usize, threads: usize) -> Result<VecEnv, EnvError> {
+        VecEnv::with_model(
+            kind,
+            EnvConfig::default_for(kind),
+            load_model(kind)?,
+            n_envs,
+            threads,
+        )
+    }
+
+    pub fn with_model(
+        kind: EnvKind,
+        cfg: EnvConfig,
+        model: Arc<MjModel>,
+        n_envs: usize,
+        threads: usize,
+    ) -> Result<VecEnv, EnvError> {
+        let n_envs = n_envs.max(1);
+        let threads = threads.clamp(1, n_envs);
+        let envs = (0..n_envs)
+            .map(|_| Env::with_model(kind, cfg.clone(), model.clone()))
+            .collect::<Result<Vec<_>, _>>()?;
+        let obs_dim = envs[0].obs_dim();
+        let pool = if threads > 1 {
+            Some(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .thread_name(|i| format!("mow-env-{i}"))
+                    .build()
+                    .expect("the OS refused to start worker threads"),
+            )
+        } else {
+            None
+        };
+        Ok(VecEnv {
+            kind,
+            obs: vec![0.0; n_envs * obs_dim],
+            final_obs: vec![0.0; n_envs * obs_dim],
+            steps: vec![EnvStep::default(); n_envs],
+            envs,
+            obs_dim,
+            threads,
+            pool,
+            was_reset: false,
+        })
+    }
+
+    pub fn kind(&self) -> EnvKind {
+        self.kind
+    }
+    pub fn num_envs(&self) -> usize {
+        self.envs.len()
+    }
+    pub fn threads(&self) -> usize {
+        self.threads
+    }
+    pub fn obs_dim(&self) -> usize {
+        self.obs_dim
+    }
+    pub fn act_dim(&self) -> usize {
+        17
+    }
+    pub fn envs(&self) -> &[Env] {
+        &self.envs
+    }
+
+    /// The current observations, `num_envs x obs_dim` row-major.
+    pub fn obs(&self) -> &[f64] {
+        &self.obs
+    }
+
+    /// For envs whose last step ended an episode: that episode's last observation (row `i`).
+    pub fn final_obs(&self) -> &[f64] {
+        &self.final_obs
+    }
+
+    /// The outcome of the last step of every env.
+    pub fn last_steps(&self) -> &[EnvStep] {
+        &self.steps
+    }
+
+    /// Resets env `i` with seed `seed + i` and returns the observations.
+    pub fn reset(&mut self, seed: u64) -> Result<&[f64], EnvError> {
+        let d = self.obs_dim;
+        for (i, (env, obs)) in self.envs.iter_mut().zip(self.obs.chunks_mut(d)).enumerate() {
+            env.reset(Some(seed.wrapping_add(i as u64)), obs)?;
+        }
+        self.was_reset = true;
+        Ok(&self.obs)
+    }
+
+    /// Steps every env with its row of `actions` (`num_envs x 17`, row-major). The whole batch
+    /// is validated first, so on an error no env has moved.
+    pub fn step(&mut self, actions: &[f64]) -> Result<&[EnvStep], EnvError> {
+        let n = self.envs.len();
+        let a = self.act_dim();
+        if actions.len() != n * a {
+            return Err(EnvError::ActionLength {
+                expected: n * a,
+                got: actions.len(),
+            });
+        }
+        if let Some((index, &value)) = actions.iter().enumerate().find(|(_, x)| !x.is_finite()) {
+            return Err(EnvError::NonFiniteAction { index, value });
+        }
+        if !self.was_reset {
+            return Err(EnvError::NotReset);
+        }
+        let d = self.obs_dim;
+        let per = n.div_ceil(self.threads);
+        let chunks = self
+            .envs
+            .chunks_mut(per)
+            .zip(self.obs.chunks_mut(per * d))
+            .zip(self.final_obs.chunks_mut(per * d))
+            .zip(self.steps.chunks_mut(per))
+            .zip(actions.chunks(per * a));
+        let mut results: Vec<Result<(), EnvError>> = Vec::with_capacity(self.threads);
+        match &self.pool {
+            None => {
+                for ((((envs, obs), fin), steps), acts) in chunks {
+                    results.push(step_chunk(envs, obs, fin, steps, acts, d, a));
+                }
+            }
+            Some(pool) => {
+                let mut slots: Vec<Option<Result<(), EnvError>>> =
+                    (0..self.threads).map(|_| None).collect();
+                pool.scope(|s| {
+                    for (slot, ((((envs, obs), fin), steps), acts)) in slots.iter_mut().zip(chunks)
+                    {
+                        s.spawn(move |_| {
+                            *slot = Some(step_chunk(envs, obs, fin, steps, acts, d, a))
+                        });
+                    }
+                });
+                results.extend(slots.into_iter().flatten());
+            }
+        }
+        for r in results {
+            r?;
+        }
+        Ok(&self.steps)
+    }
+}
+
+fn step_chunk(
+    envs: &mut [Env],
+    obs: &mut [f64],
+    fin: &mut [f64],
+    steps: &mut [EnvStep],
+    acts: &[f64],
+    d: usize,
+    a: usize,
+) -> Result<(), EnvError> {
+    for (j, env) in envs.iter_mut().enumerate() {
+        let o = &mut obs[j * d..(j + 1) * d];
+        let step = env.step(&acts[j * a..(j + 1) * a], o)?;
+        steps[j] = EnvStep::from(&step, env.elapsed_steps());
+        if step.done() {
+            fin[j * d..(j + 1) * d].copy_from_slice(o);
+            env.reset(None, o)?;
+        }
+    }
+    Ok(())
+}
