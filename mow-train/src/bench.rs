@@ -177,7 +177,12 @@ pub fn bench_env(
                     &actions[i],
                 ))
             })?;
-            debug_assert_eq!(e1, e2, "env and raw loops must visit the same episodes");
+            if e1 != e2 {
+                return Err(EnvError::ModelMismatch {
+                    path: kind.xml_file().into(),
+                    what: format!("the env and raw loops diverged ({e1} vs {e2} episodes); the comparison is void"),
+                });
+            }
             episodes[row] = e1;
             env_rates[row].push(env_rate);
             raw_rates[row].push(raw_rate);
@@ -206,7 +211,20 @@ pub fn bench_env(
 
 #[cfg(test)]
 mod tests {
-    use super::median;
+    use super::*;
+
+    #[test]
+    fn env_and_raw_loops_visit_the_same_states() {
+        for kind in [EnvKind::Humanoid, EnvKind::HumanoidStandup] {
+            let model = load_model(kind).unwrap();
+            let actions = actions_for(0);
+            let steps = if kind == EnvKind::Humanoid { 600 } else { 1100 };
+            let e = env_loop(kind, model.clone(), steps, 7, &actions).unwrap();
+            let r = raw_loop(kind, model, steps, 7, &actions);
+            assert!(e >= 1, "{kind}: episodes ended");
+            assert_eq!(e, r, "{kind}");
+        }
+    }
 
     #[test]
     fn median_of_odd_and_even() {

@@ -28,7 +28,11 @@ fn parse_env(s: &str) -> Result<EnvKind, String> {
     EnvKind::parse(s).map_err(|e| e.to_string())
 }
 
-fn parse_threads(s: &str) -> Result<Vec<usize>, String> {
+/// A comma-separated list of thread counts.
+#[derive(Clone, Debug)]
+struct ThreadList(Vec<usize>);
+
+fn parse_threads(s: &str) -> Result<ThreadList, String> {
     s.split(',')
         .map(|t| match t.trim().parse::<usize>() {
             Ok(0) | Err(_) => Err(format!(
@@ -36,7 +40,8 @@ fn parse_threads(s: &str) -> Result<Vec<usize>, String> {
             )),
             Ok(k) => Ok(k),
         })
-        .collect()
+        .collect::<Result<Vec<_>, _>>()
+        .map(ThreadList)
 }
 
 #[derive(Subcommand)]
@@ -60,7 +65,7 @@ enum Command {
         env: EnvKind,
         /// Thread counts to measure, comma-separated (default: 1 and all cores).
         #[arg(long, value_parser = parse_threads)]
-        threads: Option<Vec<usize>>,
+        threads: Option<ThreadList>,
         /// Env steps per thread in one timed run.
         #[arg(long, default_value_t = 20_000, value_parser = clap::value_parser!(u64).range(1..))]
         steps: u64,
@@ -153,7 +158,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             seed,
             json,
         } => {
-            let mut counts = threads.unwrap_or_else(|| vec![1, cores()]);
+            let mut counts = threads.map(|t| t.0).unwrap_or_else(|| vec![1, cores()]);
             counts.dedup();
             let rows = bench::bench_env(env, &counts, steps, reps as usize, seed)?;
             if json {

@@ -1,0 +1,106 @@
+//! The `mow-train` binary as users and scripts call it: exit codes, messages, JSON keys.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_mow-train"))
+}
+
+fn fixture(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../tests/fixtures").join(name)
+}
+
+fn run(cmd: &mut Command) -> (i32, String, String) {
+    let Output { status, stdout, stderr } = cmd.output().expect("mow-train runs");
+    (status.code().unwrap_or(-1), String::from_utf8(stdout).unwrap(), String::from_utf8(stderr).unwrap())
+}
+
+#[test]
+fn replay_passes_on_gymnasium_fixtures_and_prints_json() {
+    for name in ["humanoid_v5.json", "humanoidstandup_v5.json"] {
+        let (code, out, err) = run(bin().args(["replay", "--json", "--fixture"]).arg(fixture(name)));
+        assert_eq!(code, 0, "{err}");
+        let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+        assert_eq!(v["passed"], true);
+        assert!(v["max_rel_deviation"].as_f64().unwrap() <= 1e-9);
+        assert!(v["fields"]["obs"]["compared"].as_u64().unwrap() > 0);
+    }
+    let (code, out, _) = run(bin().args(["replay", "--fixture"]).arg(fixture("humanoid_v5.json")));
+    assert_eq!(code, 0);
+    assert!(out.contains("PASS"), "{out}");
+}
+
+#[test]
+fn replay_exits_1_above_tolerance() {
+    let text = std::fs::read_to_string(fixture("humanoidstandup_v5.json")).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let r = v["steps"][10]["reward"].as_f64().unwrap();
+    v["steps"][10]["reward"] = serde_json::Value::from(r + 1e-3);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bad.json");
+    std::fs::write(&path, v.to_string()).unwrap();
+    let (code, out, err) = run(bin().args(["replay", "--fixture"]).arg(&path));
+    assert_eq!(code, 1, "{out}{err}");
+    assert!(out.contains("FAIL"), "{out}");
+    assert!(err.contains("above the tolerance"), "{err}");
+}
+
+#[test]
+fn unreadable_fixtures_exit_2_with_one_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let garbage = dir.path().join("garbage.json");
+    std::fs::write(&garbage, "{not json").unwrap();
+    for (path, says) in [(dir.path().join("missing.json"), "cannot read fixture"), (garbage, "not valid JSON")] {
+        let (code, _, err) = run(bin().args(["replay", "--fixture"]).arg(&path));
+        assert_eq!(code, 2, "{err}");
+        assert!(err.contains(says), "{err}");
+        assert_eq!(err.trim().lines().count(), 1, "{err}");
+    }
+}
+
+#[test]
+fn bench_env_json_has_the_documented_keys() {
+    let (code, out, err) = run(bin().args(["bench-env", "--json", "--steps", "300", "--reps", "1", "--threads", "1,2"]));
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let rows = v["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 2);
+    for (row, threads) in rows.iter().zip([1, 2]) {
+        assert_eq!(row["threads"], threads);
+        assert!(row["env_steps_per_s"].as_f64().unwrap() > 0.0);
+        assert!(row["raw_physics_steps_per_s"].as_f64().unwrap() > 0.0);
+    }
+}
+
+#[test]
+fn bad_cli_values_exit_2() {
+    for args in [
+        &["bench-env", "--threads", "0"][..],
+        &["bench-env", "--env", "ant"],
+        &["rollout", "--episodes", "-3"],
+        &["rollout", "--envs", "0"],
+        &["frobnicate"],
+    ] {
+        let (code, _, err) = run(bin().args(args));
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(!err.is_empty());
+    }
+}
+
+#[test]
+fn rollout_json_has_every_objective() {
+    let (code, out, err) = run(bin().args(["rollout", "--json", "--episodes", "3", "--envs", "3", "--seed", "4"]));
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["env"], "humanoid");
+    assert_eq!(v["episodes"], 3);
+    for name in ["mel", "mer", "lvel", "qctrl", "qim"] {
+        assert!(v["objectives"][name]["mean"].is_number(), "{name}");
+        assert!(v["objectives"][name]["std"].is_number(), "{name}");
+    }
+    // Same seed, same numbers, whatever the thread count.
+    let (_, again, _) = run(bin().args(["rollout", "--json", "--episodes", "3", "--envs", "3", "--seed", "4", "--threads", "1"]));
+    let w: serde_json::Value = serde_json::from_str(&again).unwrap();
+    assert_eq!(v["objectives"], w["objectives"]);
+}
