@@ -200,3 +200,24 @@ fn vector_env_is_deterministic_across_thread_counts_and_matches_single_envs() {
     e.step(&actions[3 * 17..4 * 17], &mut obs).unwrap();
     assert_eq!(&one[0].0[3 * 348..4 * 348], &obs[..]);
 }
+
+#[test]
+fn every_recorded_fixture_replays_within_tolerance() {
+    let dir = fixture("");
+    let mut names: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "json"))
+        .collect();
+    names.sort();
+    assert!(names.len() >= 7, "{names:?}");
+    let mut truncations = 0;
+    for path in &names {
+        let r = replay(path).unwrap();
+        assert!(r.passed(TOLERANCE), "{}: {}", path.display(), r.to_table(TOLERANCE));
+        let v: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+        truncations += v["steps"].as_array().unwrap().iter().filter(|s| s["truncated"] == true).count();
+    }
+    // The recorded set covers the time limit (set short with max_episode_steps).
+    assert!(truncations >= 4, "{truncations}");
+}
