@@ -5,7 +5,7 @@
 //! (termination or the 1000-step limit). The raw loop does only what the physics needs
 //! (`ctrl = a`, `frame_skip` x `mj_step`, `mj_rnePostConstraint`, the torso-height test and the
 //! reset); the env loop is [`Env::step`] with its observation, reward terms and reward vector.
-//! So their ratio is the cost of the env layer. Runs are interleaved (env, raw, env, raw, ...)
+//! So their ratio is the cost of the env layer. Runs are interleaved (env, raw, raw, env, ...)
 //! and medians are reported, because this machine's speed drifts.
 
 use std::sync::Arc;
@@ -157,26 +157,26 @@ pub fn bench_env(
     let mut raw_rates = vec![Vec::new(); thread_counts.len()];
     let mut ratios = vec![Vec::new(); thread_counts.len()];
     let mut episodes = vec![0; thread_counts.len()];
-    for _ in 0..reps {
+    for rep in 0..reps {
         for (row, &k) in thread_counts.iter().enumerate() {
-            let (env_rate, e1) = timed(k, steps_per_thread, |i| {
-                env_loop(
-                    kind,
-                    model.clone(),
-                    steps_per_thread,
-                    seed + i as u64,
-                    &actions[i],
-                )
-            })?;
-            let (raw_rate, e2) = timed(k, steps_per_thread, |i| {
-                Ok(raw_loop(
-                    kind,
-                    model.clone(),
-                    steps_per_thread,
-                    seed + i as u64,
-                    &actions[i],
-                ))
-            })?;
+            let env_run = || {
+                timed(k, steps_per_thread, |i| {
+                    env_loop(kind, model.clone(), steps_per_thread, seed + i as u64, &actions[i])
+                })
+            };
+            let raw_run = || {
+                timed(k, steps_per_thread, |i| {
+                    Ok(raw_loop(kind, model.clone(), steps_per_thread, seed + i as u64, &actions[i]))
+                })
+            };
+            // Alternate which loop goes first, so a drift in the machine's speed cancels out.
+            let ((env_rate, e1), (raw_rate, e2)) = if rep % 2 == 0 {
+                let e = env_run()?;
+                (e, raw_run()?)
+            } else {
+                let r = raw_run()?;
+                (env_run()?, r)
+            };
             if e1 != e2 {
                 return Err(EnvError::ModelMismatch {
                     path: kind.xml_file().into(),
