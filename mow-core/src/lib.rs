@@ -1,10 +1,13 @@
 //! Types and maths that mow's trainer (`mow-train`) and its controller runtime (`mow-policy`)
 //! share. `no_std`, no allocation, no MuJoCo: everything here can run on a microcontroller.
 //!
-//! Today it holds the objective metadata (names, order, directions, episode metrics) of every
-//! environment; the blob format, the MLP forward pass, the normalisers and the W evaluation join
-//! it with the policy-blob work.
+//! - [`objectives`]: names, order, directions and episode metrics of every env's objectives.
+//! - [`nn`]: the MLP forward pass (one function for trainer and controller, bit-identical),
+//!   the observation normaliser and `Y = W V`.
+//! - [`blob`]: the versioned policy blob (header, CRC-32, postcard payload) and its validation.
 #![no_std]
 #![forbid(unsafe_code)]
 
+pub mod blob;
+pub mod nn;
 pub mod objectives;

@@ -11,7 +11,7 @@
 //! objective is maximised; costs are negated so that "larger is better" holds everywhere.
 
 /// Which way an objective improves.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum Direction {
     /// Larger is better.
     Maximize,
@@ -20,7 +20,7 @@ pub enum Direction {
 }
 
 /// How one episode of an objective's per-step rewards is summarised for reports.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum EpisodeMetric {
     /// The number of steps taken (the per-step reward is 1).
     Length,

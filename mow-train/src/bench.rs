@@ -161,12 +161,24 @@ pub fn bench_env(
         for (row, &k) in thread_counts.iter().enumerate() {
             let env_run = || {
                 timed(k, steps_per_thread, |i| {
-                    env_loop(kind, model.clone(), steps_per_thread, seed + i as u64, &actions[i])
+                    env_loop(
+                        kind,
+                        model.clone(),
+                        steps_per_thread,
+                        seed + i as u64,
+                        &actions[i],
+                    )
                 })
             };
             let raw_run = || {
                 timed(k, steps_per_thread, |i| {
-                    Ok(raw_loop(kind, model.clone(), steps_per_thread, seed + i as u64, &actions[i]))
+                    Ok(raw_loop(
+                        kind,
+                        model.clone(),
+                        steps_per_thread,
+                        seed + i as u64,
+                        &actions[i],
+                    ))
                 })
             };
             // Alternate which loop goes first, so a drift in the machine's speed cancels out.
@@ -180,7 +192,9 @@ pub fn bench_env(
             if e1 != e2 {
                 return Err(EnvError::ModelMismatch {
                     path: kind.xml_file().into(),
-                    what: format!("the env and raw loops diverged ({e1} vs {e2} episodes); the comparison is void"),
+                    what: format!(
+                        "the env and raw loops diverged ({e1} vs {e2} episodes); the comparison is void"
+                    ),
                 });
             }
             episodes[row] = e1;

@@ -1,0 +1,551 @@
+//! The policy blob, format version 1: one byte string that carries a trained policy from the
+//! trainer to a controller. `docs/BLOB_FORMAT.md` specifies it byte by byte.
+//!
+//! Layout: a fixed 16-byte header, then a postcard-encoded [`PolicyBlob`] payload.
+//!
+//! | offset | size | field |
+//! |---|---|---|
+//! | 0 | 4 | magic `MOWB` |
+//! | 4 | 2 | format version, u16 little-endian (this module: 1) |
+//! | 6 | 2 | reserved, 0 |
+//! | 8 | 4 | payload length in bytes, u32 little-endian |
+//! | 12 | 4 | CRC-32 (ISO-HDLC, the zlib/PNG CRC) of the payload, u32 little-endian |
+//! | 16 | n | payload |
+//!
+//! The header never changes between versions; any change to the payload's schema or meaning
+//! takes a new version number, and a loader refuses versions it does not know.
+//!
+//! Contract: [`decode`] never panics and never allocates, whatever the bytes; if it returns
+//! `Ok`, every shape in the blob chains, every array has the length its dims say, every float
+//! is finite, W is row-stochastic, and the forward pass over it cannot index out of bounds.
+
+use core::fmt;
+
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+use crate::nn::{Activation, F32Source, LeF32s};
+use crate::objectives::{Direction, EpisodeMetric, MAX_OBJECTIVES};
+
+pub const MAGIC: [u8; 4] = *b"MOWB";
+pub const FORMAT_VERSION: u16 = 1;
+pub const HEADER_LEN: usize = 16;
+/// Most layers in one network (hidden layers + output layer).
+pub const MAX_LAYERS: usize = 6;
+/// Longest objective name or label, in bytes.
+pub const MAX_NAME_LEN: usize = 32;
+/// Largest tolerated `|sum_j w_ij - 1|` for a row of W.
+pub const W_ROW_TOLERANCE: f32 = 1e-4;
+
+/// Everything that can be wrong with a blob. One flat enum, as small as its cases.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BlobError {
+    /// Fewer bytes than the 16-byte header.
+    TooShort { len: usize },
+    /// The first four bytes are not `MOWB`: this is not a mow policy blob.
+    BadMagic,
+    /// A format version this build does not read.
+    UnsupportedVersion { found: u16, supported: u16 },
+    /// The reserved header bytes are not zero.
+    ReservedNotZero,
+    /// The header's payload length disagrees with the bytes present (truncated or padded).
+    LengthMismatch { declared: usize, actual: usize },
+    /// The payload's CRC-32 disagrees with the header: the bytes were corrupted.
+    CrcMismatch { stored: u32, computed: u32 },
+    /// The payload is not a valid postcard encoding of the v1 schema.
+    Malformed,
+    /// The payload decodes but bytes are left over after it.
+    TrailingBytes,
+    /// An array does not have the length its dims require.
+    Shape {
+        what: &'static str,
+        expected: usize,
+        found: usize,
+    },
+    /// A dimension, layer count or objective count is zero or above the format's limits.
+    BadDims { what: &'static str, value: usize },
+    /// A float is NaN or infinite.
+    NonFinite { what: &'static str, index: usize },
+    /// A value breaks its documented constraint (see the field's docs).
+    BadValue { what: &'static str },
+    /// The blob needs more room than the caller's compile-time capacity.
+    ExceedsCapacity {
+        what: &'static str,
+        needed: usize,
+        capacity: usize,
+    },
+    /// The output buffer of [`encode`] is too small.
+    BufferTooSmall { capacity: usize },
+}
+
+impl fmt::Display for BlobError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            BlobError::TooShort { len } => {
+                write!(f, "blob is {len} bytes, shorter than its 16-byte header")
+            }
+            BlobError::BadMagic => write!(f, "not a mow policy blob (magic is not MOWB)"),
+            BlobError::UnsupportedVersion { found, supported } => {
+                write!(
+                    f,
+                    "blob format version {found} is not supported (this build reads version {supported}); re-export the policy with a matching mow"
+                )
+            }
+            BlobError::ReservedNotZero => write!(
+                f,
+                "blob header's reserved bytes are not zero (corrupt header)"
+            ),
+            BlobError::LengthMismatch { declared, actual } => {
+                write!(
+                    f,
+                    "blob header declares a {declared}-byte payload but {actual} bytes follow (truncated or padded)"
+                )
+            }
+            BlobError::CrcMismatch { stored, computed } => {
+                write!(
+                    f,
+                    "blob is corrupt: payload CRC-32 is {computed:08x}, header says {stored:08x}"
+                )
+            }
+            BlobError::Malformed => write!(f, "blob payload is not a valid version-1 encoding"),
+            BlobError::TrailingBytes => write!(f, "blob payload has bytes after its end"),
+            BlobError::Shape {
+                what,
+                expected,
+                found,
+            } => write!(
+                f,
+                "blob field {what} has {found} entries, expected {expected}"
+            ),
+            BlobError::BadDims { what, value } => {
+                write!(f, "blob {what} is {value}, outside the format's limits")
+            }
+            BlobError::NonFinite { what, index } => {
+                write!(f, "blob field {what}[{index}] is not finite")
+            }
+            BlobError::BadValue { what } => write!(f, "blob field {what} is invalid"),
+            BlobError::ExceedsCapacity {
+                what,
+                needed,
+                capacity,
+            } => {
+                write!(
+                    f,
+                    "blob needs {what} = {needed}, but this build's capacity is {capacity}; rebuild the firmware with a larger capacity or export a smaller policy"
+                )
+            }
+            BlobError::BufferTooSmall { capacity } => write!(
+                f,
+                "output buffer of {capacity} bytes is too small for the blob"
+            ),
+        }
+    }
+}
+
+/// An array of `f32`s in the payload: postcard bytes (varint length in bytes, then the values
+/// as little-endian IEEE-754 binary32), borrowed in place.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Floats<'a>(pub LeF32s<'a>);
+
+impl<'a> Floats<'a> {
+    /// Wraps little-endian bytes; `None` unless their length is a multiple of 4.
+    pub fn from_le_bytes(bytes: &'a [u8]) -> Option<Self> {
+        LeF32s::new(bytes).map(Floats)
+    }
+    pub fn len(&self) -> usize {
+        self.0.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.0.len() == 0
+    }
+    pub fn get(&self, i: usize) -> Option<f32> {
+        (i < self.len()).then(|| self.0.at(i))
+    }
+    pub fn iter(&self) -> impl Iterator<Item = f32> + 'a {
+        self.0.iter()
+    }
+    pub fn source(&self) -> &LeF32s<'a> {
+        &self.0
+    }
+}
+
+impl Serialize for Floats<'_> {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_bytes(self.0.bytes())
+    }
+}
+
+impl<'de: 'a, 'a> Deserialize<'de> for Floats<'a> {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let bytes: &'de [u8] = <&'de [u8]>::deserialize(d)?;
+        LeF32s::new(bytes)
+            .map(Floats)
+            .ok_or_else(|| serde::de::Error::custom("float array length is not a multiple of 4"))
+    }
+}
+
+/// One dense layer: `outputs x inputs` row-major weights and `outputs` biases.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Dense<'a> {
+    pub inputs: u16,
+    pub outputs: u16,
+    #[serde(borrow)]
+    pub weight: Floats<'a>,
+    #[serde(borrow)]
+    pub bias: Floats<'a>,
+}
+
+/// A multilayer perceptron: hidden layers use the blob's activation, the last is linear.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Mlp<'a> {
+    #[serde(borrow)]
+    pub layers: heapless::Vec<Dense<'a>, MAX_LAYERS>,
+}
+
+impl Mlp<'_> {
+    pub fn input_dim(&self) -> usize {
+        self.layers.first().map_or(0, |l| l.inputs as usize)
+    }
+    pub fn output_dim(&self) -> usize {
+        self.layers.last().map_or(0, |l| l.outputs as usize)
+    }
+    /// The widest layer output (the scratch a forward pass needs).
+    pub fn max_width(&self) -> usize {
+        self.layers
+            .iter()
+            .map(|l| l.outputs as usize)
+            .max()
+            .unwrap_or(0)
+    }
+    /// Multiply-adds of one forward pass.
+    pub fn macs(&self) -> usize {
+        self.layers
+            .iter()
+            .map(|l| l.inputs as usize * l.outputs as usize)
+            .sum()
+    }
+}
+
+/// Name, direction and episode metric of one objective (see [`crate::objectives`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ObjectiveMeta<'a> {
+    pub name: &'a str,
+    pub label: &'a str,
+    pub direction: Direction,
+    pub metric: EpisodeMetric,
+}
+
+/// The observation normaliser frozen at export: `clamp((x - mean) * inv_std, -clip, clip)`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Normaliser<'a> {
+    #[serde(borrow)]
+    pub mean: Floats<'a>,
+    /// `1 / sqrt(var + eps)`, computed once by the trainer with [`crate::nn::inv_std`].
+    #[serde(borrow)]
+    pub inv_std: Floats<'a>,
+    /// Positive.
+    pub clip: f32,
+}
+
+/// Where the policy came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Provenance<'a> {
+    /// Gymnasium id of the training env, e.g. `Humanoid-v5`.
+    pub env_id: &'a str,
+    /// `ppo`, `ppo-mw`, `ppo-ccs`, `ppo-linear`.
+    pub algorithm: &'a str,
+    pub seed: u64,
+    pub env_steps: u64,
+    /// The mow version that exported it.
+    pub project_version: &'a str,
+}
+
+/// The version-1 payload. Field order is wire order.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PolicyBlob<'a> {
+    #[serde(borrow)]
+    pub provenance: Provenance<'a>,
+    pub obs_dim: u16,
+    pub act_dim: u16,
+    /// Activation of every hidden layer of the actor and of the critics.
+    pub activation: Activation,
+    /// I objectives, 1..=8, in the order of the critics and of W's rows and columns.
+    #[serde(borrow)]
+    pub objectives: heapless::Vec<ObjectiveMeta<'a>, MAX_OBJECTIVES>,
+    #[serde(borrow)]
+    pub obs_norm: Normaliser<'a>,
+    /// Actuator bounds the deterministic action is clipped to; `low <= high`.
+    #[serde(borrow)]
+    pub action_low: Floats<'a>,
+    #[serde(borrow)]
+    pub action_high: Floats<'a>,
+    /// The actor's mean network: obs_dim -> ... -> act_dim.
+    #[serde(borrow)]
+    pub actor: Mlp<'a>,
+    /// State-independent log standard deviation of the Gaussian actor (act_dim). The deployed
+    /// action is the mean; this is carried for inspection and for resuming training.
+    #[serde(borrow)]
+    pub log_std: Floats<'a>,
+    /// One critic per objective: obs_dim -> ... -> 1, values in normalised reward units.
+    #[serde(borrow)]
+    pub critics: heapless::Vec<Mlp<'a>, MAX_OBJECTIVES>,
+    /// W, I x I row-major, row-stochastic: w_ij >= 0, each row sums to 1 (within 1e-4).
+    #[serde(borrow)]
+    pub w: Floats<'a>,
+    /// Per-objective scale (> 0): critic value x scale = value in the objective's own units.
+    #[serde(borrow)]
+    pub value_scale: Floats<'a>,
+}
+
+impl<'a> PolicyBlob<'a> {
+    pub fn num_objectives(&self) -> usize {
+        self.objectives.len()
+    }
+
+    /// Widest layer of any network (activation scratch needed by a forward pass).
+    pub fn max_width(&self) -> usize {
+        self.critics
+            .iter()
+            .map(Mlp::max_width)
+            .fold(self.actor.max_width(), usize::max)
+    }
+
+    /// Checks every structural and numeric constraint of the format (see the module contract).
+    pub fn validate(&self) -> Result<(), BlobError> {
+        let obs = self.obs_dim as usize;
+        let act = self.act_dim as usize;
+        let n_obj = self.objectives.len();
+        if obs == 0 {
+            return Err(BlobError::BadDims {
+                what: "obs_dim",
+                value: 0,
+            });
+        }
+        if act == 0 {
+            return Err(BlobError::BadDims {
+                what: "act_dim",
+                value: 0,
+            });
+        }
+        if n_obj == 0 {
+            return Err(BlobError::BadDims {
+                what: "objective count",
+                value: 0,
+            });
+        }
+        for o in &self.objectives {
+            if o.name.is_empty() || o.name.len() > MAX_NAME_LEN || o.label.len() > MAX_NAME_LEN {
+                return Err(BlobError::BadValue {
+                    what: "objective name",
+                });
+            }
+        }
+        shape("obs_norm.mean", &self.obs_norm.mean, obs)?;
+        shape("obs_norm.inv_std", &self.obs_norm.inv_std, obs)?;
+        finite("obs_norm.mean", &self.obs_norm.mean)?;
+        finite("obs_norm.inv_std", &self.obs_norm.inv_std)?;
+        if !(self.obs_norm.clip.is_finite() && self.obs_norm.clip > 0.0) {
+            return Err(BlobError::BadValue {
+                what: "obs_norm.clip",
+            });
+        }
+        shape("action_low", &self.action_low, act)?;
+        shape("action_high", &self.action_high, act)?;
+        finite("action_low", &self.action_low)?;
+        finite("action_high", &self.action_high)?;
+        if self
+            .action_low
+            .iter()
+            .zip(self.action_high.iter())
+            .any(|(l, h)| l > h)
+        {
+            return Err(BlobError::BadValue {
+                what: "action bounds (low > high)",
+            });
+        }
+        check_mlp("actor", &self.actor, obs, act)?;
+        shape("log_std", &self.log_std, act)?;
+        finite("log_std", &self.log_std)?;
+        if self.critics.len() != n_obj {
+            return Err(BlobError::Shape {
+                what: "critics",
+                expected: n_obj,
+                found: self.critics.len(),
+            });
+        }
+        for c in &self.critics {
+            check_mlp("critic", c, obs, 1)?;
+        }
+        shape("w", &self.w, n_obj * n_obj)?;
+        finite("w", &self.w)?;
+        for i in 0..n_obj {
+            let mut sum = 0.0f32;
+            for j in 0..n_obj {
+                let x = self.w.0.at(i * n_obj + j);
+                if x < 0.0 {
+                    return Err(BlobError::BadValue {
+                        what: "w (negative entry)",
+                    });
+                }
+                sum += x;
+            }
+            if (sum - 1.0).abs() > W_ROW_TOLERANCE {
+                return Err(BlobError::BadValue {
+                    what: "w (a row does not sum to 1)",
+                });
+            }
+        }
+        shape("value_scale", &self.value_scale, n_obj)?;
+        finite("value_scale", &self.value_scale)?;
+        if self.value_scale.iter().any(|s| s <= 0.0) {
+            return Err(BlobError::BadValue {
+                what: "value_scale (must be > 0)",
+            });
+        }
+        Ok(())
+    }
+}
+
+fn shape(what: &'static str, f: &Floats, expected: usize) -> Result<(), BlobError> {
+    if f.len() != expected {
+        return Err(BlobError::Shape {
+            what,
+            expected,
+            found: f.len(),
+        });
+    }
+    Ok(())
+}
+
+fn finite(what: &'static str, f: &Floats) -> Result<(), BlobError> {
+    match f.iter().position(|x| !x.is_finite()) {
+        Some(index) => Err(BlobError::NonFinite { what, index }),
+        None => Ok(()),
+    }
+}
+
+fn check_mlp(what: &'static str, m: &Mlp, inputs: usize, outputs: usize) -> Result<(), BlobError> {
+    if m.layers.is_empty() {
+        return Err(BlobError::BadDims {
+            what: "layer count",
+            value: 0,
+        });
+    }
+    let mut prev = inputs;
+    for l in &m.layers {
+        let (i, o) = (l.inputs as usize, l.outputs as usize);
+        if i != prev {
+            return Err(BlobError::Shape {
+                what,
+                expected: prev,
+                found: i,
+            });
+        }
+        if o == 0 {
+            return Err(BlobError::BadDims {
+                what: "layer width",
+                value: 0,
+            });
+        }
+        shape("layer weight", &l.weight, i * o)?;
+        shape("layer bias", &l.bias, o)?;
+        finite("layer weight", &l.weight)?;
+        finite("layer bias", &l.bias)?;
+        prev = o;
+    }
+    if prev != outputs {
+        return Err(BlobError::Shape {
+            what,
+            expected: outputs,
+            found: prev,
+        });
+    }
+    Ok(())
+}
+
+const CRC32: crc::Crc<u32> = crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC);
+
+/// CRC-32 (ISO-HDLC: polynomial 0x04C11DB7 reflected, init and final XOR 0xFFFFFFFF).
+pub fn crc32(bytes: &[u8]) -> u32 {
+    CRC32.checksum(bytes)
+}
+
+/// The header fields of a blob, read without decoding the payload.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Header {
+    pub version: u16,
+    pub payload_len: usize,
+    pub crc32: u32,
+}
+
+/// Reads and checks the header: length, magic, version, reserved bytes, payload length and CRC.
+/// On `Ok`, `&bytes[HEADER_LEN..]` is the intact payload.
+pub fn read_header(bytes: &[u8]) -> Result<Header, BlobError> {
+    if bytes.len() < HEADER_LEN {
+        return Err(BlobError::TooShort { len: bytes.len() });
+    }
+    if bytes[0..4] != MAGIC {
+        return Err(BlobError::BadMagic);
+    }
+    let version = u16::from_le_bytes([bytes[4], bytes[5]]);
+    if version != FORMAT_VERSION {
+        return Err(BlobError::UnsupportedVersion {
+            found: version,
+            supported: FORMAT_VERSION,
+        });
+    }
+    if bytes[6] != 0 || bytes[7] != 0 {
+        return Err(BlobError::ReservedNotZero);
+    }
+    let payload_len = u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize;
+    let actual = bytes.len() - HEADER_LEN;
+    if payload_len != actual {
+        return Err(BlobError::LengthMismatch {
+            declared: payload_len,
+            actual,
+        });
+    }
+    let stored = u32::from_le_bytes([bytes[12], bytes[13], bytes[14], bytes[15]]);
+    let computed = crc32(&bytes[HEADER_LEN..]);
+    if stored != computed {
+        return Err(BlobError::CrcMismatch { stored, computed });
+    }
+    Ok(Header {
+        version,
+        payload_len,
+        crc32: stored,
+    })
+}
+
+/// Decodes and validates a blob, borrowing every array in place from `bytes`.
+pub fn decode(bytes: &[u8]) -> Result<PolicyBlob<'_>, BlobError> {
+    read_header(bytes)?;
+    let (blob, rest) = postcard::take_from_bytes::<PolicyBlob>(&bytes[HEADER_LEN..])
+        .map_err(|_| BlobError::Malformed)?;
+    if !rest.is_empty() {
+        return Err(BlobError::TrailingBytes);
+    }
+    blob.validate()?;
+    Ok(blob)
+}
+
+/// Validates `blob` and writes header + payload into `out`; returns the blob's length.
+pub fn encode(blob: &PolicyBlob, out: &mut [u8]) -> Result<usize, BlobError> {
+    blob.validate()?;
+    if out.len() < HEADER_LEN {
+        return Err(BlobError::BufferTooSmall {
+            capacity: out.len(),
+        });
+    }
+    let capacity = out.len();
+    let (head, body) = out.split_at_mut(HEADER_LEN);
+    let n = postcard::to_slice(blob, body)
+        .map_err(|_| BlobError::BufferTooSmall { capacity })?
+        .len();
+    head[0..4].copy_from_slice(&MAGIC);
+    head[4..6].copy_from_slice(&FORMAT_VERSION.to_le_bytes());
+    head[6..8].copy_from_slice(&[0, 0]);
+    head[8..12].copy_from_slice(&(n as u32).to_le_bytes());
+    let crc = crc32(&body[..n]);
+    head[12..16].copy_from_slice(&crc.to_le_bytes());
+    Ok(HEADER_LEN + n)
+}
