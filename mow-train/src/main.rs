@@ -11,7 +11,18 @@ use clap::{Parser, Subcommand};
 use mow_train::env::vector::VecEnv;
 use mow_train::env::{EnvError, EnvKind};
 use mow_train::fixture::{self, FixtureError};
-use mow_train::{bench, rollout};
+use mow_train::policy::PolicySnapshot;
+use mow_train::{bench, inspect, rollout};
+
+/// Writes `bytes` to a temporary file beside `path`, then renames it over `path`, so a reader
+/// never sees half a file.
+fn write_atomically(path: &std::path::Path, bytes: &[u8]) -> std::io::Result<()> {
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".tmp");
+    let tmp = PathBuf::from(tmp);
+    std::fs::write(&tmp, bytes)?;
+    std::fs::rename(&tmp, path)
+}
 
 #[derive(Parser)]
 #[command(
@@ -77,6 +88,24 @@ enum Command {
         /// Print one JSON object ({"rows": [...]}) instead of the table.
         #[arg(long)]
         json: bool,
+    },
+    /// Print a policy blob's header, dims, objectives, W, provenance and integrity.
+    Inspect {
+        /// The blob file.
+        file: PathBuf,
+        /// Print one JSON object instead of the table (also for an invalid blob: "valid": false).
+        #[arg(long)]
+        json: bool,
+    },
+    /// Write a blob with random weights (the paper's network sizes, identity W): exercises the
+    /// blob path end to end; it is not a trained policy.
+    ExportRandom {
+        #[arg(long, default_value = "humanoid", value_parser = parse_env)]
+        env: EnvKind,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        #[arg(long)]
+        out: PathBuf,
     },
     /// Roll out random actions for whole episodes and report every objective's episode metric.
     Rollout {
@@ -183,6 +212,44 @@ fn run(cli: Cli) -> Result<(), Failure> {
                     );
                 }
             }
+            Ok(())
+        }
+        Command::Inspect { file, json } => {
+            let bytes = std::fs::read(&file).map_err(|e| {
+                Failure::Input(format!(
+                    "cannot read blob {}: {e}; check the path",
+                    file.display()
+                ))
+            })?;
+            if json {
+                let mut report = inspect::report(&bytes);
+                report["file"] = serde_json::json!(file.display().to_string());
+                println!("{report}");
+                if report["valid"] != true {
+                    return Err(Failure::Input(format!(
+                        "{}: {}",
+                        file.display(),
+                        report["error"].as_str().unwrap_or("invalid")
+                    )));
+                }
+                return Ok(());
+            }
+            let table = inspect::table(&bytes)
+                .map_err(|e| Failure::Input(format!("{}: {e}", file.display())))?;
+            print!("{table}");
+            Ok(())
+        }
+        Command::ExportRandom { env, seed, out } => {
+            let blob = PolicySnapshot::random(env, seed)
+                .export(env!("CARGO_PKG_VERSION"))
+                .map_err(|e| Failure::Run(format!("export failed: {e}")))?;
+            write_atomically(&out, &blob)
+                .map_err(|e| Failure::Run(format!("cannot write {}: {e}", out.display())))?;
+            println!(
+                "wrote {} ({} bytes, random weights)",
+                out.display(),
+                blob.len()
+            );
             Ok(())
         }
         Command::Rollout {

@@ -1,0 +1,316 @@
+//! The trainer's frozen policy ([`PolicySnapshot`]): the weights and normaliser as exported,
+//! evaluated on the trainer side with the same `mow_core::nn` functions the controller runs,
+//! and encoded into a version-1 blob ([`PolicySnapshot::export`]).
+//!
+//! Because both sides call one forward pass over the same f32 values, the actions, critic
+//! values and `Y = W V` computed here equal those of `mow-policy` on the exported blob bit for bit
+//! (`tests/blob_roundtrip.rs` checks it).
+
+use mow_core::blob::{
+    self, BlobError, Dense, Floats, Mlp, Normaliser, ObjectiveMeta, PolicyBlob, Provenance,
+};
+use mow_core::nn::{self, Activation, LayerRef};
+use rand::{Rng, SeedableRng};
+
+use crate::env::EnvKind;
+
+/// One dense layer, `outputs x inputs` row-major.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Linear {
+    pub inputs: usize,
+    pub outputs: usize,
+    pub weight: Vec<f32>,
+    pub bias: Vec<f32>,
+}
+
+/// A multilayer perceptron's parameters.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct MlpParams {
+    pub layers: Vec<Linear>,
+}
+
+impl MlpParams {
+    /// `sizes = [in, h1, ..., out]`, weights uniform in +-1/sqrt(fan_in) from `rng` (a plain
+    /// initialisation for tests and benchmarks; training initialises its own networks).
+    pub fn random(sizes: &[usize], rng: &mut impl Rng) -> MlpParams {
+        let layers = sizes
+            .windows(2)
+            .map(|w| {
+                let (i, o) = (w[0], w[1]);
+                let k = 1.0 / (i as f32).sqrt();
+                Linear {
+                    inputs: i,
+                    outputs: o,
+                    weight: (0..i * o).map(|_| rng.random_range(-k..k)).collect(),
+                    bias: (0..o).map(|_| rng.random_range(-k..k)).collect(),
+                }
+            })
+            .collect();
+        MlpParams { layers }
+    }
+
+    pub fn max_width(&self) -> usize {
+        self.layers.iter().map(|l| l.outputs).max().unwrap_or(0)
+    }
+
+    /// The forward pass of `mow_core::nn` over these weights.
+    pub fn forward(&self, act: Activation, x: &[f32]) -> Vec<f32> {
+        let refs: Vec<LayerRef<'_, [f32]>> = self
+            .layers
+            .iter()
+            .map(|l| LayerRef {
+                inputs: l.inputs,
+                outputs: l.outputs,
+                weight: &l.weight[..],
+                bias: &l.bias[..],
+            })
+            .collect();
+        let w = self.max_width();
+        let (mut a, mut b) = (vec![0.0f32; w], vec![0.0f32; w]);
+        nn::mlp_forward(&refs, act, x, &mut a, &mut b).to_vec()
+    }
+}
+
+/// Provenance of a snapshot, owned.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SnapshotProvenance {
+    pub env_id: String,
+    pub algorithm: String,
+    pub seed: u64,
+    pub env_steps: u64,
+}
+
+/// Everything a blob carries, owned by the trainer.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PolicySnapshot {
+    pub env: String,
+    pub activation: String,
+    pub obs_mean: Vec<f32>,
+    pub obs_inv_std: Vec<f32>,
+    pub obs_clip: f32,
+    pub action_low: Vec<f32>,
+    pub action_high: Vec<f32>,
+    pub actor: MlpParams,
+    pub log_std: Vec<f32>,
+    pub critics: Vec<MlpParams>,
+    /// I x I row-major, row-stochastic.
+    pub w: Vec<f32>,
+    pub value_scale: Vec<f32>,
+    pub provenance: SnapshotProvenance,
+}
+
+fn le_bytes(xs: &[f32]) -> Vec<u8> {
+    xs.iter().flat_map(|x| x.to_le_bytes()).collect()
+}
+
+fn parse_activation(s: &str) -> Activation {
+    match s {
+        "tanh" => Activation::Tanh,
+        _ => Activation::Relu,
+    }
+}
+
+impl PolicySnapshot {
+    pub fn activation(&self) -> Activation {
+        parse_activation(&self.activation)
+    }
+
+    pub fn kind(&self) -> Option<EnvKind> {
+        EnvKind::parse(&self.env).ok()
+    }
+
+    pub fn num_objectives(&self) -> usize {
+        self.critics.len()
+    }
+
+    /// A snapshot with random weights, the paper's network sizes (actor obs-64-64-act, critics
+    /// obs-64-1), identity W and unit normaliser: for tests and benchmarks of the blob path.
+    pub fn random(kind: EnvKind, seed: u64) -> PolicySnapshot {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+        let (obs, act) = (348usize, 17usize);
+        let n = kind.objectives().len();
+        let mut w = vec![0.0f32; n * n];
+        for i in 0..n {
+            w[i * n + i] = 1.0;
+        }
+        PolicySnapshot {
+            env: kind.name().into(),
+            activation: "relu".into(),
+            obs_mean: (0..obs).map(|_| rng.random_range(-1.0..1.0)).collect(),
+            obs_inv_std: (0..obs).map(|_| rng.random_range(0.1..2.0)).collect(),
+            obs_clip: 10.0,
+            action_low: vec![-0.4; act],
+            action_high: vec![0.4; act],
+            actor: MlpParams::random(&[obs, 64, 64, act], &mut rng),
+            log_std: vec![-0.5; act],
+            critics: (0..n)
+                .map(|_| MlpParams::random(&[obs, 64, 1], &mut rng))
+                .collect(),
+            w,
+            value_scale: (0..n).map(|_| rng.random_range(0.5..5.0)).collect(),
+            provenance: SnapshotProvenance {
+                env_id: kind.gym_id().into(),
+                algorithm: "random-init".into(),
+                seed,
+                env_steps: 0,
+            },
+        }
+    }
+
+    fn normalised(&self, obs: &[f32]) -> Vec<f32> {
+        obs.iter()
+            .enumerate()
+            .map(|(i, &o)| nn::normalise(o, self.obs_mean[i], self.obs_inv_std[i], self.obs_clip))
+            .collect()
+    }
+
+    /// The deterministic action (mean, clipped to the bounds), as the controller computes it.
+    pub fn act(&self, obs: &[f32]) -> Vec<f32> {
+        let mean = self.actor.forward(self.activation(), &self.normalised(obs));
+        mean.iter()
+            .enumerate()
+            .map(|(i, &u)| {
+                let (l, h) = (self.action_low[i], self.action_high[i]);
+                if u < l {
+                    l
+                } else if u > h {
+                    h
+                } else {
+                    u
+                }
+            })
+            .collect()
+    }
+
+    /// Critic values V_j (normalised units).
+    pub fn values(&self, obs: &[f32]) -> Vec<f32> {
+        let x = self.normalised(obs);
+        self.critics
+            .iter()
+            .map(|c| c.forward(self.activation(), &x)[0])
+            .collect()
+    }
+
+    /// `Y = W V`.
+    pub fn monitor(&self, obs: &[f32]) -> Vec<f32> {
+        let v = self.values(obs);
+        let mut y = vec![0.0; v.len()];
+        nn::mat_vec(&self.w[..], &v, &mut y);
+        y
+    }
+
+    /// Encodes the snapshot as a version-1 blob. Objective metadata comes from the env's table.
+    pub fn export(&self, project_version: &str) -> Result<Vec<u8>, BlobError> {
+        let kind = self.kind().ok_or(BlobError::BadValue {
+            what: "env (unknown to this mow)",
+        })?;
+        let objectives = kind.objectives();
+        if objectives.len() != self.critics.len() {
+            return Err(BlobError::Shape {
+                what: "critics",
+                expected: objectives.len(),
+                found: self.critics.len(),
+            });
+        }
+        // Byte buffers first; the blob borrows them.
+        let mean = le_bytes(&self.obs_mean);
+        let inv_std = le_bytes(&self.obs_inv_std);
+        let low = le_bytes(&self.action_low);
+        let high = le_bytes(&self.action_high);
+        let log_std = le_bytes(&self.log_std);
+        let w = le_bytes(&self.w);
+        let scale = le_bytes(&self.value_scale);
+        let mlp_bytes = |m: &MlpParams| -> Vec<(Vec<u8>, Vec<u8>)> {
+            m.layers
+                .iter()
+                .map(|l| (le_bytes(&l.weight), le_bytes(&l.bias)))
+                .collect()
+        };
+        let actor_bytes = mlp_bytes(&self.actor);
+        let critic_bytes: Vec<_> = self.critics.iter().map(mlp_bytes).collect();
+        let mut metas = heapless::Vec::new();
+        for o in objectives {
+            metas
+                .push(ObjectiveMeta {
+                    name: o.name,
+                    label: o.label,
+                    direction: o.direction,
+                    metric: o.metric,
+                })
+                .map_err(|_| BlobError::BadDims {
+                    what: "objective count",
+                    value: objectives.len(),
+                })?;
+        }
+        let mut critics = heapless::Vec::new();
+        for (c, b) in self.critics.iter().zip(&critic_bytes) {
+            critics.push(mlp(c, b)?).map_err(|_| BlobError::BadDims {
+                what: "objective count",
+                value: self.critics.len(),
+            })?;
+        }
+        let blob = PolicyBlob {
+            provenance: Provenance {
+                env_id: &self.provenance.env_id,
+                algorithm: &self.provenance.algorithm,
+                seed: self.provenance.seed,
+                env_steps: self.provenance.env_steps,
+                project_version,
+            },
+            obs_dim: dim16("obs_dim", self.obs_mean.len())?,
+            act_dim: dim16("act_dim", self.action_low.len())?,
+            activation: self.activation(),
+            objectives: metas,
+            obs_norm: Normaliser {
+                mean: floats(&mean),
+                inv_std: floats(&inv_std),
+                clip: self.obs_clip,
+            },
+            action_low: floats(&low),
+            action_high: floats(&high),
+            actor: mlp(&self.actor, &actor_bytes)?,
+            log_std: floats(&log_std),
+            critics,
+            w: floats(&w),
+            value_scale: floats(&scale),
+        };
+        let raw: usize = [&mean, &inv_std, &low, &high, &log_std, &w, &scale]
+            .iter()
+            .map(|b| b.len())
+            .sum::<usize>()
+            + actor_bytes
+                .iter()
+                .chain(critic_bytes.iter().flatten())
+                .map(|(a, b)| a.len() + b.len())
+                .sum::<usize>();
+        let mut out = vec![0u8; blob::HEADER_LEN + raw + 4096];
+        let n = blob::encode(&blob, &mut out)?;
+        out.truncate(n);
+        Ok(out)
+    }
+}
+
+fn floats(b: &[u8]) -> Floats<'_> {
+    Floats::from_le_bytes(b).expect("a Vec<f32> as bytes is whole f32s")
+}
+
+fn mlp<'b>(m: &MlpParams, bytes: &'b [(Vec<u8>, Vec<u8>)]) -> Result<Mlp<'b>, BlobError> {
+    let mut layers = heapless::Vec::new();
+    for (l, (wb, bb)) in m.layers.iter().zip(bytes) {
+        let dense = Dense {
+            inputs: dim16("layer inputs", l.inputs)?,
+            outputs: dim16("layer outputs", l.outputs)?,
+            weight: floats(wb),
+            bias: floats(bb),
+        };
+        layers.push(dense).map_err(|_| BlobError::BadDims {
+            what: "layer count",
+            value: m.layers.len(),
+        })?;
+    }
+    Ok(Mlp { layers })
+}
+
+fn dim16(what: &'static str, x: usize) -> Result<u16, BlobError> {
+    u16::try_from(x).map_err(|_| BlobError::BadDims { what, value: x })
+}
