@@ -150,3 +150,60 @@ fn rollout_json_has_every_objective() {
     let w: serde_json::Value = serde_json::from_str(&again).unwrap();
     assert_eq!(v["objectives"], w["objectives"]);
 }
+
+#[test]
+fn inspect_shows_a_blob_and_refuses_damaged_ones_cleanly() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("p.blob");
+    let (code, _, err) = run(bin().args(["export-random", "--env", "humanoid-standup", "--seed", "3", "--out"]).arg(&path));
+    assert_eq!(code, 0, "{err}");
+    let (code, out, err) = run(bin().arg("inspect").arg(&path).arg("--json"));
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["valid"], true);
+    assert_eq!(v["header"]["magic"], "MOWB");
+    assert_eq!(v["header"]["version"], 1);
+    assert_eq!(v["dims"]["obs"], 348);
+    assert_eq!(v["dims"]["actor_hidden"], serde_json::json!([64, 64]));
+    assert_eq!(v["objectives"][0]["name"], "standup");
+    assert_eq!(v["w"].as_array().unwrap().len(), 3);
+    assert_eq!(v["provenance"]["env_id"], "HumanoidStandup-v5");
+    let (code, table, _) = run(bin().arg("inspect").arg(&path));
+    assert_eq!(code, 0);
+    assert!(table.contains("Standup") && table.contains("CRC-32 ok"), "{table}");
+
+    // Damaged copies: each refused with exit 2 and one line, and the JSON says why.
+    let good = std::fs::read(&path).unwrap();
+    let mut seed = 12345u64;
+    let mut next = || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        seed
+    };
+    for k in 0..40 {
+        let mut b = good.clone();
+        match k % 4 {
+            0 => b.truncate((next() as usize) % b.len()),
+            1 => {
+                let i = (next() as usize) % b.len();
+                b[i] ^= 1 << (next() % 8);
+            }
+            2 => b = (0..(next() % 300)).map(|_| next() as u8).collect(),
+            _ => b[4] = 9,
+        }
+        let bad = dir.path().join(format!("bad{k}.blob"));
+        std::fs::write(&bad, &b).unwrap();
+        let (code, _, err) = run(bin().arg("inspect").arg(&bad));
+        assert_eq!(code, 2, "case {k}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{err}");
+        let (code, out, _) = run(bin().arg("inspect").arg(&bad).arg("--json"));
+        assert_eq!(code, 2);
+        let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+        assert_eq!(v["valid"], false);
+        assert!(v["error"].as_str().unwrap().len() > 10);
+    }
+    let (code, _, err) = run(bin().arg("inspect").arg(dir.path().join("none.blob")));
+    assert_eq!(code, 2);
+    assert!(err.contains("cannot read blob"), "{err}");
+}

@@ -1,0 +1,243 @@
+//! Hammers the blob loader with arbitrary, truncated and bit-flipped blobs. None may panic;
+//! each is either refused with a `BlobError` or, if accepted, evaluates to finite outputs
+//! (or a typed `EvalError`) on any observation, NaN included.
+//!
+//! The default suite runs 30,000 inputs. The long run (documented in docs/BLOB_FORMAT.md):
+//! `MOW_FUZZ_ITERS=1000000 cargo test --release -p mow-policy --test fuzz_loader -- --nocapture`
+
+use std::collections::BTreeMap;
+
+use mow_core::blob::{self, BlobError, Dense, Floats, Mlp, Normaliser, ObjectiveMeta, PolicyBlob, Provenance};
+use mow_core::nn::Activation;
+use mow_core::objectives::{Direction, EpisodeMetric};
+use mow_policy::{EvalError, Policy};
+use rand::{Rng, SeedableRng, rngs::StdRng};
+
+type Small<'a> = Policy<'a, 8, 3, 8, 3>;
+
+fn le(xs: &[f32]) -> Vec<u8> {
+    xs.iter().flat_map(|x| x.to_le_bytes()).collect()
+}
+
+/// A valid blob: obs 6 -> 5 -> 4 -> act 3 (tanh), three critics 6 -> 4 -> 1.
+fn valid_blob(rng: &mut StdRng) -> Vec<u8> {
+    let mut r = |n: usize| le(&(0..n).map(|_| rng.random_range(-1.0f32..1.0)).collect::<Vec<_>>());
+    let arrays: Vec<Vec<u8>> = vec![
+        r(6),
+        le(&[1.0; 6]),
+        le(&[-0.4; 3]),
+        le(&[0.4; 3]),
+        r(30),
+        r(5),
+        r(20),
+        r(4),
+        r(12),
+        r(3),
+        r(3),
+        r(24),
+        r(4),
+        r(4),
+        r(1),
+        r(24),
+        r(4),
+        r(4),
+        r(1),
+        r(24),
+        r(4),
+        r(4),
+        r(1),
+        le(&[0.5, 0.25, 0.25, 0.0, 1.0, 0.0, 0.2, 0.2, 0.6]),
+        le(&[1.0, 2.0, 3.0]),
+    ];
+    let f = |i: usize| Floats::from_le_bytes(&arrays[i]).unwrap();
+    let mut objectives = heapless::Vec::new();
+    for (n, l) in [("mel", "MEL"), ("lvel", "LVel"), ("qim", "QIm")] {
+        objectives.push(ObjectiveMeta { name: n, label: l, direction: Direction::Maximize, metric: EpisodeMetric::Sum }).unwrap();
+    }
+    let mut actor = heapless::Vec::new();
+    actor.push(Dense { inputs: 6, outputs: 5, weight: f(4), bias: f(5) }).unwrap();
+    actor.push(Dense { inputs: 5, outputs: 4, weight: f(6), bias: f(7) }).unwrap();
+    actor.push(Dense { inputs: 4, outputs: 3, weight: f(8), bias: f(9) }).unwrap();
+    let mut critics = heapless::Vec::new();
+    for k in 0..3 {
+        let b = 11 + 4 * k;
+        let mut layers = heapless::Vec::new();
+        layers.push(Dense { inputs: 6, outputs: 4, weight: f(b), bias: f(b + 1) }).unwrap();
+        layers.push(Dense { inputs: 4, outputs: 1, weight: f(b + 2), bias: f(b + 3) }).unwrap();
+        critics.push(Mlp { layers }).unwrap();
+    }
+    let p = PolicyBlob {
+        provenance: Provenance { env_id: "Humanoid-v5", algorithm: "ppo-mw", seed: 1, env_steps: 2, project_version: "0.1.0" },
+        obs_dim: 6,
+        act_dim: 3,
+        activation: Activation::Tanh,
+        objectives,
+        obs_norm: Normaliser { mean: f(0), inv_std: f(1), clip: 5.0 },
+        action_low: f(2),
+        action_high: f(3),
+        actor: Mlp { layers: actor },
+        log_std: f(10),
+        critics,
+        w: f(23),
+        value_scale: f(24),
+    };
+    let mut out = vec![0u8; 4096];
+    let n = blob::encode(&p, &mut out).unwrap();
+    out.truncate(n);
+    out
+}
+
+fn reseal(b: &mut Vec<u8>) {
+    if b.len() < blob::HEADER_LEN {
+        return;
+    }
+    let len = (b.len() - blob::HEADER_LEN) as u32;
+    b[8..12].copy_from_slice(&len.to_le_bytes());
+    let crc = blob::crc32(&b[blob::HEADER_LEN..]);
+    b[12..16].copy_from_slice(&crc.to_le_bytes());
+}
+
+fn mutate(good: &[u8], rng: &mut StdRng) -> (Vec<u8>, &'static str) {
+    let mut b = good.to_vec();
+    let kind = rng.random_range(0..8);
+    let name = match kind {
+        0 => {
+            for _ in 0..rng.random_range(1..=4) {
+                let i = rng.random_range(0..b.len());
+                b[i] ^= 1 << rng.random_range(0..8);
+            }
+            "bit flips"
+        }
+        1 => {
+            for _ in 0..rng.random_range(1..=3) {
+                let i = rng.random_range(blob::HEADER_LEN..b.len());
+                b[i] ^= 1 << rng.random_range(0..8);
+            }
+            reseal(&mut b);
+            "payload bit flips, resealed"
+        }
+        2 => {
+            b.truncate(rng.random_range(0..b.len()));
+            "truncated"
+        }
+        3 => {
+            b.truncate(rng.random_range(blob::HEADER_LEN..b.len()));
+            reseal(&mut b);
+            "truncated, resealed"
+        }
+        4 => {
+            let n = rng.random_range(0..400);
+            b = (0..n).map(|_| rng.random()).collect();
+            "random bytes"
+        }
+        5 => {
+            let n = rng.random_range(0..400);
+            b.truncate(blob::HEADER_LEN);
+            b.extend((0..n).map(|_| rng.random::<u8>()));
+            reseal(&mut b);
+            "valid header, random payload"
+        }
+        6 => {
+            let i = rng.random_range(blob::HEADER_LEN..b.len());
+            if rng.random_bool(0.5) {
+                b.insert(i, rng.random());
+            } else {
+                b.remove(i);
+            }
+            reseal(&mut b);
+            "byte inserted or deleted, resealed"
+        }
+        _ => {
+            let i = rng.random_range(blob::HEADER_LEN..b.len());
+            let n = rng.random_range(1..6).min(b.len() - i);
+            let v = if rng.random_bool(0.5) { 0xff } else { 0x00 };
+            b[i..i + n].fill(v);
+            reseal(&mut b);
+            "run of 0xff or 0x00, resealed"
+        }
+    };
+    (b, name)
+}
+
+fn exercise(p: &mut Small<'_>, rng: &mut StdRng) {
+    let n = p.obs_dim();
+    for _ in 0..3 {
+        let mut obs = [0.0f32; 8];
+        for o in obs.iter_mut().take(n) {
+            *o = match rng.random_range(0..10) {
+                0 => f32::NAN,
+                1 => f32::INFINITY,
+                2 => rng.random_range(-1e30..1e30),
+                _ => rng.random_range(-5.0..5.0),
+            };
+        }
+        let (mut a, mut v, mut y) = ([0.0f32; 3], [0.0f32; 3], [0.0f32; 3]);
+        let (na, nk) = (p.act_dim(), p.num_objectives());
+        match p.act(&obs[..n], &mut a[..na]) {
+            Ok(()) => assert!(a[..na].iter().all(|x| x.is_finite())),
+            Err(EvalError::NonFiniteObservation { index }) => assert!(!obs[index].is_finite()),
+            Err(e) => assert_eq!(e, EvalError::NonFiniteOutput),
+        }
+        if p.monitor(&obs[..n], &mut v[..nk], &mut y[..nk]).is_ok() {
+            assert!(y[..nk].iter().chain(&v[..nk]).all(|x| x.is_finite()));
+        }
+        // Wrong lengths are errors, not panics.
+        assert!(p.act(&obs[..n.saturating_sub(1)], &mut a[..na]).is_err());
+    }
+}
+
+#[test]
+fn the_loader_never_panics_on_mutated_blobs() {
+    let iters: usize = std::env::var("MOW_FUZZ_ITERS").ok().and_then(|s| s.parse().ok()).unwrap_or(30_000);
+    let mut rng = StdRng::seed_from_u64(0xf022);
+    let good = valid_blob(&mut rng);
+    let mut p = Small::from_blob(&good).expect("the unmutated blob loads");
+    exercise(&mut p, &mut rng);
+
+    let mut outcomes: BTreeMap<String, usize> = BTreeMap::new();
+    let mut accepted = 0;
+    for _ in 0..iters {
+        let (bytes, how) = mutate(&good, &mut rng);
+        match Small::from_blob(&bytes) {
+            Ok(mut p) => {
+                accepted += 1;
+                exercise(&mut p, &mut rng);
+            }
+            Err(e) => {
+                let name = format!("{e:?}");
+                let key = name.split([' ', '{', '(']).next().unwrap().to_string();
+                *outcomes.entry(key).or_default() += 1;
+                assert!(!e.to_string().is_empty(), "{how}");
+            }
+        }
+    }
+    println!("{iters} mutated blobs: {accepted} accepted (finite outputs), refused by kind: {outcomes:?}");
+    // The mutations reach deep into the loader, not just the header checks.
+    for kind in ["CrcMismatch", "LengthMismatch", "Malformed", "BadMagic", "TooShort"] {
+        assert!(outcomes.get(kind).copied().unwrap_or(0) > 0, "no {kind} among {outcomes:?}");
+    }
+    assert!(outcomes.len() >= 8, "{outcomes:?}");
+    assert!(accepted > 0, "some payload bit flips leave a valid blob (a changed weight)");
+}
+
+#[test]
+fn capacity_and_lengths_are_checked() {
+    let mut rng = StdRng::seed_from_u64(3);
+    let good = valid_blob(&mut rng);
+    assert!(matches!(
+        Policy::<'_, 5, 3, 8, 3>::from_blob(&good),
+        Err(BlobError::ExceedsCapacity { what: "obs_dim", needed: 6, capacity: 5 })
+    ));
+    assert!(matches!(Policy::<'_, 8, 3, 4, 3>::from_blob(&good), Err(BlobError::ExceedsCapacity { what: "layer width", .. })));
+    assert!(matches!(Policy::<'_, 8, 3, 8, 2>::from_blob(&good), Err(BlobError::ExceedsCapacity { .. })));
+    let mut p = Small::from_blob(&good).unwrap();
+    let mut a = [0.0f32; 3];
+    assert_eq!(p.act(&[0.0; 5], &mut a), Err(EvalError::ObsLength { expected: 6, got: 5 }));
+    assert_eq!(p.act(&[0.0; 6], &mut a[..2]), Err(EvalError::OutLength { what: "action", expected: 3, got: 2 }));
+    let mut obs = [0.1f32; 6];
+    obs[4] = f32::NAN;
+    assert_eq!(p.act(&obs, &mut a), Err(EvalError::NonFiniteObservation { index: 4 }));
+    assert_eq!(p.objectives()[1].name, "lvel");
+    assert_eq!(p.w(0, 1), Some(0.25));
+    assert_eq!(p.w(3, 0), None);
+}
