@@ -155,7 +155,16 @@ fn rollout_json_has_every_objective() {
 fn inspect_shows_a_blob_and_refuses_damaged_ones_cleanly() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("p.blob");
-    let (code, _, err) = run(bin().args(["export-random", "--env", "humanoid-standup", "--seed", "3", "--out"]).arg(&path));
+    let (code, _, err) = run(bin()
+        .args([
+            "export-random",
+            "--env",
+            "humanoid-standup",
+            "--seed",
+            "3",
+            "--out",
+        ])
+        .arg(&path));
     assert_eq!(code, 0, "{err}");
     let (code, out, err) = run(bin().arg("inspect").arg(&path).arg("--json"));
     assert_eq!(code, 0, "{err}");
@@ -170,7 +179,10 @@ fn inspect_shows_a_blob_and_refuses_damaged_ones_cleanly() {
     assert_eq!(v["provenance"]["env_id"], "HumanoidStandup-v5");
     let (code, table, _) = run(bin().arg("inspect").arg(&path));
     assert_eq!(code, 0);
-    assert!(table.contains("Standup") && table.contains("CRC-32 ok"), "{table}");
+    assert!(
+        table.contains("Standup") && table.contains("CRC-32 ok"),
+        "{table}"
+    );
 
     // Damaged copies: each refused with exit 2 and one line, and the JSON says why.
     let good = std::fs::read(&path).unwrap();

@@ -1,0 +1,7 @@
+fn main() {
+    // No C runtime, no libc: the binary supplies _start and talks to the kernel directly.
+    println!("cargo::rustc-link-arg-bins=-nostartfiles");
+    println!("cargo::rustc-link-arg-bins=-nostdlib");
+    println!("cargo::rustc-link-arg-bins=-static");
+    println!("cargo::rerun-if-env-changed=MOW_HARNESS_BLOB");
+}

@@ -1,0 +1,87 @@
+//! The embedded proof: `nostd-harness/` links mow-policy as a controller build would
+//! (#![no_std], #![no_main], panic = "abort", no allocator, no libc, statically linked), embeds
+//! an exported blob with `include_bytes!`, and runs once. Its action and objective monitor must
+//! equal the trainer-side evaluation bit for bit, and the binary must contain no allocator.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+use mow_train::env::EnvKind;
+use mow_train::policy::PolicySnapshot;
+
+#[test]
+fn policy_links_and_runs_without_std_libc_or_allocator() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+    let target = root.join("target").join("nostd-harness");
+    std::fs::create_dir_all(&target).unwrap();
+    let mut snap = PolicySnapshot::random(EnvKind::Humanoid, 5);
+    snap.w = vec![0.0; 25];
+    for i in 0..5 {
+        snap.w[i * 5 + i] = 0.6;
+        snap.w[i * 5 + (i + 1) % 5] = 0.4;
+    }
+    let blob = target.join("harness.blob");
+    std::fs::write(&blob, snap.export("harness").unwrap()).unwrap();
+
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let out = Command::new(cargo)
+        .args(["build", "--release", "--locked", "--manifest-path"])
+        .arg(root.join("nostd-harness/Cargo.toml"))
+        .arg("--target-dir")
+        .arg(&target)
+        .env("MOW_HARNESS_BLOB", &blob)
+        .env_remove("RUSTFLAGS")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "harness build failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let exe = target.join("release/mow-nostd-harness");
+
+    let run = Command::new(&exe).output().unwrap();
+    assert_eq!(
+        run.status.code(),
+        Some(0),
+        "the harness failed at step {:?}",
+        run.status.code()
+    );
+    let obs: Vec<f32> = (0..348).map(|i| (i % 7) as f32 * 0.25 - 0.75).collect();
+    let mut want: Vec<u8> = snap
+        .act(&obs)
+        .iter()
+        .flat_map(|a| a.to_le_bytes())
+        .collect();
+    want.extend(snap.monitor(&obs).iter().flat_map(|y| y.to_le_bytes()));
+    assert_eq!(
+        run.stdout, want,
+        "no_std action and Y = W V equal the trainer's, bit for bit"
+    );
+
+    // No allocator and nothing left for a libc to supply.
+    let nm = Command::new("nm")
+        .arg(&exe)
+        .output()
+        .expect("nm (binutils) is installed with gcc");
+    let symbols = String::from_utf8_lossy(&nm.stdout);
+    for bad in [
+        "__rust_alloc",
+        "__rg_alloc",
+        "malloc",
+        "calloc",
+        "realloc",
+        "__rust_dealloc",
+    ] {
+        assert!(
+            !symbols.lines().any(|l| l.ends_with(bad)),
+            "{bad} is linked"
+        );
+    }
+    let undefined = Command::new("nm").arg("-u").arg(&exe).output().unwrap();
+    assert!(
+        undefined.stdout.is_empty(),
+        "undefined symbols: {}",
+        String::from_utf8_lossy(&undefined.stdout)
+    );
+}
