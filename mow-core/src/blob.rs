@@ -183,7 +183,9 @@ impl<'de: 'a, 'a> Deserialize<'de> for Floats<'a> {
     }
 }
 
-/// One dense layer: `outputs x inputs` row-major weights and `outputs` biases.
+/// One dense layer: `inputs x outputs` weights stored input-major (`weight[i * outputs + o]` is
+/// the weight from input `i` to output `o`, i.e. the matrix W of `y = W x + b` in column-major
+/// order) and `outputs` biases.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Dense<'a> {
     pub inputs: u16,

@@ -2,8 +2,8 @@
 //!
 //! One generic function does the arithmetic, whatever holds the weights: `&[f32]` in the
 //! trainer, little-endian bytes read in place from a blob in `mow-policy`. The order of every
-//! addition is fixed (eight lanes per row, a fixed reduction tree, then the tail, then the
-//! bias), so both sides produce the same bits. No FMA is used: `a * b + c` rounds twice on every
+//! addition is fixed (each output sums its products in input order, then adds its bias), so
+//! both sides produce the same bits. No FMA is used: `a * b + c` rounds twice on every
 //! IEEE-754 target, which keeps results identical across targets with and without FMA units.
 
 /// Activation of the hidden layers (the output layer is linear).
@@ -44,8 +44,8 @@ pub trait F32Source {
     }
     /// Element `i`. Callers guarantee `i < len()`.
     fn at(&self, i: usize) -> f32;
-    /// Elements `i..i + 8`. Callers guarantee `i + 8 <= len()`.
-    fn at8(&self, i: usize) -> [f32; 8];
+    /// Elements `i..i + N`. Callers guarantee `i + N <= len()`.
+    fn at_n<const N: usize>(&self, i: usize) -> [f32; N];
 }
 
 impl F32Source for [f32] {
@@ -58,10 +58,9 @@ impl F32Source for [f32] {
         self[i]
     }
     #[inline]
-    fn at8(&self, i: usize) -> [f32; 8] {
-        let mut out = [0.0; 8];
-        out.copy_from_slice(&self[i..i + 8]);
-        out
+    fn at_n<const N: usize>(&self, i: usize) -> [f32; N] {
+        let s = &self[i..i + N];
+        core::array::from_fn(|k| s[k])
     }
 }
 
@@ -100,80 +99,79 @@ impl F32Source for LeF32s<'_> {
         f32::from_le_bytes([b[0], b[1], b[2], b[3]])
     }
     #[inline]
-    fn at8(&self, i: usize) -> [f32; 8] {
-        let b = &self.0[4 * i..4 * i + 32];
-        let mut out = [0.0; 8];
-        for (k, o) in out.iter_mut().enumerate() {
-            *o = f32::from_le_bytes([b[4 * k], b[4 * k + 1], b[4 * k + 2], b[4 * k + 3]]);
-        }
-        out
+    fn at_n<const N: usize>(&self, i: usize) -> [f32; N] {
+        let b = &self.0[4 * i..4 * (i + N)];
+        core::array::from_fn(|k| {
+            f32::from_le_bytes([b[4 * k], b[4 * k + 1], b[4 * k + 2], b[4 * k + 3]])
+        })
     }
 }
 
-/// `y = W x + b` for a row-major `W` of `y.len()` rows and `x.len()` columns, then `act` on
-/// every output when `act` is `Some`. Callers guarantee `w.len() == y.len() * x.len()` and
-/// `b.len() == y.len()` (the blob loader checks it once).
+/// `y = act(W x + b)`, with `W` stored **input-major**: `wt[i * y.len() + o]` is the weight
+/// from input `i` to output `o` (so the weights of one input are contiguous). Callers guarantee
+/// `wt.len() == x.len() * y.len()` and `b.len() == y.len()` (the blob loader checks it once).
 ///
-/// Each output is `bias + (((l0 + l1) + (l2 + l3)) + ((l4 + l5) + (l6 + l7)) + tail)` where
-/// lane `k` accumulates the products of columns `k, k + 8, ...` in order and `tail` the products
-/// of the last `x.len() % 8` columns in order. Four rows are computed together for speed; that
-/// does not change any row's arithmetic.
+/// Every output is computed the same way: `acc = 0`, then `acc += w_io * x_i` for `i` in input
+/// order, then `acc + b_o`, then the activation. Outputs are independent, so the loop runs over
+/// blocks of outputs as SIMD lanes without changing any output's arithmetic: the result is the
+/// same bits at every block size and vector width.
 pub fn dense<W: F32Source + ?Sized, B: F32Source + ?Sized>(
-    w: &W,
+    wt: &W,
     b: &B,
     x: &[f32],
     y: &mut [f32],
     act: Option<Activation>,
 ) {
-    let n = x.len();
-    let full = n - n % 8;
     let rows = y.len();
-    let mut r = 0;
-    while r + 4 <= rows {
-        let mut acc = [[0.0f32; 8]; 4];
-        let mut i = 0;
-        while i < full {
-            let xs = &x[i..i + 8];
-            for (q, a) in acc.iter_mut().enumerate() {
-                let ws = w.at8((r + q) * n + i);
-                for k in 0..8 {
-                    a[k] += ws[k] * xs[k];
-                }
-            }
-            i += 8;
+    let mut r0 = 0;
+    while r0 + 32 <= rows {
+        // Four separate 8-lane accumulators stay in vector registers.
+        let (mut a0, mut a1, mut a2, mut a3) = ([0.0f32; 8], [0.0f32; 8], [0.0f32; 8], [0.0f32; 8]);
+        for (i, &xi) in x.iter().enumerate() {
+            let base = i * rows + r0;
+            madd8(&mut a0, wt.at_n(base), xi);
+            madd8(&mut a1, wt.at_n(base + 8), xi);
+            madd8(&mut a2, wt.at_n(base + 16), xi);
+            madd8(&mut a3, wt.at_n(base + 24), xi);
         }
-        for (q, a) in acc.iter().enumerate() {
-            let mut tail = 0.0f32;
-            for (j, &xj) in x.iter().enumerate().skip(full) {
-                tail += w.at((r + q) * n + j) * xj;
+        for (c, a) in [a0, a1, a2, a3].iter().enumerate() {
+            for (k, v) in a.iter().enumerate() {
+                y[r0 + 8 * c + k] = finish(*v, b.at(r0 + 8 * c + k), act);
             }
-            y[r + q] = finish(a, tail, b.at(r + q), act);
         }
-        r += 4;
+        r0 += 32;
     }
-    while r < rows {
-        let mut a = [0.0f32; 8];
-        let mut i = 0;
-        while i < full {
-            let ws = w.at8(r * n + i);
-            for k in 0..8 {
-                a[k] += ws[k] * x[i + k];
-            }
-            i += 8;
+    while r0 + 8 <= rows {
+        let mut acc = [0.0f32; 8];
+        for (i, &xi) in x.iter().enumerate() {
+            madd8(&mut acc, wt.at_n(i * rows + r0), xi);
         }
-        let mut tail = 0.0f32;
-        for (j, &xj) in x.iter().enumerate().skip(full) {
-            tail += w.at(r * n + j) * xj;
+        for (k, a) in acc.iter().enumerate() {
+            y[r0 + k] = finish(*a, b.at(r0 + k), act);
         }
-        y[r] = finish(&a, tail, b.at(r), act);
-        r += 1;
+        r0 += 8;
+    }
+    while r0 < rows {
+        let mut acc = 0.0f32;
+        for (i, &xi) in x.iter().enumerate() {
+            acc += wt.at(i * rows + r0) * xi;
+        }
+        y[r0] = finish(acc, b.at(r0), act);
+        r0 += 1;
+    }
+}
+
+/// `a[k] += w[k] * x` for eight lanes (a multiply, then an add: no FMA).
+#[inline(always)]
+fn madd8(a: &mut [f32; 8], w: [f32; 8], x: f32) {
+    for k in 0..8 {
+        a[k] += w[k] * x;
     }
 }
 
 #[inline]
-fn finish(a: &[f32; 8], tail: f32, bias: f32, act: Option<Activation>) -> f32 {
-    let s = ((a[0] + a[1]) + (a[2] + a[3])) + ((a[4] + a[5]) + (a[6] + a[7]));
-    let v = bias + (s + tail);
+fn finish(acc: f32, bias: f32, act: Option<Activation>) -> f32 {
+    let v = acc + bias;
     match act {
         Some(f) => f.apply(v),
         None => v,
@@ -257,43 +255,45 @@ pub fn mat_vec<W: F32Source + ?Sized>(w: &W, v: &[f32], y: &mut [f32]) {
 mod tests {
     use super::*;
 
-    fn naive(w: &[f32], b: &[f32], x: &[f32], rows: usize) -> [f32; 16] {
-        let n = x.len();
-        let mut out = [0.0; 16];
+    /// The documented order, one output at a time; `w` is input-major.
+    fn naive(w: &[f32], b: &[f32], x: &[f32], rows: usize) -> [f32; 40] {
+        let mut out = [0.0; 40];
         for r in 0..rows {
-            let mut lanes = [0.0f32; 8];
-            let full = n - n % 8;
-            for i in 0..full {
-                lanes[i % 8] += w[r * n + i] * x[i];
+            let mut acc = 0.0f32;
+            for (i, xi) in x.iter().enumerate() {
+                acc += w[i * rows + r] * xi;
             }
-            let mut tail = 0.0f32;
-            for i in full..n {
-                tail += w[r * n + i] * x[i];
-            }
-            let s = ((lanes[0] + lanes[1]) + (lanes[2] + lanes[3]))
-                + ((lanes[4] + lanes[5]) + (lanes[6] + lanes[7]));
-            out[r] = b[r] + (s + tail);
+            out[r] = acc + b[r];
         }
         out
     }
 
     #[test]
     fn dense_follows_its_documented_order_and_sources_agree() {
-        for (rows, cols) in [(1, 1), (3, 7), (4, 8), (5, 17), (9, 12), (16, 33)] {
-            let mut w = [0.0f32; 16 * 33];
-            let mut bytes = [0u8; 4 * 16 * 33];
+        for (rows, cols) in [
+            (1, 1),
+            (3, 7),
+            (4, 8),
+            (5, 17),
+            (9, 12),
+            (16, 33),
+            (40, 5),
+            (33, 9),
+        ] {
+            let mut w = [0.0f32; 40 * 33];
+            let mut bytes = [0u8; 4 * 40 * 33];
             for (i, v) in w.iter_mut().enumerate().take(rows * cols) {
                 *v = ((i * 37 % 101) as f32 - 50.0) * 0.0137;
                 bytes[4 * i..4 * i + 4].copy_from_slice(&v.to_le_bytes());
             }
-            let b: [f32; 16] = core::array::from_fn(|i| i as f32 * 0.25 - 1.0);
-            let mut bb = [0u8; 64];
+            let b: [f32; 40] = core::array::from_fn(|i| i as f32 * 0.25 - 1.0);
+            let mut bb = [0u8; 160];
             for (i, v) in b.iter().enumerate() {
                 bb[4 * i..4 * i + 4].copy_from_slice(&v.to_le_bytes());
             }
             let x: [f32; 33] = core::array::from_fn(|i| (i as f32 * 0.7).sin());
             let want = naive(&w[..rows * cols], &b, &x[..cols], rows);
-            let mut y1 = [0.0f32; 16];
+            let mut y1 = [0.0f32; 40];
             dense(
                 &w[..rows * cols],
                 &b[..rows],
@@ -301,7 +301,7 @@ mod tests {
                 &mut y1[..rows],
                 None,
             );
-            let mut y2 = [0.0f32; 16];
+            let mut y2 = [0.0f32; 40];
             let lw = LeF32s::new(&bytes[..4 * rows * cols]).unwrap();
             let lb = LeF32s::new(&bb[..4 * rows]).unwrap();
             dense(&lw, &lb, &x[..cols], &mut y2[..rows], None);
@@ -325,8 +325,9 @@ mod tests {
 
     #[test]
     fn mlp_chains_layers() {
-        // 2 -> 2 (relu) -> 1: W1 = I, b1 = [0, -5]; W2 = [1, 1], b2 = 0.5.
-        let w1 = [1.0f32, 0.0, 0.0, 1.0];
+        // 2 -> 2 (relu) -> 1: W1 = [[1, 2], [0, 1]] (input-major: [1, 0, 2, 1]), b1 = [0, -5];
+        // W2 = [1, 1], b2 = 0.5. x = [3, 4]: h = relu([11, -1]) = [11, 0], y = 11.5.
+        let w1 = [1.0f32, 0.0, 2.0, 1.0];
         let b1 = [0.0f32, -5.0];
         let w2 = [1.0f32, 1.0];
         let b2 = [0.5f32];
@@ -346,6 +347,6 @@ mod tests {
         ];
         let (mut a, mut b) = ([0.0f32; 4], [0.0f32; 4]);
         let y = mlp_forward(&layers, Activation::Relu, &[3.0, 4.0], &mut a, &mut b);
-        assert_eq!(y, &[3.5]);
+        assert_eq!(y, &[11.5]);
     }
 }

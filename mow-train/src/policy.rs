@@ -14,7 +14,8 @@ use rand::{Rng, SeedableRng};
 
 use crate::env::EnvKind;
 
-/// One dense layer, `outputs x inputs` row-major.
+/// One dense layer: `weight[i * outputs + o]` is the weight from input `i` to output `o`
+/// (input-major, the layout of the blob and of `mow_core::nn::dense`).
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Linear {
     pub inputs: usize,
