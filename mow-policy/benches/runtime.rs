@@ -259,6 +259,12 @@ fn main() {
     let load_ns = time_ns(20, || {
         black_box(Policy::<348, 17, 64, 8>::from_blob(black_box(&bytes)).unwrap());
     });
+    // Where the time of `act` goes: the first actor layer alone, on the blob's own bytes.
+    let l0 = p.blob().actor.layers[0];
+    let mut h = [0.0f32; 64];
+    let layer0_ns = time_ns(2000, || {
+        mow_core::nn::dense(l0.weight.source(), l0.bias.source(), black_box(&obs), &mut h, Some(Activation::Relu))
+    });
     let (peak, kind) = fma_peak_macs_per_ns();
     let act_macs = p.blob().actor.macs();
     let mon_macs: usize = p.blob().critics.iter().map(Mlp::macs).sum::<usize>() + 25;
@@ -267,7 +273,7 @@ fn main() {
     let mon_floor = mon_macs as f64 / peak;
     if json {
         println!(
-            "{{\"act_ns\":{act_ns:.1},\"act_floor_ns\":{act_floor:.1},\"act_over_floor\":{:.2},\"monitor_ns\":{mon_ns:.1},\"monitor_floor_ns\":{mon_floor:.1},\"monitor_over_floor\":{:.2},\"load_ns\":{load_ns:.1},\"fma_peak_macs_per_ns\":{peak:.2},\"act_macs\":{act_macs},\"monitor_macs\":{mon_macs},\"ram_bytes\":{ram},\"blob_bytes\":{},\"heap_allocations_eval\":{allocs_eval},\"heap_allocations_load\":{allocs_load}}}",
+            "{{\"act_ns\":{act_ns:.1},\"act_floor_ns\":{act_floor:.1},\"act_over_floor\":{:.2},\"monitor_ns\":{mon_ns:.1},\"monitor_floor_ns\":{mon_floor:.1},\"monitor_over_floor\":{:.2},\"load_ns\":{load_ns:.1},\"layer0_ns\":{layer0_ns:.1},\"fma_peak_macs_per_ns\":{peak:.2},\"act_macs\":{act_macs},\"monitor_macs\":{mon_macs},\"ram_bytes\":{ram},\"blob_bytes\":{},\"heap_allocations_eval\":{allocs_eval},\"heap_allocations_load\":{allocs_load}}}",
             act_ns / act_floor,
             mon_ns / mon_floor,
             bytes.len()
@@ -296,6 +302,7 @@ fn main() {
         mon_ns / mon_floor,
         mon_macs
     );
+    println!("{:<28} {:>10.0} {:>12.0} {:>10.2} {:>10}", "  of which layer 348x64", layer0_ns, 22272.0 / peak, layer0_ns / (22272.0 / peak), 22272);
     println!("{:<28} {:>10.0}", "from_blob (validate all)", load_ns);
     println!(
         "RAM (Policy<348, 17, 64, 8>): {ram} bytes; blob: {} bytes",

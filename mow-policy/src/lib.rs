@@ -176,9 +176,9 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
             return Err(EvalError::NonFiniteObservation { index });
         }
         let norm = &self.blob.obs_norm;
-        let (mean, inv_std) = (norm.mean.source(), norm.inv_std.source());
-        for (i, (xi, &o)) in self.x.iter_mut().zip(obs).enumerate() {
-            *xi = nn::normalise(o, mean.at(i), inv_std.at(i), norm.clip);
+        let stats = norm.mean.iter().zip(norm.inv_std.iter());
+        for ((xi, &o), (mean, inv_std)) in self.x.iter_mut().zip(obs).zip(stats) {
+            *xi = nn::normalise(o, mean, inv_std, norm.clip);
         }
         Ok(())
     }
