@@ -2,7 +2,8 @@
 //! 348-64-1): latency of `act`, of the objective monitor (5 critics + Y = W V) and of loading,
 //! bytes of RAM and of blob, heap allocations counted by a counting allocator, and the floor
 //! this machine allows: the multiply-adds of a call divided by the machine's measured FMA
-//! throughput (one core, AVX2 FMA when the CPU has it).
+//! throughput (one core, AVX2 FMA when the CPU has it), and a memory floor: the time to merely
+//! read the actor's weights once, which a call must do since they do not fit in L1.
 //!
 //! `cargo bench -p mow-policy --bench runtime` (add `-- --json` for one JSON object).
 //! Medians of 31 batches; the machine's speed drifts, so read the ratios.
@@ -265,6 +266,18 @@ fn main() {
     let layer0_ns = time_ns(2000, || {
         mow_core::nn::dense(l0.weight.source(), l0.bias.source(), black_box(&obs), &mut h, Some(Activation::Relu))
     });
+    // The memory floor: only reading the actor's weights once, as every call must (they do not
+    // fit in L1). Integer adds (one-cycle latency, 16 lanes) so that only the loads limit it.
+    let actor_bytes: Vec<u8> = p.blob().actor.layers.iter().flat_map(|l| l.weight.source().bytes().to_vec()).collect();
+    let read_ns = time_ns(2000, || {
+        let mut lanes = [0u32; 16];
+        for c in black_box(&actor_bytes[..]).chunks_exact(64) {
+            for (k, l) in lanes.iter_mut().enumerate() {
+                *l = l.wrapping_add(u32::from_le_bytes([c[4 * k], c[4 * k + 1], c[4 * k + 2], c[4 * k + 3]]));
+            }
+        }
+        black_box(lanes);
+    });
     let (peak, kind) = fma_peak_macs_per_ns();
     let act_macs = p.blob().actor.macs();
     let mon_macs: usize = p.blob().critics.iter().map(Mlp::macs).sum::<usize>() + 25;
@@ -273,7 +286,7 @@ fn main() {
     let mon_floor = mon_macs as f64 / peak;
     if json {
         println!(
-            "{{\"act_ns\":{act_ns:.1},\"act_floor_ns\":{act_floor:.1},\"act_over_floor\":{:.2},\"monitor_ns\":{mon_ns:.1},\"monitor_floor_ns\":{mon_floor:.1},\"monitor_over_floor\":{:.2},\"load_ns\":{load_ns:.1},\"layer0_ns\":{layer0_ns:.1},\"fma_peak_macs_per_ns\":{peak:.2},\"act_macs\":{act_macs},\"monitor_macs\":{mon_macs},\"ram_bytes\":{ram},\"blob_bytes\":{},\"heap_allocations_eval\":{allocs_eval},\"heap_allocations_load\":{allocs_load}}}",
+            "{{\"act_ns\":{act_ns:.1},\"act_floor_ns\":{act_floor:.1},\"act_over_floor\":{:.2},\"monitor_ns\":{mon_ns:.1},\"monitor_floor_ns\":{mon_floor:.1},\"monitor_over_floor\":{:.2},\"load_ns\":{load_ns:.1},\"layer0_ns\":{layer0_ns:.1},\"actor_weight_read_ns\":{read_ns:.1},\"fma_peak_macs_per_ns\":{peak:.2},\"act_macs\":{act_macs},\"monitor_macs\":{mon_macs},\"ram_bytes\":{ram},\"blob_bytes\":{},\"heap_allocations_eval\":{allocs_eval},\"heap_allocations_load\":{allocs_load}}}",
             act_ns / act_floor,
             mon_ns / mon_floor,
             bytes.len()
@@ -304,6 +317,12 @@ fn main() {
     );
     println!("{:<28} {:>10.0} {:>12.0} {:>10.2} {:>10}", "  of which layer 348x64", layer0_ns, 22272.0 / peak, layer0_ns / (22272.0 / peak), 22272);
     println!("{:<28} {:>10.0}", "from_blob (validate all)", load_ns);
+    println!(
+        "memory floor of act: reading the actor's {} weight bytes once takes {read_ns:.0} ns ({:.2} x the FMA floor); act is {:.2} x it",
+        actor_bytes.len(),
+        read_ns / act_floor,
+        act_ns / read_ns
+    );
     println!(
         "RAM (Policy<348, 17, 64, 8>): {ram} bytes; blob: {} bytes",
         bytes.len()
