@@ -264,16 +264,33 @@ fn main() {
     let l0 = p.blob().actor.layers[0];
     let mut h = [0.0f32; 64];
     let layer0_ns = time_ns(2000, || {
-        mow_core::nn::dense(l0.weight.source(), l0.bias.source(), black_box(&obs), &mut h, Some(Activation::Relu))
+        mow_core::nn::dense(
+            l0.weight.source(),
+            l0.bias.source(),
+            black_box(&obs),
+            &mut h,
+            Some(Activation::Relu),
+        )
     });
     // The memory floor: only reading the actor's weights once, as every call must (they do not
     // fit in L1). Integer adds (one-cycle latency, 16 lanes) so that only the loads limit it.
-    let actor_bytes: Vec<u8> = p.blob().actor.layers.iter().flat_map(|l| l.weight.source().bytes().to_vec()).collect();
+    let actor_bytes: Vec<u8> = p
+        .blob()
+        .actor
+        .layers
+        .iter()
+        .flat_map(|l| l.weight.source().bytes().to_vec())
+        .collect();
     let read_ns = time_ns(2000, || {
         let mut lanes = [0u32; 16];
         for c in black_box(&actor_bytes[..]).chunks_exact(64) {
             for (k, l) in lanes.iter_mut().enumerate() {
-                *l = l.wrapping_add(u32::from_le_bytes([c[4 * k], c[4 * k + 1], c[4 * k + 2], c[4 * k + 3]]));
+                *l = l.wrapping_add(u32::from_le_bytes([
+                    c[4 * k],
+                    c[4 * k + 1],
+                    c[4 * k + 2],
+                    c[4 * k + 3],
+                ]));
             }
         }
         black_box(lanes);
@@ -315,7 +332,14 @@ fn main() {
         mon_ns / mon_floor,
         mon_macs
     );
-    println!("{:<28} {:>10.0} {:>12.0} {:>10.2} {:>10}", "  of which layer 348x64", layer0_ns, 22272.0 / peak, layer0_ns / (22272.0 / peak), 22272);
+    println!(
+        "{:<28} {:>10.0} {:>12.0} {:>10.2} {:>10}",
+        "  of which layer 348x64",
+        layer0_ns,
+        22272.0 / peak,
+        layer0_ns / (22272.0 / peak),
+        22272
+    );
     println!("{:<28} {:>10.0}", "from_blob (validate all)", load_ns);
     println!(
         "memory floor of act: reading the actor's {} weight bytes once takes {read_ns:.0} ns ({:.2} x the FMA floor); act is {:.2} x it",

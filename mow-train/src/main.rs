@@ -12,17 +12,9 @@ use mow_train::env::vector::VecEnv;
 use mow_train::env::{EnvError, EnvKind};
 use mow_train::fixture::{self, FixtureError};
 use mow_train::policy::PolicySnapshot;
+use mow_train::ppo::{PpoConfig, TrainError, TrainState, UpdateMetrics};
 use mow_train::{bench, inspect, rollout};
-
-/// Writes `bytes` to a temporary file beside `path`, then renames it over `path`, so a reader
-/// never sees half a file.
-fn write_atomically(path: &std::path::Path, bytes: &[u8]) -> std::io::Result<()> {
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
-    let tmp = PathBuf::from(tmp);
-    std::fs::write(&tmp, bytes)?;
-    std::fs::rename(&tmp, path)
-}
+use mow_train::{eval, run as runs};
 
 #[derive(Parser)]
 #[command(
@@ -55,8 +47,170 @@ fn parse_threads(s: &str) -> Result<ThreadList, String> {
         .map(ThreadList)
 }
 
+/// Flags of `train`: every hyperparameter of PpoConfig (defaults follow the paper).
+#[derive(clap::Args, Debug)]
+struct TrainArgs {
+    /// humanoid, humanoid-standup or mo-humanoid.
+    #[arg(long, default_value = "humanoid", value_parser = parse_env)]
+    env: EnvKind,
+    /// Algorithm: ppo (single objective). PPO_MW and PPO_CCS are not available yet.
+    #[arg(long, default_value = "ppo")]
+    algo: String,
+    /// The objective to maximise (humanoid: mel, mer, lvel, qctrl, qim; humanoid-standup:
+    /// standup, qctrl, qim; mo-humanoid: velocity, energy). Default: mer / standup / velocity.
+    #[arg(long)]
+    objective: Option<String>,
+    /// Total env steps.
+    #[arg(long, default_value_t = 1_000_000, value_parser = clap::value_parser!(u64).range(1..))]
+    steps: u64,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Worker threads stepping the envs (default: all cores).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1024))]
+    threads: Option<u64>,
+    /// The run folder to create.
+    #[arg(long)]
+    out: PathBuf,
+    /// Parallel envs (default: 8 for humanoid, 2 for humanoid-standup).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1024))]
+    num_envs: Option<u64>,
+    /// Steps per env per update.
+    #[arg(long, default_value_t = 2048, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
+    num_steps: u64,
+    #[arg(long, default_value_t = 0.99)]
+    gamma: f64,
+    #[arg(long, default_value_t = 0.95)]
+    gae_lambda: f64,
+    #[arg(long, default_value_t = 3e-4)]
+    learning_rate: f32,
+    /// Keep the learning rate constant instead of annealing it linearly to 0.
+    #[arg(long)]
+    no_anneal_lr: bool,
+    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..=1000))]
+    update_epochs: u64,
+    #[arg(long, default_value_t = 32, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
+    num_minibatches: u64,
+    #[arg(long, default_value_t = 0.2)]
+    clip_coef: f32,
+    /// Clip the value loss around the old values.
+    #[arg(long)]
+    clip_vloss: bool,
+    #[arg(long, default_value_t = 0.0)]
+    ent_coef: f32,
+    #[arg(long, default_value_t = 0.5)]
+    vf_coef: f32,
+    #[arg(long, default_value_t = 0.5)]
+    max_grad_norm: f32,
+    /// Do not standardise advantages per minibatch.
+    #[arg(long)]
+    no_norm_adv: bool,
+    #[arg(long, default_value_t = 10.0)]
+    obs_clip: f32,
+    #[arg(long, default_value_t = 10.0)]
+    reward_clip: f32,
+    /// Actor hidden sizes, comma-separated.
+    #[arg(long, default_value = "64,64", value_parser = parse_sizes)]
+    actor_hidden: Sizes,
+    /// Critic hidden sizes, comma-separated.
+    #[arg(long, default_value = "64", value_parser = parse_sizes)]
+    critic_hidden: Sizes,
+    /// relu (paper) or tanh.
+    #[arg(long, default_value = "relu")]
+    activation: String,
+    #[arg(long, default_value_t = 0.0)]
+    init_log_std: f32,
+    #[arg(long, default_value_t = 1e-5)]
+    adam_eps: f32,
+    /// Checkpoint every this many updates (and at the end).
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
+    checkpoint_every: u64,
+}
+
+#[derive(Clone, Debug)]
+struct Sizes(Vec<usize>);
+
+fn parse_sizes(s: &str) -> Result<Sizes, String> {
+    s.split(',')
+        .map(|t| match t.trim().parse::<usize>() {
+            Ok(k) if (1..=1024).contains(&k) => Ok(k),
+            _ => Err(format!("'{t}' is not a layer size (1..=1024)")),
+        })
+        .collect::<Result<Vec<_>, _>>()
+        .map(Sizes)
+}
+
+impl TrainArgs {
+    fn config(&self) -> PpoConfig {
+        let mut c = PpoConfig::defaults(self.env);
+        c.algo = self.algo.clone();
+        if let Some(o) = &self.objective {
+            c.objective = o.clone();
+        }
+        c.total_steps = self.steps;
+        c.seed = self.seed;
+        if let Some(t) = self.threads {
+            c.threads = t as usize;
+        }
+        if let Some(n) = self.num_envs {
+            c.num_envs = n as usize;
+        }
+        c.num_steps = self.num_steps as usize;
+        c.gamma = self.gamma;
+        c.gae_lambda = self.gae_lambda;
+        c.learning_rate = self.learning_rate;
+        c.anneal_lr = !self.no_anneal_lr;
+        c.update_epochs = self.update_epochs as usize;
+        c.num_minibatches = self.num_minibatches as usize;
+        c.clip_coef = self.clip_coef;
+        c.clip_vloss = self.clip_vloss;
+        c.ent_coef = self.ent_coef;
+        c.vf_coef = self.vf_coef;
+        c.max_grad_norm = self.max_grad_norm;
+        c.norm_adv = !self.no_norm_adv;
+        c.obs_clip = self.obs_clip;
+        c.reward_clip = self.reward_clip;
+        c.actor_hidden = self.actor_hidden.0.clone();
+        c.critic_hidden = self.critic_hidden.0.clone();
+        c.activation = self.activation.clone();
+        c.init_log_std = self.init_log_std;
+        c.adam_eps = self.adam_eps;
+        c.checkpoint_every = self.checkpoint_every as usize;
+        c
+    }
+}
+
 #[derive(Subcommand)]
 enum Command {
+    /// Train a policy; writes config.json, metrics.jsonl and checkpoint.json into --out.
+    Train(TrainArgs),
+    /// Continue a run from its last checkpoint.
+    Resume {
+        #[arg(long)]
+        run: PathBuf,
+    },
+    /// Evaluate the deterministic policy of a run (its last checkpoint) or of a blob.
+    Eval {
+        #[arg(long, conflicts_with = "blob", required_unless_present = "blob")]
+        run: Option<PathBuf>,
+        #[arg(long)]
+        blob: Option<PathBuf>,
+        #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u64).range(1..=100_000))]
+        episodes: u64,
+        /// Episode e is reset with seed + e.
+        #[arg(long, default_value_t = 1000)]
+        seed: u64,
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1024))]
+        threads: Option<u64>,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Write the policy blob of a run's last checkpoint.
+    Export {
+        #[arg(long)]
+        run: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Replay a Gymnasium-recorded fixture and report the largest relative deviation per field.
     Replay {
         /// The fixture JSON (format of shared/fixtures, documented in docs/ENVIRONMENTS.md).
@@ -142,6 +296,44 @@ impl From<EnvError> for Failure {
     }
 }
 
+impl From<TrainError> for Failure {
+    fn from(e: TrainError) -> Self {
+        match e {
+            TrainError::Config(_) => Failure::Input(e.to_string()),
+            TrainError::Env(inner) => inner.into(),
+            other => Failure::Run(other.to_string()),
+        }
+    }
+}
+
+fn progress_line(s: &TrainState, m: &UpdateMetrics) {
+    let total = s.config.num_updates();
+    let left = (total - s.update) as f64 * (s.elapsed_s / s.update.max(1) as f64);
+    let ret = m
+        .episodic_return
+        .map_or("-".to_string(), |r| format!("{r:.1}"));
+    eprintln!(
+        "update {}/{} | step {} | {:.0} steps/s | return {} | kl {:.4} | clip {:.3} | ev {:.2} | ETA {:.0} s",
+        s.update,
+        total,
+        s.global_step,
+        m.sps,
+        ret,
+        m.approx_kl,
+        m.clipfrac,
+        m.explained_variance,
+        left
+    );
+}
+
+fn blob_of_run(run: &std::path::Path) -> Result<Vec<u8>, Failure> {
+    let state = runs::load_checkpoint(run).map_err(|e| Failure::Input(e.to_string()))?;
+    state
+        .snapshot()
+        .export(env!("CARGO_PKG_VERSION"))
+        .map_err(|e| Failure::Run(format!("export failed: {e}")))
+}
+
 impl From<FixtureError> for Failure {
     fn from(e: FixtureError) -> Self {
         match e {
@@ -214,6 +406,76 @@ fn run(cli: Cli) -> Result<(), Failure> {
             }
             Ok(())
         }
+        Command::Train(args) => {
+            let config = args.config();
+            config.validate()?;
+            eprintln!(
+                "training {} on {} for {} steps, seed {} -> {}",
+                config.algo,
+                config.env,
+                config.total_steps,
+                config.seed,
+                args.out.display()
+            );
+            let state = runs::start(&args.out, config, &mut progress_line)?;
+            println!(
+                "done: {} updates, {} env steps in {:.1} s; run folder {}",
+                state.update,
+                state.global_step,
+                state.elapsed_s,
+                args.out.display()
+            );
+            Ok(())
+        }
+        Command::Resume { run } => {
+            let state = runs::resume(&run, &mut progress_line)?;
+            println!(
+                "done: {} updates, {} env steps; run folder {}",
+                state.update,
+                state.global_step,
+                run.display()
+            );
+            Ok(())
+        }
+        Command::Eval {
+            run,
+            blob,
+            episodes,
+            seed,
+            threads,
+            json,
+        } => {
+            let bytes = match (&run, &blob) {
+                (Some(r), _) => blob_of_run(r)?,
+                (None, Some(b)) => std::fs::read(b).map_err(|e| {
+                    Failure::Input(format!(
+                        "cannot read blob {}: {e}; check the path",
+                        b.display()
+                    ))
+                })?,
+                (None, None) => unreachable!("clap requires --run or --blob"),
+            };
+            let threads = threads.map(|t| t as usize).unwrap_or_else(cores);
+            let summary =
+                eval::eval_blob(&bytes, episodes as usize, seed, threads).map_err(|e| match e {
+                    eval::EvalFailure::Blob(_) | eval::EvalFailure::UnknownEnv(_) => {
+                        Failure::Input(e.to_string())
+                    }
+                    other => Failure::Run(other.to_string()),
+                })?;
+            if json {
+                println!("{}", summary.to_json());
+            } else {
+                print!("{}", summary.to_table());
+            }
+            Ok(())
+        }
+        Command::Export { run, out } => {
+            let bytes = blob_of_run(&run)?;
+            runs::write_atomically(&out, &bytes)?;
+            println!("wrote {} ({} bytes)", out.display(), bytes.len());
+            Ok(())
+        }
         Command::Inspect { file, json } => {
             let bytes = std::fs::read(&file).map_err(|e| {
                 Failure::Input(format!(
@@ -243,8 +505,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             let blob = PolicySnapshot::random(env, seed)
                 .export(env!("CARGO_PKG_VERSION"))
                 .map_err(|e| Failure::Run(format!("export failed: {e}")))?;
-            write_atomically(&out, &blob)
-                .map_err(|e| Failure::Run(format!("cannot write {}: {e}", out.display())))?;
+            runs::write_atomically(&out, &blob)?;
             println!(
                 "wrote {} ({} bytes, random weights)",
                 out.display(),

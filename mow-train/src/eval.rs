@@ -1,0 +1,110 @@
+//! `mow-train eval`: the deterministic policy of a blob on fixed evaluation seeds.
+//!
+//! The blob is run through `mow-policy` itself, as a controller would run it: episode `e` is
+//! reset with seed `seed + e`, the observation is cast to f32, `Policy::act` gives the clipped
+//! mean action. Every objective's episode metric is reported as mean and std. Episodes are
+//! spread over threads; each is independent, so the numbers do not depend on the thread count.
+
+use mow_policy::Policy;
+
+use crate::env::{Env, EnvError, EnvKind};
+use crate::rollout::{EpisodeRecord, RolloutSummary};
+
+/// Host-side capacity: hidden layers up to 1024 units.
+pub type HostPolicy<'a> = Policy<'a, 348, 17, 1024, 8>;
+
+#[derive(Debug, thiserror::Error)]
+pub enum EvalFailure {
+    #[error("the blob is not usable: {0}")]
+    Blob(mow_policy::BlobError),
+    #[error("the blob was trained on '{0}', which this mow has no environment for")]
+    UnknownEnv(String),
+    #[error(transparent)]
+    Env(#[from] EnvError),
+    #[error("the policy refused an observation: {0}")]
+    Policy(mow_policy::EvalError),
+}
+
+/// One whole episode with the blob's deterministic policy.
+pub fn run_episode(
+    policy: &mut HostPolicy<'_>,
+    env: &mut Env,
+    seed: u64,
+) -> Result<EpisodeRecord, EvalFailure> {
+    let mut obs = vec![0.0f64; env.obs_dim()];
+    env.reset(Some(seed), &mut obs)?;
+    let n_obj = env.kind().objectives().len();
+    let mut sums = vec![0.0f64; n_obj];
+    let mut obs32 = vec![0.0f32; obs.len()];
+    let mut action = [0.0f32; 17];
+    let mut action64 = [0.0f64; 17];
+    loop {
+        for (o, &x) in obs32.iter_mut().zip(&obs) {
+            *o = x as f32;
+        }
+        policy
+            .act(&obs32, &mut action)
+            .map_err(EvalFailure::Policy)?;
+        for (a, &b) in action64.iter_mut().zip(&action) {
+            *a = b as f64;
+        }
+        let s = env.step(&action64, &mut obs)?;
+        for (acc, v) in sums.iter_mut().zip(s.vector()) {
+            *acc += v;
+        }
+        if s.done() {
+            return Ok(EpisodeRecord {
+                length: env.elapsed_steps(),
+                sums,
+            });
+        }
+    }
+}
+
+/// Evaluates `blob` for `episodes` episodes on `threads` threads.
+pub fn eval_blob(
+    blob: &[u8],
+    episodes: usize,
+    seed: u64,
+    threads: usize,
+) -> Result<RolloutSummary, EvalFailure> {
+    let probe = HostPolicy::from_blob(blob).map_err(EvalFailure::Blob)?;
+    let env_id = probe.provenance().env_id;
+    let kind = EnvKind::parse(env_id).map_err(|_| EvalFailure::UnknownEnv(env_id.to_string()))?;
+    let model = crate::env::load_model(kind)?;
+    let start = std::time::Instant::now();
+    let threads = threads.clamp(1, episodes.max(1));
+    let results: Vec<Result<Vec<(usize, EpisodeRecord)>, EvalFailure>> = std::thread::scope(|s| {
+        let handles: Vec<_> = (0..threads)
+            .map(|t| {
+                let model = model.clone();
+                s.spawn(move || {
+                    let mut policy = HostPolicy::from_blob(blob).map_err(EvalFailure::Blob)?;
+                    let mut env =
+                        Env::with_model(kind, crate::env::EnvConfig::default_for(kind), model)?;
+                    let mut out = Vec::new();
+                    for e in (t..episodes).step_by(threads) {
+                        out.push((e, run_episode(&mut policy, &mut env, seed + e as u64)?));
+                    }
+                    Ok(out)
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().expect("evaluation thread panicked"))
+            .collect()
+    });
+    let mut all = Vec::new();
+    for r in results {
+        all.extend(r?);
+    }
+    all.sort_by_key(|(e, _)| *e);
+    let env_steps = all.iter().map(|(_, r)| r.length as u64).sum();
+    Ok(RolloutSummary {
+        env: kind,
+        episodes: all.into_iter().map(|(_, r)| r).collect(),
+        env_steps,
+        seconds: start.elapsed().as_secs_f64(),
+    })
+}

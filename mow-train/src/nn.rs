@@ -1,0 +1,330 @@
+//! Training-side networks: an MLP over a flat parameter vector, batched forward and backward
+//! passes with nalgebra (matrixmultiply underneath), orthogonal initialisation, and Adam.
+//!
+//! Parameters live in one `Vec<f32>` per network so that the optimiser, gradient clipping,
+//! checkpoints and export treat a network as one vector. Layer `l` is `W_l` (out x in,
+//! column-major, so its storage is input-major exactly as the blob and `mow_core::nn::dense` read
+//! it) followed by `b_l` (out). Batches are column-major too: a batch of B inputs is an
+//! `in x B` matrix, one sample per column.
+
+use nalgebra::{DMatrix, DMatrixView, DMatrixViewMut};
+use rand::Rng;
+use rand_distr::{Distribution, StandardNormal};
+
+use crate::policy::{Linear, MlpParams};
+use mow_core::nn::Activation;
+
+/// Sizes of an MLP: `[in, h1, ..., out]`.
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Shape(pub Vec<usize>);
+
+impl Shape {
+    pub fn num_params(&self) -> usize {
+        self.0.windows(2).map(|w| w[0] * w[1] + w[1]).sum()
+    }
+    /// (offset of W, offset of b, in, out) per layer.
+    fn layers(&self) -> Vec<(usize, usize, usize, usize)> {
+        let mut off = 0;
+        self.0
+            .windows(2)
+            .map(|w| {
+                let (i, o) = (w[0], w[1]);
+                let r = (off, off + i * o, i, o);
+                off += i * o + o;
+                r
+            })
+            .collect()
+    }
+    pub fn input(&self) -> usize {
+        self.0[0]
+    }
+    pub fn output(&self) -> usize {
+        *self.0.last().unwrap()
+    }
+}
+
+/// What a forward pass keeps for the backward pass: the input of every layer (post-activation
+/// outputs of the previous one) and the final output.
+pub struct Cache {
+    pub inputs: Vec<DMatrix<f32>>,
+    pub output: DMatrix<f32>,
+}
+
+/// A multilayer perceptron: hidden layers use `act`, the last is linear.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Mlp {
+    pub shape: Shape,
+    pub activation: String,
+    pub params: Vec<f32>,
+}
+
+fn act_of(name: &str) -> Activation {
+    if name == "tanh" {
+        Activation::Tanh
+    } else {
+        Activation::Relu
+    }
+}
+
+impl Mlp {
+    /// Orthogonal initialisation (as CleanRL's `layer_init`): each hidden W scaled by
+    /// `hidden_gain`, the last by `out_gain`, biases zero.
+    pub fn orthogonal(
+        shape: Shape,
+        activation: Activation,
+        hidden_gain: f32,
+        out_gain: f32,
+        rng: &mut impl Rng,
+    ) -> Mlp {
+        let mut params = vec![0.0f32; shape.num_params()];
+        let layers = shape.layers();
+        let last = layers.len() - 1;
+        for (l, &(wo, _, i, o)) in layers.iter().enumerate() {
+            let gain = if l == last { out_gain } else { hidden_gain };
+            let q = orthogonal(o, i, rng);
+            for (p, v) in params[wo..wo + i * o].iter_mut().zip(q.iter()) {
+                *p = gain * *v as f32;
+            }
+        }
+        Mlp {
+            shape,
+            activation: activation.name().to_string(),
+            params,
+        }
+    }
+
+    pub fn activation(&self) -> Activation {
+        act_of(&self.activation)
+    }
+
+    fn w(&self, off: usize, i: usize, o: usize) -> DMatrixView<'_, f32> {
+        DMatrixView::from_slice(&self.params[off..off + i * o], o, i)
+    }
+
+    /// Batched forward pass: `x` is `in x B`.
+    pub fn forward(&self, x: &DMatrix<f32>) -> Cache {
+        let act = self.activation();
+        let layers = self.shape.layers();
+        let last = layers.len() - 1;
+        let mut inputs = Vec::with_capacity(layers.len());
+        let mut cur = x.clone();
+        for (l, &(wo, bo, i, o)) in layers.iter().enumerate() {
+            let w = self.w(wo, i, o);
+            let mut y = &w * &cur;
+            let b = &self.params[bo..bo + o];
+            for mut col in y.column_iter_mut() {
+                for (v, bb) in col.iter_mut().zip(b) {
+                    *v += bb;
+                }
+            }
+            if l != last {
+                y.apply(|v| *v = act.apply(*v));
+            }
+            inputs.push(cur);
+            cur = y;
+        }
+        Cache {
+            inputs,
+            output: cur,
+        }
+    }
+
+    /// Backward pass: given `d_out` (out x B) = dLoss/dOutput, accumulates dLoss/dParams into
+    /// `grad` (same layout as `params`).
+    pub fn backward(&self, cache: &Cache, d_out: &DMatrix<f32>, grad: &mut [f32]) {
+        let act = self.activation();
+        let layers = self.shape.layers();
+        let mut d = d_out.clone();
+        for l in (0..layers.len()).rev() {
+            let (wo, bo, i, o) = layers[l];
+            let x = &cache.inputs[l];
+            // dW (o x i) += d (o x B) * x^T (B x i)
+            {
+                let mut gw = DMatrixViewMut::from_slice(&mut grad[wo..wo + i * o], o, i);
+                gw.gemm(1.0, &d, &x.transpose(), 1.0);
+            }
+            for (g, row) in grad[bo..bo + o].iter_mut().zip(d.row_iter()) {
+                *g += row.sum();
+            }
+            if l > 0 {
+                let w = self.w(wo, i, o);
+                let mut dx = w.transpose() * &d;
+                // x is the previous layer's post-activation output.
+                match act {
+                    Activation::Relu => dx.zip_apply(x, |g, xv| {
+                        if xv <= 0.0 {
+                            *g = 0.0
+                        }
+                    }),
+                    Activation::Tanh => dx.zip_apply(x, |g, xv| *g *= 1.0 - xv * xv),
+                }
+                d = dx;
+            }
+        }
+    }
+
+    /// The weights as the blob and `mow_core::nn` read them.
+    pub fn to_params(&self) -> MlpParams {
+        MlpParams {
+            layers: self
+                .shape
+                .layers()
+                .into_iter()
+                .map(|(wo, bo, i, o)| Linear {
+                    inputs: i,
+                    outputs: o,
+                    weight: self.params[wo..wo + i * o].to_vec(),
+                    bias: self.params[bo..bo + o].to_vec(),
+                })
+                .collect(),
+        }
+    }
+}
+
+/// A `rows x cols` matrix with orthonormal rows or columns (whichever are fewer), from the QR
+/// decomposition of a Gaussian matrix with the signs fixed as torch's `orthogonal_` does.
+fn orthogonal(rows: usize, cols: usize, rng: &mut impl Rng) -> DMatrix<f64> {
+    let (r, c) = if rows < cols {
+        (cols, rows)
+    } else {
+        (rows, cols)
+    };
+    let g = DMatrix::<f64>::from_fn(r, c, |_, _| StandardNormal.sample(rng));
+    let qr = g.qr();
+    let mut q = qr.q();
+    let rr = qr.r();
+    for j in 0..c {
+        if rr[(j, j)] < 0.0 {
+            q.column_mut(j).neg_mut();
+        }
+    }
+    if rows < cols { q.transpose() } else { q }
+}
+
+/// Adam (Kingma and Ba) with bias correction, as torch.optim.Adam.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Adam {
+    pub lr: f32,
+    pub beta1: f32,
+    pub beta2: f32,
+    pub eps: f32,
+    pub t: u64,
+    pub m: Vec<f32>,
+    pub v: Vec<f32>,
+}
+
+impl Adam {
+    pub fn new(n: usize, lr: f32, eps: f32) -> Adam {
+        Adam {
+            lr,
+            beta1: 0.9,
+            beta2: 0.999,
+            eps,
+            t: 0,
+            m: vec![0.0; n],
+            v: vec![0.0; n],
+        }
+    }
+
+    pub fn step(&mut self, params: &mut [f32], grad: &[f32]) {
+        self.t += 1;
+        let bc1 = 1.0 - self.beta1.powi(self.t as i32);
+        let bc2 = 1.0 - self.beta2.powi(self.t as i32);
+        let step = self.lr / bc1;
+        let bc2_sqrt = bc2.sqrt();
+        for ((p, g), (m, v)) in params
+            .iter_mut()
+            .zip(grad)
+            .zip(self.m.iter_mut().zip(self.v.iter_mut()))
+        {
+            *m = self.beta1 * *m + (1.0 - self.beta1) * g;
+            *v = self.beta2 * *v + (1.0 - self.beta2) * g * g;
+            *p -= step * *m / ((*v).sqrt() / bc2_sqrt + self.eps);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    #[test]
+    fn backward_matches_finite_differences() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(1);
+        for act in [Activation::Relu, Activation::Tanh] {
+            let mut net = Mlp::orthogonal(Shape(vec![5, 7, 6, 3]), act, 1.0, 1.0, &mut rng);
+            for p in net.params.iter_mut() {
+                *p += rng.random_range(-0.1..0.1);
+            }
+            let x = DMatrix::<f32>::from_fn(5, 4, |_, _| rng.random_range(-1.0..1.0));
+            // Loss = sum of c .* output, so dLoss/dOutput = c.
+            let c = DMatrix::<f32>::from_fn(3, 4, |_, _| rng.random_range(-1.0..1.0));
+            let loss = |n: &Mlp| n.forward(&x).output.component_mul(&c).sum() as f64;
+            let mut grad = vec![0.0f32; net.params.len()];
+            net.backward(&net.forward(&x), &c, &mut grad);
+            let h = 1e-3f32;
+            let mut worst = 0.0f64;
+            for k in (0..net.params.len()).step_by(3) {
+                let p0 = net.params[k];
+                net.params[k] = p0 + h;
+                let lp = loss(&net);
+                net.params[k] = p0 - h;
+                let lm = loss(&net);
+                net.params[k] = p0;
+                let fd = (lp - lm) / (2.0 * h as f64);
+                worst = worst.max((fd - grad[k] as f64).abs() / (1.0 + fd.abs()));
+            }
+            assert!(
+                worst < 2e-3,
+                "{act:?}: worst relative gradient error {worst}"
+            );
+        }
+    }
+
+    #[test]
+    fn orthogonal_init_is_orthogonal_and_scaled() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(2);
+        let q = orthogonal(64, 348, &mut rng);
+        let qqt = &q * q.transpose();
+        assert!((qqt - DMatrix::<f64>::identity(64, 64)).abs().max() < 1e-10);
+        let net = Mlp::orthogonal(Shape(vec![4, 3]), Activation::Relu, 1.0, 0.01, &mut rng);
+        assert!(net.params[..12].iter().all(|p| p.abs() <= 0.01 + 1e-7));
+        assert!(net.params[12..].iter().all(|&p| p == 0.0));
+    }
+
+    #[test]
+    fn forward_agrees_with_the_shared_forward_pass() {
+        // Training-side batched forward and the blob's mow_core::nn forward compute the same
+        // function (to rounding; the blob path is the bit-exact one).
+        let mut rng = rand::rngs::StdRng::seed_from_u64(3);
+        let net = Mlp::orthogonal(
+            Shape(vec![10, 8, 8, 2]),
+            Activation::Relu,
+            2f32.sqrt(),
+            1.0,
+            &mut rng,
+        );
+        let x = DMatrix::<f32>::from_fn(10, 3, |_, _| rng.random_range(-1.0..1.0));
+        let out = net.forward(&x).output;
+        let p = net.to_params();
+        for s in 0..3 {
+            let xs: Vec<f32> = x.column(s).iter().copied().collect();
+            let y = p.forward(Activation::Relu, &xs);
+            for o in 0..2 {
+                assert!((y[o] - out[(o, s)]).abs() < 1e-5);
+            }
+        }
+    }
+
+    #[test]
+    fn adam_minimises_a_quadratic() {
+        let mut p = vec![3.0f32, -2.0];
+        let mut opt = Adam::new(2, 0.1, 1e-8);
+        for _ in 0..500 {
+            let g: Vec<f32> = p.iter().map(|x| 2.0 * x).collect();
+            opt.step(&mut p, &g);
+        }
+        assert!(p.iter().all(|x| x.abs() < 1e-2), "{p:?}");
+    }
+}

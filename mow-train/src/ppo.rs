@@ -1,0 +1,789 @@
+//! PPO for continuous control, read top to bottom in algorithm order (after CleanRL's
+//! `ppo_continuous_action.py`):
+//!
+//! 1. roll out `num_envs x num_steps` with the Gaussian actor, normalising observations with
+//!    running statistics and each trained objective's reward by a running std of its
+//!    discounted return;
+//! 2. compute values, GAE advantages and returns (time-limit truncations bootstrap from the
+//!    value of the final observation);
+//! 3. for `update_epochs` epochs, shuffle the batch into minibatches and take one Adam step on
+//!    the clipped surrogate plus the value loss, with the global gradient norm clipped;
+//! 4. log the fixed metrics (`docs/TRAINING.md`) and checkpoint.
+//!
+//! One critic per trained objective: single-objective PPO trains one; the actor's advantage is
+//! `sum_j weight_j A^j` (PPO_MW builds on this with the matrix W).
+
+use std::time::Instant;
+
+use nalgebra::DMatrix;
+use rand::seq::SliceRandom;
+use rand::{Rng, SeedableRng};
+use rand_distr::StandardNormal;
+
+use crate::env::vector::VecEnv;
+use crate::env::{EnvError, EnvKind};
+use crate::nn::{Adam, Mlp, Shape};
+use crate::normalize::RunningMeanStd;
+use crate::policy::{PolicySnapshot, SnapshotProvenance};
+use mow_core::nn::Activation;
+
+/// Every hyperparameter, with its default. All are CLI flags of `mow-train train` and saved
+/// in the run folder's `config.json`.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PpoConfig {
+    /// `humanoid`, `humanoid-standup` or `mo-humanoid`.
+    pub env: String,
+    /// `ppo` (single objective).
+    pub algo: String,
+    /// The objective whose reward is maximised (`mer` is Gymnasium's own reward).
+    pub objective: String,
+    /// Total env steps to train for.
+    pub total_steps: u64,
+    pub seed: u64,
+    /// Worker threads stepping the envs.
+    pub threads: usize,
+    /// Parallel environments (paper: 8 for Humanoid, 2 for Standup).
+    pub num_envs: usize,
+    /// Steps per env per update (paper: 2048).
+    pub num_steps: usize,
+    /// Discount (paper: 0.99).
+    pub gamma: f64,
+    /// GAE lambda (paper: 0.95).
+    pub gae_lambda: f64,
+    /// Adam learning rate (paper: 3e-4).
+    pub learning_rate: f32,
+    /// Anneal the learning rate linearly to 0 over the run.
+    pub anneal_lr: bool,
+    /// Epochs over each batch.
+    pub update_epochs: usize,
+    /// Minibatches per epoch (batch / this = minibatch size).
+    pub num_minibatches: usize,
+    /// Surrogate clipping coefficient (paper: 0.2).
+    pub clip_coef: f32,
+    /// Clip the value loss around the old values, as PPO2 does.
+    pub clip_vloss: bool,
+    /// Entropy bonus coefficient.
+    pub ent_coef: f32,
+    /// Value loss coefficient.
+    pub vf_coef: f32,
+    /// Global gradient-norm clip.
+    pub max_grad_norm: f32,
+    /// Standardise advantages per minibatch.
+    pub norm_adv: bool,
+    /// Clip of normalised observations.
+    pub obs_clip: f32,
+    /// Clip of normalised rewards.
+    pub reward_clip: f32,
+    /// Actor hidden sizes (paper: 64, 64).
+    pub actor_hidden: Vec<usize>,
+    /// Critic hidden sizes (paper: 64).
+    pub critic_hidden: Vec<usize>,
+    /// `relu` (paper) or `tanh`.
+    pub activation: String,
+    /// Initial log standard deviation of the Gaussian actor.
+    pub init_log_std: f32,
+    /// Adam epsilon.
+    pub adam_eps: f32,
+    /// Write a checkpoint every this many updates.
+    pub checkpoint_every: usize,
+}
+
+impl PpoConfig {
+    pub fn defaults(env: EnvKind) -> PpoConfig {
+        PpoConfig {
+            env: env.name().into(),
+            algo: "ppo".into(),
+            objective: match env {
+                EnvKind::HumanoidStandup => "standup".into(),
+                EnvKind::MoHumanoid => "velocity".into(),
+                EnvKind::Humanoid => "mer".into(),
+            },
+            total_steps: 1_000_000,
+            seed: 1,
+            threads: std::thread::available_parallelism()
+                .map(|n| n.get())
+                .unwrap_or(1),
+            num_envs: if env == EnvKind::HumanoidStandup {
+                2
+            } else {
+                8
+            },
+            num_steps: 2048,
+            gamma: 0.99,
+            gae_lambda: 0.95,
+            learning_rate: 3e-4,
+            anneal_lr: true,
+            update_epochs: 10,
+            num_minibatches: 32,
+            clip_coef: 0.2,
+            clip_vloss: false,
+            ent_coef: 0.0,
+            vf_coef: 0.5,
+            max_grad_norm: 0.5,
+            norm_adv: true,
+            obs_clip: 10.0,
+            reward_clip: 10.0,
+            actor_hidden: vec![64, 64],
+            critic_hidden: vec![64],
+            activation: "relu".into(),
+            init_log_std: 0.0,
+            adam_eps: 1e-5,
+            checkpoint_every: 5,
+        }
+    }
+
+    pub fn kind(&self) -> Result<EnvKind, TrainError> {
+        EnvKind::parse(&self.env).map_err(|e| TrainError::Config(e.to_string()))
+    }
+
+    pub fn batch_size(&self) -> usize {
+        self.num_envs * self.num_steps
+    }
+
+    pub fn num_updates(&self) -> usize {
+        (self.total_steps as usize)
+            .div_ceil(self.batch_size())
+            .max(1)
+    }
+
+    /// Checks every value; the message names the flag.
+    pub fn validate(&self) -> Result<(), TrainError> {
+        let kind = self.kind()?;
+        let bad = |s: String| Err(TrainError::Config(s));
+        if mow_core::objectives::index_of(kind.objectives(), &self.objective).is_none() {
+            let names: Vec<&str> = kind.objectives().iter().map(|o| o.name).collect();
+            return bad(format!(
+                "--objective {} is not an objective of {}; choose one of {}",
+                self.objective,
+                kind,
+                names.join(", ")
+            ));
+        }
+        if self.algo != "ppo" {
+            return bad(format!(
+                "--algo {} is not available yet; use ppo",
+                self.algo
+            ));
+        }
+        if self.num_envs == 0
+            || self.num_steps == 0
+            || self.update_epochs == 0
+            || self.num_minibatches == 0
+        {
+            return bad(
+                "--num-envs, --num-steps, --update-epochs and --num-minibatches must be positive"
+                    .into(),
+            );
+        }
+        if self.batch_size() % self.num_minibatches != 0 {
+            return bad(format!(
+                "--num-minibatches {} must divide the batch of {} steps",
+                self.num_minibatches,
+                self.batch_size()
+            ));
+        }
+        if !(0.0..=1.0).contains(&self.gamma) || !(0.0..=1.0).contains(&self.gae_lambda) {
+            return bad("--gamma and --gae-lambda must lie in [0, 1]".into());
+        }
+        for (name, v) in [
+            ("--learning-rate", self.learning_rate),
+            ("--clip-coef", self.clip_coef),
+            ("--max-grad-norm", self.max_grad_norm),
+            ("--obs-clip", self.obs_clip),
+            ("--reward-clip", self.reward_clip),
+            ("--adam-eps", self.adam_eps),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(format!("{name} must be a positive number, got {v}"));
+            }
+        }
+        if !(self.ent_coef.is_finite()
+            && self.ent_coef >= 0.0
+            && self.vf_coef.is_finite()
+            && self.vf_coef >= 0.0)
+        {
+            return bad("--ent-coef and --vf-coef must be non-negative".into());
+        }
+        if self.activation != "relu" && self.activation != "tanh" {
+            return bad(format!(
+                "--activation {} is not relu or tanh",
+                self.activation
+            ));
+        }
+        if self.actor_hidden.is_empty()
+            || self.actor_hidden.len() > 4
+            || self.critic_hidden.len() > 4
+            || self
+                .actor_hidden
+                .iter()
+                .chain(&self.critic_hidden)
+                .any(|&h| h == 0 || h > 1024)
+        {
+            return bad("hidden sizes must be 1..=4 layers of 1..=1024 units".into());
+        }
+        if self.threads == 0 {
+            return bad("--threads must be positive".into());
+        }
+        Ok(())
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum TrainError {
+    #[error("invalid configuration: {0}")]
+    Config(String),
+    #[error(transparent)]
+    Env(#[from] EnvError),
+    #[error(
+        "training diverged at update {update}: {what} is not finite; the last good checkpoint is kept"
+    )]
+    NonFinite { update: usize, what: &'static str },
+    #[error("{0}")]
+    Io(String),
+}
+
+/// Everything that changes while training; a checkpoint is this value.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TrainState {
+    pub config: PpoConfig,
+    pub update: usize,
+    pub global_step: u64,
+    pub actor: Mlp,
+    pub log_std: Vec<f32>,
+    pub critics: Vec<Mlp>,
+    pub actor_opt: Adam,
+    pub critic_opts: Vec<Adam>,
+    pub obs_rms: RunningMeanStd,
+    /// One per trained objective, over its discounted return.
+    pub ret_rms: Vec<RunningMeanStd>,
+    /// Indices (into the env's objectives) of the trained objectives.
+    pub objectives: Vec<usize>,
+    /// Weight of each trained objective's advantage in the actor's advantage.
+    pub adv_weights: Vec<f32>,
+    pub elapsed_s: f64,
+}
+
+const LOG_2PI: f32 = 1.837_877_1;
+
+impl TrainState {
+    pub fn new(config: PpoConfig) -> Result<TrainState, TrainError> {
+        config.validate()?;
+        let kind = config.kind()?;
+        let obj = mow_core::objectives::index_of(kind.objectives(), &config.objective).unwrap();
+        let mut rng = rand::rngs::StdRng::seed_from_u64(config.seed ^ 0xa11ce);
+        let act = if config.activation == "tanh" {
+            Activation::Tanh
+        } else {
+            Activation::Relu
+        };
+        let (obs, acts) = (348usize, 17usize);
+        let mut a_sizes = vec![obs];
+        a_sizes.extend(&config.actor_hidden);
+        a_sizes.push(acts);
+        let mut c_sizes = vec![obs];
+        c_sizes.extend(&config.critic_hidden);
+        c_sizes.push(1);
+        let gain = 2f32.sqrt();
+        let actor = Mlp::orthogonal(Shape(a_sizes), act, gain, 0.01, &mut rng);
+        let critic = Mlp::orthogonal(Shape(c_sizes), act, gain, 1.0, &mut rng);
+        let actor_opt = Adam::new(
+            actor.params.len() + acts,
+            config.learning_rate,
+            config.adam_eps,
+        );
+        let critic_opts = vec![Adam::new(
+            critic.params.len(),
+            config.learning_rate,
+            config.adam_eps,
+        )];
+        Ok(TrainState {
+            update: 0,
+            global_step: 0,
+            log_std: vec![config.init_log_std; acts],
+            actor,
+            critics: vec![critic],
+            actor_opt,
+            critic_opts,
+            obs_rms: RunningMeanStd::new(obs),
+            ret_rms: vec![RunningMeanStd::new(1)],
+            objectives: vec![obj],
+            adv_weights: vec![1.0],
+            elapsed_s: 0.0,
+            config,
+        })
+    }
+
+    fn normalise_obs(&self, raw: &[f64], out: &mut [f32]) {
+        let clip = self.config.obs_clip as f64;
+        for (j, (o, &x)) in out.iter_mut().zip(raw).enumerate() {
+            let z = (x - self.obs_rms.mean[j]) / (self.obs_rms.var[j] + 1e-8).sqrt();
+            *o = z.clamp(-clip, clip) as f32;
+        }
+    }
+
+    /// The frozen policy of this state, as it would be exported.
+    pub fn snapshot(&self) -> PolicySnapshot {
+        let kind = self.config.kind().expect("validated");
+        let n = kind.objectives().len();
+        // The blob carries one critic per objective of the env. Objectives without a trained
+        // critic get a zero critic and a unit scale; W is the identity (single-objective PPO).
+        let mut critics = Vec::with_capacity(n);
+        let mut scale = vec![1.0f32; n];
+        for j in 0..n {
+            match self.objectives.iter().position(|&o| o == j) {
+                Some(k) => {
+                    critics.push(self.critics[k].to_params());
+                    scale[j] = self.ret_rms[k].std(1e-8)[0] as f32;
+                }
+                None => {
+                    let mut zero = self.critics[0].to_params();
+                    for l in zero.layers.iter_mut() {
+                        l.weight.iter_mut().for_each(|w| *w = 0.0);
+                        l.bias.iter_mut().for_each(|b| *b = 0.0);
+                    }
+                    critics.push(zero);
+                }
+            }
+        }
+        let mut w = vec![0.0f32; n * n];
+        for i in 0..n {
+            w[i * n + i] = 1.0;
+        }
+        PolicySnapshot {
+            env: kind.name().into(),
+            activation: self.config.activation.clone(),
+            obs_mean: self.obs_rms.mean.iter().map(|&m| m as f32).collect(),
+            obs_inv_std: self
+                .obs_rms
+                .var
+                .iter()
+                .map(|&v| mow_core::nn::inv_std(v as f32, 1e-8))
+                .collect(),
+            obs_clip: self.config.obs_clip,
+            action_low: vec![-0.4; 17],
+            action_high: vec![0.4; 17],
+            actor: self.actor.to_params(),
+            log_std: self.log_std.clone(),
+            critics,
+            w,
+            value_scale: scale,
+            provenance: SnapshotProvenance {
+                env_id: kind.gym_id().into(),
+                algorithm: self.config.algo.clone(),
+                seed: self.config.seed,
+                env_steps: self.global_step,
+            },
+        }
+    }
+}
+
+/// One update's metrics (the fixed names of `metrics.jsonl`, documented in docs/TRAINING.md).
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct UpdateMetrics {
+    pub update: usize,
+    pub global_step: u64,
+    pub sps: f64,
+    pub time_s: f64,
+    pub rollout_s: f64,
+    pub update_s: f64,
+    pub learning_rate: f32,
+    /// Episodes that ended during this update's rollout.
+    pub episodes: usize,
+    /// Mean return (sum of the trained objective's raw reward) of those episodes; null if none.
+    pub episodic_return: Option<f64>,
+    pub episodic_length: Option<f64>,
+    /// Mean episode metric of every objective of the env (docs/ENVIRONMENTS.md), by name.
+    pub objectives: std::collections::BTreeMap<String, f64>,
+    pub policy_loss: f32,
+    pub value_loss: f32,
+    pub entropy: f32,
+    pub approx_kl: f32,
+    pub clipfrac: f32,
+    pub explained_variance: f32,
+    pub grad_norm: f32,
+}
+
+fn global_norm(gs: &[&[f32]]) -> f32 {
+    gs.iter()
+        .flat_map(|g| g.iter())
+        .map(|x| (*x as f64) * (*x as f64))
+        .sum::<f64>()
+        .sqrt() as f32
+}
+
+/// Runs the PPO loop from `state` until `total_steps`, calling `on_update` after every update
+/// (for logging and checkpoints). Deterministic for a given seed and env count.
+pub fn train(
+    state: &mut TrainState,
+    mut on_update: impl FnMut(&TrainState, &UpdateMetrics) -> Result<(), TrainError>,
+) -> Result<(), TrainError> {
+    let cfg = state.config.clone();
+    let kind = cfg.kind()?;
+    let (n, t_len) = (cfg.num_envs, cfg.num_steps);
+    let batch = cfg.batch_size();
+    let (obs_dim, act_dim) = (348usize, 17usize);
+    let k_obj = state.objectives.len();
+    let n_obj_env = kind.objectives().len();
+    let mut venv = VecEnv::new(kind, n, cfg.threads)?;
+    // Resumed runs start fresh episodes from a seed that depends on the update index.
+    let env_seed = cfg
+        .seed
+        .wrapping_mul(1_000_003)
+        .wrapping_add(state.update as u64 * 7919);
+    venv.reset(env_seed)?;
+    let mut rng = rand::rngs::StdRng::seed_from_u64(
+        cfg.seed
+            .wrapping_add(0x9e37_79b9 * (state.update as u64 + 1)),
+    );
+    let mut raw_obs = venv.obs().to_vec();
+    let mut acc_ret = vec![vec![0.0f64; k_obj]; n];
+    let mut ep_sums = vec![vec![0.0f64; n_obj_env]; n];
+
+    let num_updates = cfg.num_updates();
+    let mut obs_buf = DMatrix::<f32>::zeros(obs_dim, batch);
+    let mut act_buf = DMatrix::<f32>::zeros(act_dim, batch);
+    let mut logp_buf = vec![0.0f32; batch];
+    let mut rew = vec![vec![0.0f32; batch]; k_obj];
+    let mut val = vec![vec![0.0f32; batch]; k_obj];
+    let mut terminal = vec![false; batch];
+    let mut norm_obs = vec![0.0f32; n * obs_dim];
+    let mut env_actions = vec![0.0f64; n * act_dim];
+
+    while state.update < num_updates {
+        let t0 = Instant::now();
+        let lr = if cfg.anneal_lr {
+            cfg.learning_rate * (1.0 - state.update as f32 / num_updates as f32)
+        } else {
+            cfg.learning_rate
+        };
+        state.actor_opt.lr = lr;
+        state.critic_opts.iter_mut().for_each(|o| o.lr = lr);
+        let std: Vec<f32> = state.log_std.iter().map(|l| l.exp()).collect();
+        let log_std_sum: f32 = state.log_std.iter().sum();
+        let mut finished: Vec<(u32, Vec<f64>)> = Vec::new();
+
+        // 1. Rollout.
+        for t in 0..t_len {
+            state.obs_rms.update(&raw_obs);
+            for i in 0..n {
+                state.normalise_obs(
+                    &raw_obs[i * obs_dim..(i + 1) * obs_dim],
+                    &mut norm_obs[i * obs_dim..(i + 1) * obs_dim],
+                );
+            }
+            let x = DMatrix::from_column_slice(obs_dim, n, &norm_obs);
+            let mean = state.actor.forward(&x).output;
+            let values: Vec<DMatrix<f32>> =
+                state.critics.iter().map(|c| c.forward(&x).output).collect();
+            for i in 0..n {
+                let col = t * n + i;
+                obs_buf.column_mut(col).copy_from(&x.column(i));
+                let mut logp = 0.0f32;
+                for j in 0..act_dim {
+                    let eps: f32 = rng.sample(StandardNormal);
+                    let a = mean[(j, i)] + std[j] * eps;
+                    act_buf[(j, col)] = a;
+                    logp += -0.5 * eps * eps;
+                    env_actions[i * act_dim + j] = a.clamp(-0.4, 0.4) as f64;
+                }
+                logp_buf[col] = logp - log_std_sum - 0.5 * act_dim as f32 * LOG_2PI;
+                for k in 0..k_obj {
+                    val[k][col] = values[k][(0, i)];
+                }
+            }
+            let steps = venv.step(&env_actions)?.to_vec();
+            raw_obs.copy_from_slice(venv.obs());
+            let mut trunc_envs = Vec::new();
+            for (i, s) in steps.iter().enumerate() {
+                let col = t * n + i;
+                for (e, v) in ep_sums[i].iter_mut().zip(&s.vector) {
+                    *e += v;
+                }
+                for (k, &o) in state.objectives.iter().enumerate() {
+                    let r = s.vector[o];
+                    acc_ret[i][k] =
+                        acc_ret[i][k] * cfg.gamma * (1.0 - s.terminated as u8 as f64) + r;
+                }
+                terminal[col] = s.terminated;
+                if s.truncated && !s.terminated {
+                    trunc_envs.push(i);
+                }
+                if s.done() {
+                    finished.push((
+                        s.episode_len,
+                        std::mem::replace(&mut ep_sums[i], vec![0.0; n_obj_env]),
+                    ));
+                }
+            }
+            for k in 0..k_obj {
+                let rets: Vec<f64> = acc_ret.iter().map(|r| r[k]).collect();
+                state.ret_rms[k].update(&rets);
+                let sd = state.ret_rms[k].std(1e-8)[0];
+                for (i, s) in steps.iter().enumerate() {
+                    let r = s.vector[state.objectives[k]] / sd;
+                    rew[k][t * n + i] = (r as f32).clamp(-cfg.reward_clip, cfg.reward_clip);
+                }
+            }
+            // Time-limit truncation: bootstrap from the value of the episode's final observation.
+            if !trunc_envs.is_empty() {
+                let mut fin = vec![0.0f32; trunc_envs.len() * obs_dim];
+                for (q, &i) in trunc_envs.iter().enumerate() {
+                    state.normalise_obs(
+                        &venv.final_obs()[i * obs_dim..(i + 1) * obs_dim],
+                        &mut fin[q * obs_dim..(q + 1) * obs_dim],
+                    );
+                }
+                let xf = DMatrix::from_column_slice(obs_dim, trunc_envs.len(), &fin);
+                for k in 0..k_obj {
+                    let v = state.critics[k].forward(&xf).output;
+                    for (q, &i) in trunc_envs.iter().enumerate() {
+                        rew[k][t * n + i] += cfg.gamma as f32 * v[(0, q)];
+                    }
+                }
+                for &i in &trunc_envs {
+                    terminal[t * n + i] = true;
+                }
+            }
+            // An episode's end (terminated or truncated) cuts the GAE recursion in both cases;
+            // truncation has had its bootstrap added to the reward above.
+            for (i, s) in steps.iter().enumerate() {
+                if s.done() {
+                    terminal[t * n + i] = true;
+                    acc_ret[i].iter_mut().for_each(|r| *r = 0.0);
+                }
+            }
+        }
+        state.global_step += batch as u64;
+        let rollout_s = t0.elapsed().as_secs_f64();
+        let t1 = Instant::now();
+
+        // 2. Advantages and returns per trained objective.
+        let mut last_norm = vec![0.0f32; n * obs_dim];
+        for i in 0..n {
+            state.normalise_obs(
+                &raw_obs[i * obs_dim..(i + 1) * obs_dim],
+                &mut last_norm[i * obs_dim..(i + 1) * obs_dim],
+            );
+        }
+        let xl = DMatrix::from_column_slice(obs_dim, n, &last_norm);
+        let mut adv = vec![vec![0.0f32; batch]; k_obj];
+        let mut ret = vec![vec![0.0f32; batch]; k_obj];
+        for k in 0..k_obj {
+            let last_v = state.critics[k].forward(&xl).output;
+            for i in 0..n {
+                let mut gae = 0.0f32;
+                for t in (0..t_len).rev() {
+                    let col = t * n + i;
+                    let next_v = if t + 1 == t_len {
+                        last_v[(0, i)]
+                    } else {
+                        val[k][col + n]
+                    };
+                    let nonterminal = if terminal[col] { 0.0 } else { 1.0 };
+                    let delta = rew[k][col] + cfg.gamma as f32 * next_v * nonterminal - val[k][col];
+                    gae = delta + (cfg.gamma * cfg.gae_lambda) as f32 * nonterminal * gae;
+                    adv[k][col] = gae;
+                    ret[k][col] = gae + val[k][col];
+                }
+            }
+        }
+        let actor_adv: Vec<f32> = (0..batch)
+            .map(|c| (0..k_obj).map(|k| state.adv_weights[k] * adv[k][c]).sum())
+            .collect();
+
+        // 3. Epochs of minibatch updates.
+        let mb = batch / cfg.num_minibatches;
+        let mut idx: Vec<usize> = (0..batch).collect();
+        let (mut pl_sum, mut vl_sum, mut kl_sum, mut cf_sum, mut gn_sum, mut count) =
+            (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64, 0usize);
+        let n_actor = state.actor.params.len();
+        for _epoch in 0..cfg.update_epochs {
+            idx.shuffle(&mut rng);
+            for chunk in idx.chunks(mb) {
+                let b = chunk.len();
+                let mut x = DMatrix::<f32>::zeros(obs_dim, b);
+                for (q, &c) in chunk.iter().enumerate() {
+                    x.column_mut(q).copy_from(&obs_buf.column(c));
+                }
+                let cache = state.actor.forward(&x);
+                let std: Vec<f32> = state.log_std.iter().map(|l| l.exp()).collect();
+                let log_std_sum: f32 = state.log_std.iter().sum();
+                let mut a_mb: Vec<f32> = chunk.iter().map(|&c| actor_adv[c]).collect();
+                if cfg.norm_adv && b > 1 {
+                    let m = a_mb.iter().sum::<f32>() / b as f32;
+                    let sd = (a_mb.iter().map(|a| (a - m) * (a - m)).sum::<f32>() / (b - 1) as f32)
+                        .sqrt();
+                    a_mb.iter_mut().for_each(|a| *a = (*a - m) / (sd + 1e-8));
+                }
+                let mut d_mean = DMatrix::<f32>::zeros(act_dim, b);
+                let mut grad = vec![0.0f32; n_actor + act_dim];
+                let mut pl = 0.0f32;
+                for (q, &c) in chunk.iter().enumerate() {
+                    let mut logp = -log_std_sum - 0.5 * act_dim as f32 * LOG_2PI;
+                    for j in 0..act_dim {
+                        let z = (act_buf[(j, c)] - cache.output[(j, q)]) / std[j];
+                        logp -= 0.5 * z * z;
+                    }
+                    let log_ratio = logp - logp_buf[c];
+                    let ratio = log_ratio.exp();
+                    kl_sum += ((ratio - 1.0) - log_ratio) as f64;
+                    if (ratio - 1.0).abs() > cfg.clip_coef {
+                        cf_sum += 1.0;
+                    }
+                    let a = a_mb[q];
+                    let l1 = -a * ratio;
+                    let l2 = -a * ratio.clamp(1.0 - cfg.clip_coef, 1.0 + cfg.clip_coef);
+                    pl += l1.max(l2);
+                    // d(max(l1, l2))/d logp: l1's branch (ratio not clipped, or clipped but l1 larger).
+                    let g = if l1 >= l2 { -a * ratio / b as f32 } else { 0.0 };
+                    if g != 0.0 {
+                        for j in 0..act_dim {
+                            let diff = act_buf[(j, c)] - cache.output[(j, q)];
+                            d_mean[(j, q)] = g * diff / (std[j] * std[j]);
+                            grad[n_actor + j] += g * (diff * diff / (std[j] * std[j]) - 1.0);
+                        }
+                    }
+                }
+                // Entropy of a diagonal Gaussian: sum(log_std) + const; its gradient is 1 per log_std.
+                for j in 0..act_dim {
+                    grad[n_actor + j] -= cfg.ent_coef;
+                }
+                state.actor.backward(&cache, &d_mean, &mut grad[..n_actor]);
+
+                let mut c_grads = Vec::with_capacity(k_obj);
+                let mut vl = 0.0f32;
+                for k in 0..k_obj {
+                    let cc = state.critics[k].forward(&x);
+                    let mut dv = DMatrix::<f32>::zeros(1, b);
+                    for (q, &c) in chunk.iter().enumerate() {
+                        let v = cc.output[(0, q)];
+                        let r = ret[k][c];
+                        let (loss, g) = if cfg.clip_vloss {
+                            let vc =
+                                val[k][c] + (v - val[k][c]).clamp(-cfg.clip_coef, cfg.clip_coef);
+                            let (lu, lc) = ((v - r) * (v - r), (vc - r) * (vc - r));
+                            if lu >= lc {
+                                (lu, v - r)
+                            } else {
+                                let inside = (v - val[k][c]).abs() < cfg.clip_coef;
+                                (lc, if inside { vc - r } else { 0.0 })
+                            }
+                        } else {
+                            ((v - r) * (v - r), v - r)
+                        };
+                        vl += 0.5 * loss / b as f32;
+                        dv[(0, q)] = cfg.vf_coef * g / b as f32;
+                    }
+                    let mut g = vec![0.0f32; state.critics[k].params.len()];
+                    state.critics[k].backward(&cc, &dv, &mut g);
+                    c_grads.push(g);
+                }
+                let mut all: Vec<&[f32]> = vec![&grad];
+                all.extend(c_grads.iter().map(|g| g.as_slice()));
+                let norm = global_norm(&all);
+                if !norm.is_finite() || !pl.is_finite() || !vl.is_finite() {
+                    return Err(TrainError::NonFinite {
+                        update: state.update + 1,
+                        what: "a loss or gradient",
+                    });
+                }
+                let scale = if norm > cfg.max_grad_norm {
+                    cfg.max_grad_norm / (norm + 1e-6)
+                } else {
+                    1.0
+                };
+                if scale != 1.0 {
+                    grad.iter_mut().for_each(|g| *g *= scale);
+                    c_grads
+                        .iter_mut()
+                        .for_each(|g| g.iter_mut().for_each(|x| *x *= scale));
+                }
+                let mut actor_params: Vec<f32> = state
+                    .actor
+                    .params
+                    .iter()
+                    .chain(&state.log_std)
+                    .copied()
+                    .collect();
+                state.actor_opt.step(&mut actor_params, &grad);
+                state.actor.params.copy_from_slice(&actor_params[..n_actor]);
+                state.log_std.copy_from_slice(&actor_params[n_actor..]);
+                for k in 0..k_obj {
+                    state.critic_opts[k].step(&mut state.critics[k].params, &c_grads[k]);
+                }
+                pl_sum += (pl / b as f32) as f64;
+                vl_sum += vl as f64;
+                gn_sum += norm as f64;
+                count += 1;
+            }
+        }
+        if state
+            .actor
+            .params
+            .iter()
+            .chain(&state.log_std)
+            .any(|p| !p.is_finite())
+        {
+            return Err(TrainError::NonFinite {
+                update: state.update + 1,
+                what: "an actor parameter",
+            });
+        }
+        let update_s = t1.elapsed().as_secs_f64();
+        state.update += 1;
+        state.elapsed_s += rollout_s + update_s;
+
+        // 4. Metrics.
+        let (yp, yt): (&Vec<f32>, &Vec<f32>) = (&val[0], &ret[0]);
+        let var_y = variance(yt);
+        let ev = if var_y == 0.0 {
+            f32::NAN
+        } else {
+            1.0 - variance(&yt.iter().zip(yp).map(|(a, b)| a - b).collect::<Vec<_>>()) / var_y
+        };
+        let mut m = UpdateMetrics {
+            update: state.update,
+            global_step: state.global_step,
+            sps: batch as f64 / (rollout_s + update_s),
+            time_s: state.elapsed_s,
+            rollout_s,
+            update_s,
+            learning_rate: lr,
+            episodes: finished.len(),
+            policy_loss: (pl_sum / count as f64) as f32,
+            value_loss: (vl_sum / count as f64) as f32,
+            entropy: state
+                .log_std
+                .iter()
+                .map(|l| l + 0.5 * (LOG_2PI + 1.0))
+                .sum(),
+            approx_kl: (kl_sum / (count * mb) as f64) as f32,
+            clipfrac: (cf_sum / (count * mb) as f64) as f32,
+            explained_variance: ev,
+            grad_norm: (gn_sum / count as f64) as f32,
+            ..Default::default()
+        };
+        if !finished.is_empty() {
+            let o = state.objectives[0];
+            let ne = finished.len() as f64;
+            m.episodic_return = Some(finished.iter().map(|(_, s)| s[o]).sum::<f64>() / ne);
+            m.episodic_length = Some(finished.iter().map(|(l, _)| *l as f64).sum::<f64>() / ne);
+            for (j, ob) in kind.objectives().iter().enumerate() {
+                let mean = finished
+                    .iter()
+                    .map(|(l, s)| ob.metric.summarise(s[j], *l))
+                    .sum::<f64>()
+                    / ne;
+                m.objectives.insert(ob.name.to_string(), mean);
+            }
+        }
+        on_update(state, &m)?;
+    }
+    Ok(())
+}
+
+fn variance(xs: &[f32]) -> f32 {
+    let n = xs.len() as f32;
+    let m = xs.iter().sum::<f32>() / n;
+    xs.iter().map(|x| (x - m) * (x - m)).sum::<f32>() / n
+}
