@@ -86,13 +86,10 @@ fn run_loop(dir: &Path, state: &mut TrainState, progress: Progress) -> Result<()
         progress(s, m);
         Ok(())
     });
-    if let Err(e) = &result {
+    if result.is_err() {
         // Metrics past the last good checkpoint would describe updates the state lost.
         if let Ok(last) = load_checkpoint(dir) {
             cut_metrics(dir, last.update)?;
-        }
-        if matches!(e, TrainError::NonFinite { .. }) {
-            return result;
         }
     }
     result
@@ -111,6 +108,7 @@ pub fn start(dir: &Path, config: PpoConfig, progress: Progress) -> Result<TrainS
     std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
     let json = serde_json::to_vec_pretty(&config).map_err(|e| TrainError::Io(e.to_string()))?;
     write_atomically(&dir.join(CONFIG), &json)?;
+    write_atomically(&dir.join(METRICS), b"")?;
     let mut state = TrainState::new(config)?;
     save_checkpoint(dir, &state)?;
     run_loop(dir, &mut state, progress)?;

@@ -1,0 +1,316 @@
+//! `train`, `resume`, `eval`, `export` as a user runs them: exit codes, the run folder, the
+//! metrics file's names, determinism, SIGKILL and resume, divergence handling.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_mow-train"))
+}
+
+fn run(cmd: &mut Command) -> (i32, String, String) {
+    let Output {
+        status,
+        stdout,
+        stderr,
+    } = cmd.output().expect("mow-train runs");
+    (
+        status.code().unwrap_or(-1),
+        String::from_utf8(stdout).unwrap(),
+        String::from_utf8(stderr).unwrap(),
+    )
+}
+
+/// A tiny but real configuration: 4 envs x 64 steps per update, 3 updates.
+fn tiny(out: &Path, seed: u64) -> Command {
+    let mut c = bin();
+    c.args([
+        "train",
+        "--env",
+        "humanoid",
+        "--objective",
+        "mer",
+        "--steps",
+        "768",
+        "--num-envs",
+        "4",
+        "--num-steps",
+        "64",
+    ])
+    .args([
+        "--num-minibatches",
+        "4",
+        "--update-epochs",
+        "2",
+        "--checkpoint-every",
+        "1",
+        "--threads",
+        "2",
+    ])
+    .args(["--seed", &seed.to_string(), "--out"])
+    .arg(out);
+    c
+}
+
+fn metrics(dir: &Path) -> Vec<serde_json::Value> {
+    std::fs::read_to_string(dir.join("metrics.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
+}
+
+/// The metrics without the wall-clock fields (which no two runs share).
+fn untimed(mut v: serde_json::Value) -> serde_json::Value {
+    for k in ["sps", "time_s", "rollout_s", "update_s"] {
+        v.as_object_mut().unwrap().remove(k);
+    }
+    v
+}
+
+#[test]
+fn train_writes_a_run_folder_with_the_documented_metrics() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let (code, stdout, err) = run(&mut tiny(&out, 3));
+    assert_eq!(code, 0, "{err}");
+    assert!(stdout.contains("3 updates"), "{stdout}");
+    for f in ["config.json", "metrics.jsonl", "checkpoint.json"] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+    let cfg: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("config.json")).unwrap()).unwrap();
+    assert_eq!(cfg["num_envs"], 4);
+    assert_eq!(cfg["gamma"], 0.99);
+    let m = metrics(&out);
+    assert_eq!(m.len(), 3);
+    for (i, row) in m.iter().enumerate() {
+        assert_eq!(row["update"], i + 1);
+        assert_eq!(row["global_step"], 256 * (i + 1));
+        for k in [
+            "sps",
+            "learning_rate",
+            "episodes",
+            "episodic_return",
+            "episodic_length",
+            "objectives",
+            "policy_loss",
+            "value_loss",
+            "entropy",
+            "approx_kl",
+            "clipfrac",
+            "explained_variance",
+            "grad_norm",
+            "rollout_s",
+            "update_s",
+        ] {
+            assert!(row.get(k).is_some(), "metrics lack {k}");
+        }
+        assert!(row["sps"].as_f64().unwrap() > 0.0);
+    }
+    assert!(
+        m[0]["objectives"]["mer"].is_number(),
+        "random early episodes end within 64 steps"
+    );
+
+    // export -> inspect -> eval of the blob equals eval of the run.
+    let blob = dir.path().join("p.blob");
+    let (code, _, err) = run(bin()
+        .args(["export", "--run"])
+        .arg(&out)
+        .arg("--out")
+        .arg(&blob));
+    assert_eq!(code, 0, "{err}");
+    let (code, js, _) = run(bin().arg("inspect").arg(&blob).arg("--json"));
+    assert_eq!(code, 0);
+    let v: serde_json::Value = serde_json::from_str(&js).unwrap();
+    assert_eq!(v["provenance"]["algorithm"], "ppo");
+    assert_eq!(v["provenance"]["env_steps"], 768);
+    let e1 = run(bin()
+        .args(["eval", "--episodes", "3", "--json", "--run"])
+        .arg(&out));
+    let e2 = run(bin()
+        .args([
+            "eval",
+            "--episodes",
+            "3",
+            "--json",
+            "--threads",
+            "1",
+            "--blob",
+        ])
+        .arg(&blob));
+    assert_eq!(e1.0, 0, "{}", e1.2);
+    let (a, b): (serde_json::Value, serde_json::Value) = (
+        serde_json::from_str(&e1.1).unwrap(),
+        serde_json::from_str(&e2.1).unwrap(),
+    );
+    assert_eq!(a["objectives"], b["objectives"]);
+    assert_eq!(a["episodes"], 3);
+    for name in ["mel", "mer", "lvel", "qctrl", "qim"] {
+        assert!(a["objectives"][name]["mean"].is_number(), "{name}");
+    }
+
+    // A second train into the same folder is refused, not merged.
+    let (code, _, err) = run(&mut tiny(&out, 3));
+    assert_eq!(code, 2);
+    assert!(err.contains("already holds a run"), "{err}");
+}
+
+#[test]
+fn the_same_seed_gives_the_same_metrics() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b, c) = (
+        dir.path().join("a"),
+        dir.path().join("b"),
+        dir.path().join("c"),
+    );
+    assert_eq!(run(&mut tiny(&a, 7)).0, 0);
+    assert_eq!(run(&mut tiny(&b, 7)).0, 0);
+    assert_eq!(run(&mut tiny(&c, 8)).0, 0);
+    let (ma, mb, mc): (Vec<_>, Vec<_>, Vec<_>) = (
+        metrics(&a).into_iter().map(untimed).collect(),
+        metrics(&b).into_iter().map(untimed).collect(),
+        metrics(&c).into_iter().map(untimed).collect(),
+    );
+    assert_eq!(ma, mb);
+    assert_ne!(ma, mc);
+    let ca = std::fs::read(a.join("checkpoint.json")).unwrap();
+    let cb = std::fs::read(b.join("checkpoint.json")).unwrap();
+    let strip = |v: &[u8]| {
+        let mut j: serde_json::Value = serde_json::from_slice(v).unwrap();
+        j.as_object_mut().unwrap().remove("elapsed_s");
+        j
+    };
+    assert_eq!(
+        strip(&ca),
+        strip(&cb),
+        "identical parameters, optimiser and normaliser state"
+    );
+}
+
+#[test]
+fn a_killed_run_resumes_from_its_last_checkpoint() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let mut c = bin();
+    c.args([
+        "train",
+        "--env",
+        "humanoid",
+        "--steps",
+        "4096",
+        "--num-envs",
+        "4",
+        "--num-steps",
+        "64",
+    ])
+    .args([
+        "--num-minibatches",
+        "2",
+        "--update-epochs",
+        "2",
+        "--checkpoint-every",
+        "2",
+        "--threads",
+        "2",
+        "--out",
+    ])
+    .arg(&out)
+    .stderr(std::process::Stdio::null());
+    let mut child = c.spawn().unwrap();
+    // Wait until at least one update has been checkpointed, then SIGKILL.
+    let t0 = std::time::Instant::now();
+    loop {
+        let n = std::fs::read_to_string(out.join("metrics.jsonl"))
+            .map(|s| s.lines().count())
+            .unwrap_or(0);
+        if n >= 3 {
+            break;
+        }
+        assert!(t0.elapsed().as_secs() < 120, "training made no progress");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let before: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("checkpoint.json")).unwrap())
+            .unwrap();
+    let at = before["update"].as_u64().unwrap();
+    assert!(at >= 2, "a checkpoint was written before the kill");
+    let (code, stdout, err) = run(bin().args(["resume", "--run"]).arg(&out));
+    assert_eq!(code, 0, "{err}");
+    assert!(stdout.contains("16 updates"), "{stdout}");
+    let m = metrics(&out);
+    assert_eq!(m.len(), 16, "one line per update, none lost or doubled");
+    for (i, row) in m.iter().enumerate() {
+        assert_eq!(row["update"], i + 1);
+    }
+    let after: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("checkpoint.json")).unwrap())
+            .unwrap();
+    assert_eq!(after["config"], before["config"], "the same configuration");
+    assert_eq!(after["update"], 16);
+}
+
+#[test]
+fn divergence_stops_with_a_clear_error_and_keeps_the_checkpoint() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let mut c = tiny(&out, 1);
+    c.args([
+        "--learning-rate",
+        "1e30",
+        "--max-grad-norm",
+        "1e30",
+        "--no-anneal-lr",
+    ]);
+    let (code, _, err) = run(&mut c);
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("not finite") && err.contains("checkpoint"),
+        "{err}"
+    );
+    let ck: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("checkpoint.json")).unwrap())
+            .unwrap();
+    let kept = ck["update"].as_u64().unwrap();
+    assert_eq!(
+        metrics(&out).len() as u64,
+        kept,
+        "metrics end at the last good checkpoint"
+    );
+    // The kept checkpoint still exports a valid blob.
+    let (code, _, err) = run(bin()
+        .args(["export", "--run"])
+        .arg(&out)
+        .arg("--out")
+        .arg(dir.path().join("x.blob")));
+    assert_eq!(code, 0, "{err}");
+}
+
+#[test]
+fn invalid_training_flags_exit_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let out: PathBuf = dir.path().join("r");
+    for extra in [
+        &["--objective", "standup"][..],
+        &["--algo", "ppo-mw"],
+        &["--num-minibatches", "7"],
+        &["--gamma", "1.5"],
+        &["--learning-rate", "-1"],
+        &["--activation", "gelu"],
+        &["--actor-hidden", "64,0"],
+        &["--steps", "0"],
+    ] {
+        let mut c = tiny(&out, 1);
+        c.args(extra);
+        let (code, _, err) = run(&mut c);
+        assert_eq!(code, 2, "{extra:?}: {err}");
+        assert!(!err.trim().is_empty());
+    }
+    assert!(!out.join("metrics.jsonl").exists(), "nothing was trained");
+    let (code, _, err) = run(bin().args(["resume", "--run"]).arg(dir.path().join("none")));
+    assert_ne!(code, 0);
+    assert!(err.contains("checkpoint"), "{err}");
+}
