@@ -18,9 +18,7 @@ fn observations(kind: EnvKind, n: usize) -> Vec<Vec<f32>> {
     while out.len() < n {
         out.push(obs.iter().map(|&x| x as f32).collect());
         t += 1;
-        let a: Vec<f64> = (0..17)
-            .map(|j| (((t * 31 + j * 17) % 97) as f64 / 97.0 - 0.5) * 0.8)
-            .collect();
+        let a: Vec<f64> = (0..17).map(|j| (((t * 31 + j * 17) % 97) as f64 / 97.0 - 0.5) * 0.8).collect();
         if env.step(&a, &mut obs).unwrap().done() {
             env.reset(None, &mut obs).unwrap();
         }
@@ -30,11 +28,7 @@ fn observations(kind: EnvKind, n: usize) -> Vec<Vec<f32>> {
 
 #[test]
 fn blob_evaluation_equals_trainer_evaluation_bit_for_bit() {
-    for kind in [
-        EnvKind::Humanoid,
-        EnvKind::HumanoidStandup,
-        EnvKind::MoHumanoid,
-    ] {
+    for kind in [EnvKind::Humanoid, EnvKind::HumanoidStandup, EnvKind::MoHumanoid] {
         let mut snap = PolicySnapshot::random(kind, 42);
         // A non-trivial W, so Y = W V mixes objectives.
         let n = snap.num_objectives();
@@ -52,10 +46,7 @@ fn blob_evaluation_equals_trainer_evaluation_bit_for_bit() {
         for obs in observations(kind, 300) {
             p.act(&obs, &mut a).unwrap();
             let want = snap.act(&obs);
-            assert_eq!(
-                a.map(f32::to_bits).to_vec(),
-                want.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
-            );
+            assert_eq!(a.map(f32::to_bits).to_vec(), want.iter().map(|x| x.to_bits()).collect::<Vec<_>>());
             clipped += a.iter().filter(|x| x.abs() == 0.4).count();
             p.monitor(&obs, &mut v[..n], &mut y[..n]).unwrap();
             let (wv, wy) = (snap.values(&obs), snap.monitor(&obs));
@@ -68,26 +59,18 @@ fn blob_evaluation_equals_trainer_evaluation_bit_for_bit() {
                 wy.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
             );
         }
-        assert!(
-            clipped > 0,
-            "some actions hit the bounds, so clipping was compared too"
-        );
+        assert!(clipped > 0, "some actions hit the bounds, so clipping was compared too");
     }
 }
 
 #[test]
 fn non_finite_observations_are_refused_not_propagated() {
-    let bytes = PolicySnapshot::random(EnvKind::Humanoid, 1)
-        .export("test")
-        .unwrap();
+    let bytes = PolicySnapshot::random(EnvKind::Humanoid, 1).export("test").unwrap();
     let mut p = Humanoid::from_blob(&bytes).unwrap();
     let mut obs = observations(EnvKind::Humanoid, 1).remove(0);
     obs[300] = f32::NAN;
     let mut a = [7.0f32; 17];
-    assert_eq!(
-        p.act(&obs, &mut a),
-        Err(EvalError::NonFiniteObservation { index: 300 })
-    );
+    assert_eq!(p.act(&obs, &mut a), Err(EvalError::NonFiniteObservation { index: 300 }));
     assert_eq!(a, [7.0; 17], "the action buffer is untouched");
 }
 
@@ -100,15 +83,9 @@ fn the_runtime_fits_in_a_few_kib_of_ram() {
 
 #[test]
 fn a_blob_of_other_dimensions_is_refused_at_load() {
-    let bytes = PolicySnapshot::random(EnvKind::Humanoid, 1)
-        .export("test")
-        .unwrap();
-    let e = Policy::<'_, 348, 17, 32, 8>::from_blob(&bytes)
-        .err()
-        .unwrap();
+    let bytes = PolicySnapshot::random(EnvKind::Humanoid, 1).export("test").unwrap();
+    let e = Policy::<'_, 348, 17, 32, 8>::from_blob(&bytes).err().unwrap();
     assert!(e.to_string().contains("capacity"), "{e}");
-    let e = Policy::<'_, 300, 17, 64, 8>::from_blob(&bytes)
-        .err()
-        .unwrap();
+    let e = Policy::<'_, 300, 17, 64, 8>::from_blob(&bytes).err().unwrap();
     assert!(e.to_string().contains("obs_dim"), "{e}");
 }

@@ -13,14 +13,8 @@ fn load_json(name: &str) -> Value {
     serde_json::from_str(&std::fs::read_to_string(fixture(name)).unwrap()).unwrap()
 }
 
-fn field<'a>(
-    r: &'a mow_train::fixture::ReplayReport,
-    name: &str,
-) -> &'a mow_train::fixture::FieldDeviation {
-    r.fields
-        .iter()
-        .find(|f| f.field == name)
-        .unwrap_or_else(|| panic!("report has no field {name}"))
+fn field<'a>(r: &'a mow_train::fixture::ReplayReport, name: &str) -> &'a mow_train::fixture::FieldDeviation {
+    r.fields.iter().find(|f| f.field == name).unwrap_or_else(|| panic!("report has no field {name}"))
 }
 
 #[test]
@@ -69,11 +63,7 @@ fn a_perturbed_observation_is_caught_where_it_is() {
     let r = replay_value(Path::new("perturbed"), &v).unwrap();
     assert!(!r.passed(TOLERANCE));
     let obs = field(&r, "obs");
-    assert!(
-        obs.max_rel > 9e-7 && obs.max_rel < 1.1e-6,
-        "{}",
-        obs.max_rel
-    );
+    assert!(obs.max_rel > 9e-7 && obs.max_rel < 1.1e-6, "{}", obs.max_rel);
     assert_eq!(obs.worst_at, (0, 6));
     assert_eq!(field(&r, "reward").max_rel, 0.0);
 }
@@ -98,12 +88,7 @@ fn a_fixture_with_missing_fields_is_an_error_not_a_pass() {
     assert!(e.to_string().contains("no 'action'"), "{e}");
     let mut v = load_json("humanoidstandup_v5.json");
     v["meta"]["env_id"] = Value::from("Ant-v5");
-    assert!(
-        replay_value(Path::new("broken"), &v)
-            .unwrap_err()
-            .to_string()
-            .contains("Ant-v5")
-    );
+    assert!(replay_value(Path::new("broken"), &v).unwrap_err().to_string().contains("Ant-v5"));
 }
 
 #[test]
@@ -113,21 +98,10 @@ fn seeded_reset_is_numpy_exact() {
     let mut env = Env::new(EnvKind::Humanoid).unwrap();
     let mut obs = vec![0.0; 348];
     for ep in v["episodes"].as_array().unwrap() {
-        env.reset(Some(ep["reset_seed"].as_u64().unwrap()), &mut obs)
-            .unwrap();
-        let want: Vec<f64> = ep["init_qpos"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|x| x.as_f64().unwrap())
-            .collect();
+        env.reset(Some(ep["reset_seed"].as_u64().unwrap()), &mut obs).unwrap();
+        let want: Vec<f64> = ep["init_qpos"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
         assert_eq!(env.data().qpos(), &want[..]);
-        let want_obs: Vec<f64> = ep["reset_obs"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|x| x.as_f64().unwrap())
-            .collect();
+        let want_obs: Vec<f64> = ep["reset_obs"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
         assert_eq!(obs, want_obs);
     }
 }
@@ -152,9 +126,7 @@ fn out_of_range_actions_are_clamped_by_mujoco_but_cost_unclamped() {
     let (mut oa, mut ob) = (vec![0.0; 348], vec![0.0; 348]);
     a_env.reset(Some(9), &mut oa).unwrap();
     b_env.reset(Some(9), &mut ob).unwrap();
-    let big: Vec<f64> = (0..17)
-        .map(|i| if i % 2 == 0 { 1.0 } else { -3.0 })
-        .collect();
+    let big: Vec<f64> = (0..17).map(|i| if i % 2 == 0 { 1.0 } else { -3.0 }).collect();
     let clamped: Vec<f64> = big.iter().map(|x| x.clamp(-0.4, 0.4)).collect();
     for _ in 0..5 {
         let sa = a_env.step(&big, &mut oa).unwrap();
@@ -188,46 +160,25 @@ fn reward_vectors_follow_the_objective_tables() {
     assert_eq!(s.vector()[2], s.info.x_velocity.unwrap());
     assert_eq!(m.vector().len(), 2);
     assert_eq!(m.reward, s.reward);
-    assert_eq!(
-        m.vector()[0],
-        m.vector()[0] as f32 as f64,
-        "mo-gymnasium's vector is float32"
-    );
+    assert_eq!(m.vector()[0], m.vector()[0] as f32 as f64, "mo-gymnasium's vector is float32");
 }
 
 #[test]
 fn bad_input_is_a_typed_error() {
     let mut env = Env::new(EnvKind::Humanoid).unwrap();
     let mut obs = vec![0.0; 348];
-    assert!(matches!(
-        env.step(&[0.0; 17], &mut obs),
-        Err(EnvError::NotReset)
-    ));
+    assert!(matches!(env.step(&[0.0; 17], &mut obs), Err(EnvError::NotReset)));
     env.reset(Some(0), &mut obs).unwrap();
-    assert!(matches!(
-        env.step(&[0.0; 16], &mut obs),
-        Err(EnvError::ActionLength {
-            expected: 17,
-            got: 16
-        })
-    ));
+    assert!(matches!(env.step(&[0.0; 16], &mut obs), Err(EnvError::ActionLength { expected: 17, got: 16 })));
     let mut nan = [0.0; 17];
     nan[4] = f64::NAN;
-    assert!(matches!(
-        env.step(&nan, &mut obs),
-        Err(EnvError::NonFiniteAction { index: 4, .. })
-    ));
+    assert!(matches!(env.step(&nan, &mut obs), Err(EnvError::NonFiniteAction { index: 4, .. })));
     nan[4] = f64::INFINITY;
     assert!(env.step(&nan, &mut obs).is_err());
-    assert!(matches!(
-        env.step(&[0.0; 17], &mut [0.0; 10]),
-        Err(EnvError::BufferLength { .. })
-    ));
+    assert!(matches!(env.step(&[0.0; 17], &mut [0.0; 10]), Err(EnvError::BufferLength { .. })));
     // A rejected step moved nothing.
     assert_eq!(env.elapsed_steps(), 0);
-    let e = load_model_from(Path::new("/nonexistent/humanoid.xml"))
-        .err()
-        .unwrap();
+    let e = load_model_from(Path::new("/nonexistent/humanoid.xml")).err().unwrap();
     assert!(matches!(e, EnvError::AssetMissing { .. }));
     assert!(e.to_string().contains("scripts/setup.sh"), "{e}");
 }
@@ -237,14 +188,11 @@ fn vector_env_is_deterministic_across_thread_counts_and_matches_single_envs() {
     let model = load_model(EnvKind::Humanoid).unwrap();
     let cfg = mow_train::env::EnvConfig::default_for(EnvKind::Humanoid);
     let run = |threads: usize| {
-        let mut v =
-            VecEnv::with_model(EnvKind::Humanoid, cfg.clone(), model.clone(), 5, threads).unwrap();
+        let mut v = VecEnv::with_model(EnvKind::Humanoid, cfg.clone(), model.clone(), 5, threads).unwrap();
         v.reset(100).unwrap();
         let mut trace = Vec::new();
         for t in 0..120 {
-            let actions: Vec<f64> = (0..5 * 17)
-                .map(|k| 0.4 * ((k * 7 + t * 3) % 11) as f64 / 10.0 - 0.2)
-                .collect();
+            let actions: Vec<f64> = (0..5 * 17).map(|k| 0.4 * ((k * 7 + t * 3) % 11) as f64 / 10.0 - 0.2).collect();
             let steps = v.step(&actions).unwrap().to_vec();
             trace.push((v.obs().to_vec(), steps));
         }
@@ -253,19 +201,14 @@ fn vector_env_is_deterministic_across_thread_counts_and_matches_single_envs() {
     let one = run(1);
     assert_eq!(one, run(2));
     assert_eq!(one, run(5));
-    assert!(
-        one.iter().any(|(_, s)| s.iter().any(|x| x.done())),
-        "episodes ended and reset"
-    );
+    assert!(one.iter().any(|(_, s)| s.iter().any(|x| x.done())), "episodes ended and reset");
 
     // Env i of the vector is env seeded 100 + i.
     let mut e = Env::with_model(EnvKind::Humanoid, cfg, model).unwrap();
     let mut obs = vec![0.0; 348];
     e.reset(Some(103), &mut obs).unwrap();
     let t = 0;
-    let actions: Vec<f64> = (0..5 * 17)
-        .map(|k| 0.4 * ((k * 7 + t * 3) % 11) as f64 / 10.0 - 0.2)
-        .collect();
+    let actions: Vec<f64> = (0..5 * 17).map(|k| 0.4 * ((k * 7 + t * 3) % 11) as f64 / 10.0 - 0.2).collect();
     e.step(&actions[3 * 17..4 * 17], &mut obs).unwrap();
     assert_eq!(&one[0].0[3 * 348..4 * 348], &obs[..]);
 }
@@ -283,19 +226,9 @@ fn every_recorded_fixture_replays_within_tolerance() {
     let mut truncations = 0;
     for path in &names {
         let r = replay(path).unwrap();
-        assert!(
-            r.passed(TOLERANCE),
-            "{}: {}",
-            path.display(),
-            r.to_table(TOLERANCE)
-        );
+        assert!(r.passed(TOLERANCE), "{}: {}", path.display(), r.to_table(TOLERANCE));
         let v: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
-        truncations += v["steps"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .filter(|s| s["truncated"] == true)
-            .count();
+        truncations += v["steps"].as_array().unwrap().iter().filter(|s| s["truncated"] == true).count();
     }
     // The recorded set covers the time limit (set short with max_episode_steps).
     assert!(truncations >= 4, "{truncations}");

@@ -33,55 +33,22 @@ fn policy_links_and_runs_without_std_libc_or_allocator() {
         .env_remove("RUSTFLAGS")
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "harness build failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert!(out.status.success(), "harness build failed:\n{}", String::from_utf8_lossy(&out.stderr));
     let exe = target.join("release/mow-nostd-harness");
 
     let run = Command::new(&exe).output().unwrap();
-    assert_eq!(
-        run.status.code(),
-        Some(0),
-        "the harness failed at step {:?}",
-        run.status.code()
-    );
+    assert_eq!(run.status.code(), Some(0), "the harness failed at step {:?}", run.status.code());
     let obs: Vec<f32> = (0..348).map(|i| (i % 7) as f32 * 0.25 - 0.75).collect();
-    let mut want: Vec<u8> = snap
-        .act(&obs)
-        .iter()
-        .flat_map(|a| a.to_le_bytes())
-        .collect();
+    let mut want: Vec<u8> = snap.act(&obs).iter().flat_map(|a| a.to_le_bytes()).collect();
     want.extend(snap.monitor(&obs).iter().flat_map(|y| y.to_le_bytes()));
-    assert_eq!(
-        run.stdout, want,
-        "no_std action and Y = W V equal the trainer's, bit for bit"
-    );
+    assert_eq!(run.stdout, want, "no_std action and Y = W V equal the trainer's, bit for bit");
 
     // No allocator and nothing left for a libc to supply.
-    let nm = Command::new("nm")
-        .arg(&exe)
-        .output()
-        .expect("nm (binutils) is installed with gcc");
+    let nm = Command::new("nm").arg(&exe).output().expect("nm (binutils) is installed with gcc");
     let symbols = String::from_utf8_lossy(&nm.stdout);
-    for bad in [
-        "__rust_alloc",
-        "__rg_alloc",
-        "malloc",
-        "calloc",
-        "realloc",
-        "__rust_dealloc",
-    ] {
-        assert!(
-            !symbols.lines().any(|l| l.ends_with(bad)),
-            "{bad} is linked"
-        );
+    for bad in ["__rust_alloc", "__rg_alloc", "malloc", "calloc", "realloc", "__rust_dealloc"] {
+        assert!(!symbols.lines().any(|l| l.ends_with(bad)), "{bad} is linked");
     }
     let undefined = Command::new("nm").arg("-u").arg(&exe).output().unwrap();
-    assert!(
-        undefined.stdout.is_empty(),
-        "undefined symbols: {}",
-        String::from_utf8_lossy(&undefined.stdout)
-    );
+    assert!(undefined.stdout.is_empty(), "undefined symbols: {}", String::from_utf8_lossy(&undefined.stdout));
 }

@@ -56,11 +56,7 @@ pub enum BlobError {
     /// The payload decodes but bytes are left over after it.
     TrailingBytes,
     /// An array does not have the length its dims require.
-    Shape {
-        what: &'static str,
-        expected: usize,
-        found: usize,
-    },
+    Shape { what: &'static str, expected: usize, found: usize },
     /// A dimension, layer count or objective count is zero or above the format's limits.
     BadDims { what: &'static str, value: usize },
     /// A float is NaN or infinite.
@@ -68,11 +64,7 @@ pub enum BlobError {
     /// A value breaks its documented constraint (see the field's docs).
     BadValue { what: &'static str },
     /// The blob needs more room than the caller's compile-time capacity.
-    ExceedsCapacity {
-        what: &'static str,
-        needed: usize,
-        capacity: usize,
-    },
+    ExceedsCapacity { what: &'static str, needed: usize, capacity: usize },
     /// The output buffer of [`encode`] is too small.
     BufferTooSmall { capacity: usize },
 }
@@ -90,10 +82,7 @@ impl fmt::Display for BlobError {
                     "blob format version {found} is not supported (this build reads version {supported}); re-export the policy with a matching mow"
                 )
             }
-            BlobError::ReservedNotZero => write!(
-                f,
-                "blob header's reserved bytes are not zero (corrupt header)"
-            ),
+            BlobError::ReservedNotZero => write!(f, "blob header's reserved bytes are not zero (corrupt header)"),
             BlobError::LengthMismatch { declared, actual } => {
                 write!(
                     f,
@@ -101,21 +90,13 @@ impl fmt::Display for BlobError {
                 )
             }
             BlobError::CrcMismatch { stored, computed } => {
-                write!(
-                    f,
-                    "blob is corrupt: payload CRC-32 is {computed:08x}, header says {stored:08x}"
-                )
+                write!(f, "blob is corrupt: payload CRC-32 is {computed:08x}, header says {stored:08x}")
             }
             BlobError::Malformed => write!(f, "blob payload is not a valid version-1 encoding"),
             BlobError::TrailingBytes => write!(f, "blob payload has bytes after its end"),
-            BlobError::Shape {
-                what,
-                expected,
-                found,
-            } => write!(
-                f,
-                "blob field {what} has {found} entries, expected {expected}"
-            ),
+            BlobError::Shape { what, expected, found } => {
+                write!(f, "blob field {what} has {found} entries, expected {expected}")
+            }
             BlobError::BadDims { what, value } => {
                 write!(f, "blob {what} is {value}, outside the format's limits")
             }
@@ -123,20 +104,15 @@ impl fmt::Display for BlobError {
                 write!(f, "blob field {what}[{index}] is not finite")
             }
             BlobError::BadValue { what } => write!(f, "blob field {what} is invalid"),
-            BlobError::ExceedsCapacity {
-                what,
-                needed,
-                capacity,
-            } => {
+            BlobError::ExceedsCapacity { what, needed, capacity } => {
                 write!(
                     f,
                     "blob needs {what} = {needed}, but this build's capacity is {capacity}; rebuild the firmware with a larger capacity or export a smaller policy"
                 )
             }
-            BlobError::BufferTooSmall { capacity } => write!(
-                f,
-                "output buffer of {capacity} bytes is too small for the blob"
-            ),
+            BlobError::BufferTooSmall { capacity } => {
+                write!(f, "output buffer of {capacity} bytes is too small for the blob")
+            }
         }
     }
 }
@@ -212,18 +188,11 @@ impl Mlp<'_> {
     }
     /// The widest layer output (the scratch a forward pass needs).
     pub fn max_width(&self) -> usize {
-        self.layers
-            .iter()
-            .map(|l| l.outputs as usize)
-            .max()
-            .unwrap_or(0)
+        self.layers.iter().map(|l| l.outputs as usize).max().unwrap_or(0)
     }
     /// Multiply-adds of one forward pass.
     pub fn macs(&self) -> usize {
-        self.layers
-            .iter()
-            .map(|l| l.inputs as usize * l.outputs as usize)
-            .sum()
+        self.layers.iter().map(|l| l.inputs as usize * l.outputs as usize).sum()
     }
 }
 
@@ -305,10 +274,7 @@ impl<'a> PolicyBlob<'a> {
 
     /// Widest layer of any network (activation scratch needed by a forward pass).
     pub fn max_width(&self) -> usize {
-        self.critics
-            .iter()
-            .map(Mlp::max_width)
-            .fold(self.actor.max_width(), usize::max)
+        self.critics.iter().map(Mlp::max_width).fold(self.actor.max_width(), usize::max)
     }
 
     /// Checks every structural and numeric constraint of the format (see the module contract).
@@ -317,28 +283,17 @@ impl<'a> PolicyBlob<'a> {
         let act = self.act_dim as usize;
         let n_obj = self.objectives.len();
         if obs == 0 {
-            return Err(BlobError::BadDims {
-                what: "obs_dim",
-                value: 0,
-            });
+            return Err(BlobError::BadDims { what: "obs_dim", value: 0 });
         }
         if act == 0 {
-            return Err(BlobError::BadDims {
-                what: "act_dim",
-                value: 0,
-            });
+            return Err(BlobError::BadDims { what: "act_dim", value: 0 });
         }
         if n_obj == 0 {
-            return Err(BlobError::BadDims {
-                what: "objective count",
-                value: 0,
-            });
+            return Err(BlobError::BadDims { what: "objective count", value: 0 });
         }
         for o in &self.objectives {
             if o.name.is_empty() || o.name.len() > MAX_NAME_LEN || o.label.len() > MAX_NAME_LEN {
-                return Err(BlobError::BadValue {
-                    what: "objective name",
-                });
+                return Err(BlobError::BadValue { what: "objective name" });
             }
         }
         shape("obs_norm.mean", &self.obs_norm.mean, obs)?;
@@ -346,33 +301,20 @@ impl<'a> PolicyBlob<'a> {
         finite("obs_norm.mean", &self.obs_norm.mean)?;
         finite("obs_norm.inv_std", &self.obs_norm.inv_std)?;
         if !(self.obs_norm.clip.is_finite() && self.obs_norm.clip > 0.0) {
-            return Err(BlobError::BadValue {
-                what: "obs_norm.clip",
-            });
+            return Err(BlobError::BadValue { what: "obs_norm.clip" });
         }
         shape("action_low", &self.action_low, act)?;
         shape("action_high", &self.action_high, act)?;
         finite("action_low", &self.action_low)?;
         finite("action_high", &self.action_high)?;
-        if self
-            .action_low
-            .iter()
-            .zip(self.action_high.iter())
-            .any(|(l, h)| l > h)
-        {
-            return Err(BlobError::BadValue {
-                what: "action bounds (low > high)",
-            });
+        if self.action_low.iter().zip(self.action_high.iter()).any(|(l, h)| l > h) {
+            return Err(BlobError::BadValue { what: "action bounds (low > high)" });
         }
         check_mlp("actor", &self.actor, obs, act)?;
         shape("log_std", &self.log_std, act)?;
         finite("log_std", &self.log_std)?;
         if self.critics.len() != n_obj {
-            return Err(BlobError::Shape {
-                what: "critics",
-                expected: n_obj,
-                found: self.critics.len(),
-            });
+            return Err(BlobError::Shape { what: "critics", expected: n_obj, found: self.critics.len() });
         }
         for c in &self.critics {
             check_mlp("critic", c, obs, 1)?;
@@ -384,24 +326,18 @@ impl<'a> PolicyBlob<'a> {
             for j in 0..n_obj {
                 let x = self.w.0.at(i * n_obj + j);
                 if x < 0.0 {
-                    return Err(BlobError::BadValue {
-                        what: "w (negative entry)",
-                    });
+                    return Err(BlobError::BadValue { what: "w (negative entry)" });
                 }
                 sum += x;
             }
             if (sum - 1.0).abs() > W_ROW_TOLERANCE {
-                return Err(BlobError::BadValue {
-                    what: "w (a row does not sum to 1)",
-                });
+                return Err(BlobError::BadValue { what: "w (a row does not sum to 1)" });
             }
         }
         shape("value_scale", &self.value_scale, n_obj)?;
         finite("value_scale", &self.value_scale)?;
         if self.value_scale.iter().any(|s| s <= 0.0) {
-            return Err(BlobError::BadValue {
-                what: "value_scale (must be > 0)",
-            });
+            return Err(BlobError::BadValue { what: "value_scale (must be > 0)" });
         }
         Ok(())
     }
@@ -409,11 +345,7 @@ impl<'a> PolicyBlob<'a> {
 
 fn shape(what: &'static str, f: &Floats, expected: usize) -> Result<(), BlobError> {
     if f.len() != expected {
-        return Err(BlobError::Shape {
-            what,
-            expected,
-            found: f.len(),
-        });
+        return Err(BlobError::Shape { what, expected, found: f.len() });
     }
     Ok(())
 }
@@ -427,26 +359,16 @@ fn finite(what: &'static str, f: &Floats) -> Result<(), BlobError> {
 
 fn check_mlp(what: &'static str, m: &Mlp, inputs: usize, outputs: usize) -> Result<(), BlobError> {
     if m.layers.is_empty() {
-        return Err(BlobError::BadDims {
-            what: "layer count",
-            value: 0,
-        });
+        return Err(BlobError::BadDims { what: "layer count", value: 0 });
     }
     let mut prev = inputs;
     for l in &m.layers {
         let (i, o) = (l.inputs as usize, l.outputs as usize);
         if i != prev {
-            return Err(BlobError::Shape {
-                what,
-                expected: prev,
-                found: i,
-            });
+            return Err(BlobError::Shape { what, expected: prev, found: i });
         }
         if o == 0 {
-            return Err(BlobError::BadDims {
-                what: "layer width",
-                value: 0,
-            });
+            return Err(BlobError::BadDims { what: "layer width", value: 0 });
         }
         shape("layer weight", &l.weight, i * o)?;
         shape("layer bias", &l.bias, o)?;
@@ -455,11 +377,7 @@ fn check_mlp(what: &'static str, m: &Mlp, inputs: usize, outputs: usize) -> Resu
         prev = o;
     }
     if prev != outputs {
-        return Err(BlobError::Shape {
-            what,
-            expected: outputs,
-            found: prev,
-        });
+        return Err(BlobError::Shape { what, expected: outputs, found: prev });
     }
     Ok(())
 }
@@ -490,10 +408,7 @@ pub fn read_header(bytes: &[u8]) -> Result<Header, BlobError> {
     }
     let version = u16::from_le_bytes([bytes[4], bytes[5]]);
     if version != FORMAT_VERSION {
-        return Err(BlobError::UnsupportedVersion {
-            found: version,
-            supported: FORMAT_VERSION,
-        });
+        return Err(BlobError::UnsupportedVersion { found: version, supported: FORMAT_VERSION });
     }
     if bytes[6] != 0 || bytes[7] != 0 {
         return Err(BlobError::ReservedNotZero);
@@ -501,28 +416,21 @@ pub fn read_header(bytes: &[u8]) -> Result<Header, BlobError> {
     let payload_len = u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize;
     let actual = bytes.len() - HEADER_LEN;
     if payload_len != actual {
-        return Err(BlobError::LengthMismatch {
-            declared: payload_len,
-            actual,
-        });
+        return Err(BlobError::LengthMismatch { declared: payload_len, actual });
     }
     let stored = u32::from_le_bytes([bytes[12], bytes[13], bytes[14], bytes[15]]);
     let computed = crc32(&bytes[HEADER_LEN..]);
     if stored != computed {
         return Err(BlobError::CrcMismatch { stored, computed });
     }
-    Ok(Header {
-        version,
-        payload_len,
-        crc32: stored,
-    })
+    Ok(Header { version, payload_len, crc32: stored })
 }
 
 /// Decodes and validates a blob, borrowing every array in place from `bytes`.
 pub fn decode(bytes: &[u8]) -> Result<PolicyBlob<'_>, BlobError> {
     read_header(bytes)?;
-    let (blob, rest) = postcard::take_from_bytes::<PolicyBlob>(&bytes[HEADER_LEN..])
-        .map_err(|_| BlobError::Malformed)?;
+    let (blob, rest) =
+        postcard::take_from_bytes::<PolicyBlob>(&bytes[HEADER_LEN..]).map_err(|_| BlobError::Malformed)?;
     if !rest.is_empty() {
         return Err(BlobError::TrailingBytes);
     }
@@ -534,15 +442,11 @@ pub fn decode(bytes: &[u8]) -> Result<PolicyBlob<'_>, BlobError> {
 pub fn encode(blob: &PolicyBlob, out: &mut [u8]) -> Result<usize, BlobError> {
     blob.validate()?;
     if out.len() < HEADER_LEN {
-        return Err(BlobError::BufferTooSmall {
-            capacity: out.len(),
-        });
+        return Err(BlobError::BufferTooSmall { capacity: out.len() });
     }
     let capacity = out.len();
     let (head, body) = out.split_at_mut(HEADER_LEN);
-    let n = postcard::to_slice(blob, body)
-        .map_err(|_| BlobError::BufferTooSmall { capacity })?
-        .len();
+    let n = postcard::to_slice(blob, body).map_err(|_| BlobError::BufferTooSmall { capacity })?.len();
     head[0..4].copy_from_slice(&MAGIC);
     head[4..6].copy_from_slice(&FORMAT_VERSION.to_le_bytes());
     head[6..8].copy_from_slice(&[0, 0]);

@@ -72,19 +72,13 @@ pub struct LeF32s<'a>(&'a [u8]);
 impl<'a> LeF32s<'a> {
     /// `None` unless `bytes.len()` is a multiple of 4.
     pub fn new(bytes: &'a [u8]) -> Option<Self> {
-        if bytes.len() % 4 == 0 {
-            Some(LeF32s(bytes))
-        } else {
-            None
-        }
+        if bytes.len() % 4 == 0 { Some(LeF32s(bytes)) } else { None }
     }
     pub fn bytes(&self) -> &'a [u8] {
         self.0
     }
     pub fn iter(&self) -> impl Iterator<Item = f32> + 'a {
-        self.0
-            .chunks_exact(4)
-            .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+        self.0.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
     }
 }
 
@@ -101,9 +95,7 @@ impl F32Source for LeF32s<'_> {
     #[inline]
     fn at_n<const N: usize>(&self, i: usize) -> [f32; N] {
         let b = &self.0[4 * i..4 * (i + N)];
-        core::array::from_fn(|k| {
-            f32::from_le_bytes([b[4 * k], b[4 * k + 1], b[4 * k + 2], b[4 * k + 3]])
-        })
+        core::array::from_fn(|k| f32::from_le_bytes([b[4 * k], b[4 * k + 1], b[4 * k + 2], b[4 * k + 3]]))
     }
 }
 
@@ -206,13 +198,7 @@ pub fn mlp_forward<'s, W: F32Source + ?Sized>(
             dense(l.weight, l.bias, x, &mut cur[..l.outputs], f);
         } else {
             let (input, output) = (&*next, &mut *cur);
-            dense(
-                l.weight,
-                l.bias,
-                &input[..l.inputs],
-                &mut output[..l.outputs],
-                f,
-            );
+            dense(l.weight, l.bias, &input[..l.inputs], &mut output[..l.outputs], f);
         }
         core::mem::swap(&mut cur, &mut next);
     }
@@ -270,16 +256,7 @@ mod tests {
 
     #[test]
     fn dense_follows_its_documented_order_and_sources_agree() {
-        for (rows, cols) in [
-            (1, 1),
-            (3, 7),
-            (4, 8),
-            (5, 17),
-            (9, 12),
-            (16, 33),
-            (40, 5),
-            (33, 9),
-        ] {
+        for (rows, cols) in [(1, 1), (3, 7), (4, 8), (5, 17), (9, 12), (16, 33), (40, 5), (33, 9)] {
             let mut w = [0.0f32; 40 * 33];
             let mut bytes = [0u8; 4 * 40 * 33];
             for (i, v) in w.iter_mut().enumerate().take(rows * cols) {
@@ -294,13 +271,7 @@ mod tests {
             let x: [f32; 33] = core::array::from_fn(|i| (i as f32 * 0.7).sin());
             let want = naive(&w[..rows * cols], &b, &x[..cols], rows);
             let mut y1 = [0.0f32; 40];
-            dense(
-                &w[..rows * cols],
-                &b[..rows],
-                &x[..cols],
-                &mut y1[..rows],
-                None,
-            );
+            dense(&w[..rows * cols], &b[..rows], &x[..cols], &mut y1[..rows], None);
             let mut y2 = [0.0f32; 40];
             let lw = LeF32s::new(&bytes[..4 * rows * cols]).unwrap();
             let lb = LeF32s::new(&bb[..4 * rows]).unwrap();
@@ -332,18 +303,8 @@ mod tests {
         let w2 = [1.0f32, 1.0];
         let b2 = [0.5f32];
         let layers = [
-            LayerRef {
-                inputs: 2,
-                outputs: 2,
-                weight: &w1[..],
-                bias: &b1[..],
-            },
-            LayerRef {
-                inputs: 2,
-                outputs: 1,
-                weight: &w2[..],
-                bias: &b2[..],
-            },
+            LayerRef { inputs: 2, outputs: 2, weight: &w1[..], bias: &b1[..] },
+            LayerRef { inputs: 2, outputs: 1, weight: &w2[..], bias: &b2[..] },
         ];
         let (mut a, mut b) = ([0.0f32; 4], [0.0f32; 4]);
         let y = mlp_forward(&layers, Activation::Relu, &[3.0, 4.0], &mut a, &mut b);

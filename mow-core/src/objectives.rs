@@ -62,19 +62,8 @@ pub struct Objective {
     pub description: &'static str,
 }
 
-const fn max(
-    name: &'static str,
-    label: &'static str,
-    metric: EpisodeMetric,
-    description: &'static str,
-) -> Objective {
-    Objective {
-        name,
-        label,
-        direction: Direction::Maximize,
-        metric,
-        description,
-    }
+const fn max(name: &'static str, label: &'static str, metric: EpisodeMetric, description: &'static str) -> Objective {
+    Objective { name, label, direction: Direction::Maximize, metric, description }
 }
 
 /// The most objectives any environment or blob may carry.
@@ -82,75 +71,25 @@ pub const MAX_OBJECTIVES: usize = 8;
 
 /// Humanoid-v5, the paper's five objectives (ALGORITHM.md section 1).
 pub const HUMANOID: [Objective; 5] = [
-    max(
-        "mel",
-        "MEL",
-        EpisodeMetric::Length,
-        "1 for every step taken (the episode length)",
-    ),
-    max(
-        "mer",
-        "MER",
-        EpisodeMetric::Sum,
-        "Gymnasium Humanoid-v5 reward: healthy + forward - ctrl - contact",
-    ),
-    max(
-        "lvel",
-        "LVel",
-        EpisodeMetric::MeanPerStep,
-        "x velocity of the centre of mass, (x' - x) / dt",
-    ),
-    max(
-        "qctrl",
-        "QCtrl",
-        EpisodeMetric::MeanPerStep,
-        "-0.1 * sum(action^2), the negated control cost",
-    ),
-    max(
-        "qim",
-        "QIm",
-        EpisodeMetric::MeanPerStep,
-        "-min(5e-7 * sum(cfrc_ext^2), 10), the negated contact cost",
-    ),
+    max("mel", "MEL", EpisodeMetric::Length, "1 for every step taken (the episode length)"),
+    max("mer", "MER", EpisodeMetric::Sum, "Gymnasium Humanoid-v5 reward: healthy + forward - ctrl - contact"),
+    max("lvel", "LVel", EpisodeMetric::MeanPerStep, "x velocity of the centre of mass, (x' - x) / dt"),
+    max("qctrl", "QCtrl", EpisodeMetric::MeanPerStep, "-0.1 * sum(action^2), the negated control cost"),
+    max("qim", "QIm", EpisodeMetric::MeanPerStep, "-min(5e-7 * sum(cfrc_ext^2), 10), the negated contact cost"),
 ];
 
 /// HumanoidStandup-v5, the paper's three objectives.
 pub const HUMANOID_STANDUP: [Objective; 3] = [
-    max(
-        "standup",
-        "Standup",
-        EpisodeMetric::Sum,
-        "z / opt.timestep, Gymnasium's uph_cost (height of the torso)",
-    ),
-    max(
-        "qctrl",
-        "QCtrl",
-        EpisodeMetric::MeanPerStep,
-        "-0.1 * sum(action^2), the negated control cost",
-    ),
-    max(
-        "qim",
-        "QIm",
-        EpisodeMetric::MeanPerStep,
-        "-min(0.5e-6 * sum(cfrc_ext^2), 10), the negated impact cost",
-    ),
+    max("standup", "Standup", EpisodeMetric::Sum, "z / opt.timestep, Gymnasium's uph_cost (height of the torso)"),
+    max("qctrl", "QCtrl", EpisodeMetric::MeanPerStep, "-0.1 * sum(action^2), the negated control cost"),
+    max("qim", "QIm", EpisodeMetric::MeanPerStep, "-min(0.5e-6 * sum(cfrc_ext^2), 10), the negated impact cost"),
 ];
 
 /// mo-gymnasium 1.3.2 `mo-humanoid-v5`: its two-objective vector, as that package computes it
 /// (float32; healthy reward and negated contact cost added to both components).
 pub const MO_HUMANOID: [Objective; 2] = [
-    max(
-        "velocity",
-        "Vel",
-        EpisodeMetric::Sum,
-        "x_velocity + healthy - contact_cost (float32)",
-    ),
-    max(
-        "energy",
-        "Energy",
-        EpisodeMetric::Sum,
-        "-sum(action^2) + healthy - contact_cost (float32)",
-    ),
+    max("velocity", "Vel", EpisodeMetric::Sum, "x_velocity + healthy - contact_cost (float32)"),
+    max("energy", "Energy", EpisodeMetric::Sum, "-sum(action^2) + healthy - contact_cost (float32)"),
 ];
 
 /// The index of the objective called `name` in `set`.

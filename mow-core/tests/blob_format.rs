@@ -4,8 +4,7 @@
 //! a new format version.
 
 use mow_core::blob::{
-    self, BlobError, Dense, Floats, Mlp, Normaliser, ObjectiveMeta, PolicyBlob, Provenance, decode,
-    encode,
+    self, BlobError, Dense, Floats, Mlp, Normaliser, ObjectiveMeta, PolicyBlob, Provenance, decode, encode,
 };
 use mow_core::nn::Activation;
 use mow_core::objectives::{Direction, EpisodeMetric};
@@ -59,12 +58,7 @@ fn f(b: &[u8]) -> Floats<'_> {
 fn tiny(a: &Arrays) -> PolicyBlob<'_> {
     let mut objectives = heapless::Vec::new();
     objectives
-        .push(ObjectiveMeta {
-            name: "mer",
-            label: "MER",
-            direction: Direction::Maximize,
-            metric: EpisodeMetric::Sum,
-        })
+        .push(ObjectiveMeta { name: "mer", label: "MER", direction: Direction::Maximize, metric: EpisodeMetric::Sum })
         .unwrap();
     objectives
         .push(ObjectiveMeta {
@@ -75,33 +69,12 @@ fn tiny(a: &Arrays) -> PolicyBlob<'_> {
         })
         .unwrap();
     let mut actor = heapless::Vec::new();
-    actor
-        .push(Dense {
-            inputs: 2,
-            outputs: 2,
-            weight: f(&a.a1w),
-            bias: f(&a.a1b),
-        })
-        .unwrap();
-    actor
-        .push(Dense {
-            inputs: 2,
-            outputs: 1,
-            weight: f(&a.a2w),
-            bias: f(&a.a2b),
-        })
-        .unwrap();
+    actor.push(Dense { inputs: 2, outputs: 2, weight: f(&a.a1w), bias: f(&a.a1b) }).unwrap();
+    actor.push(Dense { inputs: 2, outputs: 1, weight: f(&a.a2w), bias: f(&a.a2b) }).unwrap();
     let mut critics = heapless::Vec::new();
     for (w, b) in [(&a.c1w, &a.c1b), (&a.c2w, &a.c2b)] {
         let mut layers = heapless::Vec::new();
-        layers
-            .push(Dense {
-                inputs: 2,
-                outputs: 1,
-                weight: f(w),
-                bias: f(b),
-            })
-            .unwrap();
+        layers.push(Dense { inputs: 2, outputs: 1, weight: f(w), bias: f(b) }).unwrap();
         critics.push(Mlp { layers }).unwrap();
     }
     PolicyBlob {
@@ -116,11 +89,7 @@ fn tiny(a: &Arrays) -> PolicyBlob<'_> {
         act_dim: 1,
         activation: Activation::Relu,
         objectives,
-        obs_norm: Normaliser {
-            mean: f(&a.mean),
-            inv_std: f(&a.inv_std),
-            clip: 10.0,
-        },
+        obs_norm: Normaliser { mean: f(&a.mean), inv_std: f(&a.inv_std), clip: 10.0 },
         action_low: f(&a.low),
         action_high: f(&a.high),
         actor: Mlp { layers: actor },
@@ -169,11 +138,7 @@ impl Spec {
 
 fn spec_payload(a: &Arrays) -> Vec<u8> {
     let mut s = Spec(Vec::new());
-    s.str("Humanoid-v5")
-        .str("ppo-mw")
-        .varint(300)
-        .varint(1_000_000)
-        .str("0.1.0"); // provenance
+    s.str("Humanoid-v5").str("ppo-mw").varint(300).varint(1_000_000).str("0.1.0"); // provenance
     s.varint(2).varint(1); // obs_dim, act_dim
     s.varint(0); // activation: Relu = 0, Tanh = 1
     s.varint(2); // two objectives: name, label, direction (Maximize = 0), metric (Length 0, Sum 1, MeanPerStep 2)
@@ -181,9 +146,7 @@ fn spec_payload(a: &Arrays) -> Vec<u8> {
     s.str("qctrl").str("QCtrl").varint(0).varint(2);
     s.floats(&a.mean).floats(&a.inv_std).f32(10.0); // normaliser
     s.floats(&a.low).floats(&a.high);
-    s.varint(2)
-        .dense(2, 2, &a.a1w, &a.a1b)
-        .dense(2, 1, &a.a2w, &a.a2b); // actor
+    s.varint(2).dense(2, 2, &a.a1w, &a.a1b).dense(2, 1, &a.a2w, &a.a2b); // actor
     s.floats(&a.log_std);
     s.varint(2); // critics
     s.varint(1).dense(2, 1, &a.c1w, &a.c1b);
@@ -198,11 +161,7 @@ fn crc32_reference(bytes: &[u8]) -> u32 {
     for &b in bytes {
         c ^= b as u32;
         for _ in 0..8 {
-            c = if c & 1 != 0 {
-                (c >> 1) ^ 0xedb8_8320
-            } else {
-                c >> 1
-            };
+            c = if c & 1 != 0 { (c >> 1) ^ 0xedb8_8320 } else { c >> 1 };
         }
     }
     !c
@@ -245,11 +204,7 @@ fn encode_writes_exactly_the_specified_bytes() {
     let mut buf = [0u8; 1024];
     let n = encode(&tiny(&a), &mut buf).unwrap();
     assert_eq!(hex(&buf[..n]), hex(&want));
-    assert_eq!(
-        hex(&want),
-        GOLDEN_HEX,
-        "the golden bytes of format v1 changed"
-    );
+    assert_eq!(hex(&want), GOLDEN_HEX, "the golden bytes of format v1 changed");
 }
 
 #[test]
@@ -269,20 +224,11 @@ fn every_header_defect_has_its_own_error() {
     assert_eq!(decode(&b), Err(BlobError::BadMagic));
     let mut b = good.clone();
     b[4] = 2;
-    assert_eq!(
-        decode(&b),
-        Err(BlobError::UnsupportedVersion {
-            found: 2,
-            supported: 1
-        })
-    );
+    assert_eq!(decode(&b), Err(BlobError::UnsupportedVersion { found: 2, supported: 1 }));
     let mut b = good.clone();
     b[7] = 1;
     assert_eq!(decode(&b), Err(BlobError::ReservedNotZero));
-    assert!(matches!(
-        decode(&good[..good.len() - 3]),
-        Err(BlobError::LengthMismatch { .. })
-    ));
+    assert!(matches!(decode(&good[..good.len() - 3]), Err(BlobError::LengthMismatch { .. })));
     let mut b = good.clone();
     let last = b.len() - 1;
     b[last] ^= 0x10;
@@ -305,26 +251,15 @@ fn payload_defects_are_refused_even_with_a_valid_crc() {
     bad.w = le(&[0.75, 0.5, 0.0, 1.0]);
     let mut s = spec_blob(&bad);
     s = reseal(s);
-    assert_eq!(
-        decode(&s),
-        Err(BlobError::BadValue {
-            what: "w (a row does not sum to 1)"
-        })
-    );
+    assert_eq!(decode(&s), Err(BlobError::BadValue { what: "w (a row does not sum to 1)" }));
     // A NaN weight.
     let mut bad = arrays();
     bad.a2w = le(&[f32::NAN, 1.0]);
-    assert!(matches!(
-        decode(&spec_blob(&bad)),
-        Err(BlobError::NonFinite { .. })
-    ));
+    assert!(matches!(decode(&spec_blob(&bad)), Err(BlobError::NonFinite { .. })));
     // A layer whose weight array is too short for its dims.
     let mut bad = arrays();
     bad.a1w = le(&[1.0, 0.0, -0.5]);
-    assert!(matches!(
-        decode(&spec_blob(&bad)),
-        Err(BlobError::Shape { .. })
-    ));
+    assert!(matches!(decode(&spec_blob(&bad)), Err(BlobError::Shape { .. })));
     // Trailing bytes after a valid payload.
     let mut t = spec_blob(&a);
     t.push(0);
@@ -337,12 +272,6 @@ fn payload_defects_are_refused_even_with_a_valid_crc() {
     let mut bad = arrays();
     bad.scale = le(&[0.0, 1.0]);
     let mut buf = [0u8; 1024];
-    assert!(matches!(
-        encode(&tiny(&bad), &mut buf),
-        Err(BlobError::BadValue { .. })
-    ));
-    assert!(matches!(
-        encode(&tiny(&a), &mut buf[..40]),
-        Err(BlobError::BufferTooSmall { .. })
-    ));
+    assert!(matches!(encode(&tiny(&bad), &mut buf), Err(BlobError::BadValue { .. })));
+    assert!(matches!(encode(&tiny(&a), &mut buf[..40]), Err(BlobError::BufferTooSmall { .. })));
 }

@@ -37,9 +37,7 @@ static GLOBAL: Counting = Counting;
 fn le(n: usize, seed: &mut u64) -> Vec<u8> {
     (0..n)
         .flat_map(|_| {
-            *seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
+            *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
             (((*seed >> 40) as f32 / (1u64 << 24) as f32 - 0.5) * 0.2).to_le_bytes()
         })
         .collect()
@@ -65,16 +63,8 @@ fn humanoid_blob() -> Vec<u8> {
         le(act, &mut s),
         le(act, &mut s),
     ];
-    let critics: Vec<[Vec<u8>; 4]> = (0..5)
-        .map(|_| {
-            [
-                le(obs * h, &mut s),
-                le(h, &mut s),
-                le(h, &mut s),
-                le(1, &mut s),
-            ]
-        })
-        .collect();
+    let critics: Vec<[Vec<u8>; 4]> =
+        (0..5).map(|_| [le(obs * h, &mut s), le(h, &mut s), le(h, &mut s), le(1, &mut s)]).collect();
     let mut w = vec![0.0f32; 25];
     for i in 0..5 {
         w[i * 5 + i] = 0.6;
@@ -83,60 +73,20 @@ fn humanoid_blob() -> Vec<u8> {
     let wb: Vec<u8> = w.iter().flat_map(|x| x.to_le_bytes()).collect();
     let scale: Vec<u8> = [1.0f32; 5].iter().flat_map(|x| x.to_le_bytes()).collect();
     let mut actor = heapless::Vec::new();
-    actor
-        .push(Dense {
-            inputs: 348,
-            outputs: 64,
-            weight: f(&arrays[4]),
-            bias: f(&arrays[5]),
-        })
-        .unwrap();
-    actor
-        .push(Dense {
-            inputs: 64,
-            outputs: 64,
-            weight: f(&arrays[6]),
-            bias: f(&arrays[7]),
-        })
-        .unwrap();
-    actor
-        .push(Dense {
-            inputs: 64,
-            outputs: 17,
-            weight: f(&arrays[8]),
-            bias: f(&arrays[9]),
-        })
-        .unwrap();
+    actor.push(Dense { inputs: 348, outputs: 64, weight: f(&arrays[4]), bias: f(&arrays[5]) }).unwrap();
+    actor.push(Dense { inputs: 64, outputs: 64, weight: f(&arrays[6]), bias: f(&arrays[7]) }).unwrap();
+    actor.push(Dense { inputs: 64, outputs: 17, weight: f(&arrays[8]), bias: f(&arrays[9]) }).unwrap();
     let mut cs = heapless::Vec::new();
     for c in &critics {
         let mut layers = heapless::Vec::new();
-        layers
-            .push(Dense {
-                inputs: 348,
-                outputs: 64,
-                weight: f(&c[0]),
-                bias: f(&c[1]),
-            })
-            .unwrap();
-        layers
-            .push(Dense {
-                inputs: 64,
-                outputs: 1,
-                weight: f(&c[2]),
-                bias: f(&c[3]),
-            })
-            .unwrap();
+        layers.push(Dense { inputs: 348, outputs: 64, weight: f(&c[0]), bias: f(&c[1]) }).unwrap();
+        layers.push(Dense { inputs: 64, outputs: 1, weight: f(&c[2]), bias: f(&c[3]) }).unwrap();
         cs.push(Mlp { layers }).unwrap();
     }
     let mut objectives = heapless::Vec::new();
     for o in &HUMANOID {
         objectives
-            .push(ObjectiveMeta {
-                name: o.name,
-                label: o.label,
-                direction: o.direction,
-                metric: o.metric,
-            })
+            .push(ObjectiveMeta { name: o.name, label: o.label, direction: o.direction, metric: o.metric })
             .unwrap();
     }
     let p = PolicyBlob {
@@ -151,11 +101,7 @@ fn humanoid_blob() -> Vec<u8> {
         act_dim: 17,
         activation: Activation::Relu,
         objectives,
-        obs_norm: Normaliser {
-            mean: f(&arrays[0]),
-            inv_std: f(&arrays[1]),
-            clip: 10.0,
-        },
+        obs_norm: Normaliser { mean: f(&arrays[0]), inv_std: f(&arrays[1]), clip: 10.0 },
         action_low: f(&arrays[2]),
         action_high: f(&arrays[3]),
         actor: Mlp { layers: actor },
@@ -228,19 +174,14 @@ fn fma_peak_macs_per_ns() -> (f64, &'static str) {
         }
         black_box(acc);
     });
-    (
-        (iters * 64) as f64 / ns,
-        "scalar/SSE mul+add (no FMA on this CPU)",
-    )
+    ((iters * 64) as f64 / ns, "scalar/SSE mul+add (no FMA on this CPU)")
 }
 
 fn main() {
     let json = std::env::args().any(|a| a == "--json");
     let bytes = humanoid_blob();
     let mut p = Policy::<348, 17, 64, 8>::from_blob(&bytes).unwrap();
-    let obs: Vec<f32> = (0..348)
-        .map(|i| ((i * 13 % 29) as f32 - 14.0) * 0.1)
-        .collect();
+    let obs: Vec<f32> = (0..348).map(|i| ((i * 13 % 29) as f32 - 14.0) * 0.1).collect();
     let (mut a, mut v, mut y) = ([0.0f32; 17], [0.0f32; 5], [0.0f32; 5]);
 
     let before = ALLOCS.load(Ordering::Relaxed);
@@ -264,33 +205,16 @@ fn main() {
     let l0 = p.blob().actor.layers[0];
     let mut h = [0.0f32; 64];
     let layer0_ns = time_ns(2000, || {
-        mow_core::nn::dense(
-            l0.weight.source(),
-            l0.bias.source(),
-            black_box(&obs),
-            &mut h,
-            Some(Activation::Relu),
-        )
+        mow_core::nn::dense(l0.weight.source(), l0.bias.source(), black_box(&obs), &mut h, Some(Activation::Relu))
     });
     // The memory floor: only reading the actor's weights once, as every call must (they do not
     // fit in L1). Integer adds (one-cycle latency, 16 lanes) so that only the loads limit it.
-    let actor_bytes: Vec<u8> = p
-        .blob()
-        .actor
-        .layers
-        .iter()
-        .flat_map(|l| l.weight.source().bytes().to_vec())
-        .collect();
+    let actor_bytes: Vec<u8> = p.blob().actor.layers.iter().flat_map(|l| l.weight.source().bytes().to_vec()).collect();
     let read_ns = time_ns(2000, || {
         let mut lanes = [0u32; 16];
         for c in black_box(&actor_bytes[..]).chunks_exact(64) {
             for (k, l) in lanes.iter_mut().enumerate() {
-                *l = l.wrapping_add(u32::from_le_bytes([
-                    c[4 * k],
-                    c[4 * k + 1],
-                    c[4 * k + 2],
-                    c[4 * k + 3],
-                ]));
+                *l = l.wrapping_add(u32::from_le_bytes([c[4 * k], c[4 * k + 1], c[4 * k + 2], c[4 * k + 3]]));
             }
         }
         black_box(lanes);
@@ -312,10 +236,7 @@ fn main() {
     }
     println!("mow-policy at Humanoid sizes (one core)");
     println!("machine peak: {peak:.1} multiply-adds/ns ({kind})");
-    println!(
-        "{:<28} {:>10} {:>12} {:>10} {:>10}",
-        "call", "median ns", "floor ns", "x floor", "MACs"
-    );
+    println!("{:<28} {:>10} {:>12} {:>10} {:>10}", "call", "median ns", "floor ns", "x floor", "MACs");
     println!(
         "{:<28} {:>10.0} {:>12.0} {:>10.2} {:>10}",
         "act (actor 348-64-64-17)",
@@ -347,11 +268,6 @@ fn main() {
         read_ns / act_floor,
         act_ns / read_ns
     );
-    println!(
-        "RAM (Policy<348, 17, 64, 8>): {ram} bytes; blob: {} bytes",
-        bytes.len()
-    );
-    println!(
-        "heap allocations: {allocs_eval} in 10,000 act + monitor calls, {allocs_load} in 100 loads"
-    );
+    println!("RAM (Policy<348, 17, 64, 8>): {ram} bytes; blob: {} bytes", bytes.len());
+    println!("heap allocations: {allocs_eval} in 10,000 act + monitor calls, {allocs_load} in 100 loads");
 }

@@ -33,11 +33,7 @@ pub enum EvalError {
     /// The observation has the wrong number of entries.
     ObsLength { expected: usize, got: usize },
     /// An output buffer has the wrong number of entries.
-    OutLength {
-        what: &'static str,
-        expected: usize,
-        got: usize,
-    },
+    OutLength { what: &'static str, expected: usize, got: usize },
     /// Observation entry `index` is NaN or infinite; nothing was computed.
     NonFiniteObservation { index: usize },
     /// The network produced a non-finite value (possible only with extreme weights); the output
@@ -48,15 +44,12 @@ pub enum EvalError {
 impl fmt::Display for EvalError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match *self {
-            EvalError::ObsLength { expected, got } => write!(
-                f,
-                "observation has {got} entries, the policy expects {expected}"
-            ),
-            EvalError::OutLength {
-                what,
-                expected,
-                got,
-            } => write!(f, "{what} buffer has {got} entries, expected {expected}"),
+            EvalError::ObsLength { expected, got } => {
+                write!(f, "observation has {got} entries, the policy expects {expected}")
+            }
+            EvalError::OutLength { what, expected, got } => {
+                write!(f, "{what} buffer has {got} entries, expected {expected}")
+            }
             EvalError::NonFiniteObservation { index } => {
                 write!(f, "observation[{index}] is not finite; refused")
             }
@@ -81,23 +74,14 @@ pub struct Policy<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, co
 
 fn capacity(what: &'static str, needed: usize, capacity: usize) -> Result<(), BlobError> {
     if needed > capacity {
-        return Err(BlobError::ExceedsCapacity {
-            what,
-            needed,
-            capacity,
-        });
+        return Err(BlobError::ExceedsCapacity { what, needed, capacity });
     }
     Ok(())
 }
 
 fn layers<'m, 'a>(m: &'m Mlp<'a>) -> ([LayerRef<'m, LeF32s<'a>>; MAX_LAYERS], usize) {
     let empty = m.layers[0].weight.source();
-    let mut out = [LayerRef {
-        inputs: 0,
-        outputs: 0,
-        weight: empty,
-        bias: empty,
-    }; MAX_LAYERS];
+    let mut out = [LayerRef { inputs: 0, outputs: 0, weight: empty, bias: empty }; MAX_LAYERS];
     for (o, l) in out.iter_mut().zip(m.layers.iter()) {
         *o = LayerRef {
             inputs: l.inputs as usize,
@@ -109,9 +93,7 @@ fn layers<'m, 'a>(m: &'m Mlp<'a>) -> ([LayerRef<'m, LeF32s<'a>>; MAX_LAYERS], us
     (out, m.layers.len())
 }
 
-impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usize>
-    Policy<'a, OBS, ACT, WIDTH, OBJ>
-{
+impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usize> Policy<'a, OBS, ACT, WIDTH, OBJ> {
     /// Decodes and validates `bytes` (see the crate contract). The weights stay in `bytes`.
     pub fn from_blob(bytes: &'a [u8]) -> Result<Self, BlobError> {
         let blob = decode(bytes)?;
@@ -121,13 +103,7 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
         // The last layer of a network writes into scratch too: the actor's act_dim outputs and
         // each critic's single value.
         capacity("layer width", blob.max_width(), WIDTH)?;
-        Ok(Policy {
-            blob,
-            x: [0.0; OBS],
-            h0: [0.0; WIDTH],
-            h1: [0.0; WIDTH],
-            v: [0.0; OBJ],
-        })
+        Ok(Policy { blob, x: [0.0; OBS], h0: [0.0; WIDTH], h1: [0.0; WIDTH], v: [0.0; OBJ] })
     }
 
     pub fn obs_dim(&self) -> usize {
@@ -167,10 +143,7 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
     fn load_obs(&mut self, obs: &[f32]) -> Result<(), EvalError> {
         let n = self.obs_dim();
         if obs.len() != n {
-            return Err(EvalError::ObsLength {
-                expected: n,
-                got: obs.len(),
-            });
+            return Err(EvalError::ObsLength { expected: n, got: obs.len() });
         }
         if let Some(index) = obs.iter().position(|x| !x.is_finite()) {
             return Err(EvalError::NonFiniteObservation { index });
@@ -187,29 +160,16 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
     pub fn act(&mut self, obs: &[f32], action: &mut [f32]) -> Result<(), EvalError> {
         let m = self.act_dim();
         if action.len() != m {
-            return Err(EvalError::OutLength {
-                what: "action",
-                expected: m,
-                got: action.len(),
-            });
+            return Err(EvalError::OutLength { what: "action", expected: m, got: action.len() });
         }
         self.load_obs(obs)?;
         let n = self.obs_dim();
         let (ls, count) = layers(&self.blob.actor);
-        let mean = nn::mlp_forward(
-            &ls[..count],
-            self.blob.activation,
-            &self.x[..n],
-            &mut self.h0,
-            &mut self.h1,
-        );
+        let mean = nn::mlp_forward(&ls[..count], self.blob.activation, &self.x[..n], &mut self.h0, &mut self.h1);
         if mean.iter().any(|x| !x.is_finite()) {
             return Err(EvalError::NonFiniteOutput);
         }
-        let (lo, hi) = (
-            self.blob.action_low.source(),
-            self.blob.action_high.source(),
-        );
+        let (lo, hi) = (self.blob.action_low.source(), self.blob.action_high.source());
         for (i, (a, &u)) in action.iter_mut().zip(mean).enumerate() {
             let (l, h) = (lo.at(i), hi.at(i));
             *a = if u < l {
@@ -228,11 +188,7 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
     pub fn values(&mut self, obs: &[f32], v: &mut [f32]) -> Result<(), EvalError> {
         let k = self.num_objectives();
         if v.len() != k {
-            return Err(EvalError::OutLength {
-                what: "values",
-                expected: k,
-                got: v.len(),
-            });
+            return Err(EvalError::OutLength { what: "values", expected: k, got: v.len() });
         }
         self.load_obs(obs)?;
         self.critic_values()?;
@@ -244,13 +200,7 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
         let n = self.obs_dim();
         for (j, c) in self.blob.critics.iter().enumerate() {
             let (ls, count) = layers(c);
-            let out = nn::mlp_forward(
-                &ls[..count],
-                self.blob.activation,
-                &self.x[..n],
-                &mut self.h0,
-                &mut self.h1,
-            );
+            let out = nn::mlp_forward(&ls[..count], self.blob.activation, &self.x[..n], &mut self.h0, &mut self.h1);
             let value = out[0];
             if !value.is_finite() {
                 return Err(EvalError::NonFiniteOutput);
@@ -264,18 +214,10 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
     pub fn monitor(&mut self, obs: &[f32], v: &mut [f32], y: &mut [f32]) -> Result<(), EvalError> {
         let k = self.num_objectives();
         if v.len() != k {
-            return Err(EvalError::OutLength {
-                what: "values",
-                expected: k,
-                got: v.len(),
-            });
+            return Err(EvalError::OutLength { what: "values", expected: k, got: v.len() });
         }
         if y.len() != k {
-            return Err(EvalError::OutLength {
-                what: "monitor",
-                expected: k,
-                got: y.len(),
-            });
+            return Err(EvalError::OutLength { what: "monitor", expected: k, got: y.len() });
         }
         self.load_obs(obs)?;
         self.critic_values()?;

@@ -7,9 +7,7 @@
 
 use std::collections::BTreeMap;
 
-use mow_core::blob::{
-    self, BlobError, Dense, Floats, Mlp, Normaliser, ObjectiveMeta, PolicyBlob, Provenance,
-};
+use mow_core::blob::{self, BlobError, Dense, Floats, Mlp, Normaliser, ObjectiveMeta, PolicyBlob, Provenance};
 use mow_core::nn::Activation;
 use mow_core::objectives::{Direction, EpisodeMetric};
 use mow_policy::{EvalError, Policy};
@@ -23,11 +21,7 @@ fn le(xs: &[f32]) -> Vec<u8> {
 
 /// A valid blob: obs 6 -> 5 -> 4 -> act 3 (tanh), three critics 6 -> 4 -> 1.
 fn valid_blob(rng: &mut StdRng) -> Vec<u8> {
-    let mut r = |n: usize| {
-        le(&(0..n)
-            .map(|_| rng.random_range(-1.0f32..1.0))
-            .collect::<Vec<_>>())
-    };
+    let mut r = |n: usize| le(&(0..n).map(|_| rng.random_range(-1.0f32..1.0)).collect::<Vec<_>>());
     let arrays: Vec<Vec<u8>> = vec![
         r(6),
         le(&[1.0; 6]),
@@ -59,59 +53,19 @@ fn valid_blob(rng: &mut StdRng) -> Vec<u8> {
     let mut objectives = heapless::Vec::new();
     for (n, l) in [("mel", "MEL"), ("lvel", "LVel"), ("qim", "QIm")] {
         objectives
-            .push(ObjectiveMeta {
-                name: n,
-                label: l,
-                direction: Direction::Maximize,
-                metric: EpisodeMetric::Sum,
-            })
+            .push(ObjectiveMeta { name: n, label: l, direction: Direction::Maximize, metric: EpisodeMetric::Sum })
             .unwrap();
     }
     let mut actor = heapless::Vec::new();
-    actor
-        .push(Dense {
-            inputs: 6,
-            outputs: 5,
-            weight: f(4),
-            bias: f(5),
-        })
-        .unwrap();
-    actor
-        .push(Dense {
-            inputs: 5,
-            outputs: 4,
-            weight: f(6),
-            bias: f(7),
-        })
-        .unwrap();
-    actor
-        .push(Dense {
-            inputs: 4,
-            outputs: 3,
-            weight: f(8),
-            bias: f(9),
-        })
-        .unwrap();
+    actor.push(Dense { inputs: 6, outputs: 5, weight: f(4), bias: f(5) }).unwrap();
+    actor.push(Dense { inputs: 5, outputs: 4, weight: f(6), bias: f(7) }).unwrap();
+    actor.push(Dense { inputs: 4, outputs: 3, weight: f(8), bias: f(9) }).unwrap();
     let mut critics = heapless::Vec::new();
     for k in 0..3 {
         let b = 11 + 4 * k;
         let mut layers = heapless::Vec::new();
-        layers
-            .push(Dense {
-                inputs: 6,
-                outputs: 4,
-                weight: f(b),
-                bias: f(b + 1),
-            })
-            .unwrap();
-        layers
-            .push(Dense {
-                inputs: 4,
-                outputs: 1,
-                weight: f(b + 2),
-                bias: f(b + 3),
-            })
-            .unwrap();
+        layers.push(Dense { inputs: 6, outputs: 4, weight: f(b), bias: f(b + 1) }).unwrap();
+        layers.push(Dense { inputs: 4, outputs: 1, weight: f(b + 2), bias: f(b + 3) }).unwrap();
         critics.push(Mlp { layers }).unwrap();
     }
     let p = PolicyBlob {
@@ -126,11 +80,7 @@ fn valid_blob(rng: &mut StdRng) -> Vec<u8> {
         act_dim: 3,
         activation: Activation::Tanh,
         objectives,
-        obs_norm: Normaliser {
-            mean: f(0),
-            inv_std: f(1),
-            clip: 5.0,
-        },
+        obs_norm: Normaliser { mean: f(0), inv_std: f(1), clip: 5.0 },
         action_low: f(2),
         action_high: f(3),
         actor: Mlp { layers: actor },
@@ -246,10 +196,7 @@ fn exercise(p: &mut Small<'_>, rng: &mut StdRng) {
 
 #[test]
 fn the_loader_never_panics_on_mutated_blobs() {
-    let iters: usize = std::env::var("MOW_FUZZ_ITERS")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(30_000);
+    let iters: usize = std::env::var("MOW_FUZZ_ITERS").ok().and_then(|s| s.parse().ok()).unwrap_or(30_000);
     let mut rng = StdRng::seed_from_u64(0xf022);
     let good = valid_blob(&mut rng);
     let mut p = Small::from_blob(&good).expect("the unmutated blob loads");
@@ -272,27 +219,13 @@ fn the_loader_never_panics_on_mutated_blobs() {
             }
         }
     }
-    println!(
-        "{iters} mutated blobs: {accepted} accepted (finite outputs), refused by kind: {outcomes:?}"
-    );
+    println!("{iters} mutated blobs: {accepted} accepted (finite outputs), refused by kind: {outcomes:?}");
     // The mutations reach deep into the loader, not just the header checks.
-    for kind in [
-        "CrcMismatch",
-        "LengthMismatch",
-        "Malformed",
-        "BadMagic",
-        "TooShort",
-    ] {
-        assert!(
-            outcomes.get(kind).copied().unwrap_or(0) > 0,
-            "no {kind} among {outcomes:?}"
-        );
+    for kind in ["CrcMismatch", "LengthMismatch", "Malformed", "BadMagic", "TooShort"] {
+        assert!(outcomes.get(kind).copied().unwrap_or(0) > 0, "no {kind} among {outcomes:?}");
     }
     assert!(outcomes.len() >= 8, "{outcomes:?}");
-    assert!(
-        accepted > 0,
-        "some payload bit flips leave a valid blob (a changed weight)"
-    );
+    assert!(accepted > 0, "some payload bit flips leave a valid blob (a changed weight)");
 }
 
 #[test]
@@ -301,46 +234,20 @@ fn capacity_and_lengths_are_checked() {
     let good = valid_blob(&mut rng);
     assert!(matches!(
         Policy::<'_, 5, 3, 8, 3>::from_blob(&good),
-        Err(BlobError::ExceedsCapacity {
-            what: "obs_dim",
-            needed: 6,
-            capacity: 5
-        })
+        Err(BlobError::ExceedsCapacity { what: "obs_dim", needed: 6, capacity: 5 })
     ));
     assert!(matches!(
         Policy::<'_, 8, 3, 4, 3>::from_blob(&good),
-        Err(BlobError::ExceedsCapacity {
-            what: "layer width",
-            ..
-        })
+        Err(BlobError::ExceedsCapacity { what: "layer width", .. })
     ));
-    assert!(matches!(
-        Policy::<'_, 8, 3, 8, 2>::from_blob(&good),
-        Err(BlobError::ExceedsCapacity { .. })
-    ));
+    assert!(matches!(Policy::<'_, 8, 3, 8, 2>::from_blob(&good), Err(BlobError::ExceedsCapacity { .. })));
     let mut p = Small::from_blob(&good).unwrap();
     let mut a = [0.0f32; 3];
-    assert_eq!(
-        p.act(&[0.0; 5], &mut a),
-        Err(EvalError::ObsLength {
-            expected: 6,
-            got: 5
-        })
-    );
-    assert_eq!(
-        p.act(&[0.0; 6], &mut a[..2]),
-        Err(EvalError::OutLength {
-            what: "action",
-            expected: 3,
-            got: 2
-        })
-    );
+    assert_eq!(p.act(&[0.0; 5], &mut a), Err(EvalError::ObsLength { expected: 6, got: 5 }));
+    assert_eq!(p.act(&[0.0; 6], &mut a[..2]), Err(EvalError::OutLength { what: "action", expected: 3, got: 2 }));
     let mut obs = [0.1f32; 6];
     obs[4] = f32::NAN;
-    assert_eq!(
-        p.act(&obs, &mut a),
-        Err(EvalError::NonFiniteObservation { index: 4 })
-    );
+    assert_eq!(p.act(&obs, &mut a), Err(EvalError::NonFiniteObservation { index: 4 }));
     assert_eq!(p.objectives()[1].name, "lvel");
     assert_eq!(p.w(0, 1), Some(0.25));
     assert_eq!(p.w(3, 0), None);

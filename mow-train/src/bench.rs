@@ -40,18 +40,10 @@ const ACTION_CYCLE: usize = 4096;
 
 fn actions_for(thread: usize) -> Vec<f64> {
     let mut rng = rand::rngs::StdRng::seed_from_u64(0x6d6f_7700 + thread as u64);
-    (0..ACTION_CYCLE * 17)
-        .map(|_| rng.random_range(-0.4f32..0.4f32) as f64)
-        .collect()
+    (0..ACTION_CYCLE * 17).map(|_| rng.random_range(-0.4f32..0.4f32) as f64).collect()
 }
 
-fn env_loop(
-    kind: EnvKind,
-    model: Arc<MjModel>,
-    steps: u64,
-    seed: u64,
-    actions: &[f64],
-) -> Result<u64, EnvError> {
+fn env_loop(kind: EnvKind, model: Arc<MjModel>, steps: u64, seed: u64, actions: &[f64]) -> Result<u64, EnvError> {
     let mut env = Env::with_model(kind, EnvConfig::default_for(kind), model)?;
     let mut obs = vec![0.0; env.obs_dim()];
     env.reset(Some(seed), &mut obs)?;
@@ -95,8 +87,7 @@ fn raw_loop(kind: EnvKind, model: Arc<MjModel>, steps: u64, seed: u64, actions: 
         data.rne_post_constraint();
         elapsed += 1;
         let z = data.qpos()[2];
-        let terminated = kind != EnvKind::HumanoidStandup
-            && !(cfg.healthy_z_range.0 < z && z < cfg.healthy_z_range.1);
+        let terminated = kind != EnvKind::HumanoidStandup && !(cfg.healthy_z_range.0 < z && z < cfg.healthy_z_range.1);
         if terminated || elapsed >= cfg.max_episode_steps {
             episodes += 1;
             elapsed = 0;
@@ -115,10 +106,7 @@ where
     let results: Vec<Result<u64, EnvError>> = std::thread::scope(|s| {
         let f = &f;
         let handles: Vec<_> = (0..threads).map(|i| s.spawn(move || f(i))).collect();
-        handles
-            .into_iter()
-            .map(|h| h.join().expect("benchmark thread panicked"))
-            .collect()
+        handles.into_iter().map(|h| h.join().expect("benchmark thread panicked")).collect()
     });
     let secs = start.elapsed().as_secs_f64();
     let mut episodes = 0;
@@ -134,11 +122,7 @@ where
 fn median(xs: &mut [f64]) -> f64 {
     xs.sort_by(|a, b| a.total_cmp(b));
     let n = xs.len();
-    if n % 2 == 1 {
-        xs[n / 2]
-    } else {
-        0.5 * (xs[n / 2 - 1] + xs[n / 2])
-    }
+    if n % 2 == 1 { xs[n / 2] } else { 0.5 * (xs[n / 2 - 1] + xs[n / 2]) }
 }
 
 /// Measures env and raw-physics throughput for each thread count in `thread_counts`.
@@ -161,24 +145,12 @@ pub fn bench_env(
         for (row, &k) in thread_counts.iter().enumerate() {
             let env_run = || {
                 timed(k, steps_per_thread, |i| {
-                    env_loop(
-                        kind,
-                        model.clone(),
-                        steps_per_thread,
-                        seed + i as u64,
-                        &actions[i],
-                    )
+                    env_loop(kind, model.clone(), steps_per_thread, seed + i as u64, &actions[i])
                 })
             };
             let raw_run = || {
                 timed(k, steps_per_thread, |i| {
-                    Ok(raw_loop(
-                        kind,
-                        model.clone(),
-                        steps_per_thread,
-                        seed + i as u64,
-                        &actions[i],
-                    ))
+                    Ok(raw_loop(kind, model.clone(), steps_per_thread, seed + i as u64, &actions[i]))
                 })
             };
             // Alternate which loop goes first, so a drift in the machine's speed cancels out.
@@ -192,9 +164,7 @@ pub fn bench_env(
             if e1 != e2 {
                 return Err(EnvError::ModelMismatch {
                     path: kind.xml_file().into(),
-                    what: format!(
-                        "the env and raw loops diverged ({e1} vs {e2} episodes); the comparison is void"
-                    ),
+                    what: format!("the env and raw loops diverged ({e1} vs {e2} episodes); the comparison is void"),
                 });
             }
             episodes[row] = e1;
@@ -245,4 +215,56 @@ mod tests {
         assert_eq!(median(&mut [3.0, 1.0, 2.0]), 2.0);
         assert_eq!(median(&mut [4.0, 1.0, 2.0, 3.0]), 2.5);
     }
+}
+
+/// `mow-train bench-train`: training throughput beside raw physics, in one process.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct TrainBench {
+    pub env: String,
+    pub threads: usize,
+    pub num_envs: usize,
+    pub updates: usize,
+    pub env_steps: u64,
+    /// Env steps per second of training (rollout + update), median over the measured updates.
+    pub train_steps_per_s: f64,
+    /// Share of training time in the rollout, and inside the vector env's step.
+    pub rollout_share: f64,
+    pub env_share: f64,
+    /// The raw physics loop of `bench-env` on the same thread count, measured right after.
+    pub raw_physics_steps_per_s: f64,
+    pub train_over_raw: f64,
+}
+
+/// Trains `updates` updates (the first is warm-up and not counted) with `config`, then runs
+/// the raw physics loop on the same cores for as many steps per thread.
+pub fn bench_train(mut config: crate::ppo::PpoConfig, updates: usize) -> Result<TrainBench, crate::ppo::TrainError> {
+    let kind = config.kind()?;
+    config.total_steps = (config.batch_size() * (updates + 1)) as u64;
+    let mut state = crate::ppo::TrainState::new(config.clone())?;
+    let mut rows: Vec<(f64, f64, f64, f64)> = Vec::new();
+    crate::ppo::train(&mut state, |_, m| {
+        rows.push((m.sps, m.rollout_s, m.env_s, m.rollout_s + m.update_s));
+        Ok(())
+    })?;
+    let measured = &rows[1..];
+    let mut sps: Vec<f64> = measured.iter().map(|r| r.0).collect();
+    let total: f64 = measured.iter().map(|r| r.3).sum();
+    let rollout: f64 = measured.iter().map(|r| r.1).sum();
+    let env: f64 = measured.iter().map(|r| r.2).sum();
+    let threads = config.threads.min(config.num_envs).max(1);
+    let steps_per_thread = (config.batch_size() / threads) as u64;
+    let raw = bench_env(kind, &[threads], steps_per_thread, 1, config.seed)?;
+    let train_sps = median(&mut sps);
+    Ok(TrainBench {
+        env: kind.name().into(),
+        threads,
+        num_envs: config.num_envs,
+        updates: measured.len(),
+        env_steps: state.global_step,
+        train_steps_per_s: train_sps,
+        rollout_share: rollout / total,
+        env_share: env / total,
+        raw_physics_steps_per_s: raw[0].raw_physics_steps_per_s,
+        train_over_raw: train_sps / raw[0].raw_physics_steps_per_s,
+    })
 }

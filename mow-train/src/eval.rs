@@ -26,11 +26,7 @@ pub enum EvalFailure {
 }
 
 /// One whole episode with the blob's deterministic policy.
-pub fn run_episode(
-    policy: &mut HostPolicy<'_>,
-    env: &mut Env,
-    seed: u64,
-) -> Result<EpisodeRecord, EvalFailure> {
+pub fn run_episode(policy: &mut HostPolicy<'_>, env: &mut Env, seed: u64) -> Result<EpisodeRecord, EvalFailure> {
     let mut obs = vec![0.0f64; env.obs_dim()];
     env.reset(Some(seed), &mut obs)?;
     let n_obj = env.kind().objectives().len();
@@ -42,9 +38,7 @@ pub fn run_episode(
         for (o, &x) in obs32.iter_mut().zip(&obs) {
             *o = x as f32;
         }
-        policy
-            .act(&obs32, &mut action)
-            .map_err(EvalFailure::Policy)?;
+        policy.act(&obs32, &mut action).map_err(EvalFailure::Policy)?;
         for (a, &b) in action64.iter_mut().zip(&action) {
             *a = b as f64;
         }
@@ -53,21 +47,13 @@ pub fn run_episode(
             *acc += v;
         }
         if s.done() {
-            return Ok(EpisodeRecord {
-                length: env.elapsed_steps(),
-                sums,
-            });
+            return Ok(EpisodeRecord { length: env.elapsed_steps(), sums });
         }
     }
 }
 
 /// Evaluates `blob` for `episodes` episodes on `threads` threads.
-pub fn eval_blob(
-    blob: &[u8],
-    episodes: usize,
-    seed: u64,
-    threads: usize,
-) -> Result<RolloutSummary, EvalFailure> {
+pub fn eval_blob(blob: &[u8], episodes: usize, seed: u64, threads: usize) -> Result<RolloutSummary, EvalFailure> {
     let probe = HostPolicy::from_blob(blob).map_err(EvalFailure::Blob)?;
     let env_id = probe.provenance().env_id;
     let kind = EnvKind::parse(env_id).map_err(|_| EvalFailure::UnknownEnv(env_id.to_string()))?;
@@ -80,8 +66,7 @@ pub fn eval_blob(
                 let model = model.clone();
                 s.spawn(move || {
                     let mut policy = HostPolicy::from_blob(blob).map_err(EvalFailure::Blob)?;
-                    let mut env =
-                        Env::with_model(kind, crate::env::EnvConfig::default_for(kind), model)?;
+                    let mut env = Env::with_model(kind, crate::env::EnvConfig::default_for(kind), model)?;
                     let mut out = Vec::new();
                     for e in (t..episodes).step_by(threads) {
                         out.push((e, run_episode(&mut policy, &mut env, seed + e as u64)?));
@@ -90,10 +75,7 @@ pub fn eval_blob(
                 })
             })
             .collect();
-        handles
-            .into_iter()
-            .map(|h| h.join().expect("evaluation thread panicked"))
-            .collect()
+        handles.into_iter().map(|h| h.join().expect("evaluation thread panicked")).collect()
     });
     let mut all = Vec::new();
     for r in results {

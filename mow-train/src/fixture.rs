@@ -24,15 +24,9 @@ pub const TOLERANCE: f64 = 1e-9;
 #[derive(Debug, thiserror::Error)]
 pub enum FixtureError {
     #[error("cannot read fixture {path}: {source}; check the path")]
-    Io {
-        path: PathBuf,
-        source: std::io::Error,
-    },
+    Io { path: PathBuf, source: std::io::Error },
     #[error("fixture {path} is not valid JSON: {source}")]
-    Json {
-        path: PathBuf,
-        source: serde_json::Error,
-    },
+    Json { path: PathBuf, source: serde_json::Error },
     #[error("fixture {path}: {what}")]
     Format { path: PathBuf, what: String },
     #[error(transparent)]
@@ -116,11 +110,7 @@ impl ReplayReport {
         }
         s += &format!(
             "{}: largest deviation {:.3e}\n",
-            if self.passed(tolerance) {
-                "PASS"
-            } else {
-                "FAIL"
-            },
+            if self.passed(tolerance) { "PASS" } else { "FAIL" },
             self.max_deviation()
         );
         s
@@ -128,9 +118,7 @@ impl ReplayReport {
 }
 
 fn json_f64(x: f64) -> Value {
-    serde_json::Number::from_f64(x)
-        .map(Value::Number)
-        .unwrap_or_else(|| Value::String(format!("{x}")))
+    serde_json::Number::from_f64(x).map(Value::Number).unwrap_or_else(|| Value::String(format!("{x}")))
 }
 
 /// Accumulates the deviations per field.
@@ -141,22 +129,16 @@ struct Deviations {
 
 impl Deviations {
     fn record(&mut self, field: &str, got: &[f64], want: &[f64], at: (usize, usize)) {
-        let entry = self
-            .fields
-            .entry(field.to_string())
-            .or_insert_with(|| FieldDeviation {
-                field: field.to_string(),
-                max_rel: 0.0,
-                compared: 0,
-                worst_at: at,
-            });
+        let entry = self.fields.entry(field.to_string()).or_insert_with(|| FieldDeviation {
+            field: field.to_string(),
+            max_rel: 0.0,
+            compared: 0,
+            worst_at: at,
+        });
         let dev = if got.len() != want.len() {
             f64::INFINITY
         } else {
-            got.iter()
-                .zip(want)
-                .map(|(&g, &w)| rel_dev(g, w))
-                .fold(0.0, f64::max)
+            got.iter().zip(want).map(|(&g, &w)| rel_dev(g, w)).fold(0.0, f64::max)
         };
         entry.compared += want.len().max(1);
         if dev > entry.max_rel || (dev.is_nan() && !entry.max_rel.is_nan()) {
@@ -185,17 +167,12 @@ struct Ctx<'a> {
 
 impl Ctx<'_> {
     fn err(&self, what: impl Into<String>) -> FixtureError {
-        FixtureError::Format {
-            path: self.path.to_path_buf(),
-            what: what.into(),
-        }
+        FixtureError::Format { path: self.path.to_path_buf(), what: what.into() }
     }
 
     fn num(&self, v: &Value, what: &str) -> Result<f64, FixtureError> {
         match v {
-            Value::Number(n) => n
-                .as_f64()
-                .ok_or_else(|| self.err(format!("{what}: not a float"))),
+            Value::Number(n) => n.as_f64().ok_or_else(|| self.err(format!("{what}: not a float"))),
             Value::String(s) => match s.as_str() {
                 "inf" | "Infinity" => Ok(f64::INFINITY),
                 "-inf" | "-Infinity" => Ok(f64::NEG_INFINITY),
@@ -230,19 +207,15 @@ impl Ctx<'_> {
     }
 
     fn get<'v>(&self, obj: &'v Value, key: &str, what: &str) -> Result<&'v Value, FixtureError> {
-        obj.get(key)
-            .ok_or_else(|| self.err(format!("{what} has no '{key}'")))
+        obj.get(key).ok_or_else(|| self.err(format!("{what} has no '{key}'")))
     }
 
     fn bool(&self, v: &Value, what: &str) -> Result<bool, FixtureError> {
-        v.as_bool()
-            .ok_or_else(|| self.err(format!("{what}: expected true or false")))
+        v.as_bool().ok_or_else(|| self.err(format!("{what}: expected true or false")))
     }
 
     fn usize(&self, v: &Value, what: &str) -> Result<usize, FixtureError> {
-        v.as_u64()
-            .map(|x| x as usize)
-            .ok_or_else(|| self.err(format!("{what}: expected a non-negative integer")))
+        v.as_u64().map(|x| x as usize).ok_or_else(|| self.err(format!("{what}: expected a non-negative integer")))
     }
 }
 
@@ -255,9 +228,7 @@ fn config_from_meta(ctx: &Ctx, kind: EnvKind, meta: &Value) -> Result<EnvConfig,
     let Some(kwargs) = meta.get("env_kwargs_resolved") else {
         return Ok(cfg);
     };
-    let kwargs = kwargs
-        .as_object()
-        .ok_or_else(|| ctx.err("meta.env_kwargs_resolved is not an object"))?;
+    let kwargs = kwargs.as_object().ok_or_else(|| ctx.err("meta.env_kwargs_resolved is not an object"))?;
     for (k, v) in kwargs {
         let what = format!("meta.env_kwargs_resolved.{k}");
         let pair = |v: &Value| -> Result<(f64, f64), FixtureError> {
@@ -271,18 +242,13 @@ fn config_from_meta(ctx: &Ctx, kind: EnvKind, meta: &Value) -> Result<EnvConfig,
             "xml_file" => {
                 let f = v.as_str().unwrap_or_default();
                 if f != kind.xml_file() {
-                    return Err(ctx.err(format!(
-                        "{what} = '{f}': only Gymnasium's {} is supported",
-                        kind.xml_file()
-                    )));
+                    return Err(ctx.err(format!("{what} = '{f}': only Gymnasium's {} is supported", kind.xml_file())));
                 }
             }
             "frame_skip" => cfg.frame_skip = ctx.usize(v, &what)? as u32,
             "forward_reward_weight" => cfg.forward_reward_weight = ctx.num(v, &what)?,
             "ctrl_cost_weight" => cfg.ctrl_cost_weight = ctx.num(v, &what)?,
-            "contact_cost_weight" | "impact_cost_weight" => {
-                cfg.contact_cost_weight = ctx.num(v, &what)?
-            }
+            "contact_cost_weight" | "impact_cost_weight" => cfg.contact_cost_weight = ctx.num(v, &what)?,
             "contact_cost_range" | "impact_cost_range" => cfg.contact_cost_range = pair(v)?,
             "healthy_reward" => cfg.healthy_reward = ctx.num(v, &what)?,
             "terminate_when_unhealthy" => cfg.terminate_when_unhealthy = ctx.bool(v, &what)?,
@@ -292,18 +258,10 @@ fn config_from_meta(ctx: &Ctx, kind: EnvKind, meta: &Value) -> Result<EnvConfig,
             "exclude_current_positions_from_observation" => {
                 cfg.exclude_current_positions_from_observation = ctx.bool(v, &what)?
             }
-            "include_cinert_in_observation" => {
-                cfg.include_cinert_in_observation = ctx.bool(v, &what)?
-            }
-            "include_cvel_in_observation" => {
-                cfg.include_cvel_in_observation = ctx.bool(v, &what)?
-            }
-            "include_qfrc_actuator_in_observation" => {
-                cfg.include_qfrc_actuator_in_observation = ctx.bool(v, &what)?
-            }
-            "include_cfrc_ext_in_observation" => {
-                cfg.include_cfrc_ext_in_observation = ctx.bool(v, &what)?
-            }
+            "include_cinert_in_observation" => cfg.include_cinert_in_observation = ctx.bool(v, &what)?,
+            "include_cvel_in_observation" => cfg.include_cvel_in_observation = ctx.bool(v, &what)?,
+            "include_qfrc_actuator_in_observation" => cfg.include_qfrc_actuator_in_observation = ctx.bool(v, &what)?,
+            "include_cfrc_ext_in_observation" => cfg.include_cfrc_ext_in_observation = ctx.bool(v, &what)?,
             "render_mode"
             | "width"
             | "height"
@@ -320,20 +278,11 @@ fn config_from_meta(ctx: &Ctx, kind: EnvKind, meta: &Value) -> Result<EnvConfig,
 
 /// The paper's reward vector as Gymnasium's own recorded terms define it (ALGORITHM.md
 /// section 1), to check the env's vector against.
-fn paper_vector_from_record(
-    ctx: &Ctx,
-    kind: EnvKind,
-    step: &Value,
-) -> Result<Vec<f64>, FixtureError> {
+fn paper_vector_from_record(ctx: &Ctx, kind: EnvKind, step: &Value) -> Result<Vec<f64>, FixtureError> {
     let info = ctx.get(step, "info", "step")?;
-    let term =
-        |k: &str| -> Result<f64, FixtureError> { ctx.num(ctx.get(info, k, "step.info")?, k) };
+    let term = |k: &str| -> Result<f64, FixtureError> { ctx.num(ctx.get(info, k, "step.info")?, k) };
     Ok(match kind {
-        EnvKind::HumanoidStandup => vec![
-            term("reward_linup")?,
-            term("reward_quadctrl")?,
-            term("reward_impact")?,
-        ],
+        EnvKind::HumanoidStandup => vec![term("reward_linup")?, term("reward_quadctrl")?, term("reward_impact")?],
         _ => vec![
             1.0,
             ctx.num(ctx.get(step, "reward", "step")?, "reward")?,
@@ -352,9 +301,7 @@ fn compare_info(
     want: &Value,
     at: (usize, usize),
 ) -> Result<(), FixtureError> {
-    let want = want
-        .as_object()
-        .ok_or_else(|| ctx.err(format!("{prefix} is not an object")))?;
+    let want = want.as_object().ok_or_else(|| ctx.err(format!("{prefix} is not an object")))?;
     for (k, v) in want {
         let field = format!("{prefix}.{k}");
         let w = ctx.nums(v, &field)?;
@@ -369,14 +316,9 @@ fn compare_info(
 /// Replays the fixture at `path`. Structural problems (unreadable file, missing fields, an
 /// env or argument mow does not have) are errors; numeric disagreement is in the report.
 pub fn replay(path: &Path) -> Result<ReplayReport, FixtureError> {
-    let text = std::fs::read_to_string(path).map_err(|source| FixtureError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    let root: Value = serde_json::from_str(&text).map_err(|source| FixtureError::Json {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let text = std::fs::read_to_string(path).map_err(|source| FixtureError::Io { path: path.to_path_buf(), source })?;
+    let root: Value =
+        serde_json::from_str(&text).map_err(|source| FixtureError::Json { path: path.to_path_buf(), source })?;
     replay_value(path, &root)
 }
 
@@ -384,17 +326,11 @@ pub fn replay(path: &Path) -> Result<ReplayReport, FixtureError> {
 pub fn replay_value(path: &Path, root: &Value) -> Result<ReplayReport, FixtureError> {
     let ctx = Ctx { path };
     let meta = ctx.get(root, "meta", "the fixture")?;
-    let env_id = ctx
-        .get(meta, "env_id", "meta")?
-        .as_str()
-        .ok_or_else(|| ctx.err("meta.env_id is not a string"))?;
-    let kind = EnvKind::parse(env_id)
-        .map_err(|_| ctx.err(format!("meta.env_id '{env_id}' is not an env mow has")))?;
+    let env_id = ctx.get(meta, "env_id", "meta")?.as_str().ok_or_else(|| ctx.err("meta.env_id is not a string"))?;
+    let kind = EnvKind::parse(env_id).map_err(|_| ctx.err(format!("meta.env_id '{env_id}' is not an env mow has")))?;
     if let Some(kw) = meta.get("make_kwargs").and_then(Value::as_object) {
         if !kw.is_empty() && meta.get("env_kwargs_resolved").is_none() {
-            return Err(
-                ctx.err("meta.make_kwargs is not empty but meta.env_kwargs_resolved is missing")
-            );
+            return Err(ctx.err("meta.make_kwargs is not empty but meta.env_kwargs_resolved is missing"));
         }
     }
     let cfg = config_from_meta(&ctx, kind, meta)?;
@@ -405,20 +341,12 @@ pub fn replay_value(path: &Path, root: &Value) -> Result<ReplayReport, FixtureEr
     let mut obs = vec![0.0; obs_dim];
     let mut seeded_obs = vec![0.0; obs_dim];
 
-    let episodes = ctx
-        .get(root, "episodes", "the fixture")?
-        .as_array()
-        .ok_or_else(|| ctx.err("'episodes' is not a list"))?;
-    let steps = ctx
-        .get(root, "steps", "the fixture")?
-        .as_array()
-        .ok_or_else(|| ctx.err("'steps' is not a list"))?;
+    let episodes =
+        ctx.get(root, "episodes", "the fixture")?.as_array().ok_or_else(|| ctx.err("'episodes' is not a list"))?;
+    let steps = ctx.get(root, "steps", "the fixture")?.as_array().ok_or_else(|| ctx.err("'steps' is not a list"))?;
     let mut by_episode: BTreeMap<usize, Vec<&Value>> = BTreeMap::new();
     for (i, s) in steps.iter().enumerate() {
-        let e = ctx.usize(
-            ctx.get(s, "episode", &format!("steps[{i}]"))?,
-            "step.episode",
-        )?;
+        let e = ctx.usize(ctx.get(s, "episode", &format!("steps[{i}]"))?, "step.episode")?;
         by_episode.entry(e).or_default().push(s);
     }
 
@@ -449,18 +377,8 @@ pub fn replay_value(path: &Path, root: &Value) -> Result<ReplayReport, FixtureEr
         }
         if let Some(seed) = ep.get("reset_seed").and_then(Value::as_u64) {
             seeded.reset(Some(seed), &mut seeded_obs)?;
-            dev.record(
-                "init_qpos_from_reset_seed",
-                seeded.data().qpos(),
-                &qpos,
-                (id, 0),
-            );
-            dev.record(
-                "init_qvel_from_reset_seed",
-                seeded.data().qvel(),
-                &qvel,
-                (id, 0),
-            );
+            dev.record("init_qpos_from_reset_seed", seeded.data().qpos(), &qpos, (id, 0));
+            dev.record("init_qvel_from_reset_seed", seeded.data().qvel(), &qvel, (id, 0));
         }
 
         let ep_steps = by_episode.remove(&id).unwrap_or_default();
@@ -471,9 +389,9 @@ pub fn replay_value(path: &Path, root: &Value) -> Result<ReplayReport, FixtureEr
                 None => si + 1,
             };
             if k != si + 1 {
-                return Err(ctx.err(format!(
-                    "{what}: episode_step is {k}; steps of an episode must be listed in order"
-                )));
+                return Err(
+                    ctx.err(format!("{what}: episode_step is {k}; steps of an episode must be listed in order"))
+                );
             }
             let at = (id, k);
             let action = ctx.nums(ctx.get(s, "action", &what)?, "action")?;
@@ -483,9 +401,7 @@ pub fn replay_value(path: &Path, root: &Value) -> Result<ReplayReport, FixtureEr
         }
     }
     if let Some((&id, _)) = by_episode.iter().next() {
-        return Err(ctx.err(format!(
-            "steps refer to episode {id}, which 'episodes' does not list"
-        )));
+        return Err(ctx.err(format!("steps refer to episode {id}, which 'episodes' does not list")));
     }
     Ok(ReplayReport {
         env_id: env_id.to_string(),
@@ -506,50 +422,23 @@ fn compare_step(
     s: &Value,
     at: (usize, usize),
 ) -> Result<(), FixtureError> {
-    dev.record(
-        "obs",
-        obs,
-        &ctx.nums(ctx.get(s, "obs", "step")?, "obs")?,
-        at,
-    );
+    dev.record("obs", obs, &ctx.nums(ctx.get(s, "obs", "step")?, "obs")?, at);
     let reward = ctx.get(s, "reward", "step")?;
     if kind == EnvKind::MoHumanoid || reward.is_array() {
         // A fixture recorded from mo_gymnasium.make: the reward is the vector itself.
-        dev.record(
-            "reward_vector",
-            step.vector(),
-            &ctx.nums(reward, "reward")?,
-            at,
-        );
+        dev.record("reward_vector", step.vector(), &ctx.nums(reward, "reward")?, at);
     } else {
         dev.record("reward", &[step.reward], &[ctx.num(reward, "reward")?], at);
-        dev.record(
-            "reward_vector",
-            step.vector(),
-            &paper_vector_from_record(ctx, kind, s)?,
-            at,
-        );
+        dev.record("reward_vector", step.vector(), &paper_vector_from_record(ctx, kind, s)?, at);
     }
-    dev.record_bool(
-        "terminated",
-        step.terminated,
-        ctx.bool(ctx.get(s, "terminated", "step")?, "terminated")?,
-        at,
-    );
-    dev.record_bool(
-        "truncated",
-        step.truncated,
-        ctx.bool(ctx.get(s, "truncated", "step")?, "truncated")?,
-        at,
-    );
+    dev.record_bool("terminated", step.terminated, ctx.bool(ctx.get(s, "terminated", "step")?, "terminated")?, at);
+    dev.record_bool("truncated", step.truncated, ctx.bool(ctx.get(s, "truncated", "step")?, "truncated")?, at);
     if let Some(info) = s.get("info") {
         compare_info(ctx, dev, "info", &step.info, info, at)?;
     }
     if let Some(want) = s.get("mo_reward") {
         let got = match step.info.terms {
-            Some(RewardTerms::Humanoid { .. }) => {
-                crate::env::mo_humanoid_vector(&step.info, env.config()).to_vec()
-            }
+            Some(RewardTerms::Humanoid { .. }) => crate::env::mo_humanoid_vector(&step.info, env.config()).to_vec(),
             _ => {
                 return Err(ctx.err("mo_reward is recorded but this env has no mo-humanoid vector"));
             }
@@ -563,12 +452,7 @@ fn compare_step(
         dev.record("qvel", env.data().qvel(), &ctx.nums(want, "qvel")?, at);
     }
     if let Some(want) = s.get("mass_center_xy") {
-        dev.record(
-            "mass_center_xy",
-            &mass_center_xy(env),
-            &ctx.nums(want, "mass_center_xy")?,
-            at,
-        );
+        dev.record("mass_center_xy", &mass_center_xy(env), &ctx.nums(want, "mass_center_xy")?, at);
     }
     Ok(())
 }

@@ -9,11 +9,7 @@ use mow_core::nn::F32Source;
 
 fn hidden(m: &Mlp) -> Vec<u16> {
     let n = m.layers.len();
-    m.layers
-        .iter()
-        .take(n.saturating_sub(1))
-        .map(|l| l.outputs)
-        .collect()
+    m.layers.iter().take(n.saturating_sub(1)).map(|l| l.outputs).collect()
 }
 
 fn direction(d: mow_core::objectives::Direction) -> &'static str {
@@ -33,9 +29,7 @@ fn metric(m: mow_core::objectives::EpisodeMetric) -> &'static str {
 
 fn w_rows(b: &PolicyBlob) -> Vec<Vec<f32>> {
     let n = b.num_objectives();
-    (0..n)
-        .map(|i| (0..n).map(|j| b.w.source().at(i * n + j)).collect())
-        .collect()
+    (0..n).map(|i| (0..n).map(|j| b.w.source().at(i * n + j)).collect()).collect()
 }
 
 /// The JSON report of a blob. On a bad blob: `{"valid": false, "error": ...}` plus whatever of
@@ -57,8 +51,7 @@ pub fn report(bytes: &[u8]) -> Value {
         }
         Ok(b) => {
             out["valid"] = json!(true);
-            out["integrity"] =
-                json!("magic, version, length, CRC-32 and every shape and value check passed");
+            out["integrity"] = json!("magic, version, length, CRC-32 and every shape and value check passed");
             out["dims"] = json!({
                 "obs": b.obs_dim,
                 "act": b.act_dim,
@@ -94,11 +87,7 @@ pub fn report(bytes: &[u8]) -> Value {
 pub fn table(bytes: &[u8]) -> Result<String, BlobError> {
     let b = blob::decode(bytes)?;
     let mut s = String::new();
-    s += &format!(
-        "mow policy blob, format version {}, {} bytes, CRC-32 ok\n",
-        blob::FORMAT_VERSION,
-        bytes.len()
-    );
+    s += &format!("mow policy blob, format version {}, {} bytes, CRC-32 ok\n", blob::FORMAT_VERSION, bytes.len());
     let p = &b.provenance;
     s += &format!(
         "provenance: env {} | algorithm {} | seed {} | {} env steps | mow {}\n",
@@ -116,12 +105,7 @@ pub fn table(bytes: &[u8]) -> Result<String, BlobError> {
     );
     s += "objectives:";
     for o in &b.objectives {
-        s += &format!(
-            " {} ({}, {})",
-            o.label,
-            direction(o.direction),
-            metric(o.metric)
-        );
+        s += &format!(" {} ({}, {})", o.label, direction(o.direction), metric(o.metric));
     }
     s += "\nW (row i: objective i's marginal weight over the objectives):\n";
     s += &format!("{:>9}", "");

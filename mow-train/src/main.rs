@@ -38,9 +38,9 @@ struct ThreadList(Vec<usize>);
 fn parse_threads(s: &str) -> Result<ThreadList, String> {
     s.split(',')
         .map(|t| match t.trim().parse::<usize>() {
-            Ok(0) | Err(_) => Err(format!(
-                "'{t}' is not a thread count (a positive integer, or a comma-separated list)"
-            )),
+            Ok(0) | Err(_) => {
+                Err(format!("'{t}' is not a thread count (a positive integer, or a comma-separated list)"))
+            }
             Ok(k) => Ok(k),
         })
         .collect::<Result<Vec<_>, _>>()
@@ -243,6 +243,24 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Training throughput (rollout + update) beside raw physics on the same cores, one run.
+    BenchTrain {
+        #[arg(long, default_value = "humanoid", value_parser = parse_env)]
+        env: EnvKind,
+        /// Measured updates (one more runs first as warm-up).
+        #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u64).range(1..=1000))]
+        updates: u64,
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1024))]
+        threads: Option<u64>,
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1024))]
+        num_envs: Option<u64>,
+        #[arg(long, default_value_t = 2048, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
+        num_steps: u64,
+        #[arg(long, default_value_t = 32, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
+        num_minibatches: u64,
+        #[arg(long)]
+        json: bool,
+    },
     /// Print a policy blob's header, dims, objectives, W, provenance and integrity.
     Inspect {
         /// The blob file.
@@ -309,29 +327,16 @@ impl From<TrainError> for Failure {
 fn progress_line(s: &TrainState, m: &UpdateMetrics) {
     let total = s.config.num_updates();
     let left = (total - s.update) as f64 * (s.elapsed_s / s.update.max(1) as f64);
-    let ret = m
-        .episodic_return
-        .map_or("-".to_string(), |r| format!("{r:.1}"));
+    let ret = m.episodic_return.map_or("-".to_string(), |r| format!("{r:.1}"));
     eprintln!(
         "update {}/{} | step {} | {:.0} steps/s | return {} | kl {:.4} | clip {:.3} | ev {:.2} | ETA {:.0} s",
-        s.update,
-        total,
-        s.global_step,
-        m.sps,
-        ret,
-        m.approx_kl,
-        m.clipfrac,
-        m.explained_variance,
-        left
+        s.update, total, s.global_step, m.sps, ret, m.approx_kl, m.clipfrac, m.explained_variance, left
     );
 }
 
 fn blob_of_run(run: &std::path::Path) -> Result<Vec<u8>, Failure> {
     let state = runs::load_checkpoint(run).map_err(|e| Failure::Input(e.to_string()))?;
-    state
-        .snapshot()
-        .export(env!("CARGO_PKG_VERSION"))
-        .map_err(|e| Failure::Run(format!("export failed: {e}")))
+    state.snapshot().export(env!("CARGO_PKG_VERSION")).map_err(|e| Failure::Run(format!("export failed: {e}")))
 }
 
 impl From<FixtureError> for Failure {
@@ -344,18 +349,12 @@ impl From<FixtureError> for Failure {
 }
 
 fn cores() -> usize {
-    std::thread::available_parallelism()
-        .map(|n| n.get())
-        .unwrap_or(1)
+    std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)
 }
 
 fn run(cli: Cli) -> Result<(), Failure> {
     match cli.command {
-        Command::Replay {
-            fixture: path,
-            tolerance,
-            json,
-        } => {
+        Command::Replay { fixture: path, tolerance, json } => {
             let report = fixture::replay(&path)?;
             if json {
                 println!("{}", report.to_json(tolerance));
@@ -371,14 +370,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             }
             Ok(())
         }
-        Command::BenchEnv {
-            env,
-            threads,
-            steps,
-            reps,
-            seed,
-            json,
-        } => {
+        Command::BenchEnv { env, threads, steps, reps, seed, json } => {
             let mut counts = threads.map(|t| t.0).unwrap_or_else(|| vec![1, cores()]);
             counts.dedup();
             let rows = bench::bench_env(env, &counts, steps, reps as usize, seed)?;
@@ -396,13 +388,45 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 for r in &rows {
                     println!(
                         "{:>7} {:>16.0} {:>22.0} {:>10.3} {:>12.1}%",
-                        r.threads,
-                        r.env_steps_per_s,
-                        r.raw_physics_steps_per_s,
-                        r.env_over_raw,
-                        r.env_overhead_percent
+                        r.threads, r.env_steps_per_s, r.raw_physics_steps_per_s, r.env_over_raw, r.env_overhead_percent
                     );
                 }
+            }
+            Ok(())
+        }
+        Command::BenchTrain { env, updates, threads, num_envs, num_steps, num_minibatches, json } => {
+            let mut c = PpoConfig::defaults(env);
+            if let Some(t) = threads {
+                c.threads = t as usize;
+            }
+            if let Some(n) = num_envs {
+                c.num_envs = n as usize;
+            }
+            c.num_steps = num_steps as usize;
+            c.num_minibatches = num_minibatches as usize;
+            c.validate()?;
+            let r = bench::bench_train(c, updates as usize)?;
+            if json {
+                println!("{}", serde_json::json!(r));
+            } else {
+                println!(
+                    "{}: {} envs on {} threads, {} measured updates ({} env steps in all)",
+                    env.gym_id(),
+                    r.num_envs,
+                    r.threads,
+                    r.updates,
+                    r.env_steps
+                );
+                println!(
+                    "training: {:.0} env steps/s (rollout {:.0}% of the time, of which inside env.step {:.0}%)",
+                    r.train_steps_per_s,
+                    100.0 * r.rollout_share,
+                    100.0 * r.env_share
+                );
+                println!(
+                    "raw physics, same threads, same run: {:.0} steps/s; training / raw = {:.2}",
+                    r.raw_physics_steps_per_s, r.train_over_raw
+                );
             }
             Ok(())
         }
@@ -429,40 +453,21 @@ fn run(cli: Cli) -> Result<(), Failure> {
         }
         Command::Resume { run } => {
             let state = runs::resume(&run, &mut progress_line)?;
-            println!(
-                "done: {} updates, {} env steps; run folder {}",
-                state.update,
-                state.global_step,
-                run.display()
-            );
+            println!("done: {} updates, {} env steps; run folder {}", state.update, state.global_step, run.display());
             Ok(())
         }
-        Command::Eval {
-            run,
-            blob,
-            episodes,
-            seed,
-            threads,
-            json,
-        } => {
+        Command::Eval { run, blob, episodes, seed, threads, json } => {
             let bytes = match (&run, &blob) {
                 (Some(r), _) => blob_of_run(r)?,
-                (None, Some(b)) => std::fs::read(b).map_err(|e| {
-                    Failure::Input(format!(
-                        "cannot read blob {}: {e}; check the path",
-                        b.display()
-                    ))
-                })?,
+                (None, Some(b)) => std::fs::read(b)
+                    .map_err(|e| Failure::Input(format!("cannot read blob {}: {e}; check the path", b.display())))?,
                 (None, None) => unreachable!("clap requires --run or --blob"),
             };
             let threads = threads.map(|t| t as usize).unwrap_or_else(cores);
-            let summary =
-                eval::eval_blob(&bytes, episodes as usize, seed, threads).map_err(|e| match e {
-                    eval::EvalFailure::Blob(_) | eval::EvalFailure::UnknownEnv(_) => {
-                        Failure::Input(e.to_string())
-                    }
-                    other => Failure::Run(other.to_string()),
-                })?;
+            let summary = eval::eval_blob(&bytes, episodes as usize, seed, threads).map_err(|e| match e {
+                eval::EvalFailure::Blob(_) | eval::EvalFailure::UnknownEnv(_) => Failure::Input(e.to_string()),
+                other => Failure::Run(other.to_string()),
+            })?;
             if json {
                 println!("{}", summary.to_json());
             } else {
@@ -477,12 +482,8 @@ fn run(cli: Cli) -> Result<(), Failure> {
             Ok(())
         }
         Command::Inspect { file, json } => {
-            let bytes = std::fs::read(&file).map_err(|e| {
-                Failure::Input(format!(
-                    "cannot read blob {}: {e}; check the path",
-                    file.display()
-                ))
-            })?;
+            let bytes = std::fs::read(&file)
+                .map_err(|e| Failure::Input(format!("cannot read blob {}: {e}; check the path", file.display())))?;
             if json {
                 let mut report = inspect::report(&bytes);
                 report["file"] = serde_json::json!(file.display().to_string());
@@ -496,8 +497,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 }
                 return Ok(());
             }
-            let table = inspect::table(&bytes)
-                .map_err(|e| Failure::Input(format!("{}: {e}", file.display())))?;
+            let table = inspect::table(&bytes).map_err(|e| Failure::Input(format!("{}: {e}", file.display())))?;
             print!("{table}");
             Ok(())
         }
@@ -506,21 +506,10 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 .export(env!("CARGO_PKG_VERSION"))
                 .map_err(|e| Failure::Run(format!("export failed: {e}")))?;
             runs::write_atomically(&out, &blob)?;
-            println!(
-                "wrote {} ({} bytes, random weights)",
-                out.display(),
-                blob.len()
-            );
+            println!("wrote {} ({} bytes, random weights)", out.display(), blob.len());
             Ok(())
         }
-        Command::Rollout {
-            env,
-            episodes,
-            envs,
-            threads,
-            seed,
-            json,
-        } => {
+        Command::Rollout { env, episodes, envs, threads, seed, json } => {
             let threads = threads.map(|t| t as usize).unwrap_or_else(cores);
             let mut venv = VecEnv::new(env, envs as usize, threads)?;
             let summary = rollout::random_rollout(&mut venv, episodes as usize, seed)?;

@@ -59,11 +59,7 @@ pub struct Mlp {
 }
 
 fn act_of(name: &str) -> Activation {
-    if name == "tanh" {
-        Activation::Tanh
-    } else {
-        Activation::Relu
-    }
+    if name == "tanh" { Activation::Tanh } else { Activation::Relu }
 }
 
 impl Mlp {
@@ -86,11 +82,7 @@ impl Mlp {
                 *p = gain * *v as f32;
             }
         }
-        Mlp {
-            shape,
-            activation: activation.name().to_string(),
-            params,
-        }
+        Mlp { shape, activation: activation.name().to_string(), params }
     }
 
     pub fn activation(&self) -> Activation {
@@ -123,10 +115,7 @@ impl Mlp {
             inputs.push(cur);
             cur = y;
         }
-        Cache {
-            inputs,
-            output: cur,
-        }
+        Cache { inputs, output: cur }
     }
 
     /// Backward pass: given `d_out` (out x B) = dLoss/dOutput, accumulates dLoss/dParams into
@@ -184,11 +173,7 @@ impl Mlp {
 /// A `rows x cols` matrix with orthonormal rows or columns (whichever are fewer), from the QR
 /// decomposition of a Gaussian matrix with the signs fixed as torch's `orthogonal_` does.
 fn orthogonal(rows: usize, cols: usize, rng: &mut impl Rng) -> DMatrix<f64> {
-    let (r, c) = if rows < cols {
-        (cols, rows)
-    } else {
-        (rows, cols)
-    };
+    let (r, c) = if rows < cols { (cols, rows) } else { (rows, cols) };
     let g = DMatrix::<f64>::from_fn(r, c, |_, _| StandardNormal.sample(rng));
     let qr = g.qr();
     let mut q = qr.q();
@@ -215,28 +200,22 @@ pub struct Adam {
 
 impl Adam {
     pub fn new(n: usize, lr: f32, eps: f32) -> Adam {
-        Adam {
-            lr,
-            beta1: 0.9,
-            beta2: 0.999,
-            eps,
-            t: 0,
-            m: vec![0.0; n],
-            v: vec![0.0; n],
-        }
+        Adam { lr, beta1: 0.9, beta2: 0.999, eps, t: 0, m: vec![0.0; n], v: vec![0.0; n] }
     }
 
     pub fn step(&mut self, params: &mut [f32], grad: &[f32]) {
+        self.step_parts(&mut [params], grad);
+    }
+
+    /// One step over parameters kept in several slices (in order) that share this state.
+    pub fn step_parts(&mut self, parts: &mut [&mut [f32]], grad: &[f32]) {
         self.t += 1;
         let bc1 = 1.0 - self.beta1.powi(self.t as i32);
         let bc2 = 1.0 - self.beta2.powi(self.t as i32);
         let step = self.lr / bc1;
         let bc2_sqrt = bc2.sqrt();
-        for ((p, g), (m, v)) in params
-            .iter_mut()
-            .zip(grad)
-            .zip(self.m.iter_mut().zip(self.v.iter_mut()))
-        {
+        let params = parts.iter_mut().flat_map(|p| p.iter_mut());
+        for ((p, g), (m, v)) in params.zip(grad).zip(self.m.iter_mut().zip(self.v.iter_mut())) {
             *m = self.beta1 * *m + (1.0 - self.beta1) * g;
             *v = self.beta2 * *v + (1.0 - self.beta2) * g * g;
             *p -= step * *m / ((*v).sqrt() / bc2_sqrt + self.eps);
@@ -275,10 +254,7 @@ mod tests {
                 let fd = (lp - lm) / (2.0 * h as f64);
                 worst = worst.max((fd - grad[k] as f64).abs() / (1.0 + fd.abs()));
             }
-            assert!(
-                worst < 2e-3,
-                "{act:?}: worst relative gradient error {worst}"
-            );
+            assert!(worst < 2e-3, "{act:?}: worst relative gradient error {worst}");
         }
     }
 
@@ -298,13 +274,7 @@ mod tests {
         // Training-side batched forward and the blob's mow_core::nn forward compute the same
         // function (to rounding; the blob path is the bit-exact one).
         let mut rng = rand::rngs::StdRng::seed_from_u64(3);
-        let net = Mlp::orthogonal(
-            Shape(vec![10, 8, 8, 2]),
-            Activation::Relu,
-            2f32.sqrt(),
-            1.0,
-            &mut rng,
-        );
+        let net = Mlp::orthogonal(Shape(vec![10, 8, 8, 2]), Activation::Relu, 2f32.sqrt(), 1.0, &mut rng);
         let x = DMatrix::<f32>::from_fn(10, 3, |_, _| rng.random_range(-1.0..1.0));
         let out = net.forward(&x).output;
         let p = net.to_params();

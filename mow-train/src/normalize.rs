@@ -12,11 +12,7 @@ pub struct RunningMeanStd {
 
 impl RunningMeanStd {
     pub fn new(dim: usize) -> Self {
-        RunningMeanStd {
-            mean: vec![0.0; dim],
-            var: vec![1.0; dim],
-            count: 1e-4,
-        }
+        RunningMeanStd { mean: vec![0.0; dim], var: vec![1.0; dim], count: 1e-4 }
     }
 
     /// Adds a batch of `rows.len() / dim` samples, row-major.
@@ -65,9 +61,7 @@ mod tests {
 
     #[test]
     fn batches_agree_with_the_whole() {
-        let xs: Vec<f64> = (0..60)
-            .map(|i| ((i * 37) % 11) as f64 * 0.5 - 2.0)
-            .collect();
+        let xs: Vec<f64> = (0..60).map(|i| ((i * 37) % 11) as f64 * 0.5 - 2.0).collect();
         let mut a = RunningMeanStd::new(3);
         a.update(&xs[..18]);
         a.update(&xs[18..]);

@@ -6,9 +6,7 @@
 //! values and `Y = W V` computed here equal those of `mow-policy` on the exported blob bit for bit
 //! (`tests/blob_roundtrip.rs` checks it).
 
-use mow_core::blob::{
-    self, BlobError, Dense, Floats, Mlp, Normaliser, ObjectiveMeta, PolicyBlob, Provenance,
-};
+use mow_core::blob::{self, BlobError, Dense, Floats, Mlp, Normaliser, ObjectiveMeta, PolicyBlob, Provenance};
 use mow_core::nn::{self, Activation, LayerRef};
 use rand::{Rng, SeedableRng};
 
@@ -59,12 +57,7 @@ impl MlpParams {
         let refs: Vec<LayerRef<'_, [f32]>> = self
             .layers
             .iter()
-            .map(|l| LayerRef {
-                inputs: l.inputs,
-                outputs: l.outputs,
-                weight: &l.weight[..],
-                bias: &l.bias[..],
-            })
+            .map(|l| LayerRef { inputs: l.inputs, outputs: l.outputs, weight: &l.weight[..], bias: &l.bias[..] })
             .collect();
         let w = self.max_width();
         let (mut a, mut b) = (vec![0.0f32; w], vec![0.0f32; w]);
@@ -144,9 +137,7 @@ impl PolicySnapshot {
             action_high: vec![0.4; act],
             actor: MlpParams::random(&[obs, 64, 64, act], &mut rng),
             log_std: vec![-0.5; act],
-            critics: (0..n)
-                .map(|_| MlpParams::random(&[obs, 64, 1], &mut rng))
-                .collect(),
+            critics: (0..n).map(|_| MlpParams::random(&[obs, 64, 1], &mut rng)).collect(),
             w,
             value_scale: (0..n).map(|_| rng.random_range(0.5..5.0)).collect(),
             provenance: SnapshotProvenance {
@@ -186,10 +177,7 @@ impl PolicySnapshot {
     /// Critic values V_j (normalised units).
     pub fn values(&self, obs: &[f32]) -> Vec<f32> {
         let x = self.normalised(obs);
-        self.critics
-            .iter()
-            .map(|c| c.forward(self.activation(), &x)[0])
-            .collect()
+        self.critics.iter().map(|c| c.forward(self.activation(), &x)[0]).collect()
     }
 
     /// `Y = W V`.
@@ -202,16 +190,10 @@ impl PolicySnapshot {
 
     /// Encodes the snapshot as a version-1 blob. Objective metadata comes from the env's table.
     pub fn export(&self, project_version: &str) -> Result<Vec<u8>, BlobError> {
-        let kind = self.kind().ok_or(BlobError::BadValue {
-            what: "env (unknown to this mow)",
-        })?;
+        let kind = self.kind().ok_or(BlobError::BadValue { what: "env (unknown to this mow)" })?;
         let objectives = kind.objectives();
         if objectives.len() != self.critics.len() {
-            return Err(BlobError::Shape {
-                what: "critics",
-                expected: objectives.len(),
-                found: self.critics.len(),
-            });
+            return Err(BlobError::Shape { what: "critics", expected: objectives.len(), found: self.critics.len() });
         }
         // Byte buffers first; the blob borrows them.
         let mean = le_bytes(&self.obs_mean);
@@ -222,33 +204,21 @@ impl PolicySnapshot {
         let w = le_bytes(&self.w);
         let scale = le_bytes(&self.value_scale);
         let mlp_bytes = |m: &MlpParams| -> Vec<(Vec<u8>, Vec<u8>)> {
-            m.layers
-                .iter()
-                .map(|l| (le_bytes(&l.weight), le_bytes(&l.bias)))
-                .collect()
+            m.layers.iter().map(|l| (le_bytes(&l.weight), le_bytes(&l.bias))).collect()
         };
         let actor_bytes = mlp_bytes(&self.actor);
         let critic_bytes: Vec<_> = self.critics.iter().map(mlp_bytes).collect();
         let mut metas = heapless::Vec::new();
         for o in objectives {
             metas
-                .push(ObjectiveMeta {
-                    name: o.name,
-                    label: o.label,
-                    direction: o.direction,
-                    metric: o.metric,
-                })
-                .map_err(|_| BlobError::BadDims {
-                    what: "objective count",
-                    value: objectives.len(),
-                })?;
+                .push(ObjectiveMeta { name: o.name, label: o.label, direction: o.direction, metric: o.metric })
+                .map_err(|_| BlobError::BadDims { what: "objective count", value: objectives.len() })?;
         }
         let mut critics = heapless::Vec::new();
         for (c, b) in self.critics.iter().zip(&critic_bytes) {
-            critics.push(mlp(c, b)?).map_err(|_| BlobError::BadDims {
-                what: "objective count",
-                value: self.critics.len(),
-            })?;
+            critics
+                .push(mlp(c, b)?)
+                .map_err(|_| BlobError::BadDims { what: "objective count", value: self.critics.len() })?;
         }
         let blob = PolicyBlob {
             provenance: Provenance {
@@ -262,11 +232,7 @@ impl PolicySnapshot {
             act_dim: dim16("act_dim", self.action_low.len())?,
             activation: self.activation(),
             objectives: metas,
-            obs_norm: Normaliser {
-                mean: floats(&mean),
-                inv_std: floats(&inv_std),
-                clip: self.obs_clip,
-            },
+            obs_norm: Normaliser { mean: floats(&mean), inv_std: floats(&inv_std), clip: self.obs_clip },
             action_low: floats(&low),
             action_high: floats(&high),
             actor: mlp(&self.actor, &actor_bytes)?,
@@ -275,15 +241,8 @@ impl PolicySnapshot {
             w: floats(&w),
             value_scale: floats(&scale),
         };
-        let raw: usize = [&mean, &inv_std, &low, &high, &log_std, &w, &scale]
-            .iter()
-            .map(|b| b.len())
-            .sum::<usize>()
-            + actor_bytes
-                .iter()
-                .chain(critic_bytes.iter().flatten())
-                .map(|(a, b)| a.len() + b.len())
-                .sum::<usize>();
+        let raw: usize = [&mean, &inv_std, &low, &high, &log_std, &w, &scale].iter().map(|b| b.len()).sum::<usize>()
+            + actor_bytes.iter().chain(critic_bytes.iter().flatten()).map(|(a, b)| a.len() + b.len()).sum::<usize>();
         let mut out = vec![0u8; blob::HEADER_LEN + raw + 4096];
         let n = blob::encode(&blob, &mut out)?;
         out.truncate(n);
@@ -304,10 +263,7 @@ fn mlp<'b>(m: &MlpParams, bytes: &'b [(Vec<u8>, Vec<u8>)]) -> Result<Mlp<'b>, Bl
             weight: floats(wb),
             bias: floats(bb),
         };
-        layers.push(dense).map_err(|_| BlobError::BadDims {
-            what: "layer count",
-            value: m.layers.len(),
-        })?;
+        layers.push(dense).map_err(|_| BlobError::BadDims { what: "layer count", value: m.layers.len() })?;
     }
     Ok(Mlp { layers })
 }

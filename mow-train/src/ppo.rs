@@ -100,14 +100,8 @@ impl PpoConfig {
             },
             total_steps: 1_000_000,
             seed: 1,
-            threads: std::thread::available_parallelism()
-                .map(|n| n.get())
-                .unwrap_or(1),
-            num_envs: if env == EnvKind::HumanoidStandup {
-                2
-            } else {
-                8
-            },
+            threads: std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
+            num_envs: if env == EnvKind::HumanoidStandup { 2 } else { 8 },
             num_steps: 2048,
             gamma: 0.99,
             gae_lambda: 0.95,
@@ -141,9 +135,7 @@ impl PpoConfig {
     }
 
     pub fn num_updates(&self) -> usize {
-        (self.total_steps as usize)
-            .div_ceil(self.batch_size())
-            .max(1)
+        (self.total_steps as usize).div_ceil(self.batch_size()).max(1)
     }
 
     /// Checks every value; the message names the flag.
@@ -160,20 +152,10 @@ impl PpoConfig {
             ));
         }
         if self.algo != "ppo" {
-            return bad(format!(
-                "--algo {} is not available yet; use ppo",
-                self.algo
-            ));
+            return bad(format!("--algo {} is not available yet; use ppo", self.algo));
         }
-        if self.num_envs == 0
-            || self.num_steps == 0
-            || self.update_epochs == 0
-            || self.num_minibatches == 0
-        {
-            return bad(
-                "--num-envs, --num-steps, --update-epochs and --num-minibatches must be positive"
-                    .into(),
-            );
+        if self.num_envs == 0 || self.num_steps == 0 || self.update_epochs == 0 || self.num_minibatches == 0 {
+            return bad("--num-envs, --num-steps, --update-epochs and --num-minibatches must be positive".into());
         }
         if self.batch_size() % self.num_minibatches != 0 {
             return bad(format!(
@@ -197,27 +179,16 @@ impl PpoConfig {
                 return bad(format!("{name} must be a positive number, got {v}"));
             }
         }
-        if !(self.ent_coef.is_finite()
-            && self.ent_coef >= 0.0
-            && self.vf_coef.is_finite()
-            && self.vf_coef >= 0.0)
-        {
+        if !(self.ent_coef.is_finite() && self.ent_coef >= 0.0 && self.vf_coef.is_finite() && self.vf_coef >= 0.0) {
             return bad("--ent-coef and --vf-coef must be non-negative".into());
         }
         if self.activation != "relu" && self.activation != "tanh" {
-            return bad(format!(
-                "--activation {} is not relu or tanh",
-                self.activation
-            ));
+            return bad(format!("--activation {} is not relu or tanh", self.activation));
         }
         if self.actor_hidden.is_empty()
             || self.actor_hidden.len() > 4
             || self.critic_hidden.len() > 4
-            || self
-                .actor_hidden
-                .iter()
-                .chain(&self.critic_hidden)
-                .any(|&h| h == 0 || h > 1024)
+            || self.actor_hidden.iter().chain(&self.critic_hidden).any(|&h| h == 0 || h > 1024)
         {
             return bad("hidden sizes must be 1..=4 layers of 1..=1024 units".into());
         }
@@ -234,9 +205,7 @@ pub enum TrainError {
     Config(String),
     #[error(transparent)]
     Env(#[from] EnvError),
-    #[error(
-        "training diverged at update {update}: {what} is not finite; the last good checkpoint is kept"
-    )]
+    #[error("training diverged at update {update}: {what} is not finite; the last good checkpoint is kept")]
     NonFinite { update: usize, what: &'static str },
     #[error("{0}")]
     Io(String),
@@ -271,11 +240,7 @@ impl TrainState {
         let kind = config.kind()?;
         let obj = mow_core::objectives::index_of(kind.objectives(), &config.objective).unwrap();
         let mut rng = rand::rngs::StdRng::seed_from_u64(config.seed ^ 0xa11ce);
-        let act = if config.activation == "tanh" {
-            Activation::Tanh
-        } else {
-            Activation::Relu
-        };
+        let act = if config.activation == "tanh" { Activation::Tanh } else { Activation::Relu };
         let (obs, acts) = (348usize, 17usize);
         let mut a_sizes = vec![obs];
         a_sizes.extend(&config.actor_hidden);
@@ -286,16 +251,8 @@ impl TrainState {
         let gain = 2f32.sqrt();
         let actor = Mlp::orthogonal(Shape(a_sizes), act, gain, 0.01, &mut rng);
         let critic = Mlp::orthogonal(Shape(c_sizes), act, gain, 1.0, &mut rng);
-        let actor_opt = Adam::new(
-            actor.params.len() + acts,
-            config.learning_rate,
-            config.adam_eps,
-        );
-        let critic_opts = vec![Adam::new(
-            critic.params.len(),
-            config.learning_rate,
-            config.adam_eps,
-        )];
+        let actor_opt = Adam::new(actor.params.len() + acts, config.learning_rate, config.adam_eps);
+        let critic_opts = vec![Adam::new(critic.params.len(), config.learning_rate, config.adam_eps)];
         Ok(TrainState {
             update: 0,
             global_step: 0,
@@ -353,12 +310,7 @@ impl TrainState {
             env: kind.name().into(),
             activation: self.config.activation.clone(),
             obs_mean: self.obs_rms.mean.iter().map(|&m| m as f32).collect(),
-            obs_inv_std: self
-                .obs_rms
-                .var
-                .iter()
-                .map(|&v| mow_core::nn::inv_std(v as f32, 1e-8))
-                .collect(),
+            obs_inv_std: self.obs_rms.var.iter().map(|&v| mow_core::nn::inv_std(v as f32, 1e-8)).collect(),
             obs_clip: self.config.obs_clip,
             action_low: vec![-0.4; 17],
             action_high: vec![0.4; 17],
@@ -385,6 +337,9 @@ pub struct UpdateMetrics {
     pub sps: f64,
     pub time_s: f64,
     pub rollout_s: f64,
+    /// Of `rollout_s`, the wall time spent inside the vector env's step (physics and the env
+    /// layer on the worker threads).
+    pub env_s: f64,
     pub update_s: f64,
     pub learning_rate: f32,
     /// Episodes that ended during this update's rollout.
@@ -404,11 +359,7 @@ pub struct UpdateMetrics {
 }
 
 fn global_norm(gs: &[&[f32]]) -> f32 {
-    gs.iter()
-        .flat_map(|g| g.iter())
-        .map(|x| (*x as f64) * (*x as f64))
-        .sum::<f64>()
-        .sqrt() as f32
+    gs.iter().flat_map(|g| g.iter()).map(|x| (*x as f64) * (*x as f64)).sum::<f64>().sqrt() as f32
 }
 
 /// Runs the PPO loop from `state` until `total_steps`, calling `on_update` after every update
@@ -426,15 +377,9 @@ pub fn train(
     let n_obj_env = kind.objectives().len();
     let mut venv = VecEnv::new(kind, n, cfg.threads)?;
     // Resumed runs start fresh episodes from a seed that depends on the update index.
-    let env_seed = cfg
-        .seed
-        .wrapping_mul(1_000_003)
-        .wrapping_add(state.update as u64 * 7919);
+    let env_seed = cfg.seed.wrapping_mul(1_000_003).wrapping_add(state.update as u64 * 7919);
     venv.reset(env_seed)?;
-    let mut rng = rand::rngs::StdRng::seed_from_u64(
-        cfg.seed
-            .wrapping_add(0x9e37_79b9 * (state.update as u64 + 1)),
-    );
+    let mut rng = rand::rngs::StdRng::seed_from_u64(cfg.seed.wrapping_add(0x9e37_79b9 * (state.update as u64 + 1)));
     let mut raw_obs = venv.obs().to_vec();
     let mut acc_ret = vec![vec![0.0f64; k_obj]; n];
     let mut ep_sums = vec![vec![0.0f64; n_obj_env]; n];
@@ -461,6 +406,7 @@ pub fn train(
         let std: Vec<f32> = state.log_std.iter().map(|l| l.exp()).collect();
         let log_std_sum: f32 = state.log_std.iter().sum();
         let mut finished: Vec<(u32, Vec<f64>)> = Vec::new();
+        let mut env_s = 0.0f64;
 
         // 1. Rollout.
         for t in 0..t_len {
@@ -473,8 +419,7 @@ pub fn train(
             }
             let x = DMatrix::from_column_slice(obs_dim, n, &norm_obs);
             let mean = state.actor.forward(&x).output;
-            let values: Vec<DMatrix<f32>> =
-                state.critics.iter().map(|c| c.forward(&x).output).collect();
+            let values: Vec<DMatrix<f32>> = state.critics.iter().map(|c| c.forward(&x).output).collect();
             for i in 0..n {
                 let col = t * n + i;
                 obs_buf.column_mut(col).copy_from(&x.column(i));
@@ -491,7 +436,9 @@ pub fn train(
                     val[k][col] = values[k][(0, i)];
                 }
             }
+            let te = Instant::now();
             let steps = venv.step(&env_actions)?.to_vec();
+            env_s += te.elapsed().as_secs_f64();
             raw_obs.copy_from_slice(venv.obs());
             let mut trunc_envs = Vec::new();
             for (i, s) in steps.iter().enumerate() {
@@ -501,18 +448,14 @@ pub fn train(
                 }
                 for (k, &o) in state.objectives.iter().enumerate() {
                     let r = s.vector[o];
-                    acc_ret[i][k] =
-                        acc_ret[i][k] * cfg.gamma * (1.0 - s.terminated as u8 as f64) + r;
+                    acc_ret[i][k] = acc_ret[i][k] * cfg.gamma * (1.0 - s.terminated as u8 as f64) + r;
                 }
                 terminal[col] = s.terminated;
                 if s.truncated && !s.terminated {
                     trunc_envs.push(i);
                 }
                 if s.done() {
-                    finished.push((
-                        s.episode_len,
-                        std::mem::replace(&mut ep_sums[i], vec![0.0; n_obj_env]),
-                    ));
+                    finished.push((s.episode_len, std::mem::replace(&mut ep_sums[i], vec![0.0; n_obj_env])));
                 }
             }
             for k in 0..k_obj {
@@ -574,11 +517,7 @@ pub fn train(
                 let mut gae = 0.0f32;
                 for t in (0..t_len).rev() {
                     let col = t * n + i;
-                    let next_v = if t + 1 == t_len {
-                        last_v[(0, i)]
-                    } else {
-                        val[k][col + n]
-                    };
+                    let next_v = if t + 1 == t_len { last_v[(0, i)] } else { val[k][col + n] };
                     let nonterminal = if terminal[col] { 0.0 } else { 1.0 };
                     let delta = rew[k][col] + cfg.gamma as f32 * next_v * nonterminal - val[k][col];
                     gae = delta + (cfg.gamma * cfg.gae_lambda) as f32 * nonterminal * gae;
@@ -587,147 +526,76 @@ pub fn train(
                 }
             }
         }
-        let actor_adv: Vec<f32> = (0..batch)
-            .map(|c| (0..k_obj).map(|k| state.adv_weights[k] * adv[k][c]).sum())
-            .collect();
+        let actor_adv: Vec<f32> =
+            (0..batch).map(|c| (0..k_obj).map(|k| state.adv_weights[k] * adv[k][c]).sum()).collect();
 
-        // 3. Epochs of minibatch updates.
+        // 3. Epochs of minibatch updates. Each minibatch's gradient is computed in two fixed
+        // halves (on two threads when there are two), summed in order: the numbers do not
+        // depend on the thread count.
         let mb = batch / cfg.num_minibatches;
         let mut idx: Vec<usize> = (0..batch).collect();
         let (mut pl_sum, mut vl_sum, mut kl_sum, mut cf_sum, mut gn_sum, mut count) =
             (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64, 0usize);
-        let n_actor = state.actor.params.len();
+        let data = Batch { obs: &obs_buf, act: &act_buf, logp: &logp_buf, ret: &ret, val: &val };
         for _epoch in 0..cfg.update_epochs {
             idx.shuffle(&mut rng);
             for chunk in idx.chunks(mb) {
                 let b = chunk.len();
-                let mut x = DMatrix::<f32>::zeros(obs_dim, b);
-                for (q, &c) in chunk.iter().enumerate() {
-                    x.column_mut(q).copy_from(&obs_buf.column(c));
-                }
-                let cache = state.actor.forward(&x);
-                let std: Vec<f32> = state.log_std.iter().map(|l| l.exp()).collect();
-                let log_std_sum: f32 = state.log_std.iter().sum();
                 let mut a_mb: Vec<f32> = chunk.iter().map(|&c| actor_adv[c]).collect();
                 if cfg.norm_adv && b > 1 {
                     let m = a_mb.iter().sum::<f32>() / b as f32;
-                    let sd = (a_mb.iter().map(|a| (a - m) * (a - m)).sum::<f32>() / (b - 1) as f32)
-                        .sqrt();
+                    let sd = (a_mb.iter().map(|a| (a - m) * (a - m)).sum::<f32>() / (b - 1) as f32).sqrt();
                     a_mb.iter_mut().for_each(|a| *a = (*a - m) / (sd + 1e-8));
                 }
-                let mut d_mean = DMatrix::<f32>::zeros(act_dim, b);
-                let mut grad = vec![0.0f32; n_actor + act_dim];
-                let mut pl = 0.0f32;
-                for (q, &c) in chunk.iter().enumerate() {
-                    let mut logp = -log_std_sum - 0.5 * act_dim as f32 * LOG_2PI;
-                    for j in 0..act_dim {
-                        let z = (act_buf[(j, c)] - cache.output[(j, q)]) / std[j];
-                        logp -= 0.5 * z * z;
-                    }
-                    let log_ratio = logp - logp_buf[c];
-                    let ratio = log_ratio.exp();
-                    kl_sum += ((ratio - 1.0) - log_ratio) as f64;
-                    if (ratio - 1.0).abs() > cfg.clip_coef {
-                        cf_sum += 1.0;
-                    }
-                    let a = a_mb[q];
-                    let l1 = -a * ratio;
-                    let l2 = -a * ratio.clamp(1.0 - cfg.clip_coef, 1.0 + cfg.clip_coef);
-                    pl += l1.max(l2);
-                    // d(max(l1, l2))/d logp: l1's branch (ratio not clipped, or clipped but l1 larger).
-                    let g = if l1 >= l2 { -a * ratio / b as f32 } else { 0.0 };
-                    if g != 0.0 {
-                        for j in 0..act_dim {
-                            let diff = act_buf[(j, c)] - cache.output[(j, q)];
-                            d_mean[(j, q)] = g * diff / (std[j] * std[j]);
-                            grad[n_actor + j] += g * (diff * diff / (std[j] * std[j]) - 1.0);
-                        }
+                let half = b.div_ceil(2);
+                let (c0, c1) = chunk.split_at(half);
+                let (a0, a1) = a_mb.split_at(half);
+                let st: &TrainState = state;
+                let (g0, g1) = if cfg.threads > 1 && !c1.is_empty() {
+                    std::thread::scope(|s| {
+                        let h = s.spawn(|| shard_grad(st, &data, c1, a1, b));
+                        let g0 = shard_grad(st, &data, c0, a0, b);
+                        (g0, h.join().expect("gradient thread panicked"))
+                    })
+                } else {
+                    (shard_grad(st, &data, c0, a0, b), shard_grad(st, &data, c1, a1, b))
+                };
+                let mut grad = g0.actor;
+                for (x, y) in grad.iter_mut().zip(&g1.actor) {
+                    *x += y;
+                }
+                let mut c_grads = g0.critics;
+                for (cg, cg1) in c_grads.iter_mut().zip(&g1.critics) {
+                    for (x, y) in cg.iter_mut().zip(cg1) {
+                        *x += y;
                     }
                 }
-                // Entropy of a diagonal Gaussian: sum(log_std) + const; its gradient is 1 per log_std.
-                for j in 0..act_dim {
-                    grad[n_actor + j] -= cfg.ent_coef;
-                }
-                state.actor.backward(&cache, &d_mean, &mut grad[..n_actor]);
-
-                let mut c_grads = Vec::with_capacity(k_obj);
-                let mut vl = 0.0f32;
-                for k in 0..k_obj {
-                    let cc = state.critics[k].forward(&x);
-                    let mut dv = DMatrix::<f32>::zeros(1, b);
-                    for (q, &c) in chunk.iter().enumerate() {
-                        let v = cc.output[(0, q)];
-                        let r = ret[k][c];
-                        let (loss, g) = if cfg.clip_vloss {
-                            let vc =
-                                val[k][c] + (v - val[k][c]).clamp(-cfg.clip_coef, cfg.clip_coef);
-                            let (lu, lc) = ((v - r) * (v - r), (vc - r) * (vc - r));
-                            if lu >= lc {
-                                (lu, v - r)
-                            } else {
-                                let inside = (v - val[k][c]).abs() < cfg.clip_coef;
-                                (lc, if inside { vc - r } else { 0.0 })
-                            }
-                        } else {
-                            ((v - r) * (v - r), v - r)
-                        };
-                        vl += 0.5 * loss / b as f32;
-                        dv[(0, q)] = cfg.vf_coef * g / b as f32;
-                    }
-                    let mut g = vec![0.0f32; state.critics[k].params.len()];
-                    state.critics[k].backward(&cc, &dv, &mut g);
-                    c_grads.push(g);
-                }
+                let (pl, vl) = (g0.pl + g1.pl, g0.vl + g1.vl);
+                kl_sum += g0.kl + g1.kl;
+                cf_sum += g0.cf + g1.cf;
                 let mut all: Vec<&[f32]> = vec![&grad];
                 all.extend(c_grads.iter().map(|g| g.as_slice()));
                 let norm = global_norm(&all);
                 if !norm.is_finite() || !pl.is_finite() || !vl.is_finite() {
-                    return Err(TrainError::NonFinite {
-                        update: state.update + 1,
-                        what: "a loss or gradient",
-                    });
+                    return Err(TrainError::NonFinite { update: state.update + 1, what: "a loss or gradient" });
                 }
-                let scale = if norm > cfg.max_grad_norm {
-                    cfg.max_grad_norm / (norm + 1e-6)
-                } else {
-                    1.0
-                };
+                let scale = if norm > cfg.max_grad_norm { cfg.max_grad_norm / (norm + 1e-6) } else { 1.0 };
                 if scale != 1.0 {
                     grad.iter_mut().for_each(|g| *g *= scale);
-                    c_grads
-                        .iter_mut()
-                        .for_each(|g| g.iter_mut().for_each(|x| *x *= scale));
+                    c_grads.iter_mut().for_each(|g| g.iter_mut().for_each(|x| *x *= scale));
                 }
-                let mut actor_params: Vec<f32> = state
-                    .actor
-                    .params
-                    .iter()
-                    .chain(&state.log_std)
-                    .copied()
-                    .collect();
-                state.actor_opt.step(&mut actor_params, &grad);
-                state.actor.params.copy_from_slice(&actor_params[..n_actor]);
-                state.log_std.copy_from_slice(&actor_params[n_actor..]);
+                state.actor_opt.step_parts(&mut [&mut state.actor.params, &mut state.log_std], &grad);
                 for k in 0..k_obj {
                     state.critic_opts[k].step(&mut state.critics[k].params, &c_grads[k]);
                 }
                 pl_sum += (pl / b as f32) as f64;
-                vl_sum += vl as f64;
+                vl_sum += (vl / b as f32) as f64;
                 gn_sum += norm as f64;
                 count += 1;
             }
         }
-        if state
-            .actor
-            .params
-            .iter()
-            .chain(&state.log_std)
-            .any(|p| !p.is_finite())
-        {
-            return Err(TrainError::NonFinite {
-                update: state.update + 1,
-                what: "an actor parameter",
-            });
+        if state.actor.params.iter().chain(&state.log_std).any(|p| !p.is_finite()) {
+            return Err(TrainError::NonFinite { update: state.update + 1, what: "an actor parameter" });
         }
         let update_s = t1.elapsed().as_secs_f64();
         state.update += 1;
@@ -747,16 +615,13 @@ pub fn train(
             sps: batch as f64 / (rollout_s + update_s),
             time_s: state.elapsed_s,
             rollout_s,
+            env_s,
             update_s,
             learning_rate: lr,
             episodes: finished.len(),
             policy_loss: (pl_sum / count as f64) as f32,
             value_loss: (vl_sum / count as f64) as f32,
-            entropy: state
-                .log_std
-                .iter()
-                .map(|l| l + 0.5 * (LOG_2PI + 1.0))
-                .sum(),
+            entropy: state.log_std.iter().map(|l| l + 0.5 * (LOG_2PI + 1.0)).sum(),
             approx_kl: (kl_sum / (count * mb) as f64) as f32,
             clipfrac: (cf_sum / (count * mb) as f64) as f32,
             explained_variance: ev,
@@ -769,17 +634,116 @@ pub fn train(
             m.episodic_return = Some(finished.iter().map(|(_, s)| s[o]).sum::<f64>() / ne);
             m.episodic_length = Some(finished.iter().map(|(l, _)| *l as f64).sum::<f64>() / ne);
             for (j, ob) in kind.objectives().iter().enumerate() {
-                let mean = finished
-                    .iter()
-                    .map(|(l, s)| ob.metric.summarise(s[j], *l))
-                    .sum::<f64>()
-                    / ne;
+                let mean = finished.iter().map(|(l, s)| ob.metric.summarise(s[j], *l)).sum::<f64>() / ne;
                 m.objectives.insert(ob.name.to_string(), mean);
             }
         }
         on_update(state, &m)?;
     }
     Ok(())
+}
+
+/// The rollout, as the update reads it.
+struct Batch<'a> {
+    obs: &'a DMatrix<f32>,
+    act: &'a DMatrix<f32>,
+    logp: &'a [f32],
+    ret: &'a [Vec<f32>],
+    val: &'a [Vec<f32>],
+}
+
+/// Gradients (of the minibatch mean losses, so already divided by the minibatch size `b`) and
+/// loss sums of one shard of a minibatch.
+struct Shard {
+    actor: Vec<f32>,
+    critics: Vec<Vec<f32>>,
+    pl: f32,
+    vl: f32,
+    kl: f64,
+    cf: f64,
+}
+
+fn shard_grad(state: &TrainState, data: &Batch, chunk: &[usize], adv: &[f32], b: usize) -> Shard {
+    let cfg = &state.config;
+    let (obs_dim, act_dim) = (data.obs.nrows(), data.act.nrows());
+    let n_actor = state.actor.params.len();
+    let mut out = Shard {
+        actor: vec![0.0; n_actor + act_dim],
+        critics: state.critics.iter().map(|c| vec![0.0; c.params.len()]).collect(),
+        pl: 0.0,
+        vl: 0.0,
+        kl: 0.0,
+        cf: 0.0,
+    };
+    if chunk.is_empty() {
+        return out;
+    }
+    let n = chunk.len();
+    let mut x = DMatrix::<f32>::zeros(obs_dim, n);
+    for (q, &c) in chunk.iter().enumerate() {
+        x.column_mut(q).copy_from(&data.obs.column(c));
+    }
+    let cache = state.actor.forward(&x);
+    let std: Vec<f32> = state.log_std.iter().map(|l| l.exp()).collect();
+    let log_std_sum: f32 = state.log_std.iter().sum();
+    let mut d_mean = DMatrix::<f32>::zeros(act_dim, n);
+    for (q, &c) in chunk.iter().enumerate() {
+        let mut logp = -log_std_sum - 0.5 * act_dim as f32 * LOG_2PI;
+        for j in 0..act_dim {
+            let z = (data.act[(j, c)] - cache.output[(j, q)]) / std[j];
+            logp -= 0.5 * z * z;
+        }
+        let log_ratio = logp - data.logp[c];
+        let ratio = log_ratio.exp();
+        out.kl += ((ratio - 1.0) - log_ratio) as f64;
+        if (ratio - 1.0).abs() > cfg.clip_coef {
+            out.cf += 1.0;
+        }
+        let a = adv[q];
+        let l1 = -a * ratio;
+        let l2 = -a * ratio.clamp(1.0 - cfg.clip_coef, 1.0 + cfg.clip_coef);
+        out.pl += l1.max(l2);
+        // d max(l1, l2) / d logp: through l1 when it is the larger (or equal) term, else 0.
+        let g = if l1 >= l2 { -a * ratio / b as f32 } else { 0.0 };
+        if g != 0.0 {
+            for j in 0..act_dim {
+                let diff = data.act[(j, c)] - cache.output[(j, q)];
+                d_mean[(j, q)] = g * diff / (std[j] * std[j]);
+                out.actor[n_actor + j] += g * (diff * diff / (std[j] * std[j]) - 1.0);
+            }
+        }
+    }
+    // Entropy of a diagonal Gaussian is sum(log_std) + const and the loss has
+    // -ent_coef * entropy; each shard contributes its share n / b of that gradient.
+    let share = n as f32 / b as f32;
+    for j in 0..act_dim {
+        out.actor[n_actor + j] -= cfg.ent_coef * share;
+    }
+    state.actor.backward(&cache, &d_mean, &mut out.actor[..n_actor]);
+    for (k, critic) in state.critics.iter().enumerate() {
+        let cc = critic.forward(&x);
+        let mut dv = DMatrix::<f32>::zeros(1, n);
+        for (q, &c) in chunk.iter().enumerate() {
+            let v = cc.output[(0, q)];
+            let (r, old) = (data.ret[k][c], data.val[k][c]);
+            let (loss, g) = if cfg.clip_vloss {
+                let vc = old + (v - old).clamp(-cfg.clip_coef, cfg.clip_coef);
+                let (lu, lc) = ((v - r) * (v - r), (vc - r) * (vc - r));
+                if lu >= lc {
+                    (lu, v - r)
+                } else {
+                    let inside = (v - old).abs() < cfg.clip_coef;
+                    (lc, if inside { vc - r } else { 0.0 })
+                }
+            } else {
+                ((v - r) * (v - r), v - r)
+            };
+            out.vl += 0.5 * loss;
+            dv[(0, q)] = cfg.vf_coef * g / b as f32;
+        }
+        critic.backward(&cc, &dv, &mut out.critics[k]);
+    }
+    out
 }
 
 fn variance(xs: &[f32]) -> f32 {

@@ -17,18 +17,12 @@ pub struct MeanStd {
 impl MeanStd {
     pub fn of(xs: &[f64]) -> MeanStd {
         if xs.is_empty() {
-            return MeanStd {
-                mean: f64::NAN,
-                std: f64::NAN,
-            };
+            return MeanStd { mean: f64::NAN, std: f64::NAN };
         }
         let n = xs.len() as f64;
         let mean = xs.iter().sum::<f64>() / n;
         let var = xs.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / n;
-        MeanStd {
-            mean,
-            std: var.sqrt(),
-        }
+        MeanStd { mean, std: var.sqrt() }
     }
 }
 
@@ -41,11 +35,7 @@ pub struct EpisodeRecord {
 
 impl EpisodeRecord {
     pub fn metrics(&self, kind: EnvKind) -> Vec<f64> {
-        kind.objectives()
-            .iter()
-            .zip(&self.sums)
-            .map(|(o, &s)| o.metric.summarise(s, self.length))
-            .collect()
+        kind.objectives().iter().zip(&self.sums).map(|(o, &s)| o.metric.summarise(s, self.length)).collect()
     }
 }
 
@@ -66,12 +56,7 @@ impl RolloutSummary {
             .objectives()
             .iter()
             .enumerate()
-            .map(|(j, o)| {
-                (
-                    o.name,
-                    MeanStd::of(&per_ep.iter().map(|m| m[j]).collect::<Vec<_>>()),
-                )
-            })
+            .map(|(j, o)| (o.name, MeanStd::of(&per_ep.iter().map(|m| m[j]).collect::<Vec<_>>())))
             .collect()
     }
 
@@ -80,12 +65,7 @@ impl RolloutSummary {
         let objectives: serde_json::Map<String, serde_json::Value> = self
             .objectives()
             .into_iter()
-            .map(|(name, ms)| {
-                (
-                    name.to_string(),
-                    serde_json::json!({"mean": ms.mean, "std": ms.std}),
-                )
-            })
+            .map(|(name, ms)| (name.to_string(), serde_json::json!({"mean": ms.mean, "std": ms.std})))
             .collect();
         serde_json::json!({
             "env": self.env.name(),
@@ -107,10 +87,7 @@ impl RolloutSummary {
             "episode metric"
         );
         for (o, (_, ms)) in self.env.objectives().iter().zip(self.objectives()) {
-            s += &format!(
-                "{:<10} {:>14.4} {:>12.4}  {:?}\n",
-                o.label, ms.mean, ms.std, o.metric
-            );
+            s += &format!("{:<10} {:>14.4} {:>12.4}  {:?}\n", o.label, ms.mean, ms.std, o.metric);
         }
         s
     }
@@ -118,11 +95,7 @@ impl RolloutSummary {
 
 /// Plays `episodes` whole episodes with uniformly random actions in the action space (a
 /// baseline that any trained policy must beat). Env `i` is seeded `seed + i`.
-pub fn random_rollout(
-    venv: &mut VecEnv,
-    episodes: usize,
-    seed: u64,
-) -> Result<RolloutSummary, EnvError> {
+pub fn random_rollout(venv: &mut VecEnv, episodes: usize, seed: u64) -> Result<RolloutSummary, EnvError> {
     let start = std::time::Instant::now();
     let n = venv.num_envs();
     let a = venv.act_dim();
@@ -156,10 +129,5 @@ pub fn random_rollout(
             }
         }
     }
-    Ok(RolloutSummary {
-        env: kind,
-        episodes: done,
-        env_steps,
-        seconds: start.elapsed().as_secs_f64(),
-    })
+    Ok(RolloutSummary { env: kind, episodes: done, env_steps, seconds: start.elapsed().as_secs_f64() })
 }

@@ -37,12 +37,8 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), TrainError> {
 
 pub fn load_checkpoint(dir: &Path) -> Result<TrainState, TrainError> {
     let path = dir.join(CHECKPOINT);
-    let text = std::fs::read_to_string(&path).map_err(|e| {
-        io(
-            &path,
-            format!("{e}; is this a run folder written by `mow-train train`?"),
-        )
-    })?;
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| io(&path, format!("{e}; is this a run folder written by `mow-train train`?")))?;
     serde_json::from_str(&text).map_err(|e| io(&path, format!("not a valid checkpoint: {e}")))
 }
 
@@ -57,11 +53,7 @@ fn cut_metrics(dir: &Path, updates: usize) -> Result<(), TrainError> {
     let Ok(text) = std::fs::read_to_string(&path) else {
         return Ok(());
     };
-    let kept: String = text
-        .lines()
-        .take(updates)
-        .map(|l| format!("{l}\n"))
-        .collect();
+    let kept: String = text.lines().take(updates).map(|l| format!("{l}\n")).collect();
     write_atomically(&path, kept.as_bytes())
 }
 

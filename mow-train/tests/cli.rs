@@ -8,39 +8,25 @@ fn bin() -> Command {
 }
 
 fn fixture(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../tests/fixtures")
-        .join(name)
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../tests/fixtures").join(name)
 }
 
 fn run(cmd: &mut Command) -> (i32, String, String) {
-    let Output {
-        status,
-        stdout,
-        stderr,
-    } = cmd.output().expect("mow-train runs");
-    (
-        status.code().unwrap_or(-1),
-        String::from_utf8(stdout).unwrap(),
-        String::from_utf8(stderr).unwrap(),
-    )
+    let Output { status, stdout, stderr } = cmd.output().expect("mow-train runs");
+    (status.code().unwrap_or(-1), String::from_utf8(stdout).unwrap(), String::from_utf8(stderr).unwrap())
 }
 
 #[test]
 fn replay_passes_on_gymnasium_fixtures_and_prints_json() {
     for name in ["humanoid_v5.json", "humanoidstandup_v5.json"] {
-        let (code, out, err) = run(bin()
-            .args(["replay", "--json", "--fixture"])
-            .arg(fixture(name)));
+        let (code, out, err) = run(bin().args(["replay", "--json", "--fixture"]).arg(fixture(name)));
         assert_eq!(code, 0, "{err}");
         let v: serde_json::Value = serde_json::from_str(&out).unwrap();
         assert_eq!(v["passed"], true);
         assert!(v["max_rel_deviation"].as_f64().unwrap() <= 1e-9);
         assert!(v["fields"]["obs"]["compared"].as_u64().unwrap() > 0);
     }
-    let (code, out, _) = run(bin()
-        .args(["replay", "--fixture"])
-        .arg(fixture("humanoid_v5.json")));
+    let (code, out, _) = run(bin().args(["replay", "--fixture"]).arg(fixture("humanoid_v5.json")));
     assert_eq!(code, 0);
     assert!(out.contains("PASS"), "{out}");
 }
@@ -65,10 +51,7 @@ fn unreadable_fixtures_exit_2_with_one_line() {
     let dir = tempfile::tempdir().unwrap();
     let garbage = dir.path().join("garbage.json");
     std::fs::write(&garbage, "{not json").unwrap();
-    for (path, says) in [
-        (dir.path().join("missing.json"), "cannot read fixture"),
-        (garbage, "not valid JSON"),
-    ] {
+    for (path, says) in [(dir.path().join("missing.json"), "cannot read fixture"), (garbage, "not valid JSON")] {
         let (code, _, err) = run(bin().args(["replay", "--fixture"]).arg(&path));
         assert_eq!(code, 2, "{err}");
         assert!(err.contains(says), "{err}");
@@ -78,16 +61,8 @@ fn unreadable_fixtures_exit_2_with_one_line() {
 
 #[test]
 fn bench_env_json_has_the_documented_keys() {
-    let (code, out, err) = run(bin().args([
-        "bench-env",
-        "--json",
-        "--steps",
-        "300",
-        "--reps",
-        "1",
-        "--threads",
-        "1,2",
-    ]));
+    let (code, out, err) =
+        run(bin().args(["bench-env", "--json", "--steps", "300", "--reps", "1", "--threads", "1,2"]));
     assert_eq!(code, 0, "{err}");
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     let rows = v["rows"].as_array().unwrap();
@@ -116,16 +91,7 @@ fn bad_cli_values_exit_2() {
 
 #[test]
 fn rollout_json_has_every_objective() {
-    let (code, out, err) = run(bin().args([
-        "rollout",
-        "--json",
-        "--episodes",
-        "3",
-        "--envs",
-        "3",
-        "--seed",
-        "4",
-    ]));
+    let (code, out, err) = run(bin().args(["rollout", "--json", "--episodes", "3", "--envs", "3", "--seed", "4"]));
     assert_eq!(code, 0, "{err}");
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert_eq!(v["env"], "humanoid");
@@ -135,18 +101,8 @@ fn rollout_json_has_every_objective() {
         assert!(v["objectives"][name]["std"].is_number(), "{name}");
     }
     // Same seed, same numbers, whatever the thread count.
-    let (_, again, _) = run(bin().args([
-        "rollout",
-        "--json",
-        "--episodes",
-        "3",
-        "--envs",
-        "3",
-        "--seed",
-        "4",
-        "--threads",
-        "1",
-    ]));
+    let (_, again, _) =
+        run(bin().args(["rollout", "--json", "--episodes", "3", "--envs", "3", "--seed", "4", "--threads", "1"]));
     let w: serde_json::Value = serde_json::from_str(&again).unwrap();
     assert_eq!(v["objectives"], w["objectives"]);
 }
@@ -155,16 +111,8 @@ fn rollout_json_has_every_objective() {
 fn inspect_shows_a_blob_and_refuses_damaged_ones_cleanly() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("p.blob");
-    let (code, _, err) = run(bin()
-        .args([
-            "export-random",
-            "--env",
-            "humanoid-standup",
-            "--seed",
-            "3",
-            "--out",
-        ])
-        .arg(&path));
+    let (code, _, err) =
+        run(bin().args(["export-random", "--env", "humanoid-standup", "--seed", "3", "--out"]).arg(&path));
     assert_eq!(code, 0, "{err}");
     let (code, out, err) = run(bin().arg("inspect").arg(&path).arg("--json"));
     assert_eq!(code, 0, "{err}");
@@ -179,10 +127,7 @@ fn inspect_shows_a_blob_and_refuses_damaged_ones_cleanly() {
     assert_eq!(v["provenance"]["env_id"], "HumanoidStandup-v5");
     let (code, table, _) = run(bin().arg("inspect").arg(&path));
     assert_eq!(code, 0);
-    assert!(
-        table.contains("Standup") && table.contains("CRC-32 ok"),
-        "{table}"
-    );
+    assert!(table.contains("Standup") && table.contains("CRC-32 ok"), "{table}");
 
     // Damaged copies: each refused with exit 2 and one line, and the JSON says why.
     let good = std::fs::read(&path).unwrap();

@@ -9,16 +9,8 @@ fn bin() -> Command {
 }
 
 fn run(cmd: &mut Command) -> (i32, String, String) {
-    let Output {
-        status,
-        stdout,
-        stderr,
-    } = cmd.output().expect("mow-train runs");
-    (
-        status.code().unwrap_or(-1),
-        String::from_utf8(stdout).unwrap(),
-        String::from_utf8(stderr).unwrap(),
-    )
+    let Output { status, stdout, stderr } = cmd.output().expect("mow-train runs");
+    (status.code().unwrap_or(-1), String::from_utf8(stdout).unwrap(), String::from_utf8(stderr).unwrap())
 }
 
 /// A tiny but real configuration: 4 envs x 64 steps per update, 3 updates.
@@ -37,16 +29,7 @@ fn tiny(out: &Path, seed: u64) -> Command {
         "--num-steps",
         "64",
     ])
-    .args([
-        "--num-minibatches",
-        "4",
-        "--update-epochs",
-        "2",
-        "--checkpoint-every",
-        "1",
-        "--threads",
-        "2",
-    ])
+    .args(["--num-minibatches", "4", "--update-epochs", "2", "--checkpoint-every", "1", "--threads", "2"])
     .args(["--seed", &seed.to_string(), "--out"])
     .arg(out);
     c
@@ -62,7 +45,7 @@ fn metrics(dir: &Path) -> Vec<serde_json::Value> {
 
 /// The metrics without the wall-clock fields (which no two runs share).
 fn untimed(mut v: serde_json::Value) -> serde_json::Value {
-    for k in ["sps", "time_s", "rollout_s", "update_s"] {
+    for k in ["sps", "time_s", "rollout_s", "env_s", "update_s"] {
         v.as_object_mut().unwrap().remove(k);
     }
     v
@@ -108,43 +91,22 @@ fn train_writes_a_run_folder_with_the_documented_metrics() {
         }
         assert!(row["sps"].as_f64().unwrap() > 0.0);
     }
-    assert!(
-        m[0]["objectives"]["mer"].is_number(),
-        "random early episodes end within 64 steps"
-    );
+    assert!(m[0]["objectives"]["mer"].is_number(), "random early episodes end within 64 steps");
 
     // export -> inspect -> eval of the blob equals eval of the run.
     let blob = dir.path().join("p.blob");
-    let (code, _, err) = run(bin()
-        .args(["export", "--run"])
-        .arg(&out)
-        .arg("--out")
-        .arg(&blob));
+    let (code, _, err) = run(bin().args(["export", "--run"]).arg(&out).arg("--out").arg(&blob));
     assert_eq!(code, 0, "{err}");
     let (code, js, _) = run(bin().arg("inspect").arg(&blob).arg("--json"));
     assert_eq!(code, 0);
     let v: serde_json::Value = serde_json::from_str(&js).unwrap();
     assert_eq!(v["provenance"]["algorithm"], "ppo");
     assert_eq!(v["provenance"]["env_steps"], 768);
-    let e1 = run(bin()
-        .args(["eval", "--episodes", "3", "--json", "--run"])
-        .arg(&out));
-    let e2 = run(bin()
-        .args([
-            "eval",
-            "--episodes",
-            "3",
-            "--json",
-            "--threads",
-            "1",
-            "--blob",
-        ])
-        .arg(&blob));
+    let e1 = run(bin().args(["eval", "--episodes", "3", "--json", "--run"]).arg(&out));
+    let e2 = run(bin().args(["eval", "--episodes", "3", "--json", "--threads", "1", "--blob"]).arg(&blob));
     assert_eq!(e1.0, 0, "{}", e1.2);
-    let (a, b): (serde_json::Value, serde_json::Value) = (
-        serde_json::from_str(&e1.1).unwrap(),
-        serde_json::from_str(&e2.1).unwrap(),
-    );
+    let (a, b): (serde_json::Value, serde_json::Value) =
+        (serde_json::from_str(&e1.1).unwrap(), serde_json::from_str(&e2.1).unwrap());
     assert_eq!(a["objectives"], b["objectives"]);
     assert_eq!(a["episodes"], 3);
     for name in ["mel", "mer", "lvel", "qctrl", "qim"] {
@@ -160,11 +122,7 @@ fn train_writes_a_run_folder_with_the_documented_metrics() {
 #[test]
 fn the_same_seed_gives_the_same_metrics() {
     let dir = tempfile::tempdir().unwrap();
-    let (a, b, c) = (
-        dir.path().join("a"),
-        dir.path().join("b"),
-        dir.path().join("c"),
-    );
+    let (a, b, c) = (dir.path().join("a"), dir.path().join("b"), dir.path().join("c"));
     assert_eq!(run(&mut tiny(&a, 7)).0, 0);
     assert_eq!(run(&mut tiny(&b, 7)).0, 0);
     assert_eq!(run(&mut tiny(&c, 8)).0, 0);
@@ -182,11 +140,7 @@ fn the_same_seed_gives_the_same_metrics() {
         j.as_object_mut().unwrap().remove("elapsed_s");
         j
     };
-    assert_eq!(
-        strip(&ca),
-        strip(&cb),
-        "identical parameters, optimiser and normaliser state"
-    );
+    assert_eq!(strip(&ca), strip(&cb), "identical parameters, optimiser and normaliser state");
 }
 
 #[test]
@@ -194,37 +148,15 @@ fn a_killed_run_resumes_from_its_last_checkpoint() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
     let mut c = bin();
-    c.args([
-        "train",
-        "--env",
-        "humanoid",
-        "--steps",
-        "4096",
-        "--num-envs",
-        "4",
-        "--num-steps",
-        "64",
-    ])
-    .args([
-        "--num-minibatches",
-        "2",
-        "--update-epochs",
-        "2",
-        "--checkpoint-every",
-        "2",
-        "--threads",
-        "2",
-        "--out",
-    ])
-    .arg(&out)
-    .stderr(std::process::Stdio::null());
+    c.args(["train", "--env", "humanoid", "--steps", "4096", "--num-envs", "4", "--num-steps", "64"])
+        .args(["--num-minibatches", "2", "--update-epochs", "2", "--checkpoint-every", "2", "--threads", "2", "--out"])
+        .arg(&out)
+        .stderr(std::process::Stdio::null());
     let mut child = c.spawn().unwrap();
     // Wait until at least one update has been checkpointed, then SIGKILL.
     let t0 = std::time::Instant::now();
     loop {
-        let n = std::fs::read_to_string(out.join("metrics.jsonl"))
-            .map(|s| s.lines().count())
-            .unwrap_or(0);
+        let n = std::fs::read_to_string(out.join("metrics.jsonl")).map(|s| s.lines().count()).unwrap_or(0);
         if n >= 3 {
             break;
         }
@@ -234,8 +166,7 @@ fn a_killed_run_resumes_from_its_last_checkpoint() {
     child.kill().unwrap();
     child.wait().unwrap();
     let before: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("checkpoint.json")).unwrap())
-            .unwrap();
+        serde_json::from_str(&std::fs::read_to_string(out.join("checkpoint.json")).unwrap()).unwrap();
     let at = before["update"].as_u64().unwrap();
     assert!(at >= 2, "a checkpoint was written before the kill");
     let (code, stdout, err) = run(bin().args(["resume", "--run"]).arg(&out));
@@ -247,8 +178,7 @@ fn a_killed_run_resumes_from_its_last_checkpoint() {
         assert_eq!(row["update"], i + 1);
     }
     let after: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("checkpoint.json")).unwrap())
-            .unwrap();
+        serde_json::from_str(&std::fs::read_to_string(out.join("checkpoint.json")).unwrap()).unwrap();
     assert_eq!(after["config"], before["config"], "the same configuration");
     assert_eq!(after["update"], 16);
 }
@@ -258,34 +188,16 @@ fn divergence_stops_with_a_clear_error_and_keeps_the_checkpoint() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
     let mut c = tiny(&out, 1);
-    c.args([
-        "--learning-rate",
-        "1e30",
-        "--max-grad-norm",
-        "1e30",
-        "--no-anneal-lr",
-    ]);
+    c.args(["--learning-rate", "1e30", "--max-grad-norm", "1e30", "--no-anneal-lr"]);
     let (code, _, err) = run(&mut c);
     assert_eq!(code, 1, "{err}");
-    assert!(
-        err.contains("not finite") && err.contains("checkpoint"),
-        "{err}"
-    );
+    assert!(err.contains("not finite") && err.contains("checkpoint"), "{err}");
     let ck: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("checkpoint.json")).unwrap())
-            .unwrap();
+        serde_json::from_str(&std::fs::read_to_string(out.join("checkpoint.json")).unwrap()).unwrap();
     let kept = ck["update"].as_u64().unwrap();
-    assert_eq!(
-        metrics(&out).len() as u64,
-        kept,
-        "metrics end at the last good checkpoint"
-    );
+    assert_eq!(metrics(&out).len() as u64, kept, "metrics end at the last good checkpoint");
     // The kept checkpoint still exports a valid blob.
-    let (code, _, err) = run(bin()
-        .args(["export", "--run"])
-        .arg(&out)
-        .arg("--out")
-        .arg(dir.path().join("x.blob")));
+    let (code, _, err) = run(bin().args(["export", "--run"]).arg(&out).arg("--out").arg(dir.path().join("x.blob")));
     assert_eq!(code, 0, "{err}");
 }
 

@@ -40,11 +40,7 @@ pub enum EnvKind {
 }
 
 impl EnvKind {
-    pub const ALL: [EnvKind; 3] = [
-        EnvKind::Humanoid,
-        EnvKind::HumanoidStandup,
-        EnvKind::MoHumanoid,
-    ];
+    pub const ALL: [EnvKind; 3] = [EnvKind::Humanoid, EnvKind::HumanoidStandup, EnvKind::MoHumanoid];
 
     /// The name used on the command line.
     pub fn name(self) -> &'static str {
@@ -177,11 +173,7 @@ pub enum EnvError {
     )]
     NonFiniteAction { index: usize, value: f64 },
     #[error("{what} buffer has {got} entries, expected {expected}")]
-    BufferLength {
-        what: &'static str,
-        expected: usize,
-        got: usize,
-    },
+    BufferLength { what: &'static str, expected: usize, got: usize },
     #[error("step called before the first reset: call reset first")]
     NotReset,
 }
@@ -206,14 +198,10 @@ pub fn load_model(kind: EnvKind) -> Result<Arc<MjModel>, EnvError> {
 /// Loads a humanoid model from `path` and checks that it has the shape the env code reads.
 pub fn load_model_from(path: &Path) -> Result<Arc<MjModel>, EnvError> {
     if !path.is_file() {
-        return Err(EnvError::AssetMissing {
-            path: path.to_path_buf(),
-        });
+        return Err(EnvError::AssetMissing { path: path.to_path_buf() });
     }
-    let model = MjModel::from_xml(path).map_err(|e| EnvError::ModelLoad {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    })?;
+    let model = MjModel::from_xml(path)
+        .map_err(|e| EnvError::ModelLoad { path: path.to_path_buf(), message: e.to_string() })?;
     let m = model.ffi();
     let dims = (m.nq, m.nv, m.nu, m.nbody, m.ntendon);
     if dims != (24, 23, 17, 14, 2) {
@@ -249,17 +237,8 @@ pub struct StepInfo {
 /// Gymnasium's reward terms of one step, signed as in its info dict.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum RewardTerms {
-    Humanoid {
-        reward_survive: f64,
-        reward_forward: f64,
-        reward_ctrl: f64,
-        reward_contact: f64,
-    },
-    Standup {
-        reward_linup: f64,
-        reward_quadctrl: f64,
-        reward_impact: f64,
-    },
+    Humanoid { reward_survive: f64, reward_forward: f64, reward_ctrl: f64, reward_contact: f64 },
+    Standup { reward_linup: f64, reward_quadctrl: f64, reward_impact: f64 },
 }
 
 impl StepInfo {
@@ -275,26 +254,13 @@ impl StepInfo {
             ("tendon_velocity", _) => Some(self.tendon_velocity.to_vec()),
             ("x_velocity", _) => self.x_velocity.map(|v| vec![v]),
             ("y_velocity", _) => self.y_velocity.map(|v| vec![v]),
-            ("reward_survive", Some(RewardTerms::Humanoid { reward_survive, .. })) => {
-                one(reward_survive)
-            }
-            ("reward_forward", Some(RewardTerms::Humanoid { reward_forward, .. })) => {
-                one(reward_forward)
-            }
+            ("reward_survive", Some(RewardTerms::Humanoid { reward_survive, .. })) => one(reward_survive),
+            ("reward_forward", Some(RewardTerms::Humanoid { reward_forward, .. })) => one(reward_forward),
             ("reward_ctrl", Some(RewardTerms::Humanoid { reward_ctrl, .. })) => one(reward_ctrl),
-            ("reward_contact", Some(RewardTerms::Humanoid { reward_contact, .. })) => {
-                one(reward_contact)
-            }
+            ("reward_contact", Some(RewardTerms::Humanoid { reward_contact, .. })) => one(reward_contact),
             ("reward_linup", Some(RewardTerms::Standup { reward_linup, .. })) => one(reward_linup),
-            (
-                "reward_quadctrl",
-                Some(RewardTerms::Standup {
-                    reward_quadctrl, ..
-                }),
-            ) => one(reward_quadctrl),
-            ("reward_impact", Some(RewardTerms::Standup { reward_impact, .. })) => {
-                one(reward_impact)
-            }
+            ("reward_quadctrl", Some(RewardTerms::Standup { reward_quadctrl, .. })) => one(reward_quadctrl),
+            ("reward_impact", Some(RewardTerms::Standup { reward_impact, .. })) => one(reward_impact),
             _ => None,
         }
     }
@@ -365,15 +331,8 @@ fn numpy_sum(a: &[f64]) -> f64 {
 /// `+= reward_contact`. Both are float64 scalars, so each sum is formed in float64 and stored
 /// back as float32. Zero for a step without Humanoid terms.
 pub fn mo_humanoid_vector(info: &StepInfo, cfg: &EnvConfig) -> [f64; 2] {
-    let (
-        Some(RewardTerms::Humanoid {
-            reward_survive,
-            reward_ctrl,
-            reward_contact,
-            ..
-        }),
-        Some(vx),
-    ) = (info.terms, info.x_velocity)
+    let (Some(RewardTerms::Humanoid { reward_survive, reward_ctrl, reward_contact, .. }), Some(vx)) =
+        (info.terms, info.x_velocity)
     else {
         return [0.0; 2];
     };
@@ -430,31 +389,12 @@ impl Env {
         let mut body_mass = [0.0; 14];
         body_mass.copy_from_slice(model.body_mass());
         let total_mass = numpy_sum(&body_mass);
-        let obs_dim = (if cfg.exclude_current_positions_from_observation {
-            22
-        } else {
-            24
-        }) + 23
-            + if cfg.include_cinert_in_observation {
-                130
-            } else {
-                0
-            }
-            + if cfg.include_cvel_in_observation {
-                78
-            } else {
-                0
-            }
-            + if cfg.include_qfrc_actuator_in_observation {
-                17
-            } else {
-                0
-            }
-            + if cfg.include_cfrc_ext_in_observation {
-                78
-            } else {
-                0
-            };
+        let obs_dim = (if cfg.exclude_current_positions_from_observation { 22 } else { 24 })
+            + 23
+            + if cfg.include_cinert_in_observation { 130 } else { 0 }
+            + if cfg.include_cvel_in_observation { 78 } else { 0 }
+            + if cfg.include_qfrc_actuator_in_observation { 17 } else { 0 }
+            + if cfg.include_cfrc_ext_in_observation { 78 } else { 0 };
         let data = MjData::new(model);
         Ok(Env {
             kind,
@@ -528,9 +468,7 @@ impl Env {
         if let Some(s) = seed {
             self.rng = Some(Pcg64::from_seed(s));
         }
-        let rng = self
-            .rng
-            .get_or_insert_with(|| Pcg64::from_seed(rand::random::<u64>()));
+        let rng = self.rng.get_or_insert_with(|| Pcg64::from_seed(rand::random::<u64>()));
         let s = self.cfg.reset_noise_scale;
         let mut qpos = self.init_qpos;
         for q in qpos.iter_mut() {
@@ -545,26 +483,13 @@ impl Env {
 
     /// Resets to a given (qpos, qvel) exactly as Gymnasium's `set_state` after `mj_resetData`,
     /// for replaying recorded episodes.
-    pub fn reset_to_state(
-        &mut self,
-        qpos: &[f64],
-        qvel: &[f64],
-        obs: &mut [f64],
-    ) -> Result<StepInfo, EnvError> {
+    pub fn reset_to_state(&mut self, qpos: &[f64], qvel: &[f64], obs: &mut [f64]) -> Result<StepInfo, EnvError> {
         self.check_obs(obs)?;
         if qpos.len() != 24 {
-            return Err(EnvError::BufferLength {
-                what: "qpos",
-                expected: 24,
-                got: qpos.len(),
-            });
+            return Err(EnvError::BufferLength { what: "qpos", expected: 24, got: qpos.len() });
         }
         if qvel.len() != 23 {
-            return Err(EnvError::BufferLength {
-                what: "qvel",
-                expected: 23,
-                got: qvel.len(),
-            });
+            return Err(EnvError::BufferLength { what: "qvel", expected: 23, got: qvel.len() });
         }
         self.data.reset();
         self.data.qpos_mut().copy_from_slice(qpos);
@@ -581,10 +506,7 @@ impl Env {
     /// termination and the time limit's truncation.
     pub fn step(&mut self, action: &[f64], obs: &mut [f64]) -> Result<Step, EnvError> {
         if action.len() != 17 {
-            return Err(EnvError::ActionLength {
-                expected: 17,
-                got: action.len(),
-            });
+            return Err(EnvError::ActionLength { expected: 17, got: action.len() });
         }
         if let Some((index, &value)) = action.iter().enumerate().find(|(_, a)| !a.is_finite()) {
             return Err(EnvError::NonFiniteAction { index, value });
@@ -594,11 +516,7 @@ impl Env {
             return Err(EnvError::NotReset);
         }
 
-        let before = if self.kind.is_standup() {
-            [0.0; 2]
-        } else {
-            self.mass_center_xy()
-        };
+        let before = if self.kind.is_standup() { [0.0; 2] } else { self.mass_center_xy() };
         self.data.ctrl_mut().copy_from_slice(action);
         for _ in 0..self.cfg.frame_skip {
             self.data.step();
@@ -614,11 +532,7 @@ impl Env {
             numpy_sum(&self.sq_buf[..17])
         };
         let cfrc_sq_sum = {
-            for (b, f) in self
-                .sq_buf
-                .iter_mut()
-                .zip(self.data.cfrc_ext().iter().flatten())
-            {
+            for (b, f) in self.sq_buf.iter_mut().zip(self.data.cfrc_ext().iter().flatten()) {
                 *b = f * f;
             }
             numpy_sum(&self.sq_buf[..84])
@@ -648,11 +562,7 @@ impl Env {
             let y_velocity = (after[1] - before[1]) / self.dt;
             let (zlo, zhi) = self.cfg.healthy_z_range;
             let healthy = zlo < z && z < zhi;
-            let healthy_reward = if healthy {
-                self.cfg.healthy_reward
-            } else {
-                0.0
-            };
+            let healthy_reward = if healthy { self.cfg.healthy_reward } else { 0.0 };
             let forward_reward = self.cfg.forward_reward_weight * x_velocity;
             reward = (forward_reward + healthy_reward) - (ctrl_cost + contact_cost);
             terminated = !healthy && self.cfg.terminate_when_unhealthy;
@@ -671,23 +581,12 @@ impl Env {
             }
         }
         let truncated = self.elapsed >= self.cfg.max_episode_steps;
-        Ok(Step {
-            reward,
-            vector,
-            n_objectives,
-            terminated,
-            truncated,
-            info,
-        })
+        Ok(Step { reward, vector, n_objectives, terminated, truncated, info })
     }
 
     fn check_obs(&self, obs: &[f64]) -> Result<(), EnvError> {
         if obs.len() != self.obs_dim {
-            return Err(EnvError::BufferLength {
-                what: "observation",
-                expected: self.obs_dim,
-                got: obs.len(),
-            });
+            return Err(EnvError::BufferLength { what: "observation", expected: self.obs_dim, got: obs.len() });
         }
         Ok(())
     }
@@ -716,11 +615,7 @@ impl Env {
             obs[k..k + xs.len()].copy_from_slice(xs);
             k += xs.len();
         };
-        let skip = if self.cfg.exclude_current_positions_from_observation {
-            2
-        } else {
-            0
-        };
+        let skip = if self.cfg.exclude_current_positions_from_observation { 2 } else { 0 };
         put(&d.qpos()[skip..]);
         put(d.qvel());
         if self.cfg.include_cinert_in_observation {
@@ -790,9 +685,6 @@ mod tests {
             assert_eq!(EnvKind::parse(k.name()).unwrap(), k);
             assert_eq!(EnvKind::parse(k.gym_id()).unwrap(), k);
         }
-        assert!(matches!(
-            EnvKind::parse("ant"),
-            Err(EnvError::UnknownEnv(_))
-        ));
+        assert!(matches!(EnvKind::parse("ant"), Err(EnvError::UnknownEnv(_))));
     }
 }

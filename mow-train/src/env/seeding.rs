@@ -25,9 +25,7 @@ fn hashmix(value: u32, hash_const: &mut u32) -> u32 {
 }
 
 fn mix(x: u32, y: u32) -> u32 {
-    let r = MIX_MULT_L
-        .wrapping_mul(x)
-        .wrapping_sub(MIX_MULT_R.wrapping_mul(y));
+    let r = MIX_MULT_L.wrapping_mul(x).wrapping_sub(MIX_MULT_R.wrapping_mul(y));
     r ^ (r >> XSHIFT)
 }
 
@@ -101,10 +99,7 @@ impl Pcg64 {
         let s = SeedSequence::new(seed).generate_state_u64::<4>();
         let initstate = (s[0] as u128) << 64 | s[1] as u128;
         let initseq = (s[2] as u128) << 64 | s[3] as u128;
-        let mut rng = Pcg64 {
-            state: 0,
-            inc: (initseq << 1) | 1,
-        };
+        let mut rng = Pcg64 { state: 0, inc: (initseq << 1) | 1 };
         rng.step();
         rng.state = rng.state.wrapping_add(initstate);
         rng.step();
@@ -157,9 +152,6 @@ mod tests {
         // A seed wider than 32 bits is two entropy words.
         SeedSequence::new((1 << 40) + 7).generate_state_u32(&mut w);
         assert_eq!(w, [238885397, 226915041, 1322230113, 2599373530]);
-        assert_eq!(
-            Pcg64::from_seed((1 << 40) + 7).next_f64(),
-            0.829812891829413
-        );
+        assert_eq!(Pcg64::from_seed((1 << 40) + 7).next_f64(), 0.829812891829413);
     }
 }

@@ -2,8 +2,8 @@
 //!
 //! One `MjModel` is shared; each env owns its `MjData`. Env `i` is seeded with `seed + i` at
 //! [`VecEnv::reset`] and then continues its own generator on every automatic reset, so the
-//! numbers depend only on (seed, N), never on K or on thread timing: the envs are split into
-//! K contiguous chunks and no two threads touch the same env.
+//! numbers depend only on (seed, N), never on K or on thread timing: each step hands the envs
+//! to K threads by work stealing, and every env is stepped by exactly one of them.
 //!
 //! Episodes reset automatically within the step that ends them (as Stable-Baselines3's
 //! vector envs do): the returned observation is the first of the new episode and the last
@@ -31,13 +31,7 @@ impl EnvStep {
     fn from(step: &Step, episode_len: u32) -> EnvStep {
         let mut vector = [0.0; MAX_OBJECTIVES];
         vector[..step.vector().len()].copy_from_slice(step.vector());
-        EnvStep {
-            reward: step.reward,
-            vector,
-            terminated: step.terminated,
-            truncated: step.truncated,
-            episode_len,
-        }
+        EnvStep { reward: step.reward, vector, terminated: step.terminated, truncated: step.truncated, episode_len }
     }
 
     pub fn done(&self) -> bool {
@@ -61,13 +55,7 @@ impl VecEnv {
     /// `n_envs` envs of `kind` with Gymnasium's default arguments on `threads` worker threads
     /// (1 steps them on the calling thread).
     pub fn new(kind: EnvKind, n_envs: usize, threads: usize) -> Result<VecEnv, EnvError> {
-        VecEnv::with_model(
-            kind,
-            EnvConfig::default_for(kind),
-            load_model(kind)?,
-            n_envs,
-            threads,
-        )
+        VecEnv::with_model(kind, EnvConfig::default_for(kind), load_model(kind)?, n_envs, threads)
     }
 
     pub fn with_model(
@@ -79,9 +67,8 @@ impl VecEnv {
     ) -> Result<VecEnv, EnvError> {
         let n_envs = n_envs.max(1);
         let threads = threads.clamp(1, n_envs);
-        let envs = (0..n_envs)
-            .map(|_| Env::with_model(kind, cfg.clone(), model.clone()))
-            .collect::<Result<Vec<_>, _>>()?;
+        let envs =
+            (0..n_envs).map(|_| Env::with_model(kind, cfg.clone(), model.clone())).collect::<Result<Vec<_>, _>>()?;
         let obs_dim = envs[0].obs_dim();
         let pool = if threads > 1 {
             Some(
@@ -157,10 +144,7 @@ impl VecEnv {
         let n = self.envs.len();
         let a = self.act_dim();
         if actions.len() != n * a {
-            return Err(EnvError::ActionLength {
-                expected: n * a,
-                got: actions.len(),
-            });
+            return Err(EnvError::ActionLength { expected: n * a, got: actions.len() });
         }
         if let Some((index, &value)) = actions.iter().enumerate().find(|(_, x)| !x.is_finite()) {
             return Err(EnvError::NonFiniteAction { index, value });
@@ -169,42 +153,30 @@ impl VecEnv {
             return Err(EnvError::NotReset);
         }
         let d = self.obs_dim;
-        let per = n.div_ceil(self.threads);
-        let chunks = self
-            .envs
-            .chunks_mut(per)
-            .zip(self.obs.chunks_mut(per * d))
-            .zip(self.final_obs.chunks_mut(per * d))
-            .zip(self.steps.chunks_mut(per))
-            .zip(actions.chunks(per * a));
-        let mut results: Vec<Result<(), EnvError>> = Vec::with_capacity(self.threads);
         match &self.pool {
-            None => {
-                for ((((envs, obs), fin), steps), acts) in chunks {
-                    results.push(step_chunk(envs, obs, fin, steps, acts, d, a));
-                }
-            }
+            None => step_chunk(&mut self.envs, &mut self.obs, &mut self.final_obs, &mut self.steps, actions, d, a)?,
             Some(pool) => {
-                let mut slots: Vec<Option<Result<(), EnvError>>> =
-                    (0..self.threads).map(|_| None).collect();
-                pool.scope(|s| {
-                    for (slot, ((((envs, obs), fin), steps), acts)) in slots.iter_mut().zip(chunks)
-                    {
-                        s.spawn(move |_| {
-                            *slot = Some(step_chunk(envs, obs, fin, steps, acts, d, a))
-                        });
-                    }
-                });
-                results.extend(slots.into_iter().flatten());
+                // One task per env, scheduled by work stealing: a fallen humanoid (many contacts,
+                // about 3x the cost) does not hold up a whole static chunk. Each env is stepped
+                // by exactly one thread, so the results do not depend on the schedule.
+                use rayon::prelude::*;
+                let envs = &mut self.envs;
+                let (obs, fin, steps) = (&mut self.obs, &mut self.final_obs, &mut self.steps);
+                pool.install(|| {
+                    envs.par_iter_mut()
+                        .zip(obs.par_chunks_mut(d))
+                        .zip(fin.par_chunks_mut(d))
+                        .zip(steps.par_chunks_mut(1))
+                        .zip(actions.par_chunks(a))
+                        .try_for_each(|((((env, o), f), st), act)| {
+                            step_chunk(std::slice::from_mut(env), o, f, st, act, d, a)
+                        })
+                })?;
             }
-        }
-        for r in results {
-            r?;
         }
         Ok(&self.steps)
     }
 }
-
 fn step_chunk(
     envs: &mut [Env],
     obs: &mut [f64],
