@@ -751,3 +751,110 @@ fn variance(xs: &[f32]) -> f32 {
     let m = xs.iter().sum::<f32>() / n;
     xs.iter().map(|x| (x - m) * (x - m)).sum::<f32>() / n
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The minibatch loss `shard_grad` differentiates, written out directly.
+    fn loss(state: &TrainState, data: &Batch, chunk: &[usize], adv: &[f32]) -> f64 {
+        let cfg = &state.config;
+        let b = chunk.len();
+        let mut x = DMatrix::<f32>::zeros(348, b);
+        for (q, &c) in chunk.iter().enumerate() {
+            x.column_mut(q).copy_from(&data.obs.column(c));
+        }
+        let mean = state.actor.forward(&x).output;
+        let v = state.critics[0].forward(&x).output;
+        let mut total = 0.0f64;
+        for (q, &c) in chunk.iter().enumerate() {
+            let mut logp = -(state.log_std.iter().sum::<f32>() as f64) - 0.5 * 17.0 * LOG_2PI as f64;
+            for j in 0..17 {
+                let z = (data.act[(j, c)] - mean[(j, q)]) as f64 / (state.log_std[j] as f64).exp();
+                logp -= 0.5 * z * z;
+            }
+            let ratio = (logp - data.logp[c] as f64).exp();
+            let a = adv[q] as f64;
+            let clip = ratio.clamp(1.0 - cfg.clip_coef as f64, 1.0 + cfg.clip_coef as f64);
+            total += (-a * ratio).max(-a * clip) / b as f64;
+            let d = (v[(0, q)] - data.ret[0][c]) as f64;
+            total += cfg.vf_coef as f64 * 0.5 * d * d / b as f64;
+        }
+        let entropy: f64 = state.log_std.iter().map(|&l| l as f64 + 0.5 * (LOG_2PI as f64 + 1.0)).sum();
+        total - cfg.ent_coef as f64 * entropy
+    }
+
+    #[test]
+    fn the_ppo_gradient_matches_finite_differences() {
+        let mut cfg = PpoConfig::defaults(EnvKind::Humanoid);
+        cfg.ent_coef = 0.01;
+        cfg.clip_coef = 0.2;
+        // tanh keeps the loss smooth in the weights (ReLU kinks would spoil finite differences).
+        cfg.activation = "tanh".into();
+        let mut state = TrainState::new(cfg).unwrap();
+        let mut rng = rand::rngs::StdRng::seed_from_u64(5);
+        for p in state.actor.params.iter_mut().chain(state.critics[0].params.iter_mut()) {
+            *p += rng.random_range(-0.05..0.05);
+        }
+        state.log_std.iter_mut().for_each(|l| *l = rng.random_range(-1.0..0.0));
+        let b = 12;
+        let obs = DMatrix::<f32>::from_fn(348, b, |_, _| rng.random_range(-2.0..2.0));
+        let act = DMatrix::<f32>::from_fn(17, b, |_, _| rng.random_range(-1.0..1.0));
+        let ret = vec![(0..b).map(|_| rng.random_range(-1.0..1.0)).collect::<Vec<f32>>()];
+        let val = vec![vec![0.0f32; b]];
+        // Old log-probabilities set so that the ratios are 1.02, 0.97 (inside the clip range),
+        // 1.82 and 0.50 (outside it), away from the clip's kinks.
+        let mean = state.actor.forward(&obs).output;
+        let logp: Vec<f32> = (0..b)
+            .map(|c| {
+                let mut lp = -state.log_std.iter().sum::<f32>() - 0.5 * 17.0 * LOG_2PI;
+                for j in 0..17 {
+                    let z = (act[(j, c)] - mean[(j, c)]) / state.log_std[j].exp();
+                    lp -= 0.5 * z * z;
+                }
+                lp - [0.02, -0.03, 0.6, -0.7][c % 4]
+            })
+            .collect();
+        let data = Batch { obs: &obs, act: &act, logp: &logp, ret: &ret, val: &val };
+        let chunk: Vec<usize> = (0..b).collect();
+        let adv: Vec<f32> = (0..b).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let (h0, h1) = chunk.split_at(5);
+        let (a0, a1) = adv.split_at(5);
+        let (g0, g1) = (shard_grad(&state, &data, h0, a0, b), shard_grad(&state, &data, h1, a1, b));
+        let ga: Vec<f32> = g0.actor.iter().zip(&g1.actor).map(|(x, y)| x + y).collect();
+        let gc: Vec<f32> = g0.critics[0].iter().zip(&g1.critics[0]).map(|(x, y)| x + y).collect();
+        let n_actor = state.actor.params.len();
+        let h = 1e-3f32;
+        let mut checked = 0;
+        let mut worst = 0.0f64;
+        // Actor weights of every layer, all log-stds, critic weights.
+        let picks: Vec<usize> = (0..n_actor).step_by(997).chain(n_actor..n_actor + 17).collect();
+        for &k in &picks {
+            fn get(s: &mut TrainState, k: usize, n_actor: usize) -> &mut f32 {
+                if k < n_actor { &mut s.actor.params[k] } else { &mut s.log_std[k - n_actor] }
+            }
+            let p0 = *get(&mut state, k, n_actor);
+            *get(&mut state, k, n_actor) = p0 + h;
+            let lp = loss(&state, &data, &chunk, &adv);
+            *get(&mut state, k, n_actor) = p0 - h;
+            let lm = loss(&state, &data, &chunk, &adv);
+            *get(&mut state, k, n_actor) = p0;
+            let fd = (lp - lm) / (2.0 * h as f64);
+            worst = worst.max((fd - ga[k] as f64).abs() / (1e-2 + fd.abs()));
+            checked += 1;
+        }
+        for k in (0..state.critics[0].params.len()).step_by(811) {
+            let p0 = state.critics[0].params[k];
+            state.critics[0].params[k] = p0 + h;
+            let lp = loss(&state, &data, &chunk, &adv);
+            state.critics[0].params[k] = p0 - h;
+            let lm = loss(&state, &data, &chunk, &adv);
+            state.critics[0].params[k] = p0;
+            let fd = (lp - lm) / (2.0 * h as f64);
+            worst = worst.max((fd - gc[k] as f64).abs() / (1e-2 + fd.abs()));
+            checked += 1;
+        }
+        assert!(checked > 40);
+        assert!(worst < 5e-3, "worst relative error {worst}");
+    }
+}
