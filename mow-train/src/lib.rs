@@ -14,6 +14,7 @@ pub mod fixture;
 pub mod inspect;
 pub mod nn;
 pub mod normalize;
+pub mod ols;
 pub mod policy;
 pub mod ppo;
 pub mod rollout;

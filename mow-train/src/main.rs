@@ -261,6 +261,12 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Linear support of a value set: undominated vectors and every corner weight with V*_S,
+    /// V_US and Delta. Input: {"values": [[...]], "visited": [{"w": [...], "u": x}], "eps": e}.
+    Ccs {
+        #[arg(long)]
+        input: PathBuf,
+    },
     /// Print a policy blob's header, dims, objectives, W, provenance and integrity.
     Inspect {
         /// The blob file.
@@ -428,6 +434,52 @@ fn run(cli: Cli) -> Result<(), Failure> {
                     r.raw_physics_steps_per_s, r.train_over_raw
                 );
             }
+            Ok(())
+        }
+        Command::Ccs { input } => {
+            #[derive(serde::Deserialize)]
+            struct In {
+                values: Vec<Vec<f64>>,
+                #[serde(default)]
+                visited: Vec<mow_train::ols::Visited>,
+                #[serde(default)]
+                eps: f64,
+            }
+            let text = std::fs::read_to_string(&input)
+                .map_err(|e| Failure::Input(format!("cannot read {}: {e}; check the path", input.display())))?;
+            let inp: In = serde_json::from_str(&text).map_err(|e| {
+                Failure::Input(format!(
+                    "{}: {e}; expected {{\"values\": [[...]], \"visited\": [{{\"w\": [...], \"u\": x}}], \"eps\": e}}",
+                    input.display()
+                ))
+            })?;
+            let sup = mow_train::ols::support(&inp.values, &inp.visited, inp.eps)
+                .map_err(|e| Failure::Input(format!("{}: {e}", input.display())))?;
+            let num =
+                |x: f64| serde_json::Number::from_f64(x).map_or(serde_json::Value::Null, serde_json::Value::Number);
+            let corners: Vec<serde_json::Value> = sup
+                .corners
+                .iter()
+                .map(|c| {
+                    serde_json::json!({
+                        "w": c.w,
+                        "value": c.value,
+                        "optimistic": c.optimistic,
+                        "delta": num(c.delta),
+                        "unbounded": c.optimistic.is_none(),
+                    })
+                })
+                .collect();
+            println!(
+                "{}",
+                serde_json::json!({
+                    "objectives": inp.values[0].len(),
+                    "eps": inp.eps,
+                    "undominated": sup.undominated,
+                    "corners": corners,
+                    "delta_r": num(sup.delta_r()),
+                })
+            );
             Ok(())
         }
         Command::Train(args) => {

@@ -164,3 +164,36 @@ fn inspect_shows_a_blob_and_refuses_damaged_ones_cleanly() {
     assert_eq!(code, 2);
     assert!(err.contains("cannot read blob"), "{err}");
 }
+
+#[test]
+fn ccs_reports_undominated_vectors_and_corners() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("in.json");
+    std::fs::write(
+        &input,
+        r#"{"values": [[1, 0], [0, 1], [0.6, 0.6], [0.2, 0.2]], "visited": [{"w": [1, 0], "u": 1}], "eps": 0.0}"#,
+    )
+    .unwrap();
+    let (code, out, err) = run(bin().args(["ccs", "--input"]).arg(&input));
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["undominated"], serde_json::json!([0, 1, 2]));
+    let corners = v["corners"].as_array().unwrap();
+    assert_eq!(corners.len(), 4);
+    for c in corners {
+        let w: Vec<f64> = c["w"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+        let value = c["value"].as_f64().unwrap();
+        assert!((value - (w[0].max(w[1])).max(0.6)).abs() < 1e-9, "V*_S = max(w1, w2, 0.6)");
+        // Only e1 was visited: the bound is finite exactly at e1 (V_US = 1).
+        if (w[0] - 1.0).abs() < 1e-12 {
+            assert!((c["optimistic"].as_f64().unwrap() - 1.0).abs() < 1e-6);
+            assert!(c["delta"].as_f64().unwrap().abs() < 1e-6);
+        } else {
+            assert!(c["optimistic"].is_null() && c["unbounded"] == true, "{c}");
+        }
+    }
+    std::fs::write(&input, r#"{"values": [[1, 0], [0, 1, 2]]}"#).unwrap();
+    let (code, _, err) = run(bin().args(["ccs", "--input"]).arg(&input));
+    assert_eq!(code, 2);
+    assert!(err.contains("entries"), "{err}");
+}

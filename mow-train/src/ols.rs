@@ -1,0 +1,390 @@
+//! Linear support over the weight simplex: the pieces of (approximate) optimistic linear
+//! support that PPO_MW uses to find marginal weights (ALGORITHM.md section 4; Roijers' OLS).
+//!
+//! For a set S of value vectors in R^I and weights w on the simplex
+//! `{w : w_i >= 0, sum_i w_i = 1}`:
+//! - `V*_S(w) = max_{v in S} w.v` ([`scalarised_max`]), a convex piecewise-linear function;
+//! - the **undominated set**: the vectors of S that are strictly best for some weight, i.e. that
+//!   own a full-dimensional piece of `V*_S` ([`undominated`]); duplicates and vectors that only
+//!   tie are dropped;
+//! - the **corner weights**: the vertices of the graph of `V*_S`, where I of its pieces or
+//!   simplex faces meet ([`corner_weights`]); they include the simplex's own vertices e_i;
+//! - the **optimistic bound** `V_US(c) = max c.v subject to w'.v <= u' + eps` for every visited
+//!   pair (w', u'), a linear programme in I free variables solved with `clarabel` (a maintained
+//!   pure-Rust interior-point solver) ([`optimistic_value`]); `None` when it is unbounded;
+//! - `Delta(c) = V_US(c) - V*_S(c)`, the most a new policy could improve on S at c.
+//!
+//! With `eps = 0` this is exact OLS (the CCS variant of the paper); with `eps > 0`, AOLS.
+//! Complexity: corner enumeration tries every set of I active constraints among the
+//! undominated vectors and the simplex faces, `C(|U| + I, I)` small linear solves; fine for
+//! I <= 6 and a few dozen undominated vectors, which is what training keeps.
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+use nalgebra::{DMatrix, DVector};
+
+/// Numerical tolerance of every comparison here.
+pub const TOL: f64 = 1e-9;
+
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum OlsError {
+    #[error("no value vectors given")]
+    Empty,
+    #[error("value vector {index} has {got} entries, the first has {expected}")]
+    Ragged { index: usize, expected: usize, got: usize },
+    #[error("objective count {0} is outside 1..=8")]
+    Dims(usize),
+    #[error("{what} contains a non-finite number")]
+    NonFinite { what: &'static str },
+    #[error("visited weight {index} is not on the simplex (entries >= 0 summing to 1)")]
+    NotOnSimplex { index: usize },
+    #[error("eps must be finite and >= 0, got {0}")]
+    Eps(f64),
+    #[error("the linear programme solver failed: {0}")]
+    Solver(String),
+}
+
+pub fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// `V*_S(w)` and the index of a maximiser (the first, on ties).
+pub fn scalarised_max(values: &[Vec<f64>], w: &[f64]) -> (f64, usize) {
+    let mut best = (f64::NEG_INFINITY, 0);
+    for (i, v) in values.iter().enumerate() {
+        let s = dot(w, v);
+        if s > best.0 + TOL * (1.0 + s.abs()) {
+            best = (s, i);
+        }
+    }
+    best
+}
+
+fn check_values(values: &[Vec<f64>]) -> Result<usize, OlsError> {
+    let first = values.first().ok_or(OlsError::Empty)?;
+    let d = first.len();
+    if !(1..=8).contains(&d) {
+        return Err(OlsError::Dims(d));
+    }
+    for (index, v) in values.iter().enumerate() {
+        if v.len() != d {
+            return Err(OlsError::Ragged { index, expected: d, got: v.len() });
+        }
+        if v.iter().any(|x| !x.is_finite()) {
+            return Err(OlsError::NonFinite { what: "values" });
+        }
+    }
+    Ok(d)
+}
+
+/// Outcome of [`lp_min`].
+enum Lp {
+    Optimal(f64),
+    Unbounded,
+}
+
+/// `min q.x` over free `x` subject to `rows_eq x = rhs_eq` and `rows_le x <= rhs_le`, with
+/// clarabel. Infeasibility and numerical failure are errors (neither can happen for the LPs of
+/// this module, whose feasible sets are never empty).
+fn lp_min(q: &[f64], eq: &[(Vec<f64>, f64)], le: &[(Vec<f64>, f64)]) -> Result<Lp, OlsError> {
+    let n = q.len();
+    let rows: Vec<Vec<f64>> = eq.iter().chain(le).map(|(r, _)| r.clone()).collect();
+    let b: Vec<f64> = eq.iter().chain(le).map(|(_, x)| *x).collect();
+    let a = CscMatrix::from(&rows);
+    let p = CscMatrix::<f64>::zeros((n, n));
+    let mut cones = Vec::new();
+    if !eq.is_empty() {
+        cones.push(SupportedConeT::ZeroConeT(eq.len()));
+    }
+    if !le.is_empty() {
+        cones.push(SupportedConeT::NonnegativeConeT(le.len()));
+    }
+    let settings = DefaultSettingsBuilder::default()
+        .verbose(false)
+        .tol_gap_abs(1e-10)
+        .tol_gap_rel(1e-10)
+        .tol_feas(1e-10)
+        .build()
+        .map_err(|e| OlsError::Solver(format!("{e:?}")))?;
+    let mut solver =
+        DefaultSolver::new(&p, q, &a, &b, &cones, settings).map_err(|e| OlsError::Solver(format!("{e:?}")))?;
+    solver.solve();
+    match solver.solution.status {
+        SolverStatus::Solved | SolverStatus::AlmostSolved => Ok(Lp::Optimal(solver.solution.obj_val)),
+        SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => Ok(Lp::Unbounded),
+        other => Err(OlsError::Solver(format!("clarabel stopped with status {other:?}"))),
+    }
+}
+
+/// The largest margin `delta` by which `values[k]` beats every other vector at some weight:
+/// `max delta s.t. w.(v_k - v_j) >= delta for all j != k, w on the simplex`.
+fn best_margin(values: &[Vec<f64>], k: usize) -> Result<f64, OlsError> {
+    let d = values[k].len();
+    // Variables (w_1..w_d, delta); minimise -delta.
+    let mut q = vec![0.0; d + 1];
+    q[d] = -1.0;
+    let eq = vec![([vec![1.0; d], vec![0.0]].concat(), 1.0)];
+    let mut le = Vec::new();
+    for i in 0..d {
+        let mut r = vec![0.0; d + 1];
+        r[i] = -1.0;
+        le.push((r, 0.0));
+    }
+    for (j, u) in values.iter().enumerate() {
+        if j != k {
+            let mut r: Vec<f64> = (0..d).map(|i| u[i] - values[k][i]).collect();
+            r.push(1.0);
+            le.push((r, 0.0));
+        }
+    }
+    match lp_min(&q, &eq, &le)? {
+        Lp::Optimal(obj) => Ok(-obj),
+        Lp::Unbounded => Err(OlsError::Solver("the margin LP is bounded on the simplex".into())),
+    }
+}
+
+/// Indices of the undominated vectors of `values`: each is strictly the best for some weight
+/// (by more than 1e-7 times the values' scale). Of exact duplicates only the first is kept.
+pub fn undominated(values: &[Vec<f64>]) -> Result<Vec<usize>, OlsError> {
+    check_values(values)?;
+    let scale = values.iter().flatten().fold(1.0f64, |m, x| m.max(x.abs()));
+    // Drop duplicates first (they would tie with each other everywhere).
+    let mut uniq: Vec<usize> = Vec::new();
+    for (i, v) in values.iter().enumerate() {
+        if !uniq.iter().any(|&j| values[j].iter().zip(v).all(|(a, b)| (a - b).abs() <= TOL * scale)) {
+            uniq.push(i);
+        }
+    }
+    if uniq.len() == 1 {
+        return Ok(uniq);
+    }
+    let cand: Vec<Vec<f64>> = uniq.iter().map(|&i| values[i].clone()).collect();
+    let mut keep = Vec::new();
+    for (k, &i) in uniq.iter().enumerate() {
+        // The interior-point solution is accurate to about 1e-9; a margin must clear 1e-7.
+        if best_margin(&cand, k)? > 1e-7 * scale {
+            keep.push(i);
+        }
+    }
+    Ok(keep)
+}
+
+/// Solves the square system `a x = b`; `None` when it is (numerically) singular.
+fn solve(a: DMatrix<f64>, b: DVector<f64>) -> Option<DVector<f64>> {
+    let n = a.nrows();
+    let svd = a.clone().svd(true, true);
+    let smax = svd.singular_values.max();
+    if svd.singular_values.min() <= 1e-10 * smax.max(1.0) {
+        return None;
+    }
+    let x = a.lu().solve(&b)?;
+    (x.len() == n && x.iter().all(|v| v.is_finite())).then_some(x)
+}
+
+/// Calls `f` with every `k`-subset of `0..n`, in lexicographic order.
+fn for_each_subset(n: usize, k: usize, f: &mut impl FnMut(&[usize])) {
+    let mut idx: Vec<usize> = (0..k).collect();
+    if k > n {
+        return;
+    }
+    loop {
+        f(&idx);
+        let mut i = k;
+        loop {
+            if i == 0 {
+                return;
+            }
+            i -= 1;
+            if idx[i] != i + n - k {
+                break;
+            }
+            if i == 0 {
+                return;
+            }
+        }
+        idx[i] += 1;
+        for j in i + 1..k {
+            idx[j] = idx[j - 1] + 1;
+        }
+    }
+}
+
+/// The corner weights of `V*_S` for the vectors `values` (pass the undominated set): every
+/// vertex `(w, y)` of `{(w, y) : w on the simplex, y >= w.v for all v}`, as weights `w`, in a
+/// deterministic order (by the enumeration), without duplicates.
+pub fn corner_weights(values: &[Vec<f64>]) -> Result<Vec<Vec<f64>>, OlsError> {
+    let d = check_values(values)?;
+    let m = values.len();
+    let scale = values.iter().flatten().fold(1.0f64, |s, x| s.max(x.abs()));
+    let mut out: Vec<Vec<f64>> = Vec::new();
+    // Unknowns (w_1..w_d, y). Rows: sum w = 1, then d active constraints chosen among
+    // m value planes (w.v - y = 0) and d faces (w_i = 0).
+    for_each_subset(m + d, d, &mut |active| {
+        if !active.iter().any(|&a| a < m) {
+            return; // y would be undetermined
+        }
+        let mut a = DMatrix::<f64>::zeros(d + 1, d + 1);
+        let mut b = DVector::<f64>::zeros(d + 1);
+        for i in 0..d {
+            a[(0, i)] = 1.0;
+        }
+        b[0] = 1.0;
+        for (r, &c) in active.iter().enumerate() {
+            if c < m {
+                for i in 0..d {
+                    a[(r + 1, i)] = values[c][i];
+                }
+                a[(r + 1, d)] = -1.0;
+            } else {
+                a[(r + 1, c - m)] = 1.0;
+            }
+        }
+        let Some(x) = solve(a, b) else { return };
+        let w: Vec<f64> = x.iter().take(d).copied().collect();
+        let y = x[d];
+        if w.iter().any(|&wi| wi < -1e-9) {
+            return;
+        }
+        if values.iter().any(|v| dot(&w, v) > y + 1e-9 * scale) {
+            return; // below the upper surface: not a vertex of V*_S
+        }
+        // Round-off leaves entries like 1e-17 where a face is active: snap them to 0.
+        let mut w: Vec<f64> = w.into_iter().map(|x| if x < 1e-12 { 0.0 } else { x }).collect();
+        let s: f64 = w.iter().sum();
+        w.iter_mut().for_each(|x| *x /= s);
+        if !out.iter().any(|o| o.iter().zip(&w).all(|(p, q)| (p - q).abs() <= 1e-9)) {
+            out.push(w);
+        }
+    });
+    Ok(out)
+}
+
+/// A visited weight with the scalarised value it was solved to (`u = w.v` of that policy, or
+/// `V*_S(w)` recomputed from the current S).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Visited {
+    pub w: Vec<f64>,
+    pub u: f64,
+}
+
+/// `V_US(c) = max c.v s.t. w'.v <= u' + eps` over the visited pairs; `None` if unbounded
+/// (always so with no visited pair).
+pub fn optimistic_value(c: &[f64], visited: &[Visited], eps: f64) -> Result<Option<f64>, OlsError> {
+    if visited.is_empty() {
+        return Ok(None);
+    }
+    let q: Vec<f64> = c.iter().map(|x| -x).collect();
+    let le: Vec<(Vec<f64>, f64)> = visited.iter().map(|v| (v.w.clone(), v.u + eps)).collect();
+    match lp_min(&q, &[], &le)? {
+        Lp::Optimal(obj) => Ok(Some(-obj)),
+        Lp::Unbounded => Ok(None),
+    }
+}
+
+/// One corner weight with its scalarised value, optimistic bound and maximal improvement.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Corner {
+    pub w: Vec<f64>,
+    /// `V*_S(w)`.
+    pub value: f64,
+    /// `V_US(w)`; `None` when unbounded.
+    pub optimistic: Option<f64>,
+    /// `V_US(w) - V*_S(w)`; infinite when unbounded.
+    pub delta: f64,
+}
+
+/// The linear support of a value set: its undominated vectors and every corner weight.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Support {
+    pub undominated: Vec<usize>,
+    pub corners: Vec<Corner>,
+}
+
+impl Support {
+    /// `Delta_r = max_c Delta(c) / |V_US(c)|` over corners with a finite bound (the paper's
+    /// maximal relative improvement; the absolute value keeps it meaningful for negative
+    /// values); infinite if some corner is unbounded.
+    pub fn delta_r(&self) -> f64 {
+        self.corners
+            .iter()
+            .map(|c| match c.optimistic {
+                None => f64::INFINITY,
+                Some(o) => c.delta / o.abs().max(1e-8),
+            })
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+}
+
+/// Undominated set, corner weights, `V*_S`, `V_US` and `Delta` in one call.
+pub fn support(values: &[Vec<f64>], visited: &[Visited], eps: f64) -> Result<Support, OlsError> {
+    let d = check_values(values)?;
+    if !(eps.is_finite() && eps >= 0.0) {
+        return Err(OlsError::Eps(eps));
+    }
+    for (index, v) in visited.iter().enumerate() {
+        if v.w.len() != d || v.w.iter().any(|&x| x < -TOL) || (v.w.iter().sum::<f64>() - 1.0).abs() > 1e-6 {
+            return Err(OlsError::NotOnSimplex { index });
+        }
+        if !v.u.is_finite() || v.w.iter().any(|x| !x.is_finite()) {
+            return Err(OlsError::NonFinite { what: "visited" });
+        }
+    }
+    let undominated = undominated(values)?;
+    let u: Vec<Vec<f64>> = undominated.iter().map(|&i| values[i].clone()).collect();
+    let mut corners = Vec::new();
+    for w in corner_weights(&u)? {
+        let (value, _) = scalarised_max(&u, &w);
+        let optimistic = optimistic_value(&w, visited, eps)?;
+        let delta = optimistic.map_or(f64::INFINITY, |o| o - value);
+        corners.push(Corner { w, value, optimistic, delta });
+    }
+    Ok(Support { undominated, corners })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn two_objectives_by_hand() {
+        // S = {(1, 0), (0, 1), (0.6, 0.6)}: V* = max(w1, w2, 0.6); corners at e1, e2,
+        // (0.6, 0.4) and (0.4, 0.6).
+        let s = vec![vec![1.0, 0.0], vec![0.0, 1.0], vec![0.6, 0.6]];
+        assert_eq!(undominated(&s).unwrap(), vec![0, 1, 2]);
+        let mut c = corner_weights(&s).unwrap();
+        c.sort_by(|a, b| a[0].partial_cmp(&b[0]).unwrap());
+        let want = [[0.0, 1.0], [0.4, 0.6], [0.6, 0.4], [1.0, 0.0]];
+        assert_eq!(c.len(), 4);
+        for (got, want) in c.iter().zip(want) {
+            assert!((got[0] - want[0]).abs() < 1e-9 && (got[1] - want[1]).abs() < 1e-9, "{got:?}");
+        }
+        // (0.5, 0.5) only ties with the extremes at one weight: it is not undominated.
+        let t = vec![vec![1.0, 0.0], vec![0.0, 1.0], vec![0.5, 0.5], vec![1.0, 0.0]];
+        assert_eq!(undominated(&t).unwrap(), vec![0, 1]);
+    }
+
+    #[test]
+    fn optimistic_bound_by_hand() {
+        // Visited e1 with u = 1 and e2 with u = 1: V_US(c) = c1 + c2 = 1 on the simplex.
+        let vis = vec![Visited { w: vec![1.0, 0.0], u: 1.0 }, Visited { w: vec![0.0, 1.0], u: 1.0 }];
+        let o = optimistic_value(&[0.5, 0.5], &vis, 0.0).unwrap().unwrap();
+        assert!((o - 1.0).abs() < 1e-9);
+        assert!((optimistic_value(&[0.5, 0.5], &vis, 0.1).unwrap().unwrap() - 1.1).abs() < 1e-9);
+        // Only e1 visited: the bound in direction (0.5, 0.5) is unbounded.
+        assert_eq!(optimistic_value(&[0.5, 0.5], &vis[..1], 0.0).unwrap(), None);
+        assert_eq!(optimistic_value(&[1.0, 0.0], &vis[..1], 0.0).unwrap(), Some(1.0));
+    }
+
+    #[test]
+    fn subsets_are_all_enumerated() {
+        let mut n = 0;
+        for_each_subset(7, 3, &mut |s| {
+            assert!(s.windows(2).all(|w| w[0] < w[1]));
+            n += 1;
+        });
+        assert_eq!(n, 35);
+        let mut m = 0;
+        for_each_subset(3, 3, &mut |_| m += 1);
+        assert_eq!(m, 1);
+    }
+}
