@@ -341,6 +341,137 @@ pub fn support(values: &[Vec<f64>], visited: &[Visited], eps: f64) -> Result<Sup
     Ok(Support { undominated, corners })
 }
 
+/// A candidate corner weight in the priority queue Q.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Candidate {
+    pub w: Vec<f64>,
+    /// `Delta(w)`; infinite when the optimistic bound is unbounded.
+    pub delta: f64,
+}
+
+/// The AOLS state PPO_MW keeps across updates (ALGORITHM.md section 4): the partial
+/// undominated set S (bounded, oldest dropped first), the visited weights (their `u` is
+/// recomputed from the current S as `V*_S(w)`, as MORL-Baselines' linear support does), and
+/// the queue Q of corner weights whose maximal improvement exceeds `eps`. With `exact` set it is
+/// plain OLS for PPO_CCS: `eps = 0` and no optimistic bound (every unvisited corner of the CCS
+/// is a candidate).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Aols {
+    pub objectives: usize,
+    pub eps: f64,
+    pub max_values: usize,
+    pub exact: bool,
+    /// S, oldest first.
+    pub values: Vec<Vec<f64>>,
+    pub visited: Vec<Vec<f64>>,
+    pub queue: Vec<Candidate>,
+}
+
+impl Aols {
+    /// Q starts with the extreme weights e_1..e_I at priority infinity.
+    pub fn new(objectives: usize, eps: f64, max_values: usize, exact: bool) -> Aols {
+        let queue = (0..objectives)
+            .map(|i| Candidate {
+                w: (0..objectives).map(|j| if i == j { 1.0 } else { 0.0 }).collect(),
+                delta: f64::INFINITY,
+            })
+            .collect();
+        Aols { objectives, eps, max_values: max_values.max(1), exact, values: Vec::new(), visited: Vec::new(), queue }
+    }
+
+    fn is_visited(&self, w: &[f64]) -> bool {
+        self.visited.iter().any(|v| v.iter().zip(w).all(|(a, b)| (a - b).abs() <= 1e-9))
+    }
+
+    /// Records the value vector `v` of the current policy, which was trained on `weights` (the
+    /// rows of W): adds those weights to the visited set, `v` to S (then prunes S to its
+    /// undominated vectors, dropping the oldest beyond `max_values`), and recomputes Q.
+    pub fn add_policy(&mut self, v: Vec<f64>, weights: &[Vec<f64>]) -> Result<(), OlsError> {
+        if v.len() != self.objectives || v.iter().any(|x| !x.is_finite()) {
+            return Err(OlsError::NonFinite { what: "policy value vector" });
+        }
+        for w in weights {
+            if !self.is_visited(w) {
+                self.visited.push(w.clone());
+            }
+        }
+        self.values.push(v);
+        let keep = undominated(&self.values)?;
+        self.values = keep.into_iter().map(|i| self.values[i].clone()).collect();
+        while self.values.len() > self.max_values {
+            self.values.remove(0);
+        }
+        self.recompute()
+    }
+
+    fn recompute(&mut self) -> Result<(), OlsError> {
+        let visited: Vec<Visited> =
+            self.visited.iter().map(|w| Visited { w: w.clone(), u: scalarised_max(&self.values, w).0 }).collect();
+        let mut queue = Vec::new();
+        for w in corner_weights(&self.values)? {
+            if self.is_visited(&w) {
+                continue;
+            }
+            let delta = if self.exact {
+                f64::INFINITY
+            } else {
+                let value = scalarised_max(&self.values, &w).0;
+                optimistic_value(&w, &visited, self.eps)?.map_or(f64::INFINITY, |o| o - value)
+            };
+            if delta > self.eps {
+                queue.push(Candidate { w, delta });
+            }
+        }
+        self.queue = queue;
+        Ok(())
+    }
+
+    /// Objective `i`'s marginal weight: the candidate with the largest Delta inside its cell
+    /// `D_i = {w : w_i >= w_j for all j}` (PPO_MW), or with the largest `w_i` there (PPO_CCS);
+    /// `None` if Q has no candidate in the cell.
+    pub fn marginal_weight(&self, i: usize) -> Option<Vec<f64>> {
+        let in_cell = |w: &[f64]| w.iter().all(|&x| w[i] >= x - 1e-12);
+        let score = |c: &Candidate| if self.exact { c.w[i] } else { c.delta };
+        self.queue
+            .iter()
+            .filter(|c| in_cell(&c.w))
+            .fold(None::<&Candidate>, |best, c| match best {
+                Some(b) if score(b) >= score(c) => Some(b),
+                _ => Some(c),
+            })
+            .map(|c| c.w.clone())
+    }
+
+    /// `Delta_r = max_c Delta(c) / |V_US(c)|` over Q (0 when Q is empty; infinite while some
+    /// bound is unbounded).
+    pub fn delta_r(&self) -> f64 {
+        let visited: Vec<Visited> =
+            self.visited.iter().map(|w| Visited { w: w.clone(), u: scalarised_max(&self.values, w).0 }).collect();
+        self.queue
+            .iter()
+            .map(|c| {
+                if !c.delta.is_finite() {
+                    return f64::INFINITY;
+                }
+                match optimistic_value(&c.w, &visited, self.eps) {
+                    Ok(Some(o)) => c.delta / o.abs().max(1e-8),
+                    _ => f64::INFINITY,
+                }
+            })
+            .fold(0.0, f64::max)
+    }
+}
+
+/// `W_i <- (1 - beta) W_i + beta m_i`: a convex combination of points of the simplex, so W
+/// stays row-stochastic.
+pub fn update_row(row: &mut [f64], marginal: &[f64], beta: f64) {
+    for (r, m) in row.iter_mut().zip(marginal) {
+        *r = (1.0 - beta) * *r + beta * m;
+    }
+    let s: f64 = row.iter().sum();
+    row.iter_mut().for_each(|r| *r /= s);
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -373,6 +504,36 @@ mod tests {
         // Only e1 visited: the bound in direction (0.5, 0.5) is unbounded.
         assert_eq!(optimistic_value(&[0.5, 0.5], &vis[..1], 0.0).unwrap(), None);
         assert_eq!(optimistic_value(&[1.0, 0.0], &vis[..1], 0.0).unwrap(), Some(1.0));
+    }
+
+    #[test]
+    fn aols_walks_the_two_objective_example() {
+        let mut a = Aols::new(2, 1e-6, 32, false);
+        // Before any policy: the extremes, at priority infinity, one in each cell.
+        assert_eq!(a.marginal_weight(0), Some(vec![1.0, 0.0]));
+        assert_eq!(a.marginal_weight(1), Some(vec![0.0, 1.0]));
+        // A policy trained on e1 reaches (1, 0): e2 stays a candidate (unbounded there).
+        a.add_policy(vec![1.0, 0.0], &[vec![1.0, 0.0]]).unwrap();
+        assert_eq!(a.marginal_weight(0), None);
+        assert_eq!(a.marginal_weight(1), Some(vec![0.0, 1.0]));
+        assert!(a.delta_r().is_infinite());
+        // One trained on e2 reaches (0, 1): the new corner (0.5, 0.5) has V* = 0.5, V_US = 1.
+        a.add_policy(vec![0.0, 1.0], &[vec![0.0, 1.0]]).unwrap();
+        assert_eq!(a.queue.len(), 1);
+        assert!((a.queue[0].delta - 0.5).abs() < 1e-6);
+        let m = a.marginal_weight(0).unwrap();
+        assert!((m[0] - 0.5).abs() < 1e-9 && (m[1] - 0.5).abs() < 1e-9);
+        assert!((a.delta_r() - 0.5).abs() < 1e-6);
+        // A dominated vector changes nothing; the compromise (0.6, 0.6) closes the gap at 0.5
+        // down to the two new corners.
+        a.add_policy(vec![0.2, 0.2], &[]).unwrap();
+        assert_eq!(a.values.len(), 2);
+        a.add_policy(vec![0.6, 0.6], &[vec![0.5, 0.5]]).unwrap();
+        assert_eq!(a.values.len(), 3);
+        assert_eq!(a.queue.len(), 2);
+        let mut row = vec![1.0, 0.0];
+        update_row(&mut row, &a.marginal_weight(0).unwrap(), 0.5);
+        assert!((row.iter().sum::<f64>() - 1.0).abs() < 1e-12 && row[1] > 0.0);
     }
 
     #[test]
