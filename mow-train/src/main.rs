@@ -53,9 +53,28 @@ struct TrainArgs {
     /// humanoid, humanoid-standup or mo-humanoid.
     #[arg(long, default_value = "humanoid", value_parser = parse_env)]
     env: EnvKind,
-    /// Algorithm: ppo (single objective). PPO_MW and PPO_CCS are not available yet.
+    /// ppo (one objective), ppo-mw (W from AOLS marginal weights), ppo-ccs (W from exact OLS
+    /// corner weights), ppo-linear (fixed --weights).
     #[arg(long, default_value = "ppo")]
     algo: String,
+    /// ppo-linear: one weight per objective of the env, comma-separated, summing to 1.
+    #[arg(long, value_parser = parse_weights)]
+    weights: Option<Weights>,
+    /// ppo-mw: AOLS tolerance eps.
+    #[arg(long, default_value_t = 1e-3)]
+    aols_eps: f64,
+    /// ppo-mw / ppo-ccs: W_i <- (1 - beta) W_i + beta m_i (1 is the paper's rule).
+    #[arg(long, default_value_t = 1.0)]
+    w_beta: f64,
+    /// ppo-mw / ppo-ccs: most value vectors kept in the undominated set S.
+    #[arg(long, default_value_t = 32, value_parser = clap::value_parser!(u64).range(1..=1024))]
+    max_values: u64,
+    /// ppo-mw / ppo-ccs: train every row of W on the whole batch instead of its 1/I chunk.
+    #[arg(long)]
+    whole_batch_rows: bool,
+    /// ppo-mw: stop once Delta_r has stayed below --aols-eps for this many updates (0: never).
+    #[arg(long, default_value_t = 0)]
+    stop_after_converged: u64,
     /// The objective to maximise (humanoid: mel, mer, lvel, qctrl, qim; humanoid-standup:
     /// standup, qctrl, qim; mo-humanoid: velocity, energy). Default: mer / standup / velocity.
     #[arg(long)]
@@ -129,6 +148,19 @@ struct TrainArgs {
 #[derive(Clone, Debug)]
 struct Sizes(Vec<usize>);
 
+#[derive(Clone, Debug)]
+struct Weights(Vec<f64>);
+
+fn parse_weights(s: &str) -> Result<Weights, String> {
+    s.split(',')
+        .map(|t| match t.trim().parse::<f64>() {
+            Ok(x) if x.is_finite() && x >= 0.0 => Ok(x),
+            _ => Err(format!("'{t}' is not a non-negative weight")),
+        })
+        .collect::<Result<Vec<_>, _>>()
+        .map(Weights)
+}
+
 fn parse_sizes(s: &str) -> Result<Sizes, String> {
     s.split(',')
         .map(|t| match t.trim().parse::<usize>() {
@@ -175,6 +207,12 @@ impl TrainArgs {
         c.init_log_std = self.init_log_std;
         c.adam_eps = self.adam_eps;
         c.checkpoint_every = self.checkpoint_every as usize;
+        c.weights = self.weights.as_ref().map(|w| w.0.clone());
+        c.aols_eps = self.aols_eps;
+        c.w_beta = self.w_beta;
+        c.max_values = self.max_values as usize;
+        c.whole_batch_rows = self.whole_batch_rows;
+        c.stop_after_converged = self.stop_after_converged as usize;
         c
     }
 }

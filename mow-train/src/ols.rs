@@ -345,8 +345,42 @@ pub fn support(values: &[Vec<f64>], visited: &[Visited], eps: f64) -> Result<Sup
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Candidate {
     pub w: Vec<f64>,
-    /// `Delta(w)`; infinite when the optimistic bound is unbounded.
+    /// `Delta(w)`; infinite when the optimistic bound is unbounded (written as `"inf"` in JSON,
+    /// which has no infinity).
+    #[serde(with = "inf_f64")]
     pub delta: f64,
+}
+
+/// Serialises an f64 that may be infinite: finite values as numbers, infinities as the strings
+/// `"inf"` / `"-inf"`.
+mod inf_f64 {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(x: &f64, s: S) -> Result<S::Ok, S::Error> {
+        if x.is_finite() {
+            s.serialize_f64(*x)
+        } else if *x > 0.0 {
+            s.serialize_str("inf")
+        } else {
+            s.serialize_str("-inf")
+        }
+    }
+
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum NumOrStr {
+        Num(f64),
+        Str(String),
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        match NumOrStr::deserialize(d)? {
+            NumOrStr::Num(x) => Ok(x),
+            NumOrStr::Str(s) if s == "inf" => Ok(f64::INFINITY),
+            NumOrStr::Str(s) if s == "-inf" => Ok(f64::NEG_INFINITY),
+            NumOrStr::Str(s) => Err(serde::de::Error::custom(format!("'{s}' is not a number"))),
+        }
+    }
 }
 
 /// The AOLS state PPO_MW keeps across updates (ALGORITHM.md section 4): the partial

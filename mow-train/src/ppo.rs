@@ -33,9 +33,10 @@ use mow_core::nn::Activation;
 pub struct PpoConfig {
     /// `humanoid`, `humanoid-standup` or `mo-humanoid`.
     pub env: String,
-    /// `ppo` (single objective).
+    /// `ppo` (single objective), `ppo-mw`, `ppo-ccs` or `ppo-linear`.
     pub algo: String,
-    /// The objective whose reward is maximised (`mer` is Gymnasium's own reward).
+    /// PPO: the objective whose reward is maximised (`mer` is Gymnasium's own reward). The
+    /// multi-objective algorithms train every objective and report this one's return.
     pub objective: String,
     /// Total env steps to train for.
     pub total_steps: u64,
@@ -86,6 +87,34 @@ pub struct PpoConfig {
     pub adam_eps: f32,
     /// Write a checkpoint every this many updates.
     pub checkpoint_every: usize,
+    /// `ppo-linear`: the fixed objective weights (one per objective of the env, summing to 1).
+    #[serde(default)]
+    pub weights: Option<Vec<f64>>,
+    /// `ppo-mw`: AOLS tolerance eps (candidates need Delta > eps; Delta_r below it may stop).
+    #[serde(default = "default_aols_eps")]
+    pub aols_eps: f64,
+    /// `ppo-mw`/`ppo-ccs`: W_i <- (1 - beta) W_i + beta m_i (1 is the paper's literal rule).
+    #[serde(default = "default_w_beta")]
+    pub w_beta: f64,
+    /// `ppo-mw`/`ppo-ccs`: most value vectors kept in S (oldest dropped first).
+    #[serde(default = "default_max_values")]
+    pub max_values: usize,
+    /// `ppo-mw`/`ppo-ccs`: update every row of W on the whole batch instead of its 1/I chunk.
+    #[serde(default)]
+    pub whole_batch_rows: bool,
+    /// `ppo-mw`: stop once Delta_r stays below `aols_eps` for this many updates (0: never).
+    #[serde(default)]
+    pub stop_after_converged: usize,
+}
+
+fn default_aols_eps() -> f64 {
+    1e-3
+}
+fn default_w_beta() -> f64 {
+    1.0
+}
+fn default_max_values() -> usize {
+    32
 }
 
 impl PpoConfig {
@@ -123,7 +152,18 @@ impl PpoConfig {
             init_log_std: 0.0,
             adam_eps: 1e-5,
             checkpoint_every: 5,
+            weights: None,
+            aols_eps: default_aols_eps(),
+            w_beta: default_w_beta(),
+            max_values: default_max_values(),
+            whole_batch_rows: false,
+            stop_after_converged: 0,
         }
+    }
+
+    /// The algorithms that keep W (one critic per objective).
+    pub fn multi_objective(&self) -> bool {
+        matches!(self.algo.as_str(), "ppo-mw" | "ppo-ccs" | "ppo-linear")
     }
 
     pub fn kind(&self) -> Result<EnvKind, TrainError> {
@@ -151,8 +191,29 @@ impl PpoConfig {
                 names.join(", ")
             ));
         }
-        if self.algo != "ppo" {
-            return bad(format!("--algo {} is not available yet; use ppo", self.algo));
+        match self.algo.as_str() {
+            "ppo" | "ppo-mw" | "ppo-ccs" => {}
+            "ppo-linear" => {
+                let n = kind.objectives().len();
+                match &self.weights {
+                    Some(w)
+                        if w.len() == n
+                            && w.iter().all(|&x| x.is_finite() && x >= 0.0)
+                            && (w.iter().sum::<f64>() - 1.0).abs() < 1e-6 => {}
+                    _ => {
+                        return bad(format!(
+                            "--algo ppo-linear needs --weights with {n} non-negative numbers summing to 1"
+                        ));
+                    }
+                }
+            }
+            other => return bad(format!("--algo {other} is not one of ppo, ppo-mw, ppo-ccs, ppo-linear")),
+        }
+        if !(self.w_beta > 0.0 && self.w_beta <= 1.0)
+            || !(self.aols_eps.is_finite() && self.aols_eps >= 0.0)
+            || self.max_values == 0
+        {
+            return bad("--w-beta must lie in (0, 1], --aols-eps must be >= 0 and --max-values positive".into());
         }
         if self.num_envs == 0 || self.num_steps == 0 || self.update_epochs == 0 || self.num_minibatches == 0 {
             return bad("--num-envs, --num-steps, --update-epochs and --num-minibatches must be positive".into());
@@ -227,8 +288,18 @@ pub struct TrainState {
     pub ret_rms: Vec<RunningMeanStd>,
     /// Indices (into the env's objectives) of the trained objectives.
     pub objectives: Vec<usize>,
-    /// Weight of each trained objective's advantage in the actor's advantage.
+    /// Weight of each trained objective's advantage in the actor's advantage (single-row
+    /// algorithms: PPO and PPO-linear).
     pub adv_weights: Vec<f32>,
+    /// W, I x I row-major, row-stochastic (identity for single-objective PPO).
+    #[serde(default)]
+    pub w: Vec<f64>,
+    /// AOLS state (PPO_MW, PPO_CCS).
+    #[serde(default)]
+    pub aols: Option<crate::ols::Aols>,
+    /// Consecutive updates with Delta_r below eps.
+    #[serde(default)]
+    pub converged_for: usize,
     pub elapsed_s: f64,
 }
 
@@ -250,21 +321,49 @@ impl TrainState {
         c_sizes.push(1);
         let gain = 2f32.sqrt();
         let actor = Mlp::orthogonal(Shape(a_sizes), act, gain, 0.01, &mut rng);
-        let critic = Mlp::orthogonal(Shape(c_sizes), act, gain, 1.0, &mut rng);
+        let n_env_obj = kind.objectives().len();
+        // Single-objective PPO trains one critic; the multi-objective algorithms one per
+        // objective of the env, in the env's order.
+        let objectives: Vec<usize> = if config.multi_objective() { (0..n_env_obj).collect() } else { vec![obj] };
+        let critics: Vec<Mlp> =
+            objectives.iter().map(|_| Mlp::orthogonal(Shape(c_sizes.clone()), act, gain, 1.0, &mut rng)).collect();
         let actor_opt = Adam::new(actor.params.len() + acts, config.learning_rate, config.adam_eps);
-        let critic_opts = vec![Adam::new(critic.params.len(), config.learning_rate, config.adam_eps)];
+        let critic_opts =
+            critics.iter().map(|c| Adam::new(c.params.len(), config.learning_rate, config.adam_eps)).collect();
+        let k = objectives.len();
+        let mut w = vec![0.0f64; k * k];
+        for i in 0..k {
+            w[i * k + i] = 1.0;
+        }
+        let adv_weights: Vec<f32> = match (&config.weights, config.algo.as_str()) {
+            (Some(ws), "ppo-linear") => ws.iter().map(|&x| x as f32).collect(),
+            _ => vec![1.0; 1].into_iter().chain(std::iter::repeat_n(0.0, k - 1)).collect(),
+        };
+        if let (Some(ws), "ppo-linear") = (&config.weights, config.algo.as_str()) {
+            for i in 0..k {
+                w[i * k..(i + 1) * k].copy_from_slice(ws);
+            }
+        }
+        let aols = match config.algo.as_str() {
+            "ppo-mw" => Some(crate::ols::Aols::new(k, config.aols_eps, config.max_values, false)),
+            "ppo-ccs" => Some(crate::ols::Aols::new(k, 0.0, config.max_values, true)),
+            _ => None,
+        };
         Ok(TrainState {
             update: 0,
             global_step: 0,
             log_std: vec![config.init_log_std; acts],
             actor,
-            critics: vec![critic],
+            critics,
             actor_opt,
             critic_opts,
             obs_rms: RunningMeanStd::new(obs),
-            ret_rms: vec![RunningMeanStd::new(1)],
-            objectives: vec![obj],
-            adv_weights: vec![1.0],
+            ret_rms: vec![RunningMeanStd::new(1); k],
+            objectives,
+            adv_weights,
+            w,
+            aols,
+            converged_for: 0,
             elapsed_s: 0.0,
             config,
         })
@@ -303,8 +402,12 @@ impl TrainState {
             }
         }
         let mut w = vec![0.0f32; n * n];
-        for i in 0..n {
-            w[i * n + i] = 1.0;
+        if self.w.len() == n * n && self.objectives.len() == n {
+            w = self.w.iter().map(|&x| x as f32).collect();
+        } else {
+            for i in 0..n {
+                w[i * n + i] = 1.0;
+            }
         }
         PolicySnapshot {
             env: kind.name().into(),
@@ -344,7 +447,8 @@ pub struct UpdateMetrics {
     pub learning_rate: f32,
     /// Episodes that ended during this update's rollout.
     pub episodes: usize,
-    /// Mean return (sum of the trained objective's raw reward) of those episodes; null if none.
+    /// Mean return (sum of the `--objective` objective's raw reward) of those episodes; null if
+    /// none.
     pub episodic_return: Option<f64>,
     pub episodic_length: Option<f64>,
     /// Mean episode metric of every objective of the env (docs/ENVIRONMENTS.md), by name.
@@ -356,6 +460,20 @@ pub struct UpdateMetrics {
     pub clipfrac: f32,
     pub explained_variance: f32,
     pub grad_norm: f32,
+    /// PPO_MW / PPO_CCS / PPO-linear: W after this update (rows: objectives), by name order.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub w: Option<Vec<Vec<f64>>>,
+    /// PPO_MW / PPO_CCS: |S| (undominated value vectors kept), |Q| (candidate corner weights),
+    /// Delta_r (maximal relative improvement; null while unbounded) and the value vector v_k
+    /// this update added (normalised units).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub undominated: Option<usize>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub queue: Option<usize>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub delta_r: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub value_vector: Option<Vec<f64>>,
 }
 
 fn global_norm(gs: &[&[f32]]) -> f32 {
@@ -383,6 +501,9 @@ pub fn train(
     let mut raw_obs = venv.obs().to_vec();
     let mut acc_ret = vec![vec![0.0f64; k_obj]; n];
     let mut ep_sums = vec![vec![0.0f64; n_obj_env]; n];
+    // Whether each env's current observation starts an episode (for PPO_MW's value vector).
+    let mut ep_start = vec![true; n];
+    let mut start = vec![false; batch];
 
     let num_updates = cfg.num_updates();
     let mut obs_buf = DMatrix::<f32>::zeros(obs_dim, batch);
@@ -410,6 +531,9 @@ pub fn train(
 
         // 1. Rollout.
         for t in 0..t_len {
+            for i in 0..n {
+                start[t * n + i] = ep_start[i];
+            }
             state.obs_rms.update(&raw_obs);
             for i in 0..n {
                 state.normalise_obs(
@@ -494,6 +618,7 @@ pub fn train(
                     terminal[t * n + i] = true;
                     acc_ret[i].iter_mut().for_each(|r| *r = 0.0);
                 }
+                ep_start[i] = s.done();
             }
         }
         state.global_step += batch as u64;
@@ -526,76 +651,131 @@ pub fn train(
                 }
             }
         }
-        let actor_adv: Vec<f32> =
-            (0..batch).map(|c| (0..k_obj).map(|k| state.adv_weights[k] * adv[k][c]).sum()).collect();
+        // The actor's rows: PPO and PPO-linear have one (the whole batch, advantage
+        // sum_k weight_k A^k). PPO_MW and PPO_CCS have one per objective: row i first moves
+        // W_i towards objective i's marginal weight, then trains on its 1/I of the batch (or
+        // all of it) with A^i = sum_j w_ij A^j.
+        let mut rows: Vec<(Vec<usize>, Vec<f32>)> = Vec::new();
+        if let Some(aols) = &state.aols {
+            let k = k_obj;
+            for i in 0..k {
+                let current: Vec<f64> = state.w[i * k..(i + 1) * k].to_vec();
+                let m = aols.marginal_weight(i).unwrap_or(current);
+                crate::ols::update_row(&mut state.w[i * k..(i + 1) * k], &m, cfg.w_beta);
+            }
+            for i in 0..k {
+                let cols: Vec<usize> = if cfg.whole_batch_rows {
+                    (0..batch).collect()
+                } else {
+                    (i * batch / k..(i + 1) * batch / k).collect()
+                };
+                let wi: Vec<f32> = state.w[i * k..(i + 1) * k].iter().map(|&x| x as f32).collect();
+                let a: Vec<f32> = (0..batch).map(|c| (0..k).map(|j| wi[j] * adv[j][c]).sum()).collect();
+                rows.push((cols, a));
+            }
+        } else {
+            let a: Vec<f32> = (0..batch).map(|c| (0..k_obj).map(|k| state.adv_weights[k] * adv[k][c]).sum()).collect();
+            rows.push(((0..batch).collect(), a));
+        }
 
-        // 3. Epochs of minibatch updates. Each minibatch's gradient is computed in two fixed
-        // halves (on two threads when there are two), summed in order: the numbers do not
-        // depend on the thread count.
-        let mb = batch / cfg.num_minibatches;
-        let mut idx: Vec<usize> = (0..batch).collect();
+        // 3. Epochs of minibatch updates, row by row. Each minibatch's gradient is computed in
+        // two fixed halves (on two threads when there are two), summed in order: the numbers do
+        // not depend on the thread count. Critics are fitted on every minibatch of every row,
+        // so on the whole batch.
         let (mut pl_sum, mut vl_sum, mut kl_sum, mut cf_sum, mut gn_sum, mut count) =
             (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64, 0usize);
+        let mut samples = 0usize;
         let data = Batch { obs: &obs_buf, act: &act_buf, logp: &logp_buf, ret: &ret, val: &val };
-        for _epoch in 0..cfg.update_epochs {
-            idx.shuffle(&mut rng);
-            for chunk in idx.chunks(mb) {
-                let b = chunk.len();
-                let mut a_mb: Vec<f32> = chunk.iter().map(|&c| actor_adv[c]).collect();
-                if cfg.norm_adv && b > 1 {
-                    let m = a_mb.iter().sum::<f32>() / b as f32;
-                    let sd = (a_mb.iter().map(|a| (a - m) * (a - m)).sum::<f32>() / (b - 1) as f32).sqrt();
-                    a_mb.iter_mut().for_each(|a| *a = (*a - m) / (sd + 1e-8));
-                }
-                let half = b.div_ceil(2);
-                let (c0, c1) = chunk.split_at(half);
-                let (a0, a1) = a_mb.split_at(half);
-                let st: &TrainState = state;
-                let (g0, g1) = if cfg.threads > 1 && !c1.is_empty() {
-                    std::thread::scope(|s| {
-                        let h = s.spawn(|| shard_grad(st, &data, c1, a1, b));
-                        let g0 = shard_grad(st, &data, c0, a0, b);
-                        (g0, h.join().expect("gradient thread panicked"))
-                    })
-                } else {
-                    (shard_grad(st, &data, c0, a0, b), shard_grad(st, &data, c1, a1, b))
-                };
-                let mut grad = g0.actor;
-                for (x, y) in grad.iter_mut().zip(&g1.actor) {
-                    *x += y;
-                }
-                let mut c_grads = g0.critics;
-                for (cg, cg1) in c_grads.iter_mut().zip(&g1.critics) {
-                    for (x, y) in cg.iter_mut().zip(cg1) {
+        for (row_cols, actor_adv) in &rows {
+            let mut idx = row_cols.clone();
+            let mb = (idx.len() / cfg.num_minibatches).max(1);
+            for _epoch in 0..cfg.update_epochs {
+                idx.shuffle(&mut rng);
+                for chunk in idx.chunks(mb) {
+                    let b = chunk.len();
+                    samples += b;
+                    let mut a_mb: Vec<f32> = chunk.iter().map(|&c| actor_adv[c]).collect();
+                    if cfg.norm_adv && b > 1 {
+                        let m = a_mb.iter().sum::<f32>() / b as f32;
+                        let sd = (a_mb.iter().map(|a| (a - m) * (a - m)).sum::<f32>() / (b - 1) as f32).sqrt();
+                        a_mb.iter_mut().for_each(|a| *a = (*a - m) / (sd + 1e-8));
+                    }
+                    let half = b.div_ceil(2);
+                    let (c0, c1) = chunk.split_at(half);
+                    let (a0, a1) = a_mb.split_at(half);
+                    let st: &TrainState = state;
+                    let (g0, g1) = if cfg.threads > 1 && !c1.is_empty() {
+                        std::thread::scope(|s| {
+                            let h = s.spawn(|| shard_grad(st, &data, c1, a1, b));
+                            let g0 = shard_grad(st, &data, c0, a0, b);
+                            (g0, h.join().expect("gradient thread panicked"))
+                        })
+                    } else {
+                        (shard_grad(st, &data, c0, a0, b), shard_grad(st, &data, c1, a1, b))
+                    };
+                    let mut grad = g0.actor;
+                    for (x, y) in grad.iter_mut().zip(&g1.actor) {
                         *x += y;
                     }
+                    let mut c_grads = g0.critics;
+                    for (cg, cg1) in c_grads.iter_mut().zip(&g1.critics) {
+                        for (x, y) in cg.iter_mut().zip(cg1) {
+                            *x += y;
+                        }
+                    }
+                    let (pl, vl) = (g0.pl + g1.pl, g0.vl + g1.vl);
+                    kl_sum += g0.kl + g1.kl;
+                    cf_sum += g0.cf + g1.cf;
+                    let mut all: Vec<&[f32]> = vec![&grad];
+                    all.extend(c_grads.iter().map(|g| g.as_slice()));
+                    let norm = global_norm(&all);
+                    if !norm.is_finite() || !pl.is_finite() || !vl.is_finite() {
+                        return Err(TrainError::NonFinite { update: state.update + 1, what: "a loss or gradient" });
+                    }
+                    let scale = if norm > cfg.max_grad_norm { cfg.max_grad_norm / (norm + 1e-6) } else { 1.0 };
+                    if scale != 1.0 {
+                        grad.iter_mut().for_each(|g| *g *= scale);
+                        c_grads.iter_mut().for_each(|g| g.iter_mut().for_each(|x| *x *= scale));
+                    }
+                    state.actor_opt.step_parts(&mut [&mut state.actor.params, &mut state.log_std], &grad);
+                    for k in 0..k_obj {
+                        state.critic_opts[k].step(&mut state.critics[k].params, &c_grads[k]);
+                    }
+                    pl_sum += (pl / b as f32) as f64;
+                    vl_sum += (vl / b as f32) as f64;
+                    gn_sum += norm as f64;
+                    count += 1;
                 }
-                let (pl, vl) = (g0.pl + g1.pl, g0.vl + g1.vl);
-                kl_sum += g0.kl + g1.kl;
-                cf_sum += g0.cf + g1.cf;
-                let mut all: Vec<&[f32]> = vec![&grad];
-                all.extend(c_grads.iter().map(|g| g.as_slice()));
-                let norm = global_norm(&all);
-                if !norm.is_finite() || !pl.is_finite() || !vl.is_finite() {
-                    return Err(TrainError::NonFinite { update: state.update + 1, what: "a loss or gradient" });
-                }
-                let scale = if norm > cfg.max_grad_norm { cfg.max_grad_norm / (norm + 1e-6) } else { 1.0 };
-                if scale != 1.0 {
-                    grad.iter_mut().for_each(|g| *g *= scale);
-                    c_grads.iter_mut().for_each(|g| g.iter_mut().for_each(|x| *x *= scale));
-                }
-                state.actor_opt.step_parts(&mut [&mut state.actor.params, &mut state.log_std], &grad);
-                for k in 0..k_obj {
-                    state.critic_opts[k].step(&mut state.critics[k].params, &c_grads[k]);
-                }
-                pl_sum += (pl / b as f32) as f64;
-                vl_sum += (vl / b as f32) as f64;
-                gn_sum += norm as f64;
-                count += 1;
             }
         }
         if state.actor.params.iter().chain(&state.log_std).any(|p| !p.is_finite()) {
             return Err(TrainError::NonFinite { update: state.update + 1, what: "an actor parameter" });
+        }
+        // 5. PPO_MW / PPO_CCS: the current policy's value vector (mean critic values over the
+        // batch's episode starts, or over all states when fewer than 8 start here), recorded for
+        // every row weight it was trained on.
+        let mut mo_metrics = None;
+        if state.aols.is_some() {
+            let mut cols: Vec<usize> = (0..batch).filter(|&c| start[c]).collect();
+            if cols.len() < 8 {
+                cols = (0..batch).collect();
+            }
+            let mut x = DMatrix::<f32>::zeros(obs_dim, cols.len());
+            for (q, &c) in cols.iter().enumerate() {
+                x.column_mut(q).copy_from(&obs_buf.column(c));
+            }
+            let v_k: Vec<f64> = state
+                .critics
+                .iter()
+                .map(|c| c.forward(&x).output.iter().map(|&v| v as f64).sum::<f64>() / cols.len() as f64)
+                .collect();
+            let k = k_obj;
+            let weights: Vec<Vec<f64>> = (0..k).map(|i| state.w[i * k..(i + 1) * k].to_vec()).collect();
+            let aols = state.aols.as_mut().expect("checked");
+            aols.add_policy(v_k.clone(), &weights).map_err(|e| TrainError::Io(format!("AOLS: {e}")))?;
+            let dr = aols.delta_r();
+            state.converged_for = if dr < cfg.aols_eps { state.converged_for + 1 } else { 0 };
+            mo_metrics = Some((aols.values.len(), aols.queue.len(), dr, v_k));
         }
         let update_s = t1.elapsed().as_secs_f64();
         state.update += 1;
@@ -622,14 +802,25 @@ pub fn train(
             policy_loss: (pl_sum / count as f64) as f32,
             value_loss: (vl_sum / count as f64) as f32,
             entropy: state.log_std.iter().map(|l| l + 0.5 * (LOG_2PI + 1.0)).sum(),
-            approx_kl: (kl_sum / (count * mb) as f64) as f32,
-            clipfrac: (cf_sum / (count * mb) as f64) as f32,
+            approx_kl: (kl_sum / samples as f64) as f32,
+            clipfrac: (cf_sum / samples as f64) as f32,
             explained_variance: ev,
             grad_norm: (gn_sum / count as f64) as f32,
             ..Default::default()
         };
+        if state.config.multi_objective() {
+            let k = k_obj;
+            m.w = Some((0..k).map(|i| state.w[i * k..(i + 1) * k].to_vec()).collect());
+        }
+        if let Some((s_len, q_len, dr, v_k)) = mo_metrics {
+            m.undominated = Some(s_len);
+            m.queue = Some(q_len);
+            m.delta_r = dr.is_finite().then_some(dr);
+            m.value_vector = Some(v_k);
+        }
         if !finished.is_empty() {
-            let o = state.objectives[0];
+            // The return of the objective named by --objective (Gymnasium's reward by default).
+            let o = mow_core::objectives::index_of(kind.objectives(), &cfg.objective).unwrap_or(state.objectives[0]);
             let ne = finished.len() as f64;
             m.episodic_return = Some(finished.iter().map(|(_, s)| s[o]).sum::<f64>() / ne);
             m.episodic_length = Some(finished.iter().map(|(l, _)| *l as f64).sum::<f64>() / ne);
@@ -639,6 +830,9 @@ pub fn train(
             }
         }
         on_update(state, &m)?;
+        if cfg.stop_after_converged > 0 && state.converged_for >= cfg.stop_after_converged {
+            break; // the paper's stopping rule: Delta_r has stayed under eps
+        }
     }
     Ok(())
 }

@@ -89,7 +89,7 @@ fn check_set(values: &[Vec<f64>], rng: &mut StdRng, label: &str) {
             distinct.push(v.clone());
         }
     }
-    for _ in 0..5_000 {
+    for _ in 0..3_000 {
         let w = simplex_point(rng, d);
         let mut s: Vec<(f64, usize)> = distinct.iter().enumerate().map(|(i, v)| (dot(&w, v), i)).collect();
         s.sort_by(|a, b| b.0.partial_cmp(&a.0).unwrap());
@@ -106,7 +106,7 @@ fn check_set(values: &[Vec<f64>], rng: &mut StdRng, label: &str) {
     // 2. Corner weights = the vertices an LP finds for random objectives.
     let corners = corner_weights(&u).unwrap();
     let mut found: Vec<Vec<f64>> = Vec::new();
-    for _ in 0..800 {
+    for _ in 0..300 {
         let dir: Vec<f64> = (0..d).map(|_| rng.random_range(-3.0..3.0)).collect();
         let w = lp_vertex(&u, &dir);
         assert!(

@@ -207,7 +207,7 @@ fn invalid_training_flags_exit_2() {
     let out: PathBuf = dir.path().join("r");
     for extra in [
         &["--objective", "standup"][..],
-        &["--algo", "ppo-mw"],
+        &["--algo", "ppo-xyz"],
         &["--num-minibatches", "7"],
         &["--gamma", "1.5"],
         &["--learning-rate", "-1"],
@@ -225,4 +225,57 @@ fn invalid_training_flags_exit_2() {
     let (code, _, err) = run(bin().args(["resume", "--run"]).arg(dir.path().join("none")));
     assert_ne!(code, 0);
     assert!(err.contains("checkpoint"), "{err}");
+}
+
+#[test]
+fn multi_objective_algorithms_keep_a_row_stochastic_w_and_export_it() {
+    let dir = tempfile::tempdir().unwrap();
+    for (algo, extra) in [
+        ("ppo-mw", &[][..]),
+        ("ppo-ccs", &[][..]),
+        ("ppo-linear", &["--weights", "0.1,0.5,0.2,0.1,0.1"][..]),
+        ("ppo-mw", &["--whole-batch-rows", "--w-beta", "0.5"][..]),
+    ] {
+        let out = dir.path().join(format!("{algo}{}", extra.len()));
+        let mut c = tiny(&out, 2);
+        c.args(["--algo", algo]).args(extra);
+        let (code, _, err) = run(&mut c);
+        assert_eq!(code, 0, "{algo}: {err}");
+        let m = metrics(&out);
+        assert_eq!(m.len(), 3);
+        for row in &m {
+            let w: Vec<Vec<f64>> = serde_json::from_value(row["w"].clone()).unwrap();
+            assert_eq!(w.len(), 5);
+            for r in &w {
+                assert!(r.iter().all(|&x| x >= 0.0), "{algo}: {w:?}");
+                assert!((r.iter().sum::<f64>() - 1.0).abs() < 1e-9, "{algo}: {w:?}");
+            }
+            if algo == "ppo-linear" {
+                assert!(w.iter().all(|r| (r[1] - 0.5).abs() < 1e-12), "fixed weights");
+            } else {
+                assert!(row["undominated"].as_u64().unwrap() >= 1);
+                assert!(row["queue"].is_u64());
+                assert_eq!(row["value_vector"].as_array().unwrap().len(), 5);
+            }
+        }
+        // The blob carries the final W and five critics.
+        let blob = out.join("p.blob");
+        assert_eq!(run(bin().args(["export", "--run"]).arg(&out).arg("--out").arg(&blob)).0, 0);
+        let (code, js, _) = run(bin().arg("inspect").arg(&blob).arg("--json"));
+        assert_eq!(code, 0);
+        let v: serde_json::Value = serde_json::from_str(&js).unwrap();
+        assert_eq!(v["provenance"]["algorithm"], algo);
+        let last: Vec<Vec<f64>> = serde_json::from_value(m[2]["w"].clone()).unwrap();
+        let got: Vec<Vec<f64>> = serde_json::from_value(v["w"].clone()).unwrap();
+        for (a, b) in last.iter().flatten().zip(got.iter().flatten()) {
+            assert!((a - b).abs() < 1e-6, "{algo}: blob W {got:?} vs trained {last:?}");
+        }
+        assert_eq!(v["dims"]["critic_hidden"].as_array().unwrap().len(), 5);
+    }
+    // ppo-linear without weights, or with weights that do not sum to 1, is refused.
+    for extra in [&[][..], &["--weights", "0.5,0.5,0.5,0,0"][..]] {
+        let mut c = tiny(&dir.path().join("bad"), 1);
+        c.args(["--algo", "ppo-linear"]).args(extra);
+        assert_eq!(run(&mut c).0, 2);
+    }
 }
