@@ -6,13 +6,21 @@
 #   bash scripts/learning.sh ENV OBJECTIVE STEPS "SEEDS" [extra train flags...]
 #   bash scripts/learning.sh humanoid mer 1000000 "1 2 3"
 #   bash scripts/learning.sh humanoid-standup standup 1000000 "1 2 3"
+#   bash scripts/learning.sh humanoid mer 1000000 "1" --algo ppo-mw   (-> docs/results/humanoid_mer_1000000_ppo-mw)
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 env="${1:?env}"; objective="${2:?objective}"; steps="${3:?steps}"; seeds="${4:?seeds}"; shift 4
 bash scripts/setup.sh >/dev/null
 cargo build --release --locked -p mow-train >/dev/null
 mow=target/release/mow-train
+algo=ppo
+prev=""
+for a in "$@"; do
+  if [ "$prev" = "--algo" ]; then algo="$a"; fi
+  prev="$a"
+done
 tag="${env}_${objective}_${steps}"
+if [ "$algo" != ppo ]; then tag="${tag}_${algo}"; fi
 out=docs/results/$tag
 mkdir -p "$out" runs
 for s in $seeds; do
