@@ -136,7 +136,7 @@ struct TrainArgs {
     /// relu (paper) or tanh.
     #[arg(long, default_value = "relu")]
     activation: String,
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     init_log_std: f32,
     #[arg(long, default_value_t = 1e-5)]
     adam_eps: f32,

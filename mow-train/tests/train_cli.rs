@@ -279,3 +279,15 @@ fn multi_objective_algorithms_keep_a_row_stochastic_w_and_export_it() {
         assert_eq!(run(&mut c).0, 2);
     }
 }
+
+#[test]
+fn negative_values_parse_where_they_make_sense() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("r");
+    let mut c = tiny(&out, 1);
+    c.args(["--init-log-std", "-1.5", "--steps", "256"]);
+    let (code, _, err) = run(&mut c);
+    assert_eq!(code, 0, "{err}");
+    let cfg: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("config.json")).unwrap()).unwrap();
+    assert_eq!(cfg["init_log_std"], -1.5);
+}
