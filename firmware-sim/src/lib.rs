@@ -1,9 +1,17 @@
-//! Host-side firmware simulation: runs a policy blob through `mow-policy` at a fixed control
-//! period against the MuJoCo plant.
+//! Host-side firmware simulation: a policy blob run the way a controller runs it, through
+//! `mow-policy`, out of one statically sized value, at the env's fixed control period, against
+//! the real MuJoCo plant; with timing, deadline, objective-monitor and fault reports.
 //!
-//! Status: not built yet. The control loop, the fault injection and the reports land with
-//! the firmware-sim issue, once the blob format and the trainer exist; this crate only
-//! reserves its place in the workspace and states the control period it will run at.
+//! - [`core`]: the control-loop core (`no_std`, no heap; builds with `--no-default-features`, as
+//!   a controller build would compile it).
+//! - `host` (feature `host`, default): the plant, the clock, the I/O with injected faults, the
+//!   report and the `firmware-sim` binary.
+#![cfg_attr(not(feature = "host"), no_std)]
+#![forbid(unsafe_code)]
+
+pub mod core;
+#[cfg(feature = "host")]
+pub mod host;
 
 /// The control period of both humanoid envs: `opt.timestep * frame_skip` = 0.003 s x 5.
 pub const CONTROL_PERIOD_S: f64 = 0.015;

@@ -288,6 +288,7 @@ fn negative_values_parse_where_they_make_sense() {
     c.args(["--init-log-std", "-1.5", "--steps", "256"]);
     let (code, _, err) = run(&mut c);
     assert_eq!(code, 0, "{err}");
-    let cfg: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("config.json")).unwrap()).unwrap();
+    let cfg: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("config.json")).unwrap()).unwrap();
     assert_eq!(cfg["init_log_std"], -1.5);
 }

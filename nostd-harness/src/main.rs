@@ -1,7 +1,8 @@
 //! Links `mow-policy` the way a controller build does and runs it once: load the embedded
 //! blob, refuse a truncated copy, compute the action and the objective monitor for a fixed
 //! observation, and write the action's bytes to stdout for the host test to compare with the
-//! trainer's evaluation. Exit code 0 on success; 10-15 name the step that failed.
+//! trainer's evaluation; then one tick of firmware-sim's no_std control-loop core. Exit code 0
+//! on success; 10-17 name the step that failed.
 //!
 //! Linux x86_64 only (raw syscalls); no bare-metal target can be installed on these machines,
 //! so this host binary with no std, no libc and no allocator stands in for one.
@@ -18,9 +19,7 @@ static BLOB: &[u8] = include_bytes!(env!("MOW_HARNESS_BLOB"));
 
 fn exit(code: i32) -> ! {
     // SAFETY: exit_group(2) takes one integer and does not return.
-    unsafe {
-        core::arch::asm!("syscall", in("rax") 231usize, in("rdi") code as isize, options(noreturn, nostack))
-    }
+    unsafe { core::arch::asm!("syscall", in("rax") 231usize, in("rdi") code as isize, options(noreturn, nostack)) }
 }
 
 fn write_stdout(bytes: &[u8]) {
@@ -140,6 +139,17 @@ fn run() -> i32 {
     }
     obs[3] = 0.0;
     let _ = policy.act(&obs, &mut action);
+    // The firmware's control-loop core, as a controller build compiles it: one tick on the
+    // same observation gives the same command.
+    let mut fw = match firmware_sim::core::ControlLoop::<348, 17, 64, 8>::boot(BLOB) {
+        Ok(f) => f,
+        Err(_) => return 16,
+    };
+    let mut command = [0.0f32; 17];
+    fw.tick(&obs, &mut command);
+    if command.iter().zip(&action).any(|(a, b)| a.to_bits() != b.to_bits()) {
+        return 17;
+    }
     let mut out = [0u8; 17 * 4 + 8 * 4];
     for (i, a) in action.iter().enumerate() {
         out[4 * i..4 * i + 4].copy_from_slice(&a.to_le_bytes());

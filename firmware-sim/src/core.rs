@@ -1,0 +1,133 @@
+//! The control-loop core a controller build compiles unchanged: `no_std`, no heap, the
+//! policy and all scratch in one value the firmware can keep in static storage.
+//!
+//! Each tick: take the sensor frame, hold the last good value of every entry that is not
+//! finite (a dropped or broken reading; counted as a rejected input), run the policy
+//! (`mow-policy`, the clipped mean action), count saturated actuators, and update the on-board
+//! objective monitor `Y = W V`. If the policy refuses (it cannot, once the inputs are
+//! sanitised, but the firmware does not rely on that), the last action is held.
+//!
+//! Contract: [`ControlLoop::boot`] refuses a blob that is corrupt, of another version or of
+//! other dimensions than the build's compile-time sizes; after a successful boot, [`ControlLoop::tick`]
+//! never panics and never allocates.
+
+use mow_policy::{BlobError, Policy};
+
+/// Counters and monitor statistics the firmware keeps.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LoopStats<const ACT: usize, const OBJ: usize> {
+    pub ticks: u64,
+    /// Sensor entries that were not finite and were replaced by their last good value.
+    pub rejected_inputs: u64,
+    /// Ticks on which the policy refused and the last action was held.
+    pub held_actions: u64,
+    /// Per actuator: ticks on which the command sat at a bound.
+    pub saturated: [u64; ACT],
+    /// Sum, minimum of `Y_i` over ticks (normalised units).
+    pub monitor_sum: [f64; OBJ],
+    pub monitor_min: [f32; OBJ],
+}
+
+/// The control loop: the policy, its inputs' last good values and the last action.
+pub struct ControlLoop<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usize> {
+    policy: Policy<'a, OBS, ACT, WIDTH, OBJ>,
+    last_obs: [f32; OBS],
+    obs: [f32; OBS],
+    last_action: [f32; ACT],
+    v: [f32; OBJ],
+    y: [f32; OBJ],
+    pub stats: LoopStats<ACT, OBJ>,
+}
+
+impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usize>
+    ControlLoop<'a, OBS, ACT, WIDTH, OBJ>
+{
+    /// Boots from a blob (typically `include_bytes!`): the blob must have exactly this build's
+    /// observation and action sizes, and fit its hidden-width and objective capacity.
+    pub fn boot(blob: &'a [u8]) -> Result<Self, BlobError> {
+        let policy = Policy::<OBS, ACT, WIDTH, OBJ>::from_blob(blob)?;
+        if policy.obs_dim() != OBS {
+            return Err(BlobError::Shape {
+                what: "obs_dim (firmware sensors)",
+                expected: OBS,
+                found: policy.obs_dim(),
+            });
+        }
+        if policy.act_dim() != ACT {
+            return Err(BlobError::Shape {
+                what: "act_dim (firmware actuators)",
+                expected: ACT,
+                found: policy.act_dim(),
+            });
+        }
+        Ok(ControlLoop {
+            policy,
+            last_obs: [0.0; OBS],
+            obs: [0.0; OBS],
+            last_action: [0.0; ACT],
+            v: [0.0; OBJ],
+            y: [0.0; OBJ],
+            stats: LoopStats {
+                ticks: 0,
+                rejected_inputs: 0,
+                held_actions: 0,
+                saturated: [0; ACT],
+                monitor_sum: [0.0; OBJ],
+                monitor_min: [f32::INFINITY; OBJ],
+            },
+        })
+    }
+
+    pub fn policy(&self) -> &Policy<'a, OBS, ACT, WIDTH, OBJ> {
+        &self.policy
+    }
+
+    pub fn num_objectives(&self) -> usize {
+        self.policy.num_objectives()
+    }
+
+    /// Starts a new episode: forgets the held inputs and action (statistics are kept).
+    pub fn reset(&mut self) {
+        self.last_obs = [0.0; OBS];
+        self.last_action = [0.0; ACT];
+    }
+
+    /// One control tick: `sensors` in, `actuators` out; returns the monitor `Y` of this tick.
+    pub fn tick(&mut self, sensors: &[f32; OBS], actuators: &mut [f32; ACT]) -> &[f32] {
+        for i in 0..OBS {
+            let s = sensors[i];
+            if s.is_finite() {
+                self.obs[i] = s;
+                self.last_obs[i] = s;
+            } else {
+                self.obs[i] = self.last_obs[i];
+                self.stats.rejected_inputs += 1;
+            }
+        }
+        match self.policy.act(&self.obs, actuators) {
+            Ok(()) => self.last_action = *actuators,
+            Err(_) => {
+                *actuators = self.last_action;
+                self.stats.held_actions += 1;
+            }
+        }
+        let blob = self.policy.blob();
+        for (j, a) in actuators.iter().enumerate() {
+            let (lo, hi) = (blob.action_low.get(j).unwrap_or(f32::MIN), blob.action_high.get(j).unwrap_or(f32::MAX));
+            if *a <= lo || *a >= hi {
+                self.stats.saturated[j] += 1;
+            }
+        }
+        let k = self.num_objectives();
+        if self.policy.monitor(&self.obs, &mut self.v[..k], &mut self.y[..k]).is_ok() {
+            for i in 0..k {
+                self.stats.monitor_sum[i] += self.y[i] as f64;
+                if self.y[i] < self.stats.monitor_min[i] {
+                    self.stats.monitor_min[i] = self.y[i];
+                }
+            }
+        }
+        self.stats.ticks += 1;
+        &self.y[..k]
+    }
+}

@@ -1,0 +1,350 @@
+//! The host side: the plant (real MuJoCo through `mow-train`'s Gymnasium-exact env), the clock,
+//! the sensor and actuator I/O with injected faults, and the report.
+//!
+//! One tick, as firmware runs it at the env's control period (0.015 s):
+//! read the sensors (the env's observation, as f32) -> faults on the sensor path (noise,
+//! dropout) -> the firmware's [`ControlLoop::tick`], timed -> a deadline miss holds the previous
+//! command for this tick -> faults on the actuator path (one-tick delay, gain, saturation) ->
+//! the plant advances one control period. `--realtime` sleeps to the wall clock between ticks.
+
+use std::time::{Duration, Instant};
+
+use rand::{Rng, SeedableRng};
+use rand_distr::{Distribution, Normal};
+
+use mow_train::env::{Env, EnvError, EnvKind};
+use mow_train::rollout::{EpisodeRecord, RolloutSummary};
+
+use crate::core::ControlLoop;
+
+/// The firmware build's compile-time sizes (Humanoid and HumanoidStandup both).
+pub const OBS: usize = 348;
+pub const ACT: usize = 17;
+pub const WIDTH: usize = 64;
+pub const OBJ: usize = 8;
+pub type HumanoidLoop<'a> = ControlLoop<'a, OBS, ACT, WIDTH, OBJ>;
+
+/// What the firmware talks to: sensors in, actuators out, one control period per step.
+pub trait Plant {
+    /// Starts an episode and returns the first sensor frame.
+    fn reset(&mut self, seed: u64, sensors: &mut [f32; OBS]) -> Result<(), EnvError>;
+    /// Applies `actuators` for one control period; writes the next sensor frame; returns the
+    /// reward vector and whether the episode ended.
+    fn advance(
+        &mut self,
+        actuators: &[f32; ACT],
+        sensors: &mut [f32; OBS],
+        reward: &mut Vec<f64>,
+    ) -> Result<bool, EnvError>;
+    /// The control period in seconds.
+    fn period_s(&self) -> f64;
+}
+
+/// The MuJoCo plant: the Gymnasium-exact env.
+pub struct MujocoPlant {
+    env: Env,
+    obs: Vec<f64>,
+    act: Vec<f64>,
+}
+
+impl MujocoPlant {
+    pub fn new(kind: EnvKind) -> Result<Self, EnvError> {
+        let env = Env::new(kind)?;
+        Ok(MujocoPlant { obs: vec![0.0; env.obs_dim()], act: vec![0.0; env.act_dim()], env })
+    }
+    pub fn env(&self) -> &Env {
+        &self.env
+    }
+}
+
+fn to_f32(src: &[f64], dst: &mut [f32; OBS]) {
+    for (d, s) in dst.iter_mut().zip(src) {
+        *d = *s as f32;
+    }
+}
+
+impl Plant for MujocoPlant {
+    fn reset(&mut self, seed: u64, sensors: &mut [f32; OBS]) -> Result<(), EnvError> {
+        self.env.reset(Some(seed), &mut self.obs)?;
+        to_f32(&self.obs, sensors);
+        Ok(())
+    }
+    fn advance(
+        &mut self,
+        actuators: &[f32; ACT],
+        sensors: &mut [f32; OBS],
+        reward: &mut Vec<f64>,
+    ) -> Result<bool, EnvError> {
+        for (a, &u) in self.act.iter_mut().zip(actuators) {
+            *a = u as f64;
+        }
+        let s = self.env.step(&self.act, &mut self.obs)?;
+        to_f32(&self.obs, sensors);
+        reward.clear();
+        reward.extend_from_slice(s.vector());
+        Ok(s.done())
+    }
+    fn period_s(&self) -> f64 {
+        self.env.dt()
+    }
+}
+
+/// Injected faults; the defaults inject none.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Faults {
+    /// Standard deviation of Gaussian noise added to every sensor entry (in the sensor's units).
+    pub sensor_noise: f32,
+    /// Probability that a sensor entry drops out on a tick (read as NaN; the firmware holds
+    /// its last good value).
+    pub dropout: f64,
+    /// Apply each command one tick late.
+    pub actuation_delay: bool,
+    /// Multiply every command by this gain before the actuator.
+    pub actuator_gain: f32,
+    /// Clamp every command to +-this at the actuator (infinite: no clamp).
+    pub actuator_saturation: f32,
+    /// Extra compute time spent inside every tick, in microseconds (forces deadline misses when
+    /// above the tick budget).
+    pub compute_delay_us: u64,
+}
+
+impl Default for Faults {
+    fn default() -> Self {
+        Faults {
+            sensor_noise: 0.0,
+            dropout: 0.0,
+            actuation_delay: false,
+            actuator_gain: 1.0,
+            actuator_saturation: f32::INFINITY,
+            compute_delay_us: 0,
+        }
+    }
+}
+
+/// How the run is driven.
+#[derive(Clone, Debug)]
+pub struct RunConfig {
+    pub episodes: usize,
+    pub seed: u64,
+    /// Stop an episode after this many ticks (None: run to the env's end).
+    pub ticks: Option<u64>,
+    pub realtime: bool,
+    pub faults: Faults,
+}
+
+/// Per-tick compute time of the firmware side against the budget.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Timing {
+    pub p50_ns: u64,
+    pub p99_ns: u64,
+    pub max_ns: u64,
+    pub budget_ns: u64,
+    pub deadline_misses: u64,
+    /// What the firmware did on each miss.
+    pub miss_reaction: &'static str,
+}
+
+/// The objective monitor Y = W V over the run, per objective (normalised units).
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct MonitorStat {
+    pub mean: f64,
+    pub min: f64,
+    /// Least-squares slope of Y against the tick index within an episode, pooled over episodes
+    /// (per tick).
+    pub trend_per_tick: f64,
+}
+
+pub struct RunReport {
+    pub summary: RolloutSummary,
+    pub timing: Timing,
+    pub monitor: Vec<(String, MonitorStat)>,
+    pub saturation: Vec<u64>,
+    pub rejected_inputs: u64,
+    pub held_actions: u64,
+    pub ticks: u64,
+    pub faults: Faults,
+}
+
+impl RunReport {
+    pub fn to_json(&self) -> serde_json::Value {
+        let mut v = self.summary.to_json();
+        v["timing"] = serde_json::json!(self.timing);
+        v["monitor"] = self
+            .monitor
+            .iter()
+            .map(|(n, m)| (n.clone(), serde_json::json!(m)))
+            .collect::<serde_json::Map<_, _>>()
+            .into();
+        v["saturation_counts"] = serde_json::json!(self.saturation);
+        v["rejected_inputs"] = serde_json::json!(self.rejected_inputs);
+        v["held_actions"] = serde_json::json!(self.held_actions);
+        v["ticks"] = serde_json::json!(self.ticks);
+        v["faults"] = serde_json::json!(self.faults);
+        v
+    }
+
+    pub fn to_table(&self) -> String {
+        let t = &self.timing;
+        let mut s = self.summary.to_table();
+        s += &format!(
+            "timing per tick (firmware side): p50 {} ns, p99 {} ns, max {} ns; budget {} ns; {} deadline misses ({})\n",
+            t.p50_ns, t.p99_ns, t.max_ns, t.budget_ns, t.deadline_misses, t.miss_reaction
+        );
+        s += "objective monitor Y = W V (normalised units): ";
+        s += &self
+            .monitor
+            .iter()
+            .map(|(n, m)| format!("{n} mean {:.3} min {:.3} trend {:+.2e}/tick", m.mean, m.min, m.trend_per_tick))
+            .collect::<Vec<_>>()
+            .join("; ");
+        s += &format!(
+            "\nticks {}, rejected non-finite inputs {}, held actions {}, saturated actuator-ticks {}\n",
+            self.ticks,
+            self.rejected_inputs,
+            self.held_actions,
+            self.saturation.iter().sum::<u64>()
+        );
+        s
+    }
+}
+
+fn percentile(sorted: &[u64], p: f64) -> u64 {
+    if sorted.is_empty() {
+        return 0;
+    }
+    let i = ((sorted.len() - 1) as f64 * p).round() as usize;
+    sorted[i]
+}
+
+fn spin_for(us: u64) {
+    if us == 0 {
+        return;
+    }
+    let t = Instant::now();
+    while t.elapsed() < Duration::from_micros(us) {
+        std::hint::spin_loop();
+    }
+}
+
+/// Runs `cfg.episodes` episodes of the booted firmware against `plant`; episode `e` is reset
+/// with seed `cfg.seed + e` (as `mow-train eval`).
+pub fn run(
+    fw: &mut HumanoidLoop<'_>,
+    plant: &mut impl Plant,
+    kind: EnvKind,
+    cfg: &RunConfig,
+) -> Result<RunReport, EnvError> {
+    let budget_ns = (plant.period_s() * 1e9) as u64;
+    let f = &cfg.faults;
+    let mut rng = rand::rngs::StdRng::seed_from_u64(cfg.seed ^ 0xf1a7);
+    let noise = Normal::new(0.0f32, f.sensor_noise.max(0.0)).expect("a non-negative std");
+    let k = fw.num_objectives();
+    let names: Vec<String> = fw.policy().objectives().iter().map(|o| o.name.to_string()).collect();
+    let mut times = Vec::new();
+    let mut misses = 0u64;
+    let mut episodes = Vec::new();
+    let mut trend = vec![(0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64); k]; // n, sum t, sum y, sum t^2, sum t y
+    let (mut sensors, mut frame) = ([0.0f32; OBS], [0.0f32; OBS]);
+    let mut reward = Vec::new();
+    let start = Instant::now();
+    let mut total_ticks = 0u64;
+    for e in 0..cfg.episodes {
+        plant.reset(cfg.seed + e as u64, &mut sensors)?;
+        fw.reset();
+        let mut command = [0.0f32; ACT];
+        let mut pending = [0.0f32; ACT];
+        let mut sums = vec![0.0f64; kind.objectives().len()];
+        let mut len = 0u32;
+        let mut next_tick = Instant::now();
+        loop {
+            // Sensor path faults.
+            for (fr, &s) in frame.iter_mut().zip(&sensors) {
+                let mut x = s;
+                if f.sensor_noise > 0.0 {
+                    x += noise.sample(&mut rng);
+                }
+                if f.dropout > 0.0 && rng.random_bool(f.dropout.min(1.0)) {
+                    x = f32::NAN;
+                }
+                *fr = x;
+            }
+            // The firmware side, timed.
+            let t0 = Instant::now();
+            let mut fresh = [0.0f32; ACT];
+            let y = fw.tick(&frame, &mut fresh);
+            spin_for(f.compute_delay_us);
+            let ns = t0.elapsed().as_nanos() as u64;
+            for (i, &yi) in y.iter().enumerate() {
+                let tt = len as f64;
+                let tr = &mut trend[i];
+                *tr = (tr.0 + 1.0, tr.1 + tt, tr.2 + yi as f64, tr.3 + tt * tt, tr.4 + tt * yi as f64);
+            }
+            times.push(ns);
+            if ns > budget_ns {
+                // Missed the deadline: the actuators keep the previous command for this period;
+                // the late result is dropped (the next tick computes a fresh one).
+                misses += 1;
+            } else {
+                command = fresh;
+            }
+            // Actuator path faults.
+            let mut out = if f.actuation_delay { std::mem::replace(&mut pending, command) } else { command };
+            for u in out.iter_mut() {
+                *u *= f.actuator_gain;
+                if f.actuator_saturation.is_finite() {
+                    *u = u.clamp(-f.actuator_saturation, f.actuator_saturation);
+                }
+            }
+            let done = plant.advance(&out, &mut sensors, &mut reward)?;
+            for (acc, r) in sums.iter_mut().zip(&reward) {
+                *acc += r;
+            }
+            len += 1;
+            total_ticks += 1;
+            if cfg.realtime {
+                next_tick += Duration::from_secs_f64(plant.period_s());
+                if let Some(wait) = next_tick.checked_duration_since(Instant::now()) {
+                    std::thread::sleep(wait);
+                }
+            }
+            if done || cfg.ticks.is_some_and(|n| len as u64 >= n) {
+                break;
+            }
+        }
+        episodes.push(EpisodeRecord { length: len, sums });
+    }
+    times.sort_unstable();
+    let stats = fw.stats;
+    let monitor = (0..k)
+        .map(|i| {
+            let (n, st, sy, stt, sty) = trend[i];
+            let denom = n * stt - st * st;
+            let slope = if denom.abs() > 0.0 { (n * sty - st * sy) / denom } else { 0.0 };
+            (
+                names[i].clone(),
+                MonitorStat {
+                    mean: stats.monitor_sum[i] / stats.ticks.max(1) as f64,
+                    min: stats.monitor_min[i] as f64,
+                    trend_per_tick: slope,
+                },
+            )
+        })
+        .collect();
+    Ok(RunReport {
+        summary: RolloutSummary { env: kind, episodes, env_steps: total_ticks, seconds: start.elapsed().as_secs_f64() },
+        timing: Timing {
+            p50_ns: percentile(&times, 0.5),
+            p99_ns: percentile(&times, 0.99),
+            max_ns: times.last().copied().unwrap_or(0),
+            budget_ns,
+            deadline_misses: misses,
+            miss_reaction: "held the previous command for the missed period and dropped the late result",
+        },
+        monitor,
+        saturation: stats.saturated.to_vec(),
+        rejected_inputs: stats.rejected_inputs,
+        held_actions: stats.held_actions,
+        ticks: total_ticks,
+        faults: cfg.faults.clone(),
+    })
+}

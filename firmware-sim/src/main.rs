@@ -1,0 +1,150 @@
+//! `firmware-sim run --blob FILE --env humanoid [...]`: the blob in a fixed-timestep closed
+//! loop against the MuJoCo plant. Exit codes: 0 done, 1 the run failed, 2 bad input (a blob that
+//! is corrupt, truncated, of another version or of other dimensions; a bad flag).
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use firmware_sim::host::{Faults, HumanoidLoop, MujocoPlant, RunConfig, run};
+use mow_train::env::EnvKind;
+
+#[derive(Parser)]
+#[command(name = "firmware-sim", version, about = "A mow policy blob in a fixed-timestep closed loop against MuJoCo")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+fn parse_env(s: &str) -> Result<EnvKind, String> {
+    EnvKind::parse(s).map_err(|e| e.to_string())
+}
+
+fn parse_prob(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(p) if (0.0..=1.0).contains(&p) => Ok(p),
+        _ => Err(format!("'{s}' is not a probability in [0, 1]")),
+    }
+}
+
+fn parse_nonneg(s: &str) -> Result<f32, String> {
+    match s.parse::<f32>() {
+        Ok(x) if x >= 0.0 && !x.is_nan() => Ok(x),
+        _ => Err(format!("'{s}' is not a non-negative number")),
+    }
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run the blob for whole episodes and print the report.
+    Run {
+        #[arg(long)]
+        blob: PathBuf,
+        /// humanoid, humanoid-standup or mo-humanoid (the plant; must match the blob's sizes).
+        #[arg(long, default_value = "humanoid", value_parser = parse_env)]
+        env: EnvKind,
+        #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..=100_000))]
+        episodes: u64,
+        /// Episode e is reset with seed + e (as `mow-train eval`).
+        #[arg(long, default_value_t = 1000)]
+        seed: u64,
+        /// Stop each episode after this many ticks.
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+        ticks: Option<u64>,
+        /// Pace ticks to the wall clock (default: as fast as possible on simulated time).
+        #[arg(long)]
+        realtime: bool,
+        #[arg(long)]
+        json: bool,
+        /// Gaussian sensor noise: standard deviation added to every sensor entry.
+        #[arg(long, default_value_t = 0.0, value_parser = parse_nonneg)]
+        sensor_noise: f32,
+        /// Probability that a sensor entry drops out on a tick (the firmware holds its last value).
+        #[arg(long, default_value_t = 0.0, value_parser = parse_prob)]
+        dropout: f64,
+        /// Apply every command one tick late.
+        #[arg(long)]
+        actuation_delay: bool,
+        /// Gain error of the actuators (1 = none).
+        #[arg(long, default_value_t = 1.0, value_parser = parse_nonneg)]
+        actuator_gain: f32,
+        /// Actuator saturation: commands clamped to +-this (default: none).
+        #[arg(long, value_parser = parse_nonneg)]
+        actuator_saturation: Option<f32>,
+        /// Extra compute time inside every tick, in microseconds (forces deadline misses above
+        /// the 15,000 us budget).
+        #[arg(long, default_value_t = 0)]
+        compute_delay_us: u64,
+    },
+}
+
+fn main() -> ExitCode {
+    let Command::Run {
+        blob,
+        env,
+        episodes,
+        seed,
+        ticks,
+        realtime,
+        json,
+        sensor_noise,
+        dropout,
+        actuation_delay,
+        actuator_gain,
+        actuator_saturation,
+        compute_delay_us,
+    } = Cli::parse().command;
+    let bytes = match std::fs::read(&blob) {
+        Ok(b) => b,
+        Err(e) => {
+            eprintln!("error: cannot read blob {}: {e}; check the path", blob.display());
+            return ExitCode::from(2);
+        }
+    };
+    let mut fw = match HumanoidLoop::boot(&bytes) {
+        Ok(fw) => fw,
+        Err(e) => {
+            eprintln!("error: {} refused at boot: {e}", blob.display());
+            return ExitCode::from(2);
+        }
+    };
+    let mut plant = match MujocoPlant::new(env) {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(1);
+        }
+    };
+    if fw.num_objectives() != env.objectives().len() {
+        eprintln!(
+            "error: the blob carries {} objectives but {} has {}; pass the --env it was trained on",
+            fw.num_objectives(),
+            env,
+            env.objectives().len()
+        );
+        return ExitCode::from(2);
+    }
+    let faults = Faults {
+        sensor_noise,
+        dropout,
+        actuation_delay,
+        actuator_gain,
+        actuator_saturation: actuator_saturation.unwrap_or(f32::INFINITY),
+        compute_delay_us,
+    };
+    let cfg = RunConfig { episodes: episodes as usize, seed, ticks, realtime, faults };
+    match run(&mut fw, &mut plant, env, &cfg) {
+        Ok(report) => {
+            if json {
+                println!("{}", report.to_json());
+            } else {
+                print!("{}", report.to_table());
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(1)
+        }
+    }
+}

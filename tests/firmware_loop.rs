@@ -1,0 +1,95 @@
+//! Host-side closed-loop tests of the firmware: equivalence with `mow-train eval`, and
+//! deterministic fault scenarios whose reports move in the documented direction.
+
+use firmware_sim::host::{Faults, HumanoidLoop, MujocoPlant, RunConfig, RunReport, run};
+use mow_train::env::EnvKind;
+use mow_train::eval::eval_blob;
+use mow_train::policy::{MlpParams, PolicySnapshot};
+use rand::SeedableRng;
+
+fn blob() -> Vec<u8> {
+    PolicySnapshot::random(EnvKind::Humanoid, 21).export("test").unwrap()
+}
+
+fn go(bytes: &[u8], episodes: usize, ticks: Option<u64>, faults: Faults) -> RunReport {
+    let mut fw = HumanoidLoop::boot(bytes).unwrap();
+    let mut plant = MujocoPlant::new(EnvKind::Humanoid).unwrap();
+    run(&mut fw, &mut plant, EnvKind::Humanoid, &RunConfig { episodes, seed: 1000, ticks, realtime: false, faults })
+        .unwrap()
+}
+
+fn metric(r: &RunReport, name: &str) -> f64 {
+    r.summary.to_json()["objectives"][name]["mean"].as_f64().unwrap()
+}
+
+#[test]
+fn nominal_firmware_equals_trainer_evaluation_exactly() {
+    let b = blob();
+    let fw = go(&b, 4, None, Faults::default());
+    let ev = eval_blob(&b, 4, 1000, 2).unwrap();
+    for (a, e) in fw.summary.episodes.iter().zip(&ev.episodes) {
+        assert_eq!(a.length, e.length);
+        assert_eq!(a.sums, e.sums, "bit-identical per-episode sums");
+    }
+    assert_eq!(fw.summary.to_json()["objectives"], ev.to_json()["objectives"]);
+    assert_eq!(fw.timing.deadline_misses, 0);
+    assert_eq!(fw.rejected_inputs, 0);
+    assert_eq!(fw.held_actions, 0);
+    assert!(fw.timing.p50_ns > 0 && fw.timing.p50_ns < fw.timing.budget_ns);
+    assert_eq!(fw.timing.budget_ns, 15_000_000);
+    // Pinned bounds of this deterministic scenario (random weights fall within ~20 steps).
+    let mel = metric(&fw, "mel");
+    assert!((5.0..200.0).contains(&mel), "{mel}");
+    assert_eq!(fw.monitor.len(), 5);
+    // And the same run twice gives the same report.
+    let again = go(&b, 4, None, Faults::default());
+    assert_eq!(again.summary.to_json()["objectives"], fw.summary.to_json()["objectives"]);
+    assert_eq!(again.saturation, fw.saturation);
+}
+
+#[test]
+fn faults_move_the_report_in_the_documented_direction() {
+    let b = blob();
+    let nominal = go(&b, 2, None, Faults::default());
+    // Sensor noise changes what the policy sees, hence the episodes.
+    let noisy = go(&b, 2, None, Faults { sensor_noise: 0.5, ..Faults::default() });
+    assert_ne!(noisy.summary.to_json()["objectives"], nominal.summary.to_json()["objectives"]);
+    // Dropout: about 20% of all sensor entries are rejected and held.
+    let drop = go(&b, 2, None, Faults { dropout: 0.2, ..Faults::default() });
+    let entries = drop.ticks as f64 * 348.0;
+    let share = drop.rejected_inputs as f64 / entries;
+    assert!((0.17..0.23).contains(&share), "{share}");
+    // A one-tick actuation delay changes the trajectory too.
+    let delayed = go(&b, 2, None, Faults { actuation_delay: true, ..Faults::default() });
+    assert_ne!(delayed.summary.to_json()["objectives"], nominal.summary.to_json()["objectives"]);
+    // Zero gain: the actuators receive nothing, so the control cost is exactly 0.
+    let dead = go(&b, 1, Some(20), Faults { actuator_gain: 0.0, ..Faults::default() });
+    assert_eq!(metric(&dead, "qctrl"), 0.0);
+    // Saturation at 0.1: the control cost per step is at most 0.1 * 17 * 0.1^2.
+    let sat = go(&b, 1, Some(20), Faults { actuator_saturation: 0.1, ..Faults::default() });
+    assert!(metric(&sat, "qctrl") >= -0.1 * 17.0 * 0.01 - 1e-12);
+    assert!(metric(&nominal, "qctrl") < metric(&sat, "qctrl"));
+    // A compute delay above the 15 ms budget misses every deadline.
+    let slow = go(&b, 1, Some(3), Faults { compute_delay_us: 15_500, ..Faults::default() });
+    assert_eq!(slow.timing.deadline_misses, 3);
+    assert!(slow.timing.p50_ns > slow.timing.budget_ns);
+    assert!(slow.timing.miss_reaction.contains("held the previous command"));
+}
+
+#[test]
+fn blobs_the_build_cannot_run_are_refused_at_boot() {
+    let good = blob();
+    let mut bad = good.clone();
+    bad[100] ^= 0x40;
+    assert!(HumanoidLoop::boot(&bad).is_err(), "corrupt");
+    assert!(HumanoidLoop::boot(&good[..good.len() / 2]).is_err(), "truncated");
+    let mut v2 = good.clone();
+    v2[4] = 2;
+    assert!(HumanoidLoop::boot(&v2).err().unwrap().to_string().contains("version 2"));
+    // Wider hidden layers than the build's 64-unit scratch.
+    let mut wide = PolicySnapshot::random(EnvKind::Humanoid, 2);
+    let mut rng = rand::rngs::StdRng::seed_from_u64(1);
+    wide.actor = MlpParams::random(&[348, 128, 128, 17], &mut rng);
+    let e = HumanoidLoop::boot(&wide.export("test").unwrap()).err().unwrap();
+    assert!(e.to_string().contains("capacity"), "{e}");
+}
