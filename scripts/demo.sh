@@ -1,22 +1,26 @@
 #!/usr/bin/env bash
 # The main job on a small default, from a fresh clone: fetches MuJoCo and the assets (once),
-# builds mow-train, shows the env is Gymnasium-exact (replay of a recorded trajectory), trains
-# PPO briefly on Humanoid-v5, exports the policy blob, inspects it, and evaluates the blob
-# through the no_std controller runtime on fixed seeds. Takes about a minute after the build.
+# builds mow-train and firmware-sim, shows the env is Gymnasium-exact (replay of a recorded
+# trajectory), trains PPO_MW briefly on Humanoid-v5 (3 updates of 8 envs x 2048 steps), exports
+# the policy blob, inspects it (W and the objectives), and replays it in firmware-sim: the
+# firmware's fixed-timestep closed loop against MuJoCo, with the objective table, timing and the
+# on-board objective monitor. About two minutes after the build.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 bash scripts/setup.sh
-cargo build --release --locked -p mow-train
+cargo build --release --locked -p mow-train -p firmware-sim
 mow=target/release/mow-train
+fw=target/release/firmware-sim
 run=runs/demo
 rm -rf "$run"
 echo "== 1. the environment against Gymnasium"
 "$mow" replay --fixture tests/fixtures/humanoid_v5.json | tail -1
-echo "== 2. train PPO on Humanoid-v5 (3 updates of 8 envs x 2048 steps)"
-"$mow" train --env humanoid --objective mer --steps 49152 --seed 1 --out "$run"
-echo "== 3. export and inspect the policy blob"
+echo "== 2. train PPO_MW on Humanoid-v5 (3 updates)"
+"$mow" train --env humanoid --algo ppo-mw --steps 49152 --seed 1 --out "$run"
+echo "== 3. export the policy blob and inspect it (W: row i = objective i's marginal weight)"
 "$mow" export --run "$run" --out "$run/policy.blob"
 "$mow" inspect "$run/policy.blob"
-echo "== 4. evaluate the blob through mow-policy (deterministic, seeds 1000..1009)"
-"$mow" eval --blob "$run/policy.blob" --episodes 10 --seed 1000
-echo "run folder: $run (config.json, metrics.jsonl, checkpoint.json, policy.blob)"
+echo "== 4. replay the blob in firmware-sim (fixed 15 ms ticks, seeds 1000..1009)"
+"$fw" run --blob "$run/policy.blob" --env humanoid --episodes 10 --seed 1000
+echo "run folder: $run (config.json, metrics.jsonl with W per update, checkpoint.json, policy.blob)"
+echo "figures: not yet (mow-train report is still to come)"
