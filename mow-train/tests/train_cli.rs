@@ -285,7 +285,7 @@ fn negative_values_parse_where_they_make_sense() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("r");
     let mut c = tiny(&out, 1);
-    c.args(["--init-log-std", "-1.5", "--steps", "256"]);
+    c.args(["--init-log-std", "-1.5"]);
     let (code, _, err) = run(&mut c);
     assert_eq!(code, 0, "{err}");
     let cfg: serde_json::Value =
