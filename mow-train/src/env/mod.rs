@@ -129,12 +129,13 @@ pub struct EnvConfig {
 impl EnvConfig {
     /// Gymnasium's defaults for `kind` (what `gym.make(id)` uses).
     pub fn default_for(kind: EnvKind) -> EnvConfig {
-        let standup = kind.is_standup();
+        let _ = kind; // the three envs share every default (the two cost weights are equal)
         EnvConfig {
             frame_skip: 5,
             forward_reward_weight: 1.25,
             ctrl_cost_weight: 0.1,
-            contact_cost_weight: if standup { 0.5e-6 } else { 5e-7 },
+            // Humanoid: contact_cost_weight = 5e-7; Standup: impact_cost_weight = 0.5e-6 (the same).
+            contact_cost_weight: 5e-7,
             contact_cost_range: (f64::NEG_INFINITY, 10.0),
             healthy_reward: 5.0,
             terminate_when_unhealthy: true,
