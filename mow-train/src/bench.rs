@@ -227,9 +227,11 @@ pub struct TrainBench {
     pub env_steps: u64,
     /// Env steps per second of training (rollout + update), median over the measured updates.
     pub train_steps_per_s: f64,
-    /// Share of training time in the rollout, and inside the vector env's step.
+    pub algo: String,
+    /// Share of training time in the rollout, inside the vector env's step, and in AOLS.
     pub rollout_share: f64,
     pub env_share: f64,
+    pub aols_share: f64,
     /// The raw physics loop of `bench-env` on the same thread count, measured right after.
     pub raw_physics_steps_per_s: f64,
     pub train_over_raw: f64,
@@ -241,9 +243,9 @@ pub fn bench_train(mut config: crate::ppo::PpoConfig, updates: usize) -> Result<
     let kind = config.kind()?;
     config.total_steps = (config.batch_size() * (updates + 1)) as u64;
     let mut state = crate::ppo::TrainState::new(config.clone())?;
-    let mut rows: Vec<(f64, f64, f64, f64)> = Vec::new();
+    let mut rows: Vec<(f64, f64, f64, f64, f64)> = Vec::new();
     crate::ppo::train(&mut state, |_, m| {
-        rows.push((m.sps, m.rollout_s, m.env_s, m.rollout_s + m.update_s));
+        rows.push((m.sps, m.rollout_s, m.env_s, m.rollout_s + m.update_s, m.aols_s));
         Ok(())
     })?;
     let measured = &rows[1..];
@@ -251,12 +253,14 @@ pub fn bench_train(mut config: crate::ppo::PpoConfig, updates: usize) -> Result<
     let total: f64 = measured.iter().map(|r| r.3).sum();
     let rollout: f64 = measured.iter().map(|r| r.1).sum();
     let env: f64 = measured.iter().map(|r| r.2).sum();
+    let aols: f64 = measured.iter().map(|r| r.4).sum();
     let threads = config.threads.min(config.num_envs).max(1);
     let steps_per_thread = (config.batch_size() / threads) as u64;
     let raw = bench_env(kind, &[threads], steps_per_thread, 1, config.seed)?;
     let train_sps = median(&mut sps);
     Ok(TrainBench {
         env: kind.name().into(),
+        algo: config.algo.clone(),
         threads,
         num_envs: config.num_envs,
         updates: measured.len(),
@@ -264,6 +268,7 @@ pub fn bench_train(mut config: crate::ppo::PpoConfig, updates: usize) -> Result<
         train_steps_per_s: train_sps,
         rollout_share: rollout / total,
         env_share: env / total,
+        aols_share: aols / total,
         raw_physics_steps_per_s: raw[0].raw_physics_steps_per_s,
         train_over_raw: train_sps / raw[0].raw_physics_steps_per_s,
     })

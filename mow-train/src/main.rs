@@ -285,6 +285,9 @@ enum Command {
     BenchTrain {
         #[arg(long, default_value = "humanoid", value_parser = parse_env)]
         env: EnvKind,
+        /// ppo, ppo-mw, ppo-ccs (ppo-linear needs --weights: use train).
+        #[arg(long, default_value = "ppo")]
+        algo: String,
         /// Measured updates (one more runs first as warm-up).
         #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u64).range(1..=1000))]
         updates: u64,
@@ -438,8 +441,9 @@ fn run(cli: Cli) -> Result<(), Failure> {
             }
             Ok(())
         }
-        Command::BenchTrain { env, updates, threads, num_envs, num_steps, num_minibatches, json } => {
+        Command::BenchTrain { env, algo, updates, threads, num_envs, num_steps, num_minibatches, json } => {
             let mut c = PpoConfig::defaults(env);
+            c.algo = algo;
             if let Some(t) = threads {
                 c.threads = t as usize;
             }
@@ -462,10 +466,12 @@ fn run(cli: Cli) -> Result<(), Failure> {
                     r.env_steps
                 );
                 println!(
-                    "training: {:.0} env steps/s (rollout {:.0}% of the time, of which inside env.step {:.0}%)",
+                    "training ({}): {:.0} env steps/s (rollout {:.0}% of the time, of which inside env.step {:.0}%; AOLS {:.2}%)",
+                    r.algo,
                     r.train_steps_per_s,
                     100.0 * r.rollout_share,
-                    100.0 * r.env_share
+                    100.0 * r.env_share,
+                    100.0 * r.aols_share
                 );
                 println!(
                     "raw physics, same threads, same run: {:.0} steps/s; training / raw = {:.2}",

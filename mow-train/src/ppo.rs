@@ -444,6 +444,8 @@ pub struct UpdateMetrics {
     /// layer on the worker threads).
     pub env_s: f64,
     pub update_s: f64,
+    /// Of `update_s`, the wall time of the AOLS step (value vector, S, corners, Q); 0 for PPO.
+    pub aols_s: f64,
     pub learning_rate: f32,
     /// Episodes that ended during this update's rollout.
     pub episodes: usize,
@@ -755,6 +757,7 @@ pub fn train(
         // batch's episode starts, or over all states when fewer than 8 start here), recorded for
         // every row weight it was trained on.
         let mut mo_metrics = None;
+        let t_aols = Instant::now();
         if state.aols.is_some() {
             let mut cols: Vec<usize> = (0..batch).filter(|&c| start[c]).collect();
             if cols.len() < 8 {
@@ -777,6 +780,7 @@ pub fn train(
             state.converged_for = if dr < cfg.aols_eps { state.converged_for + 1 } else { 0 };
             mo_metrics = Some((aols.values.len(), aols.queue.len(), dr, v_k));
         }
+        let aols_s = t_aols.elapsed().as_secs_f64();
         let update_s = t1.elapsed().as_secs_f64();
         state.update += 1;
         state.elapsed_s += rollout_s + update_s;
@@ -797,6 +801,7 @@ pub fn train(
             rollout_s,
             env_s,
             update_s,
+            aols_s,
             learning_rate: lr,
             episodes: finished.len(),
             policy_loss: (pl_sum / count as f64) as f32,

@@ -45,7 +45,7 @@ fn metrics(dir: &Path) -> Vec<serde_json::Value> {
 
 /// The metrics without the wall-clock fields (which no two runs share).
 fn untimed(mut v: serde_json::Value) -> serde_json::Value {
-    for k in ["sps", "time_s", "rollout_s", "env_s", "update_s"] {
+    for k in ["sps", "time_s", "rollout_s", "env_s", "update_s", "aols_s"] {
         v.as_object_mut().unwrap().remove(k);
     }
     v
