@@ -4,7 +4,7 @@
 # trajectory), trains PPO_MW briefly on Humanoid-v5 (3 updates of 8 envs x 2048 steps), exports
 # the policy blob, inspects it (W and the objectives), and replays it in firmware-sim: the
 # firmware's fixed-timestep closed loop against MuJoCo, with the objective table, timing and the
-# on-board objective monitor. About two minutes after the build.
+# on-board objective monitor; then renders the report figures. About half a minute after the build.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 bash scripts/setup.sh
@@ -22,5 +22,7 @@ echo "== 3. export the policy blob and inspect it (W: row i = objective i's marg
 "$mow" inspect "$run/policy.blob"
 echo "== 4. replay the blob in firmware-sim (fixed 15 ms ticks, seeds 1000..1009)"
 "$fw" run --blob "$run/policy.blob" --env humanoid --episodes 10 --seed 1000
+echo "== 5. figures and the objective table"
+"$mow" report --out "$run/report" --episodes 10 "$run" | sed 's/^/  /'
 echo "run folder: $run (config.json, metrics.jsonl with W per update, checkpoint.json, policy.blob)"
-echo "figures: not yet (mow-train report is still to come)"
+echo "figures: $run/report/*.png (W heatmap, W over training, Delta_r, learning curves, radar); table: $run/report/table.md"

@@ -17,5 +17,6 @@ pub mod normalize;
 pub mod ols;
 pub mod policy;
 pub mod ppo;
+pub mod report;
 pub mod rollout;
 pub mod run;

@@ -302,6 +302,21 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// PNG figures (learning curves, W heatmaps, W over training, Delta_r, radar) and a markdown
+    /// table of the evaluated objectives, for one or more run folders of one env.
+    Report {
+        /// Run folders written by `train`.
+        #[arg(required = true)]
+        runs: Vec<PathBuf>,
+        /// Folder for the figures and table.md.
+        #[arg(long, default_value = "report")]
+        out: PathBuf,
+        /// Evaluation episodes per run (seeds --seed + e).
+        #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..=10_000))]
+        episodes: u64,
+        #[arg(long, default_value_t = 1000)]
+        seed: u64,
+    },
     /// Linear support of a value set: undominated vectors and every corner weight with V*_S,
     /// V_US and Delta. Input: {"values": [[...]], "visited": [{"w": [...], "u": x}], "eps": e}.
     Ccs {
@@ -477,6 +492,23 @@ fn run(cli: Cli) -> Result<(), Failure> {
                     "raw physics, same threads, same run: {:.0} steps/s; training / raw = {:.2}",
                     r.raw_physics_steps_per_s, r.train_over_raw
                 );
+            }
+            Ok(())
+        }
+        Command::Report { runs, out, episodes, seed } => {
+            let mut data = Vec::new();
+            for r in &runs {
+                data.push(
+                    mow_train::report::load_run(r, episodes as usize, seed, cores())
+                        .map_err(|e| Failure::Input(e.to_string()))?,
+                );
+            }
+            let files = mow_train::report::render(&out, &data).map_err(|e| match e {
+                mow_train::report::ReportError::Input(m) => Failure::Input(m),
+                other => Failure::Run(other.to_string()),
+            })?;
+            for f in files {
+                println!("wrote {}", f.display());
             }
             Ok(())
         }

@@ -292,3 +292,30 @@ fn negative_values_parse_where_they_make_sense() {
         serde_json::from_str(&std::fs::read_to_string(out.join("config.json")).unwrap()).unwrap();
     assert_eq!(cfg["init_log_std"], -1.5);
 }
+
+#[test]
+fn report_renders_figures_and_a_table() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("ppo"), dir.path().join("mw"));
+    assert_eq!(run(&mut tiny(&a, 1)).0, 0);
+    let mut c = tiny(&b, 1);
+    c.args(["--algo", "ppo-mw"]);
+    assert_eq!(run(&mut c).0, 0);
+    let out = dir.path().join("report");
+    let (code, stdout, err) = run(bin().args(["report", "--episodes", "2", "--out"]).arg(&out).arg(&a).arg(&b));
+    assert_eq!(code, 0, "{err}");
+    for f in ["curve_mer.png", "curve_qim.png", "w_mw.png", "w_entries_mw.png", "radar.png", "table.md"] {
+        let p = out.join(f);
+        assert!(stdout.contains(f), "{stdout}");
+        let bytes = std::fs::read(&p).unwrap_or_else(|_| panic!("{f} missing"));
+        if f.ends_with(".png") {
+            assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "{f} is a PNG");
+            assert!(bytes.len() > 5000, "{f} has content");
+        }
+    }
+    let table = std::fs::read_to_string(out.join("table.md")).unwrap();
+    assert!(table.contains("| ppo | ppo |") && table.contains("| mw | ppo-mw |"), "{table}");
+    assert!(table.contains("MER (Sum)"));
+    let (code, _, err) = run(bin().args(["report", "--out"]).arg(&out).arg(dir.path().join("none")));
+    assert_eq!(code, 2, "{err}");
+}

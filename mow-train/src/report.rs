@@ -1,0 +1,327 @@
+//! `mow-train report --out DIR RUN...`: PNG figures and a markdown table from run folders.
+//!
+//! - `curves.png`: each objective's learning curve (its episode metric per update) per run;
+//! - `w_<run>.png`: the final W as an annotated heatmap with objective names (runs with W);
+//! - `w_entries_<run>.png`: W's entries over training;
+//! - `delta_r.png`: Delta_r over training (PPO_MW / PPO_CCS runs);
+//! - `radar.png`: the evaluated objectives per run, each axis scaled from the worst to the best run;
+//! - `table.md`: mean +- std of every objective's episode metric per run (deterministic policy
+//!   through `mow-policy`, like the paper's Tables I and II).
+//!
+//! Text is drawn with the embedded DejaVu Sans font, so no system fonts are needed.
+
+use std::path::{Path, PathBuf};
+
+use plotters::prelude::*;
+use plotters::style::FontStyle;
+
+use crate::env::EnvKind;
+use crate::rollout::RolloutSummary;
+
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    #[error("{0}")]
+    Input(String),
+    #[error("drawing {path}: {message}")]
+    Draw { path: PathBuf, message: String },
+}
+
+/// One run folder, read.
+pub struct RunData {
+    pub name: String,
+    pub algo: String,
+    pub env: EnvKind,
+    pub metrics: Vec<serde_json::Value>,
+    pub eval: RolloutSummary,
+}
+
+const COLORS: [RGBColor; 8] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+];
+
+fn register_font() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular());
+    });
+}
+
+fn draw_err(path: &Path, e: impl std::fmt::Display) -> ReportError {
+    ReportError::Draw { path: path.to_path_buf(), message: e.to_string() }
+}
+
+/// Reads a run folder: its metrics, and an evaluation of its last checkpoint.
+pub fn load_run(dir: &Path, episodes: usize, seed: u64, threads: usize) -> Result<RunData, ReportError> {
+    let state = crate::run::load_checkpoint(dir).map_err(|e| ReportError::Input(e.to_string()))?;
+    let text = std::fs::read_to_string(dir.join(crate::run::METRICS))
+        .map_err(|e| ReportError::Input(format!("{}: {e}", dir.display())))?;
+    let metrics = text.lines().filter(|l| !l.trim().is_empty()).filter_map(|l| serde_json::from_str(l).ok()).collect();
+    let blob = state.snapshot().export(env!("CARGO_PKG_VERSION")).map_err(|e| ReportError::Input(e.to_string()))?;
+    let eval = crate::eval::eval_blob(&blob, episodes, seed, threads).map_err(|e| ReportError::Input(e.to_string()))?;
+    let name = dir.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_else(|| "run".into());
+    Ok(RunData {
+        name,
+        algo: state.config.algo.clone(),
+        env: state.config.kind().map_err(|e| ReportError::Input(e.to_string()))?,
+        metrics,
+        eval,
+    })
+}
+
+fn series(run: &RunData, f: impl Fn(&serde_json::Value) -> Option<f64>) -> Vec<(f64, f64)> {
+    run.metrics.iter().filter_map(|m| Some((m["global_step"].as_f64()?, f(m)?))).collect()
+}
+
+fn bounds(pts: &[(f64, f64)]) -> (f64, f64, f64, f64) {
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    for &(x, y) in pts {
+        x0 = x0.min(x);
+        x1 = x1.max(x);
+        y0 = y0.min(y);
+        y1 = y1.max(y);
+    }
+    if !x0.is_finite() {
+        return (0.0, 1.0, 0.0, 1.0);
+    }
+    if x1 <= x0 {
+        x1 = x0 + 1.0;
+    }
+    if y1 <= y0 {
+        y1 = y0 + 1.0;
+    }
+    let pad = 0.05 * (y1 - y0);
+    (x0, x1, y0 - pad, y1 + pad)
+}
+
+fn line_chart(path: &Path, title: &str, lines: &[(String, Vec<(f64, f64)>)], y_label: &str) -> Result<(), ReportError> {
+    let all: Vec<(f64, f64)> = lines.iter().flat_map(|(_, p)| p.iter().copied()).collect();
+    let (x0, x1, y0, y1) = bounds(&all);
+    let root = BitMapBackend::new(path, (900, 540)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| draw_err(path, e))?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(70)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(|e| draw_err(path, e))?;
+    chart.configure_mesh().x_desc("env steps").y_desc(y_label).draw().map_err(|e| draw_err(path, e))?;
+    for (i, (label, pts)) in lines.iter().enumerate() {
+        let c = COLORS[i % COLORS.len()];
+        chart
+            .draw_series(LineSeries::new(pts.iter().copied(), c.stroke_width(2)))
+            .map_err(|e| draw_err(path, e))?
+            .label(label.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| draw_err(path, e))?;
+    root.present().map_err(|e| draw_err(path, e))
+}
+
+fn heatmap(path: &Path, title: &str, names: &[&str], w: &[Vec<f64>]) -> Result<(), ReportError> {
+    let n = names.len();
+    let root = BitMapBackend::new(path, (640, 600)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| draw_err(path, e))?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 20))
+        .margin(16)
+        .x_label_area_size(40)
+        .y_label_area_size(70)
+        .build_cartesian_2d(0.0..n as f64, 0.0..n as f64)
+        .map_err(|e| draw_err(path, e))?;
+    let label = |v: &f64| -> String {
+        let i = v.floor() as usize;
+        if (*v - i as f64 - 0.5).abs() < 1e-9 && i < n { names[i].to_string() } else { String::new() }
+    };
+    let label_y = |v: &f64| -> String {
+        let i = v.floor() as usize;
+        if (*v - i as f64 - 0.5).abs() < 1e-9 && i < n { names[n - 1 - i].to_string() } else { String::new() }
+    };
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_labels(2 * n + 1)
+        .y_labels(2 * n + 1)
+        .x_label_formatter(&label)
+        .y_label_formatter(&label_y)
+        .x_desc("objective j (column)")
+        .y_desc("row i: objective i's marginal weight")
+        .draw()
+        .map_err(|e| draw_err(path, e))?;
+    for (i, row) in w.iter().enumerate() {
+        for (j, &v) in row.iter().enumerate() {
+            let y = (n - 1 - i) as f64;
+            let shade = (255.0 * (1.0 - v.clamp(0.0, 1.0))) as u8;
+            let fill = RGBColor(shade, shade, 255);
+            chart
+                .draw_series(std::iter::once(Rectangle::new([(j as f64, y), (j as f64 + 1.0, y + 1.0)], fill.filled())))
+                .map_err(|e| draw_err(path, e))?;
+            let text_color = if v > 0.55 { WHITE } else { BLACK };
+            chart
+                .draw_series(std::iter::once(Text::new(
+                    format!("{v:.2}"),
+                    (j as f64 + 0.32, y + 0.58),
+                    ("sans-serif", 18).into_font().color(&text_color),
+                )))
+                .map_err(|e| draw_err(path, e))?;
+        }
+    }
+    root.present().map_err(|e| draw_err(path, e))
+}
+
+fn radar(path: &Path, names: &[&str], runs: &[(String, Vec<f64>)]) -> Result<(), ReportError> {
+    let k = names.len();
+    let root = BitMapBackend::new(path, (700, 700)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| draw_err(path, e))?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption("evaluated objectives (each axis: worst run at the centre, best at the rim)", ("sans-serif", 16))
+        .margin(30)
+        .build_cartesian_2d(-1.35..1.35, -1.35..1.35)
+        .map_err(|e| draw_err(path, e))?;
+    let (lo, hi): (Vec<f64>, Vec<f64>) = (0..k)
+        .map(|j| {
+            let vals = runs.iter().map(|(_, v)| v[j]);
+            (vals.clone().fold(f64::INFINITY, f64::min), vals.fold(f64::NEG_INFINITY, f64::max))
+        })
+        .unzip();
+    let at = |j: usize, r: f64| {
+        let a = std::f64::consts::FRAC_PI_2 - 2.0 * std::f64::consts::PI * j as f64 / k as f64;
+        (r * a.cos(), r * a.sin())
+    };
+    for ring in [0.25, 0.5, 0.75, 1.0] {
+        let pts: Vec<(f64, f64)> = (0..=k).map(|j| at(j % k, ring)).collect();
+        chart
+            .draw_series(std::iter::once(PathElement::new(pts, RGBColor(200, 200, 200))))
+            .map_err(|e| draw_err(path, e))?;
+    }
+    for (j, name) in names.iter().enumerate() {
+        chart
+            .draw_series(std::iter::once(PathElement::new(vec![(0.0, 0.0), at(j, 1.0)], RGBColor(200, 200, 200))))
+            .map_err(|e| draw_err(path, e))?;
+        let (x, y) = at(j, 1.15);
+        chart
+            .draw_series(std::iter::once(Text::new(name.to_string(), (x - 0.08, y + 0.03), ("sans-serif", 18))))
+            .map_err(|e| draw_err(path, e))?;
+    }
+    for (i, (label, v)) in runs.iter().enumerate() {
+        let c = COLORS[i % COLORS.len()];
+        let r = |j: usize| if hi[j] > lo[j] { 0.1 + 0.9 * (v[j] - lo[j]) / (hi[j] - lo[j]) } else { 1.0 };
+        let pts: Vec<(f64, f64)> = (0..=k).map(|j| at(j % k, r(j % k))).collect();
+        chart
+            .draw_series(std::iter::once(PathElement::new(pts, c.stroke_width(3))))
+            .map_err(|e| draw_err(path, e))?
+            .label(label.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(3)));
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::LowerRight)
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| draw_err(path, e))?;
+    root.present().map_err(|e| draw_err(path, e))
+}
+
+/// Renders every figure and the table into `out`; returns the files written.
+pub fn render(out: &Path, runs: &[RunData]) -> Result<Vec<PathBuf>, ReportError> {
+    register_font();
+    let first = runs.first().ok_or_else(|| ReportError::Input("no runs given".into()))?;
+    if runs.iter().any(|r| r.env != first.env) {
+        return Err(ReportError::Input("all runs of one report must be on the same env".into()));
+    }
+    std::fs::create_dir_all(out).map_err(|e| ReportError::Input(format!("{}: {e}", out.display())))?;
+    let kind = first.env;
+    let objectives = kind.objectives();
+    let names: Vec<&str> = objectives.iter().map(|o| o.label).collect();
+    let mut written = Vec::new();
+
+    // Learning curves: one figure per objective, stacked in one image would need subplots;
+    // one PNG per objective keeps each readable.
+    for o in objectives {
+        let path = out.join(format!("curve_{}.png", o.name));
+        let lines: Vec<(String, Vec<(f64, f64)>)> = runs
+            .iter()
+            .map(|r| (format!("{} ({})", r.name, r.algo), series(r, |m| m["objectives"][o.name].as_f64())))
+            .collect();
+        line_chart(&path, &format!("{} ({:?}) per update, {}", o.label, o.metric, kind.gym_id()), &lines, o.label)?;
+        written.push(path);
+    }
+    let mut dr_lines = Vec::new();
+    for r in runs {
+        let Some(last) = r.metrics.last() else { continue };
+        let Some(w) = last["w"].as_array() else { continue };
+        let w: Vec<Vec<f64>> = w
+            .iter()
+            .map(|row| row.as_array().map(|x| x.iter().filter_map(|v| v.as_f64()).collect()).unwrap_or_default())
+            .collect();
+        let path = out.join(format!("w_{}.png", r.name));
+        heatmap(&path, &format!("W after {} updates ({})", r.metrics.len(), r.algo), &names, &w)?;
+        written.push(path);
+        let n = names.len();
+        let mut lines = Vec::new();
+        for i in 0..n {
+            for j in 0..n {
+                let pts = series(r, |m| m["w"][i][j].as_f64());
+                if pts.iter().any(|p| p.1 > 1e-6) {
+                    lines.push((format!("w[{},{}]", names[i], names[j]), pts));
+                }
+            }
+        }
+        let path = out.join(format!("w_entries_{}.png", r.name));
+        line_chart(&path, &format!("W's non-zero entries over training, {}", r.name), &lines, "w_ij")?;
+        written.push(path);
+        let dr = series(r, |m| m["delta_r"].as_f64());
+        if !dr.is_empty() {
+            dr_lines.push((r.name.clone(), dr));
+        }
+    }
+    if !dr_lines.is_empty() {
+        let path = out.join("delta_r.png");
+        line_chart(&path, "Delta_r (maximal relative improvement) over training", &dr_lines, "Delta_r")?;
+        written.push(path);
+    }
+    let evals: Vec<(String, Vec<f64>)> = runs
+        .iter()
+        .map(|r| (format!("{} ({})", r.name, r.algo), r.eval.objectives().into_iter().map(|(_, ms)| ms.mean).collect()))
+        .collect();
+    {
+        let path = out.join("radar.png");
+        radar(&path, &names, &evals)?;
+        written.push(path);
+    }
+    let mut md = format!(
+        "# {} : evaluated objectives per run\n\nDeterministic policy through mow-policy, {} episodes per run.\n\n| run | algorithm |",
+        kind.gym_id(),
+        first.eval.episodes.len()
+    );
+    for o in objectives {
+        md += &format!(" {} ({:?}) |", o.label, o.metric);
+    }
+    md += "\n|---|---|";
+    md += &"---|".repeat(objectives.len());
+    md += "\n";
+    for r in runs {
+        md += &format!("| {} | {} |", r.name, r.algo);
+        for (_, ms) in r.eval.objectives() {
+            md += &format!(" {:.3} +- {:.3} |", ms.mean, ms.std);
+        }
+        md += "\n";
+    }
+    let path = out.join("table.md");
+    std::fs::write(&path, md).map_err(|e| ReportError::Input(format!("{}: {e}", path.display())))?;
+    written.push(path);
+    Ok(written)
+}
