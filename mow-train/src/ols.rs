@@ -169,16 +169,19 @@ pub fn undominated(values: &[Vec<f64>]) -> Result<Vec<usize>, OlsError> {
     Ok(keep)
 }
 
-/// Solves the square system `a x = b`; `None` when it is (numerically) singular.
+/// Solves the square system `a x = b`; `None` when it is (numerically) singular. LU with
+/// partial pivoting, singularity judged by the smallest pivot relative to the largest entry
+/// (an SVD would be more exact and about ten times slower; this runs C(|S| + I, I) times).
 fn solve(a: DMatrix<f64>, b: DVector<f64>) -> Option<DVector<f64>> {
-    let n = a.nrows();
-    let svd = a.clone().svd(true, true);
-    let smax = svd.singular_values.max();
-    if svd.singular_values.min() <= 1e-10 * smax.max(1.0) {
+    let scale = a.amax().max(1e-300);
+    let lu = a.lu();
+    let u = lu.u();
+    let min_pivot = (0..u.nrows()).map(|i| u[(i, i)].abs()).fold(f64::INFINITY, f64::min);
+    if min_pivot <= 1e-10 * scale {
         return None;
     }
-    let x = a.lu().solve(&b)?;
-    (x.len() == n && x.iter().all(|v| v.is_finite())).then_some(x)
+    let x = lu.solve(&b)?;
+    x.iter().all(|v| v.is_finite()).then_some(x)
 }
 
 /// Calls `f` with every `k`-subset of `0..n`, in lexicographic order.
@@ -349,6 +352,9 @@ pub struct Candidate {
     /// which has no infinity).
     #[serde(with = "inf_f64")]
     pub delta: f64,
+    /// `V_US(w)`, when bounded (cached for Delta_r).
+    #[serde(default)]
+    pub optimistic: Option<f64>,
 }
 
 /// Serialises an f64 that may be infinite: finite values as numbers, infinities as the strings
@@ -408,6 +414,7 @@ impl Aols {
             .map(|i| Candidate {
                 w: (0..objectives).map(|j| if i == j { 1.0 } else { 0.0 }).collect(),
                 delta: f64::INFINITY,
+                optimistic: None,
             })
             .collect();
         Aols { objectives, eps, max_values: max_values.max(1), exact, values: Vec::new(), visited: Vec::new(), queue }
@@ -446,14 +453,15 @@ impl Aols {
             if self.is_visited(&w) {
                 continue;
             }
-            let delta = if self.exact {
-                f64::INFINITY
+            let (delta, optimistic) = if self.exact {
+                (f64::INFINITY, None)
             } else {
                 let value = scalarised_max(&self.values, &w).0;
-                optimistic_value(&w, &visited, self.eps)?.map_or(f64::INFINITY, |o| o - value)
+                let o = optimistic_value(&w, &visited, self.eps)?;
+                (o.map_or(f64::INFINITY, |o| o - value), o)
             };
             if delta > self.eps {
-                queue.push(Candidate { w, delta });
+                queue.push(Candidate { w, delta, optimistic });
             }
         }
         self.queue = queue;
@@ -479,18 +487,11 @@ impl Aols {
     /// `Delta_r = max_c Delta(c) / |V_US(c)|` over Q (0 when Q is empty; infinite while some
     /// bound is unbounded).
     pub fn delta_r(&self) -> f64 {
-        let visited: Vec<Visited> =
-            self.visited.iter().map(|w| Visited { w: w.clone(), u: scalarised_max(&self.values, w).0 }).collect();
         self.queue
             .iter()
-            .map(|c| {
-                if !c.delta.is_finite() {
-                    return f64::INFINITY;
-                }
-                match optimistic_value(&c.w, &visited, self.eps) {
-                    Ok(Some(o)) => c.delta / o.abs().max(1e-8),
-                    _ => f64::INFINITY,
-                }
+            .map(|c| match c.optimistic {
+                Some(o) if c.delta.is_finite() => c.delta / o.abs().max(1e-8),
+                _ => f64::INFINITY,
             })
             .fold(0.0, f64::max)
     }
