@@ -219,6 +219,19 @@ pub fn normalise(x: f32, mean: f32, inv_std: f32, clip: f32) -> f32 {
     }
 }
 
+/// The deployed action: the actor's mean `u` clipped to `[lo, hi]` (a NaN passes through;
+/// callers refuse non-finite means first).
+#[inline]
+pub fn clip_action(u: f32, lo: f32, hi: f32) -> f32 {
+    if u < lo {
+        lo
+    } else if u > hi {
+        hi
+    } else {
+        u
+    }
+}
+
 /// `1 / sqrt(var + eps)` in f32, the way the exported normaliser stores it (computed once by
 /// the trainer at export, so controller and trainer use the same bits).
 pub fn inv_std(var: f32, eps: f32) -> f32 {

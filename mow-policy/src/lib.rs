@@ -171,14 +171,7 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
         }
         let (lo, hi) = (self.blob.action_low.source(), self.blob.action_high.source());
         for (i, (a, &u)) in action.iter_mut().zip(mean).enumerate() {
-            let (l, h) = (lo.at(i), hi.at(i));
-            *a = if u < l {
-                l
-            } else if u > h {
-                h
-            } else {
-                u
-            };
+            *a = nn::clip_action(u, lo.at(i), hi.at(i));
         }
         Ok(())
     }

@@ -159,19 +159,7 @@ impl PolicySnapshot {
     /// The deterministic action (mean, clipped to the bounds), as the controller computes it.
     pub fn act(&self, obs: &[f32]) -> Vec<f32> {
         let mean = self.actor.forward(self.activation(), &self.normalised(obs));
-        mean.iter()
-            .enumerate()
-            .map(|(i, &u)| {
-                let (l, h) = (self.action_low[i], self.action_high[i]);
-                if u < l {
-                    l
-                } else if u > h {
-                    h
-                } else {
-                    u
-                }
-            })
-            .collect()
+        mean.iter().enumerate().map(|(i, &u)| nn::clip_action(u, self.action_low[i], self.action_high[i])).collect()
     }
 
     /// Critic values V_j (normalised units).
