@@ -7,6 +7,7 @@
 #   bash scripts/learning.sh humanoid mer 1000000 "1 2 3"
 #   bash scripts/learning.sh humanoid-standup standup 1000000 "1 2 3"
 #   bash scripts/learning.sh humanoid mer 1000000 "1" --algo ppo-mw   (-> docs/results/humanoid_mer_1000000_ppo-mw)
+#   RESULTS_TAG=name bash scripts/learning.sh ...   (-> docs/results/name, runs/name_seedS)
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 env="${1:?env}"; objective="${2:?objective}"; steps="${3:?steps}"; seeds="${4:?seeds}"; shift 4
@@ -21,6 +22,7 @@ for a in "$@"; do
 done
 tag="${env}_${objective}_${steps}"
 if [ "$algo" != ppo ]; then tag="${tag}_${algo}"; fi
+tag="${RESULTS_TAG:-$tag}"
 out=docs/results/$tag
 mkdir -p "$out" runs
 for s in $seeds; do

@@ -20,6 +20,29 @@ def fmt(x, digits=1):
     return "-" if x is None else f"{x:.{digits}f}"
 
 
+def w_table(folder, seeds):
+    """For runs that keep W: the final W, and how much it still moves over the last quarter of
+    the updates (mean over updates of the largest absolute change of an entry, and the largest
+    standard deviation of an entry)."""
+    for s in seeds:
+        rows = [json.loads(l) for l in open(os.path.join(folder, f"metrics_seed{s}.jsonl"))]
+        ws = [r["w"] for r in rows if r.get("w")]
+        if len(ws) < 8:
+            return
+        tail = ws[len(ws) - len(ws) // 4:]
+        k = len(tail[0])
+        steps = [max(abs(a[i][j] - b[i][j]) for i in range(k) for j in range(k)) for a, b in zip(tail, tail[1:])]
+        sd = max(statistics.pstdev([w[i][j] for w in tail]) for i in range(k) for j in range(k))
+        dr = [r["delta_r"] for r in rows[len(rows) - len(rows) // 4:] if r.get("delta_r") is not None]
+        if s == seeds[0]:
+            print("\nW over the last quarter of the updates (max |change of an entry| per update, mean; largest std of an entry), "
+                  "median Delta_r there, and the final W (rows: objectives):\n")
+            print("| seed | mean max change | max std | Delta_r (median) | final W |")
+            print("|---|---|---|---|---|")
+        final = "; ".join(" ".join(f"{x:.2f}" for x in row) for row in ws[-1])
+        print(f"| {s} | {statistics.mean(steps):.3f} | {sd:.3f} | {fmt(statistics.median(dr) if dr else None, 3)} | {final} |")
+
+
 def main(folder):
     seeds = sorted(int(os.path.basename(p)[len("metrics_seed"):-len(".jsonl")]) for p in glob.glob(os.path.join(folder, "metrics_seed*.jsonl")))
     if not seeds:
@@ -32,6 +55,7 @@ def main(folder):
         rows = [json.loads(l) for l in open(os.path.join(folder, f"metrics_seed{s}.jsonl"))]
         sps = statistics.median(r["sps"] for r in rows)
         print(f"| {s} | " + " | ".join(fmt(curve_at(rows, m)) for m in marks) + f" | {sps:.0f} |")
+    w_table(folder, seeds)
     evals = {}
     for s in seeds:
         p = os.path.join(folder, f"eval_seed{s}.json")

@@ -23,7 +23,7 @@ pub struct LoopStats<const ACT: usize, const OBJ: usize> {
     pub held_actions: u64,
     /// Per actuator: ticks on which the command sat at a bound.
     pub saturated: [u64; ACT],
-    /// Sum, minimum of `Y_i` over ticks (normalised units).
+    /// Sum, minimum of `Y_i` over ticks (the blob's critic units).
     pub monitor_sum: [f64; OBJ],
     pub monitor_min: [f32; OBJ],
 }

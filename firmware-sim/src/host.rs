@@ -144,7 +144,7 @@ pub struct Timing {
     pub miss_reaction: &'static str,
 }
 
-/// The objective monitor Y = W V over the run, per objective (normalised units).
+/// The objective monitor Y = W V over the run, per objective (in the blob's critic units).
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct MonitorStat {
     pub mean: f64,
@@ -190,7 +190,7 @@ impl RunReport {
             "timing per tick (firmware side): p50 {} ns, p99 {} ns, max {} ns; budget {} ns; {} deadline misses ({})\n",
             t.p50_ns, t.p99_ns, t.max_ns, t.budget_ns, t.deadline_misses, t.miss_reaction
         );
-        s += "objective monitor Y = W V (normalised units): ";
+        s += "objective monitor Y = W V (critic units): ";
         s += &self
             .monitor
             .iter()

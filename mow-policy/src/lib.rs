@@ -176,8 +176,9 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
         Ok(())
     }
 
-    /// The critics' values `V_j(obs)` in normalised units (multiply by [`Policy::value_scale`]
-    /// for the objective's own units).
+    /// The critics' values `V_j(obs)` in the blob's critic units (multiply by
+    /// [`Policy::value_scale`] for the objective's own units; PPO_MW blobs whose W works in
+    /// original units have the scale folded into the critics and a scale of 1).
     pub fn values(&mut self, obs: &[f32], v: &mut [f32]) -> Result<(), EvalError> {
         let k = self.num_objectives();
         if v.len() != k {
@@ -203,7 +204,7 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
         Ok(())
     }
 
-    /// The on-board objective monitor: `V` and `Y = W V` (both normalised units).
+    /// The on-board objective monitor: `V` and `Y = W V` (both in the critic units).
     pub fn monitor(&mut self, obs: &[f32], v: &mut [f32], y: &mut [f32]) -> Result<(), EvalError> {
         let k = self.num_objectives();
         if v.len() != k {

@@ -49,7 +49,7 @@ fn env_loop(kind: EnvKind, model: Arc<MjModel>, steps: u64, seed: u64, actions: 
     env.reset(Some(seed), &mut obs)?;
     let mut episodes = 0;
     for t in 0..steps as usize {
-        let a = &actions[(t % ACTION_CYCLE) * 17..][..17];
+        let a = &actions[(t % (actions.len() / 17)) * 17..][..17];
         let s = env.step(a, &mut obs)?;
         if s.done() {
             episodes += 1;
@@ -79,7 +79,7 @@ fn raw_loop(kind: EnvKind, model: Arc<MjModel>, steps: u64, seed: u64, actions: 
     let mut elapsed = 0u32;
     let mut episodes = 0;
     for t in 0..steps as usize {
-        let a = &actions[(t % ACTION_CYCLE) * 17..][..17];
+        let a = &actions[(t % (actions.len() / 17)) * 17..][..17];
         data.ctrl_mut().copy_from_slice(a);
         for _ in 0..cfg.frame_skip {
             data.step();
@@ -232,9 +232,17 @@ pub struct TrainBench {
     pub rollout_share: f64,
     pub env_share: f64,
     pub aols_share: f64,
-    /// The raw physics loop of `bench-env` on the same thread count, measured right after.
+    /// The raw physics loop of `bench-env` (uniform random actions) on the same thread count,
+    /// measured right after.
     pub raw_physics_steps_per_s: f64,
     pub train_over_raw: f64,
+    /// Env steps/s of the whole training run, warm-up update included (total steps / total time).
+    pub train_total_steps_per_s: f64,
+    /// The raw physics loop replaying the very actions and resets of the whole training run
+    /// (every env's trajectory, envs spread over the same threads), measured right after.
+    pub raw_replay_steps_per_s: f64,
+    /// `train_total_steps_per_s / raw_replay_steps_per_s`: the share of training that is physics.
+    pub train_over_replay: f64,
 }
 
 /// Trains `updates` updates (the first is warm-up and not counted) with `config`, then runs
@@ -243,11 +251,15 @@ pub fn bench_train(mut config: crate::ppo::PpoConfig, updates: usize) -> Result<
     let kind = config.kind()?;
     config.total_steps = (config.batch_size() * (updates + 1)) as u64;
     let mut state = crate::ppo::TrainState::new(config.clone())?;
+    state.action_log = Some(Vec::with_capacity(config.total_steps as usize * 17));
     let mut rows: Vec<(f64, f64, f64, f64, f64)> = Vec::new();
+    let mut episodes = 0u64;
     crate::ppo::train(&mut state, |_, m| {
         rows.push((m.sps, m.rollout_s, m.env_s, m.rollout_s + m.update_s, m.aols_s));
+        episodes += m.episodes as u64;
         Ok(())
     })?;
+    let all_time: f64 = rows.iter().map(|r| r.3).sum();
     let measured = &rows[1..];
     let mut sps: Vec<f64> = measured.iter().map(|r| r.0).collect();
     let total: f64 = measured.iter().map(|r| r.3).sum();
@@ -257,6 +269,15 @@ pub fn bench_train(mut config: crate::ppo::PpoConfig, updates: usize) -> Result<
     let threads = config.threads.min(config.num_envs).max(1);
     let steps_per_thread = (config.batch_size() / threads) as u64;
     let raw = bench_env(kind, &[threads], steps_per_thread, 1, config.seed)?;
+    let (replay_sps, replay_episodes) = replay(&config, state.action_log.as_deref().unwrap_or(&[]), threads)?;
+    if replay_episodes != episodes {
+        return Err(EnvError::ModelMismatch {
+            path: kind.xml_file().into(),
+            what: format!("the raw replay diverged from training ({replay_episodes} vs {episodes} episodes)"),
+        }
+        .into());
+    }
+    let train_total = state.global_step as f64 / all_time;
     let train_sps = median(&mut sps);
     Ok(TrainBench {
         env: kind.name().into(),
@@ -271,5 +292,37 @@ pub fn bench_train(mut config: crate::ppo::PpoConfig, updates: usize) -> Result<
         aols_share: aols / total,
         raw_physics_steps_per_s: raw[0].raw_physics_steps_per_s,
         train_over_raw: train_sps / raw[0].raw_physics_steps_per_s,
+        train_total_steps_per_s: train_total,
+        raw_replay_steps_per_s: replay_sps,
+        train_over_replay: train_total / replay_sps,
     })
+}
+
+/// Replays a training run's env actions (`steps x envs x 17`) through the raw physics loop,
+/// env i from the training's reset seed + i, env i on thread i mod `threads`. Returns the
+/// steps/s over all envs and the episodes ended.
+fn replay(config: &crate::ppo::PpoConfig, log: &[f64], threads: usize) -> Result<(f64, u64), EnvError> {
+    let kind = EnvKind::parse(&config.env)?;
+    let model = load_model(kind)?;
+    let n = config.num_envs;
+    let steps = log.len() / (17 * n);
+    let per_env: Vec<Vec<f64>> =
+        (0..n).map(|i| (0..steps).flat_map(|t| log[(t * n + i) * 17..][..17].iter().copied()).collect()).collect();
+    let seed = crate::ppo::env_seed(config, 0);
+    let start = Instant::now();
+    let episodes: u64 = std::thread::scope(|s| {
+        let handles: Vec<_> = (0..threads)
+            .map(|k| {
+                let (model, per_env) = (&model, &per_env);
+                s.spawn(move || {
+                    (k..n)
+                        .step_by(threads)
+                        .map(|i| raw_loop(kind, model.clone(), steps as u64, seed.wrapping_add(i as u64), &per_env[i]))
+                        .sum::<u64>()
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().expect("replay thread panicked")).sum()
+    });
+    Ok(((steps * n) as f64 / start.elapsed().as_secs_f64(), episodes))
 }

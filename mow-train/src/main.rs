@@ -63,8 +63,9 @@ struct TrainArgs {
     /// ppo-mw: AOLS tolerance eps.
     #[arg(long, default_value_t = 1e-3)]
     aols_eps: f64,
-    /// ppo-mw / ppo-ccs: W_i <- (1 - beta) W_i + beta m_i (1 is the paper's rule).
-    #[arg(long, default_value_t = 1.0)]
+    /// ppo-mw / ppo-ccs: W_i <- (1 - beta) W_i + beta m_i (1 is the paper's rule; 0.2 lets W
+    /// settle).
+    #[arg(long, default_value_t = 0.2)]
     w_beta: f64,
     /// ppo-mw / ppo-ccs: most value vectors kept in the undominated set S.
     #[arg(long, default_value_t = 32, value_parser = clap::value_parser!(u64).range(1..=1024))]
@@ -75,6 +76,18 @@ struct TrainArgs {
     /// ppo-mw: stop once Delta_r has stayed below --aols-eps for this many updates (0: never).
     #[arg(long, default_value_t = 0)]
     stop_after_converged: u64,
+    /// ppo-mw / ppo-ccs: interleaved (every minibatch mixes the rows' sequences) or
+    /// sequential (row after row, Algorithm 2 as written).
+    #[arg(long, default_value = "interleaved", value_parser = ["interleaved", "sequential"])]
+    row_schedule: String,
+    /// End the rate objectives (reported per step: lvel, qctrl, qim) at a termination, so that
+    /// a fall ends the costs (paper-literal). Default: a termination bootstraps them.
+    #[arg(long)]
+    rates_end_at_termination: bool,
+    /// ppo-mw / ppo-ccs: the units of W and AOLS's value vectors: original (each objective's
+    /// own units) or normalised (the critics' units).
+    #[arg(long, default_value = "original", value_parser = ["original", "normalised"])]
+    value_units: String,
     /// The objective to maximise (humanoid: mel, mer, lvel, qctrl, qim; humanoid-standup:
     /// standup, qctrl, qim; mo-humanoid: velocity, energy). Default: mer / standup / velocity.
     #[arg(long)]
@@ -213,6 +226,9 @@ impl TrainArgs {
         c.max_values = self.max_values as usize;
         c.whole_batch_rows = self.whole_batch_rows;
         c.stop_after_converged = self.stop_after_converged as usize;
+        c.row_schedule = self.row_schedule.clone();
+        c.rates_continue_at_termination = !self.rates_end_at_termination;
+        c.value_units = self.value_units.clone();
         c
     }
 }
@@ -489,8 +505,15 @@ fn run(cli: Cli) -> Result<(), Failure> {
                     100.0 * r.aols_share
                 );
                 println!(
-                    "raw physics, same threads, same run: {:.0} steps/s; training / raw = {:.2}",
+                    "raw physics (uniform random actions), same threads, same run: {:.0} steps/s; training / raw = {:.2}",
                     r.raw_physics_steps_per_s, r.train_over_raw
+                );
+                println!(
+                    "raw physics replaying the training's own trajectories: {:.0} steps/s; training (all {} updates, {:.0} steps/s) / replay = {:.2}",
+                    r.raw_replay_steps_per_s,
+                    r.updates + 1,
+                    r.train_total_steps_per_s,
+                    r.train_over_replay
                 );
             }
             Ok(())

@@ -162,7 +162,7 @@ impl PolicySnapshot {
         mean.iter().enumerate().map(|(i, &u)| nn::clip_action(u, self.action_low[i], self.action_high[i])).collect()
     }
 
-    /// Critic values V_j (normalised units).
+    /// Critic values V_j (the blob's critic units; x value_scale = original units).
     pub fn values(&self, obs: &[f32]) -> Vec<f32> {
         let x = self.normalised(obs);
         self.critics.iter().map(|c| c.forward(self.activation(), &x)[0]).collect()

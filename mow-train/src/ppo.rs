@@ -93,8 +93,9 @@ pub struct PpoConfig {
     /// `ppo-mw`: AOLS tolerance eps (candidates need Delta > eps; Delta_r below it may stop).
     #[serde(default = "default_aols_eps")]
     pub aols_eps: f64,
-    /// `ppo-mw`/`ppo-ccs`: W_i <- (1 - beta) W_i + beta m_i (1 is the paper's literal rule).
-    #[serde(default = "default_w_beta")]
+    /// `ppo-mw`/`ppo-ccs`: W_i <- (1 - beta) W_i + beta m_i (1 is the paper's literal rule;
+    /// the default 0.2 lets W settle). Configs written before the default changed read as 1.
+    #[serde(default = "default_w_beta_literal")]
     pub w_beta: f64,
     /// `ppo-mw`/`ppo-ccs`: most value vectors kept in S (oldest dropped first).
     #[serde(default = "default_max_values")]
@@ -105,12 +106,42 @@ pub struct PpoConfig {
     /// `ppo-mw`: stop once Delta_r stays below `aols_eps` for this many updates (0: never).
     #[serde(default)]
     pub stop_after_converged: usize,
+    /// `ppo-mw`/`ppo-ccs`: how the I rows train the actor. `interleaved` (default): every
+    /// minibatch mixes the rows' sequences, each sample carrying its own row's advantage
+    /// A^i = sum_j w_ij A^j (standardised per row), so the actor takes as many steps as PPO
+    /// and no row has the last word. `sequential`: Algorithm 2 as written, row 1's sequence
+    /// first, then row 2's, and so on. Configs written before this field existed read as
+    /// `sequential`.
+    #[serde(default = "default_row_schedule_literal")]
+    pub row_schedule: String,
+    /// Objectives reported as a mean per step (LVel, QCtrl, QIm) are rates: when true, a
+    /// termination does not end them; their return is bootstrapped from their critic at the
+    /// final observation, as at a time limit. Otherwise a fall ends the costs, so cost
+    /// objectives reward falling (the paper-literal reading). Configs written before this
+    /// field existed read as false.
+    #[serde(default)]
+    pub rates_continue_at_termination: bool,
+    /// `ppo-mw`/`ppo-ccs`: the units W and AOLS work in. `original`: value vectors in each
+    /// objective's own units (critic value x its return scale), so that A^i = sum_j w_ij s_j A^j
+    /// with s_j the scale. `normalised`: the critics' normalised units, whose scales drift as
+    /// the running return std moves. Configs written before this field existed read as
+    /// `normalised`.
+    #[serde(default = "default_value_units_literal")]
+    pub value_units: String,
+}
+
+fn default_value_units_literal() -> String {
+    "normalised".into()
+}
+
+fn default_row_schedule_literal() -> String {
+    "sequential".into()
 }
 
 fn default_aols_eps() -> f64 {
     1e-3
 }
-fn default_w_beta() -> f64 {
+fn default_w_beta_literal() -> f64 {
     1.0
 }
 fn default_max_values() -> usize {
@@ -154,10 +185,13 @@ impl PpoConfig {
             checkpoint_every: 5,
             weights: None,
             aols_eps: default_aols_eps(),
-            w_beta: default_w_beta(),
+            w_beta: 0.2,
             max_values: default_max_values(),
             whole_batch_rows: false,
             stop_after_converged: 0,
+            row_schedule: "interleaved".into(),
+            rates_continue_at_termination: true,
+            value_units: "original".into(),
         }
     }
 
@@ -214,6 +248,12 @@ impl PpoConfig {
             || self.max_values == 0
         {
             return bad("--w-beta must lie in (0, 1], --aols-eps must be >= 0 and --max-values positive".into());
+        }
+        if self.row_schedule != "interleaved" && self.row_schedule != "sequential" {
+            return bad(format!("--row-schedule {} is not interleaved or sequential", self.row_schedule));
+        }
+        if self.value_units != "original" && self.value_units != "normalised" {
+            return bad(format!("--value-units {} is not original or normalised", self.value_units));
         }
         if self.num_envs == 0 || self.num_steps == 0 || self.update_epochs == 0 || self.num_minibatches == 0 {
             return bad("--num-envs, --num-steps, --update-epochs and --num-minibatches must be positive".into());
@@ -300,6 +340,10 @@ pub struct TrainState {
     /// Consecutive updates with Delta_r below eps.
     #[serde(default)]
     pub converged_for: usize,
+    /// When set, every env action the rollout sends is appended here (steps x envs x 17),
+    /// for the benchmark's replay of the same trajectories through raw physics.
+    #[serde(skip)]
+    pub action_log: Option<Vec<f64>>,
     pub elapsed_s: f64,
 }
 
@@ -364,6 +408,7 @@ impl TrainState {
             w,
             aols,
             converged_for: 0,
+            action_log: None,
             elapsed_s: 0.0,
             config,
         })
@@ -388,8 +433,18 @@ impl TrainState {
         for j in 0..n {
             match self.objectives.iter().position(|&o| o == j) {
                 Some(k) => {
-                    critics.push(self.critics[k].to_params());
-                    scale[j] = self.ret_rms[k].std(1e-8)[0] as f32;
+                    let mut c = self.critics[k].to_params();
+                    let s = self.ret_rms[k].std(1e-8)[0] as f32;
+                    if self.config.multi_objective() && self.config.value_units == "original" {
+                        // W works in original units: the scale is folded into the critic's
+                        // last layer, so that the blob's critics, and Y = W V, read in original
+                        // units (and the value scale is 1).
+                        let last = c.layers.last_mut().expect("a critic has layers");
+                        last.weight.iter_mut().chain(last.bias.iter_mut()).for_each(|p| *p *= s);
+                    } else {
+                        scale[j] = s;
+                    }
+                    critics.push(c);
                 }
                 None => {
                     let mut zero = self.critics[0].to_params();
@@ -467,7 +522,7 @@ pub struct UpdateMetrics {
     pub w: Option<Vec<Vec<f64>>>,
     /// PPO_MW / PPO_CCS: |S| (undominated value vectors kept), |Q| (candidate corner weights),
     /// Delta_r (maximal relative improvement; null while unbounded) and the value vector v_k
-    /// this update added (normalised units).
+    /// this update added (in --value-units).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub undominated: Option<usize>,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -476,6 +531,12 @@ pub struct UpdateMetrics {
     pub delta_r: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub value_vector: Option<Vec<f64>>,
+}
+
+/// The seed of the envs' first reset (env i gets this + i). Resumed runs start fresh
+/// episodes from a seed that depends on the update index.
+pub fn env_seed(cfg: &PpoConfig, update: usize) -> u64 {
+    cfg.seed.wrapping_mul(1_000_003).wrapping_add(update as u64 * 7919)
 }
 
 fn global_norm(gs: &[&[f32]]) -> f32 {
@@ -496,8 +557,7 @@ pub fn train(
     let k_obj = state.objectives.len();
     let n_obj_env = kind.objectives().len();
     let mut venv = VecEnv::new(kind, n, cfg.threads)?;
-    // Resumed runs start fresh episodes from a seed that depends on the update index.
-    let env_seed = cfg.seed.wrapping_mul(1_000_003).wrapping_add(state.update as u64 * 7919);
+    let env_seed = env_seed(&cfg, state.update);
     venv.reset(env_seed)?;
     let mut rng = rand::rngs::StdRng::seed_from_u64(cfg.seed.wrapping_add(0x9e37_79b9 * (state.update as u64 + 1)));
     let mut raw_obs = venv.obs().to_vec();
@@ -506,6 +566,16 @@ pub fn train(
     // Whether each env's current observation starts an episode (for PPO_MW's value vector).
     let mut ep_start = vec![true; n];
     let mut start = vec![false; batch];
+    // Which trained objectives are rates that a termination does not end.
+    let is_rate: Vec<bool> = state
+        .objectives
+        .iter()
+        .map(|&o| {
+            cfg.rates_continue_at_termination
+                && kind.objectives()[o].metric == mow_core::objectives::EpisodeMetric::MeanPerStep
+        })
+        .collect();
+    let any_rate = is_rate.iter().any(|&r| r);
 
     let num_updates = cfg.num_updates();
     let mut obs_buf = DMatrix::<f32>::zeros(obs_dim, batch);
@@ -562,11 +632,16 @@ pub fn train(
                     val[k][col] = values[k][(0, i)];
                 }
             }
+            if let Some(log) = state.action_log.as_mut() {
+                log.extend_from_slice(&env_actions);
+            }
             let te = Instant::now();
             let steps = venv.step(&env_actions)?.to_vec();
             env_s += te.elapsed().as_secs_f64();
             raw_obs.copy_from_slice(venv.obs());
-            let mut trunc_envs = Vec::new();
+            // Envs whose episode reached the time limit: every objective is bootstrapped from
+            // the value of the episode's final observation.
+            let mut boot_envs = Vec::new();
             for (i, s) in steps.iter().enumerate() {
                 let col = t * n + i;
                 for (e, v) in ep_sums[i].iter_mut().zip(&s.vector) {
@@ -578,7 +653,7 @@ pub fn train(
                 }
                 terminal[col] = s.terminated;
                 if s.truncated && !s.terminated {
-                    trunc_envs.push(i);
+                    boot_envs.push(i);
                 }
                 if s.done() {
                     finished.push((s.episode_len, std::mem::replace(&mut ep_sums[i], vec![0.0; n_obj_env])));
@@ -593,24 +668,33 @@ pub fn train(
                     rew[k][t * n + i] = (r as f32).clamp(-cfg.reward_clip, cfg.reward_clip);
                 }
             }
-            // Time-limit truncation: bootstrap from the value of the episode's final observation.
-            if !trunc_envs.is_empty() {
-                let mut fin = vec![0.0f32; trunc_envs.len() * obs_dim];
-                for (q, &i) in trunc_envs.iter().enumerate() {
+            // Bootstrap from the value of the episode's final observation.
+            if !boot_envs.is_empty() {
+                let mut fin = vec![0.0f32; boot_envs.len() * obs_dim];
+                for (q, &i) in boot_envs.iter().enumerate() {
                     state.normalise_obs(
                         &venv.final_obs()[i * obs_dim..(i + 1) * obs_dim],
                         &mut fin[q * obs_dim..(q + 1) * obs_dim],
                     );
                 }
-                let xf = DMatrix::from_column_slice(obs_dim, trunc_envs.len(), &fin);
+                let xf = DMatrix::from_column_slice(obs_dim, boot_envs.len(), &fin);
                 for k in 0..k_obj {
                     let v = state.critics[k].forward(&xf).output;
-                    for (q, &i) in trunc_envs.iter().enumerate() {
+                    for (q, &i) in boot_envs.iter().enumerate() {
                         rew[k][t * n + i] += cfg.gamma as f32 * v[(0, q)];
                     }
                 }
-                for &i in &trunc_envs {
-                    terminal[t * n + i] = true;
+            }
+            // A termination does not end a rate objective (with `rates_continue_at_termination`):
+            // its last rate is held, r + gamma V(s_t), whose fixed point is r / (1 - gamma). The
+            // critic at the (never trained on) terminal observation is not used: it extrapolates.
+            if any_rate {
+                for (i, s) in steps.iter().enumerate() {
+                    if s.terminated {
+                        for k in (0..k_obj).filter(|&k| is_rate[k]) {
+                            rew[k][t * n + i] += cfg.gamma as f32 * val[k][t * n + i];
+                        }
+                    }
                 }
             }
             // An episode's end (terminated or truncated) cuts the GAE recursion in both cases;
@@ -655,9 +739,14 @@ pub fn train(
         }
         // The actor's rows: PPO and PPO-linear have one (the whole batch, advantage
         // sum_k weight_k A^k). PPO_MW and PPO_CCS have one per objective: row i first moves
-        // W_i towards objective i's marginal weight, then trains on its 1/I of the batch (or
-        // all of it) with A^i = sum_j w_ij A^j.
-        let mut rows: Vec<(Vec<usize>, Vec<f32>)> = Vec::new();
+        // W_i towards objective i's marginal weight; its sequence (the i-th 1/I of the batch,
+        // or all of it with --whole-batch-rows) then carries A^i = sum_j w_ij A^j.
+        // A row is a list of (batch column, advantage) samples.
+        let mut rows: Vec<Vec<(usize, f32)>> = Vec::new();
+        // Per objective: normalised value x unit = value in W's units.
+        let unit: Vec<f64> = (0..k_obj)
+            .map(|j| if cfg.value_units == "original" { state.ret_rms[j].std(1e-8)[0] } else { 1.0 })
+            .collect();
         if let Some(aols) = &state.aols {
             let k = k_obj;
             for i in 0..k {
@@ -666,37 +755,43 @@ pub fn train(
                 crate::ols::update_row(&mut state.w[i * k..(i + 1) * k], &m, cfg.w_beta);
             }
             for i in 0..k {
-                let cols: Vec<usize> = if cfg.whole_batch_rows {
-                    (0..batch).collect()
-                } else {
-                    (i * batch / k..(i + 1) * batch / k).collect()
-                };
-                let wi: Vec<f32> = state.w[i * k..(i + 1) * k].iter().map(|&x| x as f32).collect();
-                let a: Vec<f32> = (0..batch).map(|c| (0..k).map(|j| wi[j] * adv[j][c]).sum()).collect();
-                rows.push((cols, a));
+                let cols = if cfg.whole_batch_rows { 0..batch } else { i * batch / k..(i + 1) * batch / k };
+                let wi: Vec<f32> = (0..k).map(|j| (state.w[i * k + j] * unit[j]) as f32).collect();
+                let mut row: Vec<(usize, f32)> = cols.map(|c| (c, (0..k).map(|j| wi[j] * adv[j][c]).sum())).collect();
+                if cfg.norm_adv && cfg.row_schedule == "interleaved" {
+                    // Minibatches mix rows, so each row is standardised over its own sequence.
+                    let a: Vec<f32> = row.iter().map(|r| r.1).collect();
+                    let (m, sd) = (a.iter().sum::<f32>() / a.len() as f32, variance(&a).sqrt());
+                    row.iter_mut().for_each(|r| r.1 = (r.1 - m) / (sd + 1e-8));
+                }
+                rows.push(row);
+            }
+            if cfg.row_schedule == "interleaved" {
+                rows = vec![rows.concat()];
             }
         } else {
-            let a: Vec<f32> = (0..batch).map(|c| (0..k_obj).map(|k| state.adv_weights[k] * adv[k][c]).sum()).collect();
-            rows.push(((0..batch).collect(), a));
+            rows.push((0..batch).map(|c| (c, (0..k_obj).map(|k| state.adv_weights[k] * adv[k][c]).sum())).collect());
         }
 
-        // 3. Epochs of minibatch updates, row by row. Each minibatch's gradient is computed in
-        // two fixed halves (on two threads when there are two), summed in order: the numbers do
-        // not depend on the thread count. Critics are fitted on every minibatch of every row,
-        // so on the whole batch.
+        // 3. Epochs of minibatch updates, row by row. The minibatch size is batch /
+        // num_minibatches for every algorithm, so a row of 1/I of the batch has 1/I of the
+        // minibatches. Each minibatch's gradient is computed in two fixed halves (on two
+        // threads when there are two), summed in order: the numbers do not depend on the
+        // thread count. Critics are fitted on every minibatch of every row.
         let (mut pl_sum, mut vl_sum, mut kl_sum, mut cf_sum, mut gn_sum, mut count) =
             (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64, 0usize);
         let mut samples = 0usize;
         let data = Batch { obs: &obs_buf, act: &act_buf, logp: &logp_buf, ret: &ret, val: &val };
-        for (row_cols, actor_adv) in &rows {
-            let mut idx = row_cols.clone();
-            let mb = (idx.len() / cfg.num_minibatches).max(1);
+        let mb = (batch / cfg.num_minibatches).max(1);
+        for row in &rows {
+            let mut idx = row.clone();
             for _epoch in 0..cfg.update_epochs {
                 idx.shuffle(&mut rng);
-                for chunk in idx.chunks(mb) {
-                    let b = chunk.len();
+                for samples_mb in idx.chunks(mb) {
+                    let b = samples_mb.len();
                     samples += b;
-                    let mut a_mb: Vec<f32> = chunk.iter().map(|&c| actor_adv[c]).collect();
+                    let chunk: Vec<usize> = samples_mb.iter().map(|s| s.0).collect();
+                    let mut a_mb: Vec<f32> = samples_mb.iter().map(|s| s.1).collect();
                     if cfg.norm_adv && b > 1 {
                         let m = a_mb.iter().sum::<f32>() / b as f32;
                         let sd = (a_mb.iter().map(|a| (a - m) * (a - m)).sum::<f32>() / (b - 1) as f32).sqrt();
@@ -770,7 +865,8 @@ pub fn train(
             let v_k: Vec<f64> = state
                 .critics
                 .iter()
-                .map(|c| c.forward(&x).output.iter().map(|&v| v as f64).sum::<f64>() / cols.len() as f64)
+                .zip(&unit)
+                .map(|(c, u)| u * c.forward(&x).output.iter().map(|&v| v as f64).sum::<f64>() / cols.len() as f64)
                 .collect();
             let k = k_obj;
             let weights: Vec<Vec<f64>> = (0..k).map(|i| state.w[i * k..(i + 1) * k].to_vec()).collect();
@@ -981,6 +1077,48 @@ mod tests {
         }
         let entropy: f64 = state.log_std.iter().map(|&l| l as f64 + 0.5 * (LOG_2PI as f64 + 1.0)).sum();
         total - cfg.ent_coef as f64 * entropy
+    }
+
+    #[test]
+    fn configs_without_the_newer_fields_read_as_the_literal_reading() {
+        let mut v = serde_json::to_value(PpoConfig::defaults(EnvKind::Humanoid)).unwrap();
+        let o = v.as_object_mut().unwrap();
+        for k in ["row_schedule", "rates_continue_at_termination", "value_units"] {
+            assert!(o.remove(k).is_some(), "{k}");
+        }
+        let old: PpoConfig = serde_json::from_value(v).unwrap();
+        assert_eq!(old.row_schedule, "sequential");
+        assert!(!old.rates_continue_at_termination);
+        assert_eq!(old.value_units, "normalised");
+        let new = PpoConfig::defaults(EnvKind::Humanoid);
+        assert_eq!((new.row_schedule.as_str(), new.rates_continue_at_termination), ("interleaved", true));
+        assert_eq!(new.value_units, "original");
+    }
+
+    #[test]
+    fn a_blob_in_original_units_carries_the_scales_in_its_critics() {
+        let obs: Vec<f32> = (0..348).map(|i| ((i * 37) % 11) as f32 * 0.3 - 1.5).collect();
+        for units in ["original", "normalised"] {
+            let mut cfg = PpoConfig::defaults(EnvKind::Humanoid);
+            cfg.algo = "ppo-mw".into();
+            cfg.value_units = units.into();
+            let mut state = TrainState::new(cfg).unwrap();
+            for (k, r) in state.ret_rms.iter_mut().enumerate() {
+                r.var[0] = [4.0, 100.0, 0.25, 9.0, 0.01][k];
+            }
+            let snap = state.snapshot();
+            let mut x = vec![0.0f32; 348];
+            state.normalise_obs(&obs.iter().map(|&o| o as f64).collect::<Vec<_>>(), &mut x);
+            let xm = DMatrix::from_column_slice(348, 1, &x);
+            let got = snap.values(&obs);
+            for k in 0..5 {
+                let v = state.critics[k].forward(&xm).output[(0, 0)];
+                let sd = state.ret_rms[k].std(1e-8)[0] as f32;
+                let (want, scale) = if units == "original" { (v * sd, 1.0) } else { (v, sd) };
+                assert!((got[k] - want).abs() <= 1e-5 * want.abs().max(1.0), "{units} {k}: {} vs {want}", got[k]);
+                assert_eq!(snap.value_scale[k], scale, "{units} {k}");
+            }
+        }
     }
 
     #[test]

@@ -75,6 +75,36 @@ fn bench_env_json_has_the_documented_keys() {
 }
 
 #[test]
+fn bench_train_replays_the_training_trajectories_through_raw_physics() {
+    // 2 envs x 256 steps x 3 updates: long enough that episodes end (and reset) inside the
+    // replay, which must then end exactly as many episodes as training did, or the command fails.
+    let (code, out, err) = run(bin().args([
+        "bench-train",
+        "--json",
+        "--algo",
+        "ppo-mw",
+        "--updates",
+        "2",
+        "--num-envs",
+        "2",
+        "--num-steps",
+        "256",
+        "--num-minibatches",
+        "4",
+        "--threads",
+        "2",
+    ]));
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["env_steps"], 3 * 2 * 256);
+    for k in ["train_steps_per_s", "raw_physics_steps_per_s", "train_total_steps_per_s", "raw_replay_steps_per_s"] {
+        assert!(v[k].as_f64().unwrap() > 0.0, "{k}");
+    }
+    // A ratio of timings: only its presence is checked here (timings are for the benchmark).
+    assert!(v["train_over_replay"].as_f64().unwrap().is_finite());
+}
+
+#[test]
 fn bad_cli_values_exit_2() {
     for args in [
         &["bench-env", "--threads", "0"][..],
