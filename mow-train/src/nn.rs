@@ -43,10 +43,11 @@ impl Shape {
     }
 }
 
-/// What a forward pass keeps for the backward pass: the input of every layer (post-activation
-/// outputs of the previous one) and the final output.
+/// What a forward pass keeps for the backward pass: the post-activation output of every hidden
+/// layer (the inputs of layers 1..; layer 0's input is the batch itself, passed again to
+/// [`Mlp::backward`] rather than copied) and the final output.
 pub struct Cache {
-    pub inputs: Vec<DMatrix<f32>>,
+    pub hidden: Vec<DMatrix<f32>>,
     pub output: DMatrix<f32>,
 }
 
@@ -98,11 +99,11 @@ impl Mlp {
         let act = self.activation();
         let layers = self.shape.layers();
         let last = layers.len() - 1;
-        let mut inputs = Vec::with_capacity(layers.len());
-        let mut cur = x.clone();
+        let mut hidden: Vec<DMatrix<f32>> = Vec::with_capacity(last);
         for (l, &(wo, bo, i, o)) in layers.iter().enumerate() {
+            let cur = if l == 0 { x } else { &hidden[l - 1] };
             let w = self.w(wo, i, o);
-            let mut y = &w * &cur;
+            let mut y = if o == 1 { row_times(&self.params[wo..wo + i], cur) } else { &w * cur };
             let b = &self.params[bo..bo + o];
             for mut col in y.column_iter_mut() {
                 for (v, bb) in col.iter_mut().zip(b) {
@@ -111,33 +112,58 @@ impl Mlp {
             }
             if l != last {
                 y.apply(|v| *v = act.apply(*v));
+                hidden.push(y);
+            } else {
+                return Cache { hidden, output: y };
             }
-            inputs.push(cur);
-            cur = y;
         }
-        Cache { inputs, output: cur }
+        // No layers (a degenerate shape): the identity, as the layer loop would give.
+        Cache { hidden, output: x.clone() }
     }
 
-    /// Backward pass: given `d_out` (out x B) = dLoss/dOutput, accumulates dLoss/dParams into
-    /// `grad` (same layout as `params`).
-    pub fn backward(&self, cache: &Cache, d_out: &DMatrix<f32>, grad: &mut [f32]) {
+    /// Backward pass: given the forward pass's input `x` and `cache`, and `d_out` (out x B) =
+    /// dLoss/dOutput, accumulates dLoss/dParams into `grad` (same layout as `params`).
+    pub fn backward(&self, x: &DMatrix<f32>, cache: &Cache, d_out: &DMatrix<f32>, grad: &mut [f32]) {
         let act = self.activation();
         let layers = self.shape.layers();
         let mut d = d_out.clone();
         for l in (0..layers.len()).rev() {
             let (wo, bo, i, o) = layers[l];
-            let x = &cache.inputs[l];
-            // dW (o x i) += d (o x B) * x^T (B x i)
-            {
+            let x = if l == 0 { x } else { &cache.hidden[l - 1] };
+            // dW (o x i) += d (o x B) * x^T (B x i); x^T is a strided view of x, not a copy.
+            if o == 1 {
+                // A single output (a critic's value): the sums written out, in the order
+                // nalgebra's small-matrix path adds them, so the numbers are unchanged.
+                for (k, g) in grad[wo..wo + i].iter_mut().enumerate() {
+                    let mut acc = *g;
+                    for (q, dq) in d.iter().enumerate() {
+                        acc += x[(k, q)] * dq;
+                    }
+                    *g = acc;
+                }
+            } else {
                 let mut gw = DMatrixViewMut::from_slice(&mut grad[wo..wo + i * o], o, i);
-                gw.gemm(1.0, &d, &x.transpose(), 1.0);
+                let b = x.ncols();
+                let xt = DMatrixView::from_slice_with_strides(x.as_slice(), b, i, i, 1);
+                gw.gemm(1.0, &d, &xt, 1.0);
             }
-            for (g, row) in grad[bo..bo + o].iter_mut().zip(d.row_iter()) {
-                *g += row.sum();
+            // Bias: row sums of d, read column by column (d is column-major).
+            let mut sums = vec![0.0f32; o];
+            for col in d.column_iter() {
+                for (s, v) in sums.iter_mut().zip(col.iter()) {
+                    *s += v;
+                }
+            }
+            for (g, s) in grad[bo..bo + o].iter_mut().zip(&sums) {
+                *g += s;
             }
             if l > 0 {
-                let w = self.w(wo, i, o);
-                let mut dx = w.transpose() * &d;
+                let mut dx = if o == 1 {
+                    let w = &self.params[wo..wo + i];
+                    DMatrix::from_fn(i, d.ncols(), |k, q| d[(0, q)] * w[k])
+                } else {
+                    self.w(wo, i, o).transpose() * &d
+                };
                 // x is the previous layer's post-activation output.
                 match act {
                     Activation::Relu => dx.zip_apply(x, |g, xv| {
@@ -168,6 +194,21 @@ impl Mlp {
                 .collect(),
         }
     }
+}
+
+/// `w (1 x in) * x (in x B)` for a single-output layer: each column's dot product summed in
+/// input order from its first product, as nalgebra's small-matrix path does, without its
+/// per-element call overhead.
+fn row_times(w: &[f32], x: &DMatrix<f32>) -> DMatrix<f32> {
+    DMatrix::from_iterator(
+        1,
+        x.ncols(),
+        x.column_iter().map(|col| {
+            let mut it = col.iter().zip(w);
+            let (c0, w0) = it.next().expect("a layer has inputs");
+            it.fold(c0 * w0, |acc, (c, wk)| acc + c * wk)
+        }),
+    )
 }
 
 /// A `rows x cols` matrix with orthonormal rows or columns (whichever are fewer), from the QR
@@ -214,11 +255,18 @@ impl Adam {
         let bc2 = 1.0 - self.beta2.powi(self.t as i32);
         let step = self.lr / bc1;
         let bc2_sqrt = bc2.sqrt();
-        let params = parts.iter_mut().flat_map(|p| p.iter_mut());
-        for ((p, g), (m, v)) in params.zip(grad).zip(self.m.iter_mut().zip(self.v.iter_mut())) {
-            *m = self.beta1 * *m + (1.0 - self.beta1) * g;
-            *v = self.beta2 * *v + (1.0 - self.beta2) * g * g;
-            *p -= step * *m / ((*v).sqrt() / bc2_sqrt + self.eps);
+        let (b1, b2, eps) = (self.beta1, self.beta2, self.eps);
+        let mut off = 0;
+        for part in parts.iter_mut() {
+            // Plain slices of equal length, so that the loop vectorises.
+            let len = part.len().min(grad.len().min(self.m.len()).min(self.v.len()).saturating_sub(off));
+            let (g, m, v) = (&grad[off..off + len], &mut self.m[off..off + len], &mut self.v[off..off + len]);
+            for (((p, &g), m), v) in part[..len].iter_mut().zip(g).zip(m.iter_mut()).zip(v.iter_mut()) {
+                *m = b1 * *m + (1.0 - b1) * g;
+                *v = b2 * *v + (1.0 - b2) * g * g;
+                *p -= step * *m / ((*v).sqrt() / bc2_sqrt + eps);
+            }
+            off += len;
         }
     }
 }
@@ -241,7 +289,7 @@ mod tests {
             let c = DMatrix::<f32>::from_fn(3, 4, |_, _| rng.random_range(-1.0..1.0));
             let loss = |n: &Mlp| n.forward(&x).output.component_mul(&c).sum() as f64;
             let mut grad = vec![0.0f32; net.params.len()];
-            net.backward(&net.forward(&x), &c, &mut grad);
+            net.backward(&x, &net.forward(&x), &c, &mut grad);
             let h = 1e-3f32;
             let mut worst = 0.0f64;
             for k in (0..net.params.len()).step_by(3) {

@@ -547,6 +547,21 @@ fn global_norm(gs: &[&[f32]]) -> f32 {
 /// (for logging and checkpoints). Deterministic for a given seed and env count.
 pub fn train(
     state: &mut TrainState,
+    on_update: impl FnMut(&TrainState, &UpdateMetrics) -> Result<(), TrainError> + Send,
+) -> Result<(), TrainError> {
+    let cfg = state.config.clone();
+    let mut venv = VecEnv::new(cfg.kind()?, cfg.num_envs, cfg.threads)?;
+    // The whole loop runs on one of the env workers, so that the rollout's thread steps envs
+    // too and the update's two gradient halves go to a waiting worker (no third thread).
+    match venv.pool() {
+        Some(pool) => pool.install(|| run_updates(state, &mut venv, on_update)),
+        None => run_updates(state, &mut venv, on_update),
+    }
+}
+
+fn run_updates(
+    state: &mut TrainState,
+    venv: &mut VecEnv,
     mut on_update: impl FnMut(&TrainState, &UpdateMetrics) -> Result<(), TrainError>,
 ) -> Result<(), TrainError> {
     let cfg = state.config.clone();
@@ -556,7 +571,6 @@ pub fn train(
     let (obs_dim, act_dim) = (348usize, 17usize);
     let k_obj = state.objectives.len();
     let n_obj_env = kind.objectives().len();
-    let mut venv = VecEnv::new(kind, n, cfg.threads)?;
     let env_seed = env_seed(&cfg, state.update);
     venv.reset(env_seed)?;
     let mut rng = rand::rngs::StdRng::seed_from_u64(cfg.seed.wrapping_add(0x9e37_79b9 * (state.update as u64 + 1)));
@@ -802,11 +816,7 @@ pub fn train(
                     let (a0, a1) = a_mb.split_at(half);
                     let st: &TrainState = state;
                     let (g0, g1) = if cfg.threads > 1 && !c1.is_empty() {
-                        std::thread::scope(|s| {
-                            let h = s.spawn(|| shard_grad(st, &data, c1, a1, b));
-                            let g0 = shard_grad(st, &data, c0, a0, b);
-                            (g0, h.join().expect("gradient thread panicked"))
-                        })
+                        rayon::join(|| shard_grad(st, &data, c0, a0, b), || shard_grad(st, &data, c1, a1, b))
                     } else {
                         (shard_grad(st, &data, c0, a0, b), shard_grad(st, &data, c1, a1, b))
                     };
@@ -1014,7 +1024,7 @@ fn shard_grad(state: &TrainState, data: &Batch, chunk: &[usize], adv: &[f32], b:
     for j in 0..act_dim {
         out.actor[n_actor + j] -= cfg.ent_coef * share;
     }
-    state.actor.backward(&cache, &d_mean, &mut out.actor[..n_actor]);
+    state.actor.backward(&x, &cache, &d_mean, &mut out.actor[..n_actor]);
     for (k, critic) in state.critics.iter().enumerate() {
         let cc = critic.forward(&x);
         let mut dv = DMatrix::<f32>::zeros(1, n);
@@ -1036,7 +1046,7 @@ fn shard_grad(state: &TrainState, data: &Batch, chunk: &[usize], adv: &[f32], b:
             out.vl += 0.5 * loss;
             dv[(0, q)] = cfg.vf_coef * g / b as f32;
         }
-        critic.backward(&cc, &dv, &mut out.critics[k]);
+        critic.backward(&x, &cc, &dv, &mut out.critics[k]);
     }
     out
 }

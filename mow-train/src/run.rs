@@ -58,7 +58,7 @@ fn cut_metrics(dir: &Path, updates: usize) -> Result<(), TrainError> {
 }
 
 /// What the trainer reports after each update (the CLI prints a progress line from it).
-pub type Progress<'a> = &'a mut dyn FnMut(&TrainState, &UpdateMetrics);
+pub type Progress<'a> = &'a mut (dyn FnMut(&TrainState, &UpdateMetrics) + Send);
 
 fn run_loop(dir: &Path, state: &mut TrainState, progress: Progress) -> Result<(), TrainError> {
     let every = state.config.checkpoint_every.max(1);

@@ -47,7 +47,7 @@ pub struct VecEnv {
     steps: Vec<EnvStep>,
     obs_dim: usize,
     threads: usize,
-    pool: Option<rayon::ThreadPool>,
+    pool: Option<Arc<rayon::ThreadPool>>,
     was_reset: bool,
 }
 
@@ -71,13 +71,13 @@ impl VecEnv {
             (0..n_envs).map(|_| Env::with_model(kind, cfg.clone(), model.clone())).collect::<Result<Vec<_>, _>>()?;
         let obs_dim = envs[0].obs_dim();
         let pool = if threads > 1 {
-            Some(
+            Some(Arc::new(
                 rayon::ThreadPoolBuilder::new()
                     .num_threads(threads)
                     .thread_name(|i| format!("mow-env-{i}"))
                     .build()
                     .expect("the OS refused to start worker threads"),
-            )
+            ))
         } else {
             None
         };
@@ -116,6 +116,13 @@ impl VecEnv {
     /// The current observations, `num_envs x obs_dim` row-major.
     pub fn obs(&self) -> &[f64] {
         &self.obs
+    }
+
+    /// The worker pool (None with one thread). A caller that runs its own loop inside
+    /// `pool.install` makes its thread one of the workers: `step` then joins the workers
+    /// directly instead of handing the batch over to them and sleeping until they finish.
+    pub fn pool(&self) -> Option<Arc<rayon::ThreadPool>> {
+        self.pool.clone()
     }
 
     /// For envs whose last step ended an episode: that episode's last observation (row `i`).
