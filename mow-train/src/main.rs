@@ -321,9 +321,10 @@ enum Command {
     /// PNG figures (learning curves, W heatmaps, W over training, Delta_r, radar) and a markdown
     /// table of the evaluated objectives, for one or more run folders of one env.
     Report {
-        /// Run folders written by `train`.
+        /// Run folders written by `train`, each optionally as METHOD=DIR (the name the run is
+        /// pooled under in the per-method table and the radar chart; default: its algorithm).
         #[arg(required = true)]
-        runs: Vec<PathBuf>,
+        runs: Vec<String>,
         /// Folder for the figures and table.md.
         #[arg(long, default_value = "report")]
         out: PathBuf,
@@ -521,10 +522,17 @@ fn run(cli: Cli) -> Result<(), Failure> {
         Command::Report { runs, out, episodes, seed } => {
             let mut data = Vec::new();
             for r in &runs {
-                data.push(
-                    mow_train::report::load_run(r, episodes as usize, seed, cores())
-                        .map_err(|e| Failure::Input(e.to_string()))?,
-                );
+                // METHOD=DIR, unless the whole argument is an existing folder.
+                let (method, dir) = match r.split_once('=') {
+                    Some((m, d)) if !m.is_empty() && !std::path::Path::new(r).is_dir() => (Some(m), d),
+                    _ => (None, r.as_str()),
+                };
+                let mut run = mow_train::report::load_run(std::path::Path::new(dir), episodes as usize, seed, cores())
+                    .map_err(|e| Failure::Input(e.to_string()))?;
+                if let Some(m) = method {
+                    run.method = m.to_string();
+                }
+                data.push(run);
             }
             let files = mow_train::report::render(&out, &data).map_err(|e| match e {
                 mow_train::report::ReportError::Input(m) => Failure::Input(m),

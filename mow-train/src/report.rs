@@ -30,6 +30,9 @@ pub enum ReportError {
 pub struct RunData {
     pub name: String,
     pub algo: String,
+    /// The method this run counts for in the per-method table and the radar chart (by default
+    /// its algorithm; `METHOD=DIR` on the command line names it).
+    pub method: String,
     pub env: EnvKind,
     pub metrics: Vec<serde_json::Value>,
     pub eval: RolloutSummary,
@@ -68,6 +71,7 @@ pub fn load_run(dir: &Path, episodes: usize, seed: u64, threads: usize) -> Resul
     let name = dir.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_else(|| "run".into());
     Ok(RunData {
         name,
+        method: state.config.algo.clone(),
         algo: state.config.algo.clone(),
         env: state.config.kind().map_err(|e| ReportError::Input(e.to_string()))?,
         metrics,
@@ -293,9 +297,25 @@ pub fn render(out: &Path, runs: &[RunData]) -> Result<Vec<PathBuf>, ReportError>
         line_chart(&path, "Delta_r (maximal relative improvement) over training", &dr_lines, "Delta_r")?;
         written.push(path);
     }
-    let evals: Vec<(String, Vec<f64>)> = runs
+    // Methods in order of first appearance; each pools the evaluation episodes of its runs.
+    let mut methods: Vec<(String, Vec<&RunData>)> = Vec::new();
+    for r in runs {
+        match methods.iter_mut().find(|(m, _)| *m == r.method) {
+            Some((_, rs)) => rs.push(r),
+            None => methods.push((r.method.clone(), vec![r])),
+        }
+    }
+    let pooled: Vec<(String, usize, crate::rollout::RolloutSummary)> = methods
         .iter()
-        .map(|r| (format!("{} ({})", r.name, r.algo), r.eval.objectives().into_iter().map(|(_, ms)| ms.mean).collect()))
+        .map(|(m, rs)| {
+            let episodes = rs.iter().flat_map(|r| r.eval.episodes.iter().cloned()).collect();
+            let summary = crate::rollout::RolloutSummary { env: kind, episodes, env_steps: 0, seconds: 0.0 };
+            (m.clone(), rs.len(), summary)
+        })
+        .collect();
+    let evals: Vec<(String, Vec<f64>)> = pooled
+        .iter()
+        .map(|(m, _, s)| (m.clone(), s.objectives().into_iter().map(|(_, ms)| ms.mean).collect()))
         .collect();
     {
         let path = out.join("radar.png");
@@ -316,6 +336,20 @@ pub fn render(out: &Path, runs: &[RunData]) -> Result<Vec<PathBuf>, ReportError>
     for r in runs {
         md += &format!("| {} | {} |", r.name, r.algo);
         for (_, ms) in r.eval.objectives() {
+            md += &format!(" {:.3} +- {:.3} |", ms.mean, ms.std);
+        }
+        md += "\n";
+    }
+    md += "\nPer method (the episodes of all its runs pooled; as the paper's Tables I and II):\n\n| method | runs | episodes |";
+    for o in objectives {
+        md += &format!(" {} ({:?}) |", o.label, o.metric);
+    }
+    md += "\n|---|---|---|";
+    md += &"---|".repeat(objectives.len());
+    md += "\n";
+    for (m, n_runs, summary) in &pooled {
+        md += &format!("| {m} | {n_runs} | {} |", summary.episodes.len());
+        for (_, ms) in summary.objectives() {
             md += &format!(" {:.3} +- {:.3} |", ms.mean, ms.std);
         }
         md += "\n";

@@ -316,6 +316,18 @@ fn report_renders_figures_and_a_table() {
     let table = std::fs::read_to_string(out.join("table.md")).unwrap();
     assert!(table.contains("| ppo | ppo |") && table.contains("| mw | ppo-mw |"), "{table}");
     assert!(table.contains("MER (Sum)"));
+    // Per method, by algorithm: one run and 2 episodes each.
+    assert!(table.contains("| ppo | 1 | 2 |") && table.contains("| ppo-mw | 1 | 2 |"), "{table}");
+    // METHOD=DIR pools runs under one name: 2 runs, 4 episodes.
+    let out2 = dir.path().join("report2");
+    let (code, _, err) = run(bin()
+        .args(["report", "--episodes", "2", "--out"])
+        .arg(&out2)
+        .arg(format!("both={}", a.display()))
+        .arg(format!("both={}", b.display())));
+    assert_eq!(code, 0, "{err}");
+    let table = std::fs::read_to_string(out2.join("table.md")).unwrap();
+    assert!(table.contains("| both | 2 | 4 |"), "{table}");
     let (code, _, err) = run(bin().args(["report", "--out"]).arg(&out).arg(dir.path().join("none")));
     assert_eq!(code, 2, "{err}");
 }
