@@ -96,14 +96,22 @@ impl Mlp {
 
     /// Batched forward pass: `x` is `in x B`.
     pub fn forward(&self, x: &DMatrix<f32>) -> Cache {
+        self.forward_with_first(x, None)
+    }
+
+    /// `forward`, with layer 0's product `W_0 x` (before its bias) given when already computed.
+    fn forward_with_first(&self, x: &DMatrix<f32>, mut first: Option<DMatrix<f32>>) -> Cache {
         let act = self.activation();
         let layers = self.shape.layers();
-        let last = layers.len() - 1;
+        let last = layers.len().saturating_sub(1);
         let mut hidden: Vec<DMatrix<f32>> = Vec::with_capacity(last);
         for (l, &(wo, bo, i, o)) in layers.iter().enumerate() {
             let cur = if l == 0 { x } else { &hidden[l - 1] };
-            let w = self.w(wo, i, o);
-            let mut y = if o == 1 { row_times(&self.params[wo..wo + i], cur) } else { &w * cur };
+            let mut y = match first.take() {
+                Some(z) if l == 0 => z,
+                _ if o == 1 => row_times(&self.params[wo..wo + i], cur),
+                _ => &self.w(wo, i, o) * cur,
+            };
             let b = &self.params[bo..bo + o];
             for mut col in y.column_iter_mut() {
                 for (v, bb) in col.iter_mut().zip(b) {
@@ -124,10 +132,25 @@ impl Mlp {
     /// Backward pass: given the forward pass's input `x` and `cache`, and `d_out` (out x B) =
     /// dLoss/dOutput, accumulates dLoss/dParams into `grad` (same layout as `params`).
     pub fn backward(&self, x: &DMatrix<f32>, cache: &Cache, d_out: &DMatrix<f32>, grad: &mut [f32]) {
+        self.backward_down_to(x, cache, d_out, grad, 0);
+    }
+
+    /// The backward pass through layers `last` down to `stop`, accumulating their gradients.
+    /// Returns the gradient the next layer down would start from: with `stop == 1`, the
+    /// gradient of layer 0's output before its activation (o_0 x B), leaving layer 0 to the
+    /// caller.
+    fn backward_down_to(
+        &self,
+        x: &DMatrix<f32>,
+        cache: &Cache,
+        d_out: &DMatrix<f32>,
+        grad: &mut [f32],
+        stop: usize,
+    ) -> DMatrix<f32> {
         let act = self.activation();
         let layers = self.shape.layers();
         let mut d = d_out.clone();
-        for l in (0..layers.len()).rev() {
+        for l in (stop..layers.len()).rev() {
             let (wo, bo, i, o) = layers[l];
             let x = if l == 0 { x } else { &cache.hidden[l - 1] };
             // dW (o x i) += d (o x B) * x^T (B x i); x^T is a strided view of x, not a copy.
@@ -176,6 +199,7 @@ impl Mlp {
                 d = dx;
             }
         }
+        d
     }
 
     /// The weights as the blob and `mow_core::nn` read them.
@@ -192,6 +216,82 @@ impl Mlp {
                     bias: self.params[bo..bo + o].to_vec(),
                 })
                 .collect(),
+        }
+    }
+}
+
+/// Whether `nets` can share one product for their first layers: two or more, each with at least
+/// two layers and the same first-layer shape.
+fn stackable(nets: &[&Mlp]) -> Option<(usize, usize, usize)> {
+    let first = nets.first()?.shape.layers().first().copied()?;
+    let ok = nets.len() > 1
+        && nets
+            .iter()
+            .all(|n| n.shape.0.len() > 2 && n.shape.layers().first().map(|l| (l.2, l.3)) == Some((first.2, first.3)));
+    ok.then_some((first.0, first.2, first.3))
+}
+
+/// [`Mlp::forward`] of several networks on the same batch. When their first layers have one
+/// shape, those run as one stacked product (the batch is packed once, not once per network);
+/// each element is the same sum in the same order, so the numbers equal `forward`'s.
+pub fn forward_many(nets: &[&Mlp], x: &DMatrix<f32>) -> Vec<Cache> {
+    let Some((wo, i, o)) = stackable(nets) else {
+        return nets.iter().map(|n| n.forward(x)).collect();
+    };
+    let k = nets.len();
+    let mut w_all = DMatrix::<f32>::zeros(k * o, i);
+    for (j, net) in nets.iter().enumerate() {
+        for c in 0..i {
+            w_all.as_mut_slice()[c * k * o + j * o..][..o].copy_from_slice(&net.params[wo + c * o..][..o]);
+        }
+    }
+    let z = &w_all * x;
+    nets.iter().enumerate().map(|(j, net)| net.forward_with_first(x, Some(z.rows(j * o, o).into_owned()))).collect()
+}
+
+/// [`Mlp::backward`] of several networks on the same batch (the caches of [`forward_many`]),
+/// with the first layers' weight gradients as one stacked product; the numbers equal
+/// `backward`'s. `grads[j]` is network j's gradient, accumulated into.
+pub fn backward_many(
+    nets: &[&Mlp],
+    x: &DMatrix<f32>,
+    caches: &[Cache],
+    d_outs: &[&DMatrix<f32>],
+    grads: &mut [&mut [f32]],
+) {
+    let Some((wo, i, o)) = stackable(nets) else {
+        for (((net, c), d), g) in nets.iter().zip(caches).zip(d_outs).zip(grads.iter_mut()) {
+            net.backward(x, c, d, g);
+        }
+        return;
+    };
+    let k = nets.len();
+    let b = x.ncols();
+    let mut d_all = DMatrix::<f32>::zeros(k * o, b);
+    for (j, ((net, c), d)) in nets.iter().zip(caches).zip(d_outs).enumerate() {
+        let d0 = net.backward_down_to(x, c, d, grads[j], 1);
+        d_all.rows_mut(j * o, o).copy_from(&d0);
+        // Layer 0's bias: row sums of d0, column by column, as in `backward`.
+        let bo = wo + i * o;
+        let mut sums = vec![0.0f32; o];
+        for col in d0.column_iter() {
+            for (s, v) in sums.iter_mut().zip(col.iter()) {
+                *s += v;
+            }
+        }
+        for (g, s) in grads[j][bo..bo + o].iter_mut().zip(&sums) {
+            *g += s;
+        }
+    }
+    let xt = DMatrixView::from_slice_with_strides(x.as_slice(), b, i, i, 1);
+    let mut gw = DMatrix::<f32>::zeros(k * o, i);
+    gw.gemm(1.0, &d_all, &xt, 0.0);
+    for (j, g) in grads.iter_mut().enumerate() {
+        for c in 0..i {
+            let src = &gw.as_slice()[c * k * o + j * o..][..o];
+            for (dst, v) in g[wo + c * o..][..o].iter_mut().zip(src) {
+                *dst += v;
+            }
         }
     }
 }

@@ -22,7 +22,7 @@ use rand_distr::StandardNormal;
 
 use crate::env::vector::VecEnv;
 use crate::env::{EnvError, EnvKind};
-use crate::nn::{Adam, Mlp, Shape};
+use crate::nn::{Adam, Cache, Mlp, Shape};
 use crate::normalize::RunningMeanStd;
 use crate::policy::{PolicySnapshot, SnapshotProvenance};
 use mow_core::nn::Activation;
@@ -629,7 +629,10 @@ fn run_updates(
             }
             let x = DMatrix::from_column_slice(obs_dim, n, &norm_obs);
             let mean = state.actor.forward(&x).output;
-            let values: Vec<DMatrix<f32>> = state.critics.iter().map(|c| c.forward(&x).output).collect();
+            let values: Vec<DMatrix<f32>> = crate::nn::forward_many(&state.critics.iter().collect::<Vec<_>>(), &x)
+                .into_iter()
+                .map(|c| c.output)
+                .collect();
             for i in 0..n {
                 let col = t * n + i;
                 obs_buf.column_mut(col).copy_from(&x.column(i));
@@ -988,7 +991,12 @@ fn shard_grad(state: &TrainState, data: &Batch, chunk: &[usize], adv: &[f32], b:
     for (q, &c) in chunk.iter().enumerate() {
         x.column_mut(q).copy_from(&data.obs.column(c));
     }
-    let cache = state.actor.forward(&x);
+    // The actor and the critics read the same batch: their first layers share one product
+    // (crate::nn::forward_many; the numbers are those of separate passes).
+    let nets: Vec<&Mlp> = std::iter::once(&state.actor).chain(&state.critics).collect();
+    let mut caches = crate::nn::forward_many(&nets, &x);
+    let critic_caches = caches.split_off(1);
+    let cache = caches.pop().expect("the actor's cache");
     let std: Vec<f32> = state.log_std.iter().map(|l| l.exp()).collect();
     let log_std_sum: f32 = state.log_std.iter().sum();
     let mut d_mean = DMatrix::<f32>::zeros(act_dim, n);
@@ -1024,9 +1032,8 @@ fn shard_grad(state: &TrainState, data: &Batch, chunk: &[usize], adv: &[f32], b:
     for j in 0..act_dim {
         out.actor[n_actor + j] -= cfg.ent_coef * share;
     }
-    state.actor.backward(&x, &cache, &d_mean, &mut out.actor[..n_actor]);
-    for (k, critic) in state.critics.iter().enumerate() {
-        let cc = critic.forward(&x);
+    let mut d_outs = Vec::with_capacity(critic_caches.len());
+    for (k, cc) in critic_caches.iter().enumerate() {
         let mut dv = DMatrix::<f32>::zeros(1, n);
         for (q, &c) in chunk.iter().enumerate() {
             let v = cc.output[(0, q)];
@@ -1046,8 +1053,13 @@ fn shard_grad(state: &TrainState, data: &Batch, chunk: &[usize], adv: &[f32], b:
             out.vl += 0.5 * loss;
             dv[(0, q)] = cfg.vf_coef * g / b as f32;
         }
-        critic.backward(&x, &cc, &dv, &mut out.critics[k]);
+        d_outs.push(dv);
     }
+    let all_caches: Vec<Cache> = std::iter::once(cache).chain(critic_caches).collect();
+    let all_d: Vec<&DMatrix<f32>> = std::iter::once(&d_mean).chain(&d_outs).collect();
+    let mut grads: Vec<&mut [f32]> =
+        std::iter::once(&mut out.actor[..n_actor]).chain(out.critics.iter_mut().map(|g| g.as_mut_slice())).collect();
+    crate::nn::backward_many(&nets, &x, &all_caches, &all_d, &mut grads);
     out
 }
 
