@@ -376,6 +376,50 @@ mod tests {
     use super::*;
     use rand::SeedableRng;
 
+    /// The stacked passes must give the very numbers of separate passes (the trainer's results
+    /// may not depend on this speed-up), at the trainer's sizes and at a small batch (<= 5
+    /// columns: nalgebra's small-matrix path), and fall back when the first layers differ.
+    #[test]
+    fn stacked_passes_equal_separate_passes_bit_for_bit() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(9);
+        for (shapes, batch) in [
+            (vec![vec![348, 64, 64, 17], vec![348, 64, 1], vec![348, 64, 1]], 256),
+            (vec![vec![348, 64, 64, 17], vec![348, 64, 1]], 3),
+            (vec![vec![20, 8, 1], vec![20, 6, 1]], 40),
+        ] {
+            let nets: Vec<Mlp> = shapes
+                .iter()
+                .map(|s| {
+                    let mut n = Mlp::orthogonal(Shape(s.clone()), Activation::Relu, 1.4, 1.0, &mut rng);
+                    n.params.iter_mut().for_each(|p| *p += rng.random_range(-0.05..0.05));
+                    n
+                })
+                .collect();
+            let refs: Vec<&Mlp> = nets.iter().collect();
+            let x = DMatrix::<f32>::from_fn(shapes[0][0], batch, |_, _| rng.random_range(-2.0..2.0));
+            let stacked = forward_many(&refs, &x);
+            let d_outs: Vec<DMatrix<f32>> = nets
+                .iter()
+                .map(|n| DMatrix::from_fn(n.shape.output(), batch, |_, _| rng.random_range(-1.0f32..1.0)))
+                .collect();
+            let mut g_stacked: Vec<Vec<f32>> = nets.iter().map(|n| vec![0.0; n.params.len()]).collect();
+            {
+                let d: Vec<&DMatrix<f32>> = d_outs.iter().collect();
+                let mut g: Vec<&mut [f32]> = g_stacked.iter_mut().map(|g| g.as_mut_slice()).collect();
+                backward_many(&refs, &x, &stacked, &d, &mut g);
+            }
+            for (j, net) in nets.iter().enumerate() {
+                let alone = net.forward(&x);
+                assert_eq!(alone.output, stacked[j].output, "forward, net {j}, batch {batch}");
+                let mut g = vec![0.0f32; net.params.len()];
+                net.backward(&x, &alone, &d_outs[j], &mut g);
+                let same =
+                    g.iter().zip(&g_stacked[j]).all(|(a, b)| a.to_bits() == b.to_bits() || (*a == 0.0 && *b == 0.0));
+                assert!(same, "backward, net {j}, batch {batch}");
+            }
+        }
+    }
+
     #[test]
     fn backward_matches_finite_differences() {
         let mut rng = rand::rngs::StdRng::seed_from_u64(1);
