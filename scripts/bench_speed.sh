@@ -1,0 +1,45 @@
+#!/usr/bin/env bash
+# The training-speed benchmark of docs/RESULTS.md, run by hand on an otherwise idle machine:
+# R rounds of `bench-train` for PPO and then PPO_MW (2 measured updates each, 8 envs on the
+# default threads), every line kept as data, and the medians over rounds printed:
+#   - PPO's training env steps/s over raw physics (uniform random actions) and over the raw
+#     replay of its own trajectories, both measured in the same process right after training;
+#   - PPO_MW's env steps/s over PPO's of the same round (the PPO_MW issue asks >= 0.75);
+#   - AOLS's share of PPO_MW's time.
+# This machine's speed drifts by up to ~20% over minutes, so single runs mean little; the ratios
+# are taken within a round, and medians over rounds.
+#
+#   bash scripts/bench_speed.sh [ROUNDS] [ENV]      (default 5 rounds, humanoid)
+set -euo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+rounds="${1:-5}"; env="${2:-humanoid}"
+bash scripts/setup.sh >/dev/null
+cargo build --release --locked -p mow-train >/dev/null
+out="docs/results/speed/bench_train_${env}.jsonl"
+mkdir -p "$(dirname "$out")"
+: > "$out"
+for r in $(seq "$rounds"); do
+  for a in ppo ppo-mw; do
+    target/release/mow-train bench-train --env "$env" --algo "$a" --updates 2 --json | tee -a "$out"
+  done
+done
+python3 - "$out" <<'PY'
+import json, statistics, sys
+rows = [json.loads(l) for l in open(sys.argv[1])]
+ppo = [r for r in rows if r["algo"] == "ppo"]
+mw = [r for r in rows if r["algo"] == "ppo-mw"]
+med = statistics.median
+each = lambda xs: ", ".join("%.2f" % x for x in xs)
+sps = [r["train_steps_per_s"] for r in ppo]
+raw = [r["train_over_raw"] for r in ppo]
+rep = [r["train_over_replay"] for r in ppo]
+ratios = [m["train_steps_per_s"] / p["train_steps_per_s"] for p, m in zip(ppo, mw)]
+print("%d rounds, %s, %d envs on %d threads" % (len(ppo), ppo[0]["env"], ppo[0]["num_envs"], ppo[0]["threads"]))
+print("PPO: %.0f env steps/s (median; range %.0f-%.0f)" % (med(sps), min(sps), max(sps)))
+print("PPO / raw physics (uniform random actions): %.3f (per round: %s)" % (med(raw), each(raw)))
+print("PPO / raw replay of its own trajectories: %.3f (per round: %s)" % (med(rep), each(rep)))
+print("PPO share inside env.step: %.3f" % med([r["env_share"] for r in ppo]))
+print("PPO_MW: %.0f env steps/s (median)" % med([r["train_steps_per_s"] for r in mw]))
+print("PPO_MW / PPO, same round: %.3f (per round: %s)" % (med(ratios), each(ratios)))
+print("AOLS share of PPO_MW's time: %.2f%%" % (100 * med([r["aols_share"] for r in mw])))
+PY
