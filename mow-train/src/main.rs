@@ -403,14 +403,52 @@ impl From<TrainError> for Failure {
     }
 }
 
-fn progress_line(s: &TrainState, m: &UpdateMetrics) {
-    let total = s.config.num_updates();
-    let left = (total - s.update) as f64 * (s.elapsed_s / s.update.max(1) as f64);
-    let ret = m.episodic_return.map_or("-".to_string(), |r| format!("{r:.1}"));
-    eprintln!(
-        "update {}/{} | step {} | {:.0} steps/s | return {} | kl {:.4} | clip {:.3} | ev {:.2} | ETA {:.0} s",
-        s.update, total, s.global_step, m.sps, ret, m.approx_kl, m.clipfrac, m.explained_variance, left
-    );
+/// Training progress on stderr: an indicatif bar (env steps, steps/s, return, KL, ETA) on a
+/// terminal; one line per update otherwise (logs, scripts, CI), with the same fields.
+struct Progress {
+    bar: Option<indicatif::ProgressBar>,
+}
+
+impl Progress {
+    fn new() -> Progress {
+        use std::io::IsTerminal;
+        let bar = std::io::stderr().is_terminal().then(|| {
+            let bar = indicatif::ProgressBar::new(0);
+            let style =
+                indicatif::ProgressStyle::with_template("{bar:30.cyan/blue} {pos}/{len} env steps | {msg} | ETA {eta}")
+                    .expect("a valid template");
+            bar.set_style(style);
+            bar
+        });
+        Progress { bar }
+    }
+
+    fn update(&mut self, s: &TrainState, m: &UpdateMetrics) {
+        let total = s.config.num_updates();
+        let ret = m.episodic_return.map_or("-".to_string(), |r| format!("{r:.1}"));
+        match &self.bar {
+            Some(bar) => {
+                bar.set_length((total * s.config.batch_size()) as u64);
+                bar.set_position(s.global_step);
+                bar.set_message(format!(
+                    "update {}/{} | {:.0} steps/s | return {} | kl {:.4} | ev {:.2}",
+                    s.update, total, m.sps, ret, m.approx_kl, m.explained_variance
+                ));
+                if s.update >= total {
+                    bar.finish_and_clear();
+                    self.bar = None;
+                    self.update(s, m); // the last update stays on screen as a plain line
+                }
+            }
+            None => {
+                let left = (total - s.update) as f64 * (s.elapsed_s / s.update.max(1) as f64);
+                eprintln!(
+                    "update {}/{} | step {} | {:.0} steps/s | return {} | kl {:.4} | clip {:.3} | ev {:.2} | ETA {:.0} s",
+                    s.update, total, s.global_step, m.sps, ret, m.approx_kl, m.clipfrac, m.explained_variance, left
+                );
+            }
+        }
+    }
 }
 
 fn blob_of_run(run: &std::path::Path) -> Result<Vec<u8>, Failure> {
@@ -600,7 +638,8 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 config.seed,
                 args.out.display()
             );
-            let state = runs::start(&args.out, config, &mut progress_line)?;
+            let mut progress = Progress::new();
+            let state = runs::start(&args.out, config, &mut |s, m| progress.update(s, m))?;
             println!(
                 "done: {} updates, {} env steps in {:.1} s; run folder {}",
                 state.update,
@@ -611,7 +650,8 @@ fn run(cli: Cli) -> Result<(), Failure> {
             Ok(())
         }
         Command::Resume { run } => {
-            let state = runs::resume(&run, &mut progress_line)?;
+            let mut progress = Progress::new();
+            let state = runs::resume(&run, &mut |s, m| progress.update(s, m))?;
             println!("done: {} updates, {} env steps; run folder {}", state.update, state.global_step, run.display());
             Ok(())
         }
