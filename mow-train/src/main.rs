@@ -80,10 +80,10 @@ struct TrainArgs {
     /// sequential (row after row, Algorithm 2 as written).
     #[arg(long, default_value = "interleaved", value_parser = ["interleaved", "sequential"])]
     row_schedule: String,
-    /// End the rate objectives (reported per step: lvel, qctrl, qim) at a termination, so that
-    /// a fall ends the costs (paper-literal). Default: a termination bootstraps them.
+    /// Hold the rate objectives (reported per step: lvel, qctrl, qim) through a termination
+    /// (r + gamma V(s_t)) instead of ending them there, so that a fall does not end the costs.
     #[arg(long)]
-    rates_end_at_termination: bool,
+    rates_continue_at_termination: bool,
     /// ppo-mw / ppo-ccs: the units of W and AOLS's value vectors: original (each objective's
     /// own units) or normalised (the critics' units).
     #[arg(long, default_value = "original", value_parser = ["original", "normalised"])]
@@ -227,7 +227,7 @@ impl TrainArgs {
         c.whole_batch_rows = self.whole_batch_rows;
         c.stop_after_converged = self.stop_after_converged as usize;
         c.row_schedule = self.row_schedule.clone();
-        c.rates_continue_at_termination = !self.rates_end_at_termination;
+        c.rates_continue_at_termination = self.rates_continue_at_termination;
         c.value_units = self.value_units.clone();
         c
     }

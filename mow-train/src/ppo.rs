@@ -114,11 +114,10 @@ pub struct PpoConfig {
     /// `sequential`.
     #[serde(default = "default_row_schedule_literal")]
     pub row_schedule: String,
-    /// Objectives reported as a mean per step (LVel, QCtrl, QIm) are rates: when true, a
-    /// termination does not end them; their return is bootstrapped from their critic at the
-    /// final observation, as at a time limit. Otherwise a fall ends the costs, so cost
-    /// objectives reward falling (the paper-literal reading). Configs written before this
-    /// field existed read as false.
+    /// Objectives reported as a mean per step (LVel, QCtrl, QIm) as rates: when true, a
+    /// termination does not end them; their last rate is held (r + gamma V(s_t)). When false
+    /// (the default, and the paper-literal reading), a fall ends them like every objective, so
+    /// the cost objectives gain from falling; measured, holding them did not help (RESULTS.md).
     #[serde(default)]
     pub rates_continue_at_termination: bool,
     /// `ppo-mw`/`ppo-ccs`: the units W and AOLS work in. `original`: value vectors in each
@@ -190,7 +189,7 @@ impl PpoConfig {
             whole_batch_rows: false,
             stop_after_converged: 0,
             row_schedule: "interleaved".into(),
-            rates_continue_at_termination: true,
+            rates_continue_at_termination: false,
             value_units: "original".into(),
         }
     }
@@ -1113,7 +1112,7 @@ mod tests {
         assert!(!old.rates_continue_at_termination);
         assert_eq!(old.value_units, "normalised");
         let new = PpoConfig::defaults(EnvKind::Humanoid);
-        assert_eq!((new.row_schedule.as_str(), new.rates_continue_at_termination), ("interleaved", true));
+        assert_eq!(new.row_schedule, "interleaved");
         assert_eq!(new.value_units, "original");
     }
 
