@@ -228,6 +228,54 @@ fn invalid_training_flags_exit_2() {
 }
 
 #[test]
+fn every_algorithm_trains_on_every_env() {
+    // One tiny update of each algorithm on each env; its blob carries one critic per objective
+    // and, for the multi-objective algorithms, a row-stochastic W of that size. The paper-literal
+    // flags and the held rates run too.
+    let dir = tempfile::tempdir().unwrap();
+    for (env, objective, k) in
+        [("humanoid", "mer", 5), ("humanoid-standup", "standup", 3), ("mo-humanoid", "velocity", 2)]
+    {
+        let uniform = vec![format!("{:.6}", 1.0 / k as f64); k].join(",");
+        let last = format!("{:.6}", 1.0 - (k - 1) as f64 * (1.0 / k as f64 * 1e6).round() / 1e6);
+        let weights = uniform.rsplit_once(',').map(|(a, _)| format!("{a},{last}")).unwrap();
+        let literal = ["--w-beta", "1", "--row-schedule", "sequential", "--value-units", "normalised"];
+        for (algo, extra) in [
+            ("ppo", vec![]),
+            ("ppo-mw", vec![]),
+            ("ppo-mw", literal.to_vec()),
+            ("ppo-mw", vec!["--rates-continue-at-termination"]),
+            ("ppo-ccs", vec![]),
+            ("ppo-linear", vec!["--weights", weights.as_str()]),
+        ] {
+            let out = dir.path().join(format!("{env}-{algo}-{}", extra.len()));
+            let mut c = bin();
+            c.args(["train", "--env", env, "--objective", objective, "--algo", algo, "--steps", "256"])
+                .args(["--num-envs", "2", "--num-steps", "128", "--num-minibatches", "2", "--update-epochs", "1"])
+                .args(["--threads", "2", "--out"])
+                .arg(&out)
+                .args(&extra);
+            let (code, _, err) = run(&mut c);
+            assert_eq!(code, 0, "{env} {algo} {extra:?}: {err}");
+            let blob = out.join("p.blob");
+            assert_eq!(run(bin().args(["export", "--run"]).arg(&out).arg("--out").arg(&blob)).0, 0);
+            let (code, js, _) = run(bin().arg("inspect").arg(&blob).arg("--json"));
+            assert_eq!(code, 0);
+            let v: serde_json::Value = serde_json::from_str(&js).unwrap();
+            assert_eq!(v["dims"]["critic_hidden"].as_array().unwrap().len(), k, "{env} {algo}");
+            let w: Vec<Vec<f64>> = serde_json::from_value(v["w"].clone()).unwrap();
+            assert_eq!(w.len(), k);
+            for r in &w {
+                assert!(
+                    r.iter().all(|&x| x >= 0.0) && (r.iter().sum::<f64>() - 1.0).abs() < 1e-5,
+                    "{env} {algo}: {w:?}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
 fn multi_objective_algorithms_keep_a_row_stochastic_w_and_export_it() {
     let dir = tempfile::tempdir().unwrap();
     for (algo, extra) in [
