@@ -3,6 +3,7 @@
 scripts/learning.sh): per seed, the training episodic return at fixed step marks (mean of the
 updates within +-5% of the mark), the training speed, and the deterministic evaluation of every
 objective. Usage: python3 scripts/summarize_results.py docs/results/humanoid_mer_1000000
+       python3 scripts/summarize_results.py --compare FOLDER...   (one row per folder)
 """
 import glob
 import json
@@ -75,5 +76,40 @@ def main(folder):
         print("| all | " + " | ".join(f"{statistics.mean(v):.3f} +- {statistics.pstdev(v):.3f} (over seeds)" for v in means.values()) + " |")
 
 
+def compare(folders):
+    """One row per folder: seeds, training return at 250k and 1M, the deterministic evaluation
+    (mean over seeds, +- std over seeds when there are several) and, for runs with W, its
+    movement over the last quarter (mean over updates of the largest change of an entry)."""
+    names = None
+    lines = []
+    for folder in folders:
+        seeds = sorted(int(os.path.basename(p)[len("metrics_seed"):-len(".jsonl")]) for p in glob.glob(os.path.join(folder, "metrics_seed*.jsonl")))
+        evals = [json.load(open(os.path.join(folder, f"eval_seed{s}.json"))) for s in seeds if os.path.exists(os.path.join(folder, f"eval_seed{s}.json"))]
+        if not evals:
+            continue
+        names = names or list(evals[0]["objectives"].keys())
+        curves = [[json.loads(l) for l in open(os.path.join(folder, f"metrics_seed{s}.jsonl"))] for s in seeds]
+        at = lambda step: [c for c in (curve_at(rows, step) for rows in curves) if c is not None]
+        moves = []
+        for rows in curves:
+            ws = [r["w"] for r in rows if r.get("w")]
+            if len(ws) >= 8:
+                tail = ws[len(ws) - len(ws) // 4:]
+                k = len(tail[0])
+                moves.append(statistics.mean(max(abs(a[i][j] - b[i][j]) for i in range(k) for j in range(k)) for a, b in zip(tail, tail[1:])))
+        def ms(xs, d=1):
+            if not xs:
+                return "-"
+            return f"{statistics.mean(xs):.{d}f}" + (f" +- {statistics.pstdev(xs):.{d}f}" if len(xs) > 1 else "")
+        cells = [ms([e["objectives"][k]["mean"] for e in evals], 3 if k not in ("mel", "mer", "standup", "velocity", "energy") else 1) for k in names]
+        lines.append(f"| {os.path.basename(folder)} | {len(evals)} | {ms(at(250_000))} | {ms(at(1_000_000))} | " + " | ".join(cells) + f" | {ms(moves, 3)} |")
+    print("| results folder | seeds | return at 250k | return at 1M | " + " | ".join(f"eval {k}" for k in names) + " | W movement |")
+    print("|---" * (len(names) + 5) + "|")
+    print("\n".join(lines))
+
+
 if __name__ == "__main__":
-    main(sys.argv[1])
+    if sys.argv[1] == "--compare":
+        compare(sys.argv[2:])
+    else:
+        main(sys.argv[1])
