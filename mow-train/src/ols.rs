@@ -120,26 +120,33 @@ fn lp_min(q: &[f64], eq: &[(Vec<f64>, f64)], le: &[(Vec<f64>, f64)]) -> Result<L
 /// `max delta s.t. w.(v_k - v_j) >= delta for all j != k, w on the simplex`.
 fn best_margin(values: &[Vec<f64>], k: usize) -> Result<f64, OlsError> {
     let d = values[k].len();
-    // Variables (w_1..w_d, delta); minimise -delta.
-    let mut q = vec![0.0; d + 1];
-    q[d] = -1.0;
-    let eq = vec![([vec![1.0; d], vec![0.0]].concat(), 1.0)];
-    let mut le = Vec::new();
-    for i in 0..d {
-        let mut r = vec![0.0; d + 1];
-        r[i] = -1.0;
-        le.push((r, 0.0));
-    }
-    for (j, u) in values.iter().enumerate() {
-        if j != k {
-            let mut r: Vec<f64> = (0..d).map(|i| u[i] - values[k][i]).collect();
-            r.push(1.0);
+    // Variables (w_1..w_d, delta); minimise -delta. Retried with the differences scaled to
+    // about 1 when the solver gives up (delta scales with them; see `optimistic_value`).
+    let solve = |scale: f64| {
+        let mut q = vec![0.0; d + 1];
+        q[d] = -1.0;
+        let eq = vec![([vec![1.0; d], vec![0.0]].concat(), 1.0)];
+        let mut le = Vec::new();
+        for i in 0..d {
+            let mut r = vec![0.0; d + 1];
+            r[i] = -1.0;
             le.push((r, 0.0));
         }
-    }
-    match lp_min(&q, &eq, &le)? {
-        Lp::Optimal(obj) => Ok(-obj),
-        Lp::Unbounded => Err(OlsError::Solver("the margin LP is bounded on the simplex".into())),
+        for (j, u) in values.iter().enumerate() {
+            if j != k {
+                let mut r: Vec<f64> = (0..d).map(|i| (u[i] - values[k][i]) / scale).collect();
+                r.push(1.0);
+                le.push((r, 0.0));
+            }
+        }
+        match lp_min(&q, &eq, &le)? {
+            Lp::Optimal(obj) => Ok(-obj * scale),
+            Lp::Unbounded => Err(OlsError::Solver("the margin LP is bounded on the simplex".into())),
+        }
+    };
+    match solve(1.0) {
+        Err(OlsError::Solver(_)) => solve(values.iter().flatten().fold(1.0f64, |m, x| m.max(x.abs()))),
+        other => other,
     }
 }
 
@@ -277,10 +284,19 @@ pub fn optimistic_value(c: &[f64], visited: &[Visited], eps: f64) -> Result<Opti
         return Ok(None);
     }
     let q: Vec<f64> = c.iter().map(|x| -x).collect();
-    let le: Vec<(Vec<f64>, f64)> = visited.iter().map(|v| (v.w.clone(), v.u + eps)).collect();
-    match lp_min(&q, &[], &le)? {
-        Lp::Optimal(obj) => Ok(Some(-obj)),
-        Lp::Unbounded => Ok(None),
+    // The bound is linear in the right-hand sides. When the solver gives up (its absolute
+    // tolerances are too tight for values of 1e5, HumanoidStandup's height reward), it is solved
+    // again with them scaled to about 1 and the optimum scaled back.
+    let solve = |scale: f64| {
+        let le: Vec<(Vec<f64>, f64)> = visited.iter().map(|v| (v.w.clone(), (v.u + eps) / scale)).collect();
+        lp_min(&q, &[], &le).map(|lp| match lp {
+            Lp::Optimal(obj) => Some(-obj * scale),
+            Lp::Unbounded => None,
+        })
+    };
+    match solve(1.0) {
+        Err(OlsError::Solver(_)) => solve(visited.iter().fold(1.0f64, |m, v| m.max((v.u + eps).abs()))),
+        other => other,
     }
 }
 
@@ -405,6 +421,10 @@ pub struct Aols {
     pub values: Vec<Vec<f64>>,
     pub visited: Vec<Vec<f64>>,
     pub queue: Vec<Candidate>,
+    /// Linear programmes the solver gave up on (numerically) since the start: a corner whose
+    /// bound failed is left out of Q for that update; a failed pruning keeps S unpruned.
+    #[serde(default)]
+    pub lp_failures: u64,
 }
 
 impl Aols {
@@ -417,7 +437,16 @@ impl Aols {
                 optimistic: None,
             })
             .collect();
-        Aols { objectives, eps, max_values: max_values.max(1), exact, values: Vec::new(), visited: Vec::new(), queue }
+        Aols {
+            objectives,
+            eps,
+            max_values: max_values.max(1),
+            exact,
+            values: Vec::new(),
+            visited: Vec::new(),
+            queue,
+            lp_failures: 0,
+        }
     }
 
     fn is_visited(&self, w: &[f64]) -> bool {
@@ -437,8 +466,11 @@ impl Aols {
             }
         }
         self.values.push(v);
-        let keep = undominated(&self.values)?;
-        self.values = keep.into_iter().map(|i| self.values[i].clone()).collect();
+        match undominated(&self.values) {
+            Ok(keep) => self.values = keep.into_iter().map(|i| self.values[i].clone()).collect(),
+            Err(OlsError::Solver(_)) => self.lp_failures += 1,
+            Err(e) => return Err(e),
+        }
         while self.values.len() > self.max_values {
             self.values.remove(0);
         }
@@ -457,7 +489,14 @@ impl Aols {
                 (f64::INFINITY, None)
             } else {
                 let value = scalarised_max(&self.values, &w).0;
-                let o = optimistic_value(&w, &visited, self.eps)?;
+                let o = match optimistic_value(&w, &visited, self.eps) {
+                    Ok(o) => o,
+                    Err(OlsError::Solver(_)) => {
+                        self.lp_failures += 1;
+                        continue;
+                    }
+                    Err(e) => return Err(e),
+                };
                 (o.map_or(f64::INFINITY, |o| o - value), o)
             };
             if delta > self.eps {

@@ -528,6 +528,10 @@ pub struct UpdateMetrics {
     pub queue: Option<usize>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub delta_r: Option<f64>,
+    /// PPO_MW / PPO_CCS: linear programmes the solver gave up on since the start (their corner
+    /// left out of Q for that update; a failed pruning leaves S unpruned).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub aols_lp_failures: Option<u64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub value_vector: Option<Vec<f64>>,
 }
@@ -886,7 +890,7 @@ fn run_updates(
             aols.add_policy(v_k.clone(), &weights).map_err(|e| TrainError::Io(format!("AOLS: {e}")))?;
             let dr = aols.delta_r();
             state.converged_for = if dr < cfg.aols_eps { state.converged_for + 1 } else { 0 };
-            mo_metrics = Some((aols.values.len(), aols.queue.len(), dr, v_k));
+            mo_metrics = Some((aols.values.len(), aols.queue.len(), dr, v_k, aols.lp_failures));
         }
         let aols_s = t_aols.elapsed().as_secs_f64();
         let update_s = t1.elapsed().as_secs_f64();
@@ -925,7 +929,8 @@ fn run_updates(
             let k = k_obj;
             m.w = Some((0..k).map(|i| state.w[i * k..(i + 1) * k].to_vec()).collect());
         }
-        if let Some((s_len, q_len, dr, v_k)) = mo_metrics {
+        if let Some((s_len, q_len, dr, v_k, lp_failures)) = mo_metrics {
+            m.aols_lp_failures = Some(lp_failures);
             m.undominated = Some(s_len);
             m.queue = Some(q_len);
             m.delta_r = dr.is_finite().then_some(dr);
