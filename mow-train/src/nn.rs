@@ -110,7 +110,7 @@ impl Mlp {
             let mut y = match first.take() {
                 Some(z) if l == 0 => z,
                 _ if o == 1 => row_times(&self.params[wo..wo + i], cur),
-                _ => &self.w(wo, i, o) * cur,
+                _ => self.w(wo, i, o) * cur,
             };
             let b = &self.params[bo..bo + o];
             for mut col in y.column_iter_mut() {
@@ -231,13 +231,16 @@ fn stackable(nets: &[&Mlp]) -> Option<(usize, usize, usize)> {
     ok.then_some((first.0, first.2, first.3))
 }
 
-/// [`Mlp::forward`] of several networks on the same batch. When their first layers have one
-/// shape, those run as one stacked product (the batch is packed once, not once per network);
-/// each element is the same sum in the same order, so the numbers equal `forward`'s.
-pub fn forward_many(nets: &[&Mlp], x: &DMatrix<f32>) -> Vec<Cache> {
-    let Some((wo, i, o)) = stackable(nets) else {
-        return nets.iter().map(|n| n.forward(x)).collect();
-    };
+/// The first-layer weights of several networks stacked into one matrix, for
+/// [`forward_many`]. Built once for as long as the weights stay the same (a rollout, a
+/// minibatch). `None` unless there are two or more networks whose first layers have one shape.
+pub struct Stacked {
+    w_all: DMatrix<f32>,
+    o: usize,
+}
+
+pub fn stack(nets: &[&Mlp]) -> Option<Stacked> {
+    let (wo, i, o) = stackable(nets)?;
     let k = nets.len();
     let mut w_all = DMatrix::<f32>::zeros(k * o, i);
     for (j, net) in nets.iter().enumerate() {
@@ -245,7 +248,19 @@ pub fn forward_many(nets: &[&Mlp], x: &DMatrix<f32>) -> Vec<Cache> {
             w_all.as_mut_slice()[c * k * o + j * o..][..o].copy_from_slice(&net.params[wo + c * o..][..o]);
         }
     }
-    let z = &w_all * x;
+    Some(Stacked { w_all, o })
+}
+
+/// [`Mlp::forward`] of several networks on the same batch. With `stacked` (from [`stack`] of
+/// the same networks) their first layers run as one product (the batch is packed once, not
+/// once per network); each element is the same sum in the same order, so the numbers equal
+/// `forward`'s.
+pub fn forward_many(nets: &[&Mlp], stacked: Option<&Stacked>, x: &DMatrix<f32>) -> Vec<Cache> {
+    let Some(st) = stacked else {
+        return nets.iter().map(|n| n.forward(x)).collect();
+    };
+    let z = &st.w_all * x;
+    let o = st.o;
     nets.iter().enumerate().map(|(j, net)| net.forward_with_first(x, Some(z.rows(j * o, o).into_owned()))).collect()
 }
 
@@ -397,7 +412,7 @@ mod tests {
                 .collect();
             let refs: Vec<&Mlp> = nets.iter().collect();
             let x = DMatrix::<f32>::from_fn(shapes[0][0], batch, |_, _| rng.random_range(-2.0..2.0));
-            let stacked = forward_many(&refs, &x);
+            let stacked = forward_many(&refs, stack(&refs).as_ref(), &x);
             let d_outs: Vec<DMatrix<f32>> = nets
                 .iter()
                 .map(|n| DMatrix::from_fn(n.shape.output(), batch, |_, _| rng.random_range(-1.0f32..1.0)))

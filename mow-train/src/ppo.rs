@@ -618,7 +618,9 @@ fn run_updates(
         let mut finished: Vec<(u32, Vec<f64>)> = Vec::new();
         let mut env_s = 0.0f64;
 
-        // 1. Rollout.
+        // 1. Rollout. The critics do not change during it: their first layers are stacked once.
+        let critics: Vec<&Mlp> = state.critics.iter().collect();
+        let stacked_critics = crate::nn::stack(&critics);
         for t in 0..t_len {
             for i in 0..n {
                 start[t * n + i] = ep_start[i];
@@ -632,10 +634,8 @@ fn run_updates(
             }
             let x = DMatrix::from_column_slice(obs_dim, n, &norm_obs);
             let mean = state.actor.forward(&x).output;
-            let values: Vec<DMatrix<f32>> = crate::nn::forward_many(&state.critics.iter().collect::<Vec<_>>(), &x)
-                .into_iter()
-                .map(|c| c.output)
-                .collect();
+            let values: Vec<DMatrix<f32>> =
+                crate::nn::forward_many(&critics, stacked_critics.as_ref(), &x).into_iter().map(|c| c.output).collect();
             for i in 0..n {
                 let col = t * n + i;
                 obs_buf.column_mut(col).copy_from(&x.column(i));
@@ -821,10 +821,15 @@ fn run_updates(
                     let (c0, c1) = chunk.split_at(half);
                     let (a0, a1) = a_mb.split_at(half);
                     let st: &TrainState = state;
+                    // The weights are fixed within the minibatch: stack their first layers once
+                    // for both halves.
+                    let nets: Vec<&Mlp> = std::iter::once(&st.actor).chain(&st.critics).collect();
+                    let stacked = crate::nn::stack(&nets);
+                    let sg = |c: &[usize], a: &[f32]| shard_grad(st, stacked.as_ref(), &data, c, a, b);
                     let (g0, g1) = if cfg.threads > 1 && !c1.is_empty() {
-                        rayon::join(|| shard_grad(st, &data, c0, a0, b), || shard_grad(st, &data, c1, a1, b))
+                        rayon::join(|| sg(c0, a0), || sg(c1, a1))
                     } else {
-                        (shard_grad(st, &data, c0, a0, b), shard_grad(st, &data, c1, a1, b))
+                        (sg(c0, a0), sg(c1, a1))
                     };
                     let mut grad = g0.actor;
                     for (x, y) in grad.iter_mut().zip(&g1.actor) {
@@ -975,7 +980,16 @@ struct Shard {
     cf: f64,
 }
 
-fn shard_grad(state: &TrainState, data: &Batch, chunk: &[usize], adv: &[f32], b: usize) -> Shard {
+/// `stacked`: `nn::stack` of [actor, critics...] at the current weights (shared by both halves
+/// of a minibatch), or `None` for separate passes (the same numbers).
+fn shard_grad(
+    state: &TrainState,
+    stacked: Option<&crate::nn::Stacked>,
+    data: &Batch,
+    chunk: &[usize],
+    adv: &[f32],
+    b: usize,
+) -> Shard {
     let cfg = &state.config;
     let (obs_dim, act_dim) = (data.obs.nrows(), data.act.nrows());
     let n_actor = state.actor.params.len();
@@ -998,7 +1012,7 @@ fn shard_grad(state: &TrainState, data: &Batch, chunk: &[usize], adv: &[f32], b:
     // The actor and the critics read the same batch: their first layers share one product
     // (crate::nn::forward_many; the numbers are those of separate passes).
     let nets: Vec<&Mlp> = std::iter::once(&state.actor).chain(&state.critics).collect();
-    let mut caches = crate::nn::forward_many(&nets, &x);
+    let mut caches = crate::nn::forward_many(&nets, stacked, &x);
     let critic_caches = caches.split_off(1);
     let cache = caches.pop().expect("the actor's cache");
     let std: Vec<f32> = state.log_std.iter().map(|l| l.exp()).collect();
@@ -1183,7 +1197,12 @@ mod tests {
         let adv: Vec<f32> = (0..b).map(|_| rng.random_range(-1.0..1.0)).collect();
         let (h0, h1) = chunk.split_at(5);
         let (a0, a1) = adv.split_at(5);
-        let (g0, g1) = (shard_grad(&state, &data, h0, a0, b), shard_grad(&state, &data, h1, a1, b));
+        // Through the stacked first layers, as training computes it.
+        let nets: Vec<&Mlp> = std::iter::once(&state.actor).chain(&state.critics).collect();
+        let st = crate::nn::stack(&nets);
+        assert!(st.is_some(), "the actor and the critic stack");
+        let (g0, g1) =
+            (shard_grad(&state, st.as_ref(), &data, h0, a0, b), shard_grad(&state, st.as_ref(), &data, h1, a1, b));
         let ga: Vec<f32> = g0.actor.iter().zip(&g1.actor).map(|(x, y)| x + y).collect();
         let gc: Vec<f32> = g0.critics[0].iter().zip(&g1.critics[0]).map(|(x, y)| x + y).collect();
         let n_actor = state.actor.params.len();
