@@ -1,7 +1,7 @@
 //! Host-side closed-loop tests of the firmware: equivalence with `mow-train eval`, and
 //! deterministic fault scenarios whose reports move in the documented direction.
 
-use firmware_sim::host::{Faults, HumanoidLoop, MujocoPlant, RunConfig, RunReport, run};
+use firmware_sim::host::{ACT, Faults, HumanoidLoop, MujocoPlant, OBS, Plant, RunConfig, RunReport, run};
 use mow_train::env::EnvKind;
 use mow_train::eval::eval_blob;
 use mow_train::policy::{MlpParams, PolicySnapshot};
@@ -92,4 +92,59 @@ fn blobs_the_build_cannot_run_are_refused_at_boot() {
     wide.actor = MlpParams::random(&[348, 128, 128, 17], &mut rng);
     let e = HumanoidLoop::boot(&wide.export("test").unwrap()).err().unwrap();
     assert!(e.to_string().contains("capacity"), "{e}");
+}
+
+/// The MuJoCo plant, recording every command the actuators received.
+struct Recording {
+    plant: MujocoPlant,
+    commands: Vec<[f32; ACT]>,
+}
+
+impl Plant for Recording {
+    fn reset(&mut self, seed: u64, sensors: &mut [f32; OBS]) -> Result<(), mow_train::env::EnvError> {
+        self.plant.reset(seed, sensors)
+    }
+    fn advance(
+        &mut self,
+        actuators: &[f32; ACT],
+        sensors: &mut [f32; OBS],
+        reward: &mut Vec<f64>,
+    ) -> Result<bool, mow_train::env::EnvError> {
+        self.commands.push(*actuators);
+        self.plant.advance(actuators, sensors, reward)
+    }
+    fn period_s(&self) -> f64 {
+        self.plant.period_s()
+    }
+}
+
+fn commands(bytes: &[u8], ticks: u64, faults: Faults) -> (RunReport, Vec<[f32; ACT]>) {
+    let mut fw = HumanoidLoop::boot(bytes).unwrap();
+    let mut plant = Recording { plant: MujocoPlant::new(EnvKind::Humanoid).unwrap(), commands: Vec::new() };
+    let cfg = RunConfig { episodes: 1, seed: 1000, ticks: Some(ticks), realtime: false, faults };
+    let r = run(&mut fw, &mut plant, EnvKind::Humanoid, &cfg).unwrap();
+    (r, plant.commands)
+}
+
+#[test]
+fn a_missed_deadline_holds_the_previous_command() {
+    let b = blob();
+    let (_, nominal) = commands(&b, 6, Faults::default());
+    // Every second tick (ticks 1, 3, 5) overruns the 15 ms budget.
+    let (slow, held) =
+        commands(&b, 6, Faults { compute_delay_us: 15_500, compute_delay_every: 2, ..Faults::default() });
+    assert_eq!(slow.timing.deadline_misses, 3);
+    assert_eq!(held.len(), 6);
+    // Tick 0 met its deadline: the same command as the nominal run's.
+    assert_eq!(held[0], nominal[0]);
+    assert!(held[0].iter().any(|&u| u != 0.0), "a policy command, not the boot value");
+    for t in [1, 3, 5] {
+        assert_eq!(held[t], held[t - 1], "tick {t} missed: the previous command is held");
+    }
+    for t in [2, 4] {
+        // A tick that met its deadline applies its own, fresh command.
+        assert_ne!(held[t], held[t - 1], "tick {t}");
+    }
+    // Tick 1 of the nominal run applied a fresh command, different from the held one.
+    assert_ne!(nominal[1], held[1]);
 }

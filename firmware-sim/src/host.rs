@@ -106,6 +106,9 @@ pub struct Faults {
     /// Extra compute time spent inside every tick, in microseconds (forces deadline misses when
     /// above the tick budget).
     pub compute_delay_us: u64,
+    /// Spend `compute_delay_us` on every this-many-th tick of the run only (ticks N-1, 2N-1,
+    /// ...; 1: every tick), so that missed and met deadlines alternate.
+    pub compute_delay_every: u64,
 }
 
 impl Default for Faults {
@@ -117,6 +120,7 @@ impl Default for Faults {
             actuator_gain: 1.0,
             actuator_saturation: f32::INFINITY,
             compute_delay_us: 0,
+            compute_delay_every: 1,
         }
     }
 }
@@ -272,7 +276,9 @@ pub fn run(
             let t0 = Instant::now();
             let mut fresh = [0.0f32; ACT];
             let y = fw.tick(&frame, &mut fresh);
-            spin_for(f.compute_delay_us);
+            if (total_ticks + 1).is_multiple_of(f.compute_delay_every.max(1)) {
+                spin_for(f.compute_delay_us);
+            }
             let ns = t0.elapsed().as_nanos() as u64;
             for (i, &yi) in y.iter().enumerate() {
                 let tt = len as f64;

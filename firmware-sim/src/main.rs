@@ -75,6 +75,9 @@ enum Command {
         /// the 15,000 us budget).
         #[arg(long, default_value_t = 0)]
         compute_delay_us: u64,
+        /// Spend the compute delay on every N-th tick only (1: every tick).
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
+        compute_delay_every: u64,
     },
 }
 
@@ -93,6 +96,7 @@ fn main() -> ExitCode {
         actuator_gain,
         actuator_saturation,
         compute_delay_us,
+        compute_delay_every,
     } = Cli::parse().command;
     let bytes = match std::fs::read(&blob) {
         Ok(b) => b,
@@ -131,6 +135,7 @@ fn main() -> ExitCode {
         actuator_gain,
         actuator_saturation: actuator_saturation.unwrap_or(f32::INFINITY),
         compute_delay_us,
+        compute_delay_every,
     };
     let cfg = RunConfig { episodes: episodes as usize, seed, ticks, realtime, faults };
     match run(&mut fw, &mut plant, env, &cfg) {

@@ -494,6 +494,64 @@ mod tests {
         }
     }
 
+    /// The forward pass written as plain loops in f64 over the documented layout (layer l:
+    /// `W_l` out x in column-major, element (r, c) at `c * out + r`, then `b_l`), independent of
+    /// nalgebra and of `mow_core::nn`.
+    fn forward_by_loops(net: &Mlp, x: &[f32]) -> Vec<f64> {
+        let s = &net.shape.0;
+        let mut cur: Vec<f64> = x.iter().map(|&v| v as f64).collect();
+        let mut off = 0;
+        for l in 0..s.len() - 1 {
+            let (i, o) = (s[l], s[l + 1]);
+            let mut y = vec![0.0f64; o];
+            for (r, yr) in y.iter_mut().enumerate() {
+                let mut acc = net.params[off + i * o + r] as f64;
+                for (c, xc) in cur.iter().enumerate() {
+                    acc += net.params[off + c * o + r] as f64 * xc;
+                }
+                *yr = acc;
+            }
+            off += i * o + o;
+            if l + 2 < s.len() {
+                for v in y.iter_mut() {
+                    *v = if net.activation == "tanh" { v.tanh() } else { v.max(0.0) };
+                }
+            }
+            cur = y;
+        }
+        cur
+    }
+
+    #[test]
+    fn forward_matches_plain_loops_at_the_trainers_sizes() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(4);
+        for (shape, act) in [
+            (vec![348, 64, 64, 17], Activation::Relu),
+            (vec![348, 64, 64, 17], Activation::Tanh),
+            (vec![348, 64, 1], Activation::Relu),
+        ] {
+            let mut net = Mlp::orthogonal(Shape(shape.clone()), act, 2f32.sqrt(), 1.0, &mut rng);
+            // Non-zero biases, so that a bias read from the wrong place shows.
+            net.params.iter_mut().for_each(|p| *p += rng.random_range(-0.05..0.05));
+            for batch in [3, 300] {
+                let x = DMatrix::<f32>::from_fn(348, batch, |_, _| rng.random_range(-3.0..3.0));
+                let out = net.forward(&x).output;
+                assert_eq!(out.shape(), (*shape.last().unwrap(), batch));
+                for b in [0, batch / 2, batch - 1] {
+                    let col: Vec<f32> = x.column(b).iter().copied().collect();
+                    let want = forward_by_loops(&net, &col);
+                    for (o, w) in want.iter().enumerate() {
+                        let got = out[(o, b)] as f64;
+                        assert!(
+                            (got - w).abs() <= 1e-4 * (1.0 + w.abs()),
+                            "{shape:?} {act:?} batch {batch} col {b} out {o}: {got} vs {w}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+
     #[test]
     fn adam_minimises_a_quadratic() {
         let mut p = vec![3.0f32, -2.0];

@@ -369,6 +369,13 @@ pub struct TrainState {
     /// Consecutive updates with Delta_r below eps.
     #[serde(default)]
     pub converged_for: usize,
+    /// The env's action bounds (its actuators' control range): the rollout clips the sampled
+    /// action to them and the blob carries them. Checkpoints written before these fields
+    /// existed read as the humanoids' +-0.4.
+    #[serde(default = "humanoid_action_low")]
+    pub action_low: Vec<f32>,
+    #[serde(default = "humanoid_action_high")]
+    pub action_high: Vec<f32>,
     /// When set, every env action the rollout sends is appended here (steps x envs x 17),
     /// for the benchmark's replay of the same trajectories through raw physics.
     #[serde(skip)]
@@ -378,6 +385,13 @@ pub struct TrainState {
 
 const LOG_2PI: f32 = 1.837_877_1;
 
+fn humanoid_action_low() -> Vec<f32> {
+    vec![-0.4; 17]
+}
+fn humanoid_action_high() -> Vec<f32> {
+    vec![0.4; 17]
+}
+
 impl TrainState {
     pub fn new(config: PpoConfig) -> Result<TrainState, TrainError> {
         config.validate()?;
@@ -385,7 +399,11 @@ impl TrainState {
         let obj = mow_core::objectives::index_of(kind.objectives(), &config.objective).unwrap();
         let mut rng = rand::rngs::StdRng::seed_from_u64(config.seed ^ 0xa11ce);
         let act = if config.activation == "tanh" { Activation::Tanh } else { Activation::Relu };
-        let (obs, acts) = (348usize, 17usize);
+        // The sizes and the action bounds are the env's (348 observations, 17 actuators in
+        // +-0.4 for the humanoids with Gymnasium's default arguments).
+        let env = crate::env::Env::new(kind)?;
+        let (obs, acts) = (env.obs_dim(), env.act_dim());
+        let (action_low, action_high) = env.action_bounds();
         let mut a_sizes = vec![obs];
         a_sizes.extend(&config.actor_hidden);
         a_sizes.push(acts);
@@ -437,10 +455,22 @@ impl TrainState {
             w,
             aols,
             converged_for: 0,
+            action_low: action_low.to_vec(),
+            action_high: action_high.to_vec(),
             action_log: None,
             elapsed_s: 0.0,
             config,
         })
+    }
+
+    /// Observation size (the actor's input).
+    pub fn obs_dim(&self) -> usize {
+        self.obs_rms.mean.len()
+    }
+
+    /// Action size (the actor's output).
+    pub fn act_dim(&self) -> usize {
+        self.log_std.len()
     }
 
     fn normalise_obs(&self, raw: &[f64], out: &mut [f32]) {
@@ -499,8 +529,8 @@ impl TrainState {
             obs_mean: self.obs_rms.mean.iter().map(|&m| m as f32).collect(),
             obs_inv_std: self.obs_rms.var.iter().map(|&v| mow_core::nn::inv_std(v as f32, 1e-8)).collect(),
             obs_clip: self.config.obs_clip,
-            action_low: vec![-0.4; 17],
-            action_high: vec![0.4; 17],
+            action_low: self.action_low.clone(),
+            action_high: self.action_high.clone(),
             actor: self.actor.to_params(),
             log_std: self.log_std.clone(),
             critics,
@@ -572,10 +602,6 @@ pub fn env_seed(cfg: &PpoConfig, update: usize) -> u64 {
     cfg.seed.wrapping_mul(1_000_003).wrapping_add(update as u64 * 7919)
 }
 
-fn global_norm(gs: &[&[f32]]) -> f32 {
-    gs.iter().flat_map(|g| g.iter()).map(|x| (*x as f64) * (*x as f64)).sum::<f64>().sqrt() as f32
-}
-
 /// Runs the PPO loop from `state` until `total_steps`, calling `on_update` after every update
 /// (for logging and checkpoints). Deterministic for a given seed and env count.
 pub fn train(
@@ -592,27 +618,160 @@ pub fn train(
     }
 }
 
+/// The loop, one update per turn, each phase a function below in the order it runs.
 fn run_updates(
     state: &mut TrainState,
     venv: &mut VecEnv,
     mut on_update: impl FnMut(&TrainState, &UpdateMetrics) -> Result<(), TrainError>,
 ) -> Result<(), TrainError> {
     let cfg = state.config.clone();
-    let kind = cfg.kind()?;
-    let (n, t_len) = (cfg.num_envs, cfg.num_steps);
-    let batch = cfg.batch_size();
-    let (obs_dim, act_dim) = (348usize, 17usize);
-    let k_obj = state.objectives.len();
-    let n_obj_env = kind.objectives().len();
-    let env_seed = env_seed(&cfg, state.update);
-    venv.reset(env_seed)?;
+    let num_updates = cfg.num_updates();
+    venv.reset(env_seed(&cfg, state.update))?;
     let mut rng = rand::rngs::StdRng::seed_from_u64(cfg.seed.wrapping_add(0x9e37_79b9 * (state.update as u64 + 1)));
-    let mut raw_obs = venv.obs().to_vec();
-    let mut acc_ret = vec![vec![0.0f64; k_obj]; n];
-    let mut ep_sums = vec![vec![0.0f64; n_obj_env]; n];
-    // Whether each env's current observation starts an episode (for PPO_MW's value vector).
-    let mut ep_start = vec![true; n];
-    let mut start = vec![false; batch];
+    let mut cursor = EnvCursor::new(state, venv);
+    let mut buf = RolloutBuffer::new(state, cfg.num_envs, cfg.num_steps);
+
+    while state.update < num_updates {
+        let t0 = Instant::now();
+        let lr = learning_rate(&cfg, state.update, num_updates);
+        state.actor_opt.lr = lr;
+        state.critic_opts.iter_mut().for_each(|o| o.lr = lr);
+
+        // 1. Rollout.
+        let rollout = collect_rollout(state, venv, &mut cursor, &mut buf, &mut rng)?;
+        state.global_step += cfg.batch_size() as u64;
+        let rollout_s = t0.elapsed().as_secs_f64();
+        let t1 = Instant::now();
+
+        // 2. Advantages and returns per trained objective.
+        let (adv, ret) = advantages(state, &buf, &cursor.raw_obs);
+
+        // 3. The actor's rows; PPO_MW and PPO_CCS first move W towards the marginal weights.
+        let unit = value_units(state);
+        if let Some(aols) = &state.aols {
+            w_step(&mut state.w, aols, cfg.w_beta);
+        }
+        let rows = actor_rows(state, &adv, &unit);
+
+        // 4. Epochs of minibatch updates.
+        let losses = optimise(state, &buf, &ret, &rows, &mut rng)?;
+        if state.actor.params.iter().chain(&state.log_std).any(|p| !p.is_finite()) {
+            return Err(TrainError::NonFinite { update: state.update + 1, what: "an actor parameter" });
+        }
+
+        // 5. PPO_MW and PPO_CCS: the policy's value vector joins AOLS's S.
+        let t_aols = Instant::now();
+        let aols = aols_step(state, &buf, &unit)?;
+        let aols_s = t_aols.elapsed().as_secs_f64();
+        let update_s = t1.elapsed().as_secs_f64();
+        state.update += 1;
+        state.elapsed_s += rollout_s + update_s;
+
+        // 6. Metrics, then the caller's logging and checkpoint.
+        let timing = Timing { rollout_s, env_s: rollout.env_s, update_s, aols_s };
+        let m = update_metrics(state, &buf, &ret, &rollout, &losses, aols, timing, lr);
+        on_update(state, &m)?;
+        if cfg.stop_after_converged > 0 && state.converged_for >= cfg.stop_after_converged {
+            break; // the paper's stopping rule: Delta_r has stayed under eps
+        }
+    }
+    Ok(())
+}
+
+/// The learning rate of update `update` (0-based): annealed linearly to 0 over the run.
+fn learning_rate(cfg: &PpoConfig, update: usize, num_updates: usize) -> f32 {
+    if cfg.anneal_lr { cfg.learning_rate * (1.0 - update as f32 / num_updates as f32) } else { cfg.learning_rate }
+}
+
+/// What the loop carries from one update to the next on the env side.
+struct EnvCursor {
+    /// The envs' current raw observations, `num_envs x obs_dim` row-major.
+    raw_obs: Vec<f64>,
+    /// Per env and trained objective: the discounted return so far (reward scaling's input).
+    disc_return: Vec<Vec<f64>>,
+    /// Per env: every objective's reward summed over its current episode.
+    ep_sums: Vec<Vec<f64>>,
+    /// Per env: whether its current observation starts an episode.
+    ep_start: Vec<bool>,
+}
+
+impl EnvCursor {
+    fn new(state: &TrainState, venv: &VecEnv) -> EnvCursor {
+        let n = venv.num_envs();
+        let n_env_obj = venv.kind().objectives().len();
+        EnvCursor {
+            raw_obs: venv.obs().to_vec(),
+            disc_return: vec![vec![0.0; state.objectives.len()]; n],
+            ep_sums: vec![vec![0.0; n_env_obj]; n],
+            ep_start: vec![true; n],
+        }
+    }
+}
+
+/// One update's rollout. Column `t * num_envs + i` is env i's step t.
+pub struct RolloutBuffer {
+    pub num_envs: usize,
+    pub num_steps: usize,
+    /// Normalised observations, `obs_dim x batch`.
+    pub obs: DMatrix<f32>,
+    /// Sampled actions before the env's clip to its bounds, `act_dim x batch`.
+    pub act: DMatrix<f32>,
+    /// log pi(a | s) under the rollout's policy.
+    pub logp: Vec<f32>,
+    /// Per trained objective: the reward divided by the running std of its discounted return
+    /// and clipped to `reward_clip`, plus `gamma V(final observation)` where the episode hit its
+    /// time limit (and `gamma V(s_t)` for a held rate at a termination).
+    pub rew: Vec<Vec<f32>>,
+    /// Per trained objective: the critic's value of the step's observation.
+    pub val: Vec<Vec<f32>>,
+    /// The episode ended with this step (terminated or truncated): GAE stops here.
+    pub done: Vec<bool>,
+    /// The step's observation is the first of an episode.
+    pub start: Vec<bool>,
+}
+
+impl RolloutBuffer {
+    fn new(state: &TrainState, num_envs: usize, num_steps: usize) -> RolloutBuffer {
+        let batch = num_envs * num_steps;
+        let k = state.objectives.len();
+        RolloutBuffer {
+            num_envs,
+            num_steps,
+            obs: DMatrix::zeros(state.obs_dim(), batch),
+            act: DMatrix::zeros(state.act_dim(), batch),
+            logp: vec![0.0; batch],
+            rew: vec![vec![0.0; batch]; k],
+            val: vec![vec![0.0; batch]; k],
+            done: vec![false; batch],
+            start: vec![false; batch],
+        }
+    }
+}
+
+/// What a rollout reports besides its buffer.
+struct RolloutStats {
+    /// Episodes that ended: their length and every objective's reward sum.
+    finished: Vec<(u32, Vec<f64>)>,
+    /// Wall time inside the vector env's step.
+    env_s: f64,
+}
+
+/// Phase 1: `num_envs x num_steps` steps of the Gaussian actor. Observations are normalised by
+/// running statistics (updated before each step); each trained objective's reward is scaled by
+/// the running std of its discounted return; a time-limit truncation adds the bootstrap
+/// `gamma V(final observation)` to the reward, since GAE stops at every episode end.
+fn collect_rollout(
+    state: &mut TrainState,
+    venv: &mut VecEnv,
+    cur: &mut EnvCursor,
+    buf: &mut RolloutBuffer,
+    rng: &mut rand::rngs::StdRng,
+) -> Result<RolloutStats, TrainError> {
+    let cfg = &state.config;
+    let kind = cfg.kind()?;
+    let (n, obs_dim, act_dim) = (buf.num_envs, state.obs_dim(), state.act_dim());
+    let (gamma, k_obj) = (cfg.gamma, state.objectives.len());
+    let n_env_obj = kind.objectives().len();
     // Which trained objectives are rates that a termination does not end.
     let is_rate: Vec<bool> = state
         .objectives
@@ -623,371 +782,434 @@ fn run_updates(
         })
         .collect();
     let any_rate = is_rate.iter().any(|&r| r);
-
-    let num_updates = cfg.num_updates();
-    let mut obs_buf = DMatrix::<f32>::zeros(obs_dim, batch);
-    let mut act_buf = DMatrix::<f32>::zeros(act_dim, batch);
-    let mut logp_buf = vec![0.0f32; batch];
-    let mut rew = vec![vec![0.0f32; batch]; k_obj];
-    let mut val = vec![vec![0.0f32; batch]; k_obj];
-    let mut terminal = vec![false; batch];
+    let std: Vec<f32> = state.log_std.iter().map(|l| l.exp()).collect();
+    let log_std_sum: f32 = state.log_std.iter().sum();
     let mut norm_obs = vec![0.0f32; n * obs_dim];
     let mut env_actions = vec![0.0f64; n * act_dim];
+    let mut stats = RolloutStats { finished: Vec::new(), env_s: 0.0 };
 
-    while state.update < num_updates {
-        let t0 = Instant::now();
-        let lr = if cfg.anneal_lr {
-            cfg.learning_rate * (1.0 - state.update as f32 / num_updates as f32)
-        } else {
-            cfg.learning_rate
-        };
-        state.actor_opt.lr = lr;
-        state.critic_opts.iter_mut().for_each(|o| o.lr = lr);
-        let std: Vec<f32> = state.log_std.iter().map(|l| l.exp()).collect();
-        let log_std_sum: f32 = state.log_std.iter().sum();
-        let mut finished: Vec<(u32, Vec<f64>)> = Vec::new();
-        let mut env_s = 0.0f64;
-
-        // 1. Rollout. The critics do not change during it: their first layers are stacked once.
-        let critics: Vec<&Mlp> = state.critics.iter().collect();
-        let stacked_critics = crate::nn::stack(&critics);
-        for t in 0..t_len {
-            for i in 0..n {
-                start[t * n + i] = ep_start[i];
-            }
-            state.obs_rms.update(&raw_obs);
-            for i in 0..n {
-                state.normalise_obs(
-                    &raw_obs[i * obs_dim..(i + 1) * obs_dim],
-                    &mut norm_obs[i * obs_dim..(i + 1) * obs_dim],
-                );
-            }
-            let x = DMatrix::from_column_slice(obs_dim, n, &norm_obs);
-            let mean = state.actor.forward(&x).output;
-            let values: Vec<DMatrix<f32>> =
-                crate::nn::forward_many(&critics, stacked_critics.as_ref(), &x).into_iter().map(|c| c.output).collect();
-            for i in 0..n {
-                let col = t * n + i;
-                obs_buf.column_mut(col).copy_from(&x.column(i));
-                let mut logp = 0.0f32;
-                for j in 0..act_dim {
-                    let eps: f32 = rng.sample(StandardNormal);
-                    let a = mean[(j, i)] + std[j] * eps;
-                    act_buf[(j, col)] = a;
-                    logp += -0.5 * eps * eps;
-                    env_actions[i * act_dim + j] = a.clamp(-0.4, 0.4) as f64;
-                }
-                logp_buf[col] = logp - log_std_sum - 0.5 * act_dim as f32 * LOG_2PI;
-                for k in 0..k_obj {
-                    val[k][col] = values[k][(0, i)];
-                }
-            }
-            if let Some(log) = state.action_log.as_mut() {
-                log.extend_from_slice(&env_actions);
-            }
-            let te = Instant::now();
-            let steps = venv.step(&env_actions)?.to_vec();
-            env_s += te.elapsed().as_secs_f64();
-            raw_obs.copy_from_slice(venv.obs());
-            // Envs whose episode reached the time limit: every objective is bootstrapped from
-            // the value of the episode's final observation.
-            let mut boot_envs = Vec::new();
-            for (i, s) in steps.iter().enumerate() {
-                let col = t * n + i;
-                for (e, v) in ep_sums[i].iter_mut().zip(&s.vector) {
-                    *e += v;
-                }
-                for (k, &o) in state.objectives.iter().enumerate() {
-                    let r = s.vector[o];
-                    acc_ret[i][k] = acc_ret[i][k] * cfg.gamma * (1.0 - s.terminated as u8 as f64) + r;
-                }
-                terminal[col] = s.terminated;
-                if s.truncated && !s.terminated {
-                    boot_envs.push(i);
-                }
-                if s.done() {
-                    finished.push((s.episode_len, std::mem::replace(&mut ep_sums[i], vec![0.0; n_obj_env])));
-                }
-            }
-            for k in 0..k_obj {
-                let rets: Vec<f64> = acc_ret.iter().map(|r| r[k]).collect();
-                state.ret_rms[k].update(&rets);
-                let sd = state.ret_rms[k].std(1e-8)[0];
-                for (i, s) in steps.iter().enumerate() {
-                    let r = s.vector[state.objectives[k]] / sd;
-                    rew[k][t * n + i] = (r as f32).clamp(-cfg.reward_clip, cfg.reward_clip);
-                }
-            }
-            // Bootstrap from the value of the episode's final observation.
-            if !boot_envs.is_empty() {
-                let mut fin = vec![0.0f32; boot_envs.len() * obs_dim];
-                for (q, &i) in boot_envs.iter().enumerate() {
-                    state.normalise_obs(
-                        &venv.final_obs()[i * obs_dim..(i + 1) * obs_dim],
-                        &mut fin[q * obs_dim..(q + 1) * obs_dim],
-                    );
-                }
-                let xf = DMatrix::from_column_slice(obs_dim, boot_envs.len(), &fin);
-                for k in 0..k_obj {
-                    let v = state.critics[k].forward(&xf).output;
-                    for (q, &i) in boot_envs.iter().enumerate() {
-                        rew[k][t * n + i] += cfg.gamma as f32 * v[(0, q)];
-                    }
-                }
-            }
-            // A termination does not end a rate objective (with `rates_continue_at_termination`):
-            // its last rate is held, r + gamma V(s_t), whose fixed point is r / (1 - gamma). The
-            // critic at the (never trained on) terminal observation is not used: it extrapolates.
-            if any_rate {
-                for (i, s) in steps.iter().enumerate() {
-                    if s.terminated {
-                        for k in (0..k_obj).filter(|&k| is_rate[k]) {
-                            rew[k][t * n + i] += cfg.gamma as f32 * val[k][t * n + i];
-                        }
-                    }
-                }
-            }
-            // An episode's end (terminated or truncated) cuts the GAE recursion in both cases;
-            // truncation has had its bootstrap added to the reward above.
-            for (i, s) in steps.iter().enumerate() {
-                if s.done() {
-                    terminal[t * n + i] = true;
-                    acc_ret[i].iter_mut().for_each(|r| *r = 0.0);
-                }
-                ep_start[i] = s.done();
-            }
+    // The critics do not change during the rollout: their first layers are stacked once.
+    let critics: Vec<&Mlp> = state.critics.iter().collect();
+    let stacked_critics = crate::nn::stack(&critics);
+    for t in 0..buf.num_steps {
+        for i in 0..n {
+            buf.start[t * n + i] = cur.ep_start[i];
         }
-        state.global_step += batch as u64;
-        let rollout_s = t0.elapsed().as_secs_f64();
-        let t1 = Instant::now();
-
-        // 2. Advantages and returns per trained objective.
-        let mut last_norm = vec![0.0f32; n * obs_dim];
+        state.obs_rms.update(&cur.raw_obs);
         for i in 0..n {
             state.normalise_obs(
-                &raw_obs[i * obs_dim..(i + 1) * obs_dim],
-                &mut last_norm[i * obs_dim..(i + 1) * obs_dim],
+                &cur.raw_obs[i * obs_dim..(i + 1) * obs_dim],
+                &mut norm_obs[i * obs_dim..(i + 1) * obs_dim],
             );
         }
-        let xl = DMatrix::from_column_slice(obs_dim, n, &last_norm);
-        let mut adv = vec![vec![0.0f32; batch]; k_obj];
-        let mut ret = vec![vec![0.0f32; batch]; k_obj];
+        let x = DMatrix::from_column_slice(obs_dim, n, &norm_obs);
+        let mean = state.actor.forward(&x).output;
+        let values: Vec<DMatrix<f32>> =
+            crate::nn::forward_many(&critics, stacked_critics.as_ref(), &x).into_iter().map(|c| c.output).collect();
+        for i in 0..n {
+            let col = t * n + i;
+            buf.obs.column_mut(col).copy_from(&x.column(i));
+            let mut logp = 0.0f32;
+            for j in 0..act_dim {
+                let eps: f32 = rng.sample(StandardNormal);
+                let a = mean[(j, i)] + std[j] * eps;
+                buf.act[(j, col)] = a;
+                logp += -0.5 * eps * eps;
+                env_actions[i * act_dim + j] = a.clamp(state.action_low[j], state.action_high[j]) as f64;
+            }
+            buf.logp[col] = logp - log_std_sum - 0.5 * act_dim as f32 * LOG_2PI;
+            for (k, v) in values.iter().enumerate() {
+                buf.val[k][col] = v[(0, i)];
+            }
+        }
+        if let Some(log) = state.action_log.as_mut() {
+            log.extend_from_slice(&env_actions);
+        }
+        let te = Instant::now();
+        let steps = venv.step(&env_actions)?.to_vec();
+        stats.env_s += te.elapsed().as_secs_f64();
+        cur.raw_obs.copy_from_slice(venv.obs());
+        let mut truncated_envs = Vec::new();
+        for (i, s) in steps.iter().enumerate() {
+            for (e, v) in cur.ep_sums[i].iter_mut().zip(&s.vector) {
+                *e += v;
+            }
+            for (k, &o) in state.objectives.iter().enumerate() {
+                let r = s.vector[o];
+                cur.disc_return[i][k] = cur.disc_return[i][k] * gamma * (1.0 - s.terminated as u8 as f64) + r;
+            }
+            if s.truncated && !s.terminated {
+                truncated_envs.push(i);
+            }
+            if s.done() {
+                stats.finished.push((s.episode_len, std::mem::replace(&mut cur.ep_sums[i], vec![0.0; n_env_obj])));
+            }
+        }
+        // Reward scaling: each objective's reward over the running std of its discounted return.
         for k in 0..k_obj {
-            let last_v = state.critics[k].forward(&xl).output;
-            for i in 0..n {
-                let mut gae = 0.0f32;
-                for t in (0..t_len).rev() {
-                    let col = t * n + i;
-                    let next_v = if t + 1 == t_len { last_v[(0, i)] } else { val[k][col + n] };
-                    let nonterminal = if terminal[col] { 0.0 } else { 1.0 };
-                    let delta = rew[k][col] + cfg.gamma as f32 * next_v * nonterminal - val[k][col];
-                    gae = delta + (cfg.gamma * cfg.gae_lambda) as f32 * nonterminal * gae;
-                    adv[k][col] = gae;
-                    ret[k][col] = gae + val[k][col];
+            let rets: Vec<f64> = cur.disc_return.iter().map(|r| r[k]).collect();
+            state.ret_rms[k].update(&rets);
+            let sd = state.ret_rms[k].std(1e-8)[0];
+            for (i, s) in steps.iter().enumerate() {
+                let r = s.vector[state.objectives[k]] / sd;
+                buf.rew[k][t * n + i] = (r as f32).clamp(-cfg.reward_clip, cfg.reward_clip);
+            }
+        }
+        // Time-limit truncation: every objective bootstraps from the value of the episode's
+        // final observation.
+        if !truncated_envs.is_empty() {
+            let mut fin = vec![0.0f32; truncated_envs.len() * obs_dim];
+            for (q, &i) in truncated_envs.iter().enumerate() {
+                state.normalise_obs(
+                    &venv.final_obs()[i * obs_dim..(i + 1) * obs_dim],
+                    &mut fin[q * obs_dim..(q + 1) * obs_dim],
+                );
+            }
+            let xf = DMatrix::from_column_slice(obs_dim, truncated_envs.len(), &fin);
+            for (k, critic) in state.critics.iter().enumerate() {
+                let v = critic.forward(&xf).output;
+                for (q, &i) in truncated_envs.iter().enumerate() {
+                    buf.rew[k][t * n + i] += gamma as f32 * v[(0, q)];
                 }
             }
         }
-        // The actor's rows: PPO and PPO-linear have one (the whole batch, advantage
-        // sum_k weight_k A^k). PPO_MW and PPO_CCS have one per objective: row i first moves
-        // W_i towards objective i's marginal weight; its sequence (the i-th 1/I of the batch,
-        // or all of it with --whole-batch-rows) then carries A^i = sum_j w_ij A^j.
-        // A row is a list of (batch column, advantage) samples.
-        let mut rows: Vec<Vec<(usize, f32)>> = Vec::new();
-        // Per objective: normalised value x unit = value in W's units.
-        let unit: Vec<f64> = (0..k_obj)
-            .map(|j| if cfg.value_units == "original" { state.ret_rms[j].std(1e-8)[0] } else { 1.0 })
-            .collect();
-        if let Some(aols) = &state.aols {
-            let k = k_obj;
-            for i in 0..k {
-                let current: Vec<f64> = state.w[i * k..(i + 1) * k].to_vec();
-                let m = aols.marginal_weight(i).unwrap_or(current);
-                crate::ols::update_row(&mut state.w[i * k..(i + 1) * k], &m, cfg.w_beta);
-            }
-            for i in 0..k {
-                let cols = if cfg.whole_batch_rows { 0..batch } else { i * batch / k..(i + 1) * batch / k };
-                let wi: Vec<f32> = (0..k).map(|j| (state.w[i * k + j] * unit[j]) as f32).collect();
-                let mut row: Vec<(usize, f32)> = cols.map(|c| (c, (0..k).map(|j| wi[j] * adv[j][c]).sum())).collect();
-                if cfg.norm_adv && cfg.row_schedule == "interleaved" {
-                    // Minibatches mix rows, so each row is standardised over its own sequence.
-                    let a: Vec<f32> = row.iter().map(|r| r.1).collect();
-                    let (m, sd) = (a.iter().sum::<f32>() / a.len() as f32, variance(&a).sqrt());
-                    row.iter_mut().for_each(|r| r.1 = (r.1 - m) / (sd + 1e-8));
-                }
-                rows.push(row);
-            }
-            if cfg.row_schedule == "interleaved" {
-                rows = vec![rows.concat()];
-            }
-        } else {
-            rows.push((0..batch).map(|c| (c, (0..k_obj).map(|k| state.adv_weights[k] * adv[k][c]).sum())).collect());
-        }
-
-        // 3. Epochs of minibatch updates, row by row. The minibatch size is batch /
-        // num_minibatches for every algorithm, so a row of 1/I of the batch has 1/I of the
-        // minibatches. Each minibatch's gradient is computed in two fixed halves (on two
-        // threads when there are two), summed in order: the numbers do not depend on the
-        // thread count. Critics are fitted on every minibatch of every row.
-        let (mut pl_sum, mut vl_sum, mut kl_sum, mut cf_sum, mut gn_sum, mut count) =
-            (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64, 0usize);
-        let mut samples = 0usize;
-        let data = Batch { obs: &obs_buf, act: &act_buf, logp: &logp_buf, ret: &ret, val: &val };
-        let mb = (batch / cfg.num_minibatches).max(1);
-        for row in &rows {
-            let mut idx = row.clone();
-            for _epoch in 0..cfg.update_epochs {
-                idx.shuffle(&mut rng);
-                for samples_mb in idx.chunks(mb) {
-                    let b = samples_mb.len();
-                    samples += b;
-                    let chunk: Vec<usize> = samples_mb.iter().map(|s| s.0).collect();
-                    let mut a_mb: Vec<f32> = samples_mb.iter().map(|s| s.1).collect();
-                    if cfg.norm_adv && b > 1 {
-                        let m = a_mb.iter().sum::<f32>() / b as f32;
-                        let sd = (a_mb.iter().map(|a| (a - m) * (a - m)).sum::<f32>() / (b - 1) as f32).sqrt();
-                        a_mb.iter_mut().for_each(|a| *a = (*a - m) / (sd + 1e-8));
+        // A termination does not end a rate objective (with `rates_continue_at_termination`):
+        // its last rate is held, r + gamma V(s_t), whose fixed point is r / (1 - gamma). The
+        // critic at the (never trained on) terminal observation is not used: it extrapolates.
+        if any_rate {
+            for (i, s) in steps.iter().enumerate() {
+                if s.terminated {
+                    for k in (0..k_obj).filter(|&k| is_rate[k]) {
+                        buf.rew[k][t * n + i] += gamma as f32 * buf.val[k][t * n + i];
                     }
-                    let half = b.div_ceil(2);
-                    let (c0, c1) = chunk.split_at(half);
-                    let (a0, a1) = a_mb.split_at(half);
-                    let st: &TrainState = state;
-                    // The weights are fixed within the minibatch: stack their first layers once
-                    // for both halves.
-                    let nets: Vec<&Mlp> = std::iter::once(&st.actor).chain(&st.critics).collect();
-                    let stacked = crate::nn::stack(&nets);
-                    let sg = |c: &[usize], a: &[f32]| shard_grad(st, stacked.as_ref(), &data, c, a, b);
-                    let (g0, g1) = if cfg.threads > 1 && !c1.is_empty() {
-                        rayon::join(|| sg(c0, a0), || sg(c1, a1))
-                    } else {
-                        (sg(c0, a0), sg(c1, a1))
-                    };
-                    let mut grad = g0.actor;
-                    for (x, y) in grad.iter_mut().zip(&g1.actor) {
-                        *x += y;
-                    }
-                    let mut c_grads = g0.critics;
-                    for (cg, cg1) in c_grads.iter_mut().zip(&g1.critics) {
-                        for (x, y) in cg.iter_mut().zip(cg1) {
-                            *x += y;
-                        }
-                    }
-                    let (pl, vl) = (g0.pl + g1.pl, g0.vl + g1.vl);
-                    kl_sum += g0.kl + g1.kl;
-                    cf_sum += g0.cf + g1.cf;
-                    let mut all: Vec<&[f32]> = vec![&grad];
-                    all.extend(c_grads.iter().map(|g| g.as_slice()));
-                    let norm = global_norm(&all);
-                    if !norm.is_finite() || !pl.is_finite() || !vl.is_finite() {
-                        return Err(TrainError::NonFinite { update: state.update + 1, what: "a loss or gradient" });
-                    }
-                    let scale = if norm > cfg.max_grad_norm { cfg.max_grad_norm / (norm + 1e-6) } else { 1.0 };
-                    if scale != 1.0 {
-                        grad.iter_mut().for_each(|g| *g *= scale);
-                        c_grads.iter_mut().for_each(|g| g.iter_mut().for_each(|x| *x *= scale));
-                    }
-                    state.actor_opt.step_parts(&mut [&mut state.actor.params, &mut state.log_std], &grad);
-                    for k in 0..k_obj {
-                        state.critic_opts[k].step(&mut state.critics[k].params, &c_grads[k]);
-                    }
-                    pl_sum += (pl / b as f32) as f64;
-                    vl_sum += (vl / b as f32) as f64;
-                    gn_sum += norm as f64;
-                    count += 1;
                 }
             }
         }
-        if state.actor.params.iter().chain(&state.log_std).any(|p| !p.is_finite()) {
-            return Err(TrainError::NonFinite { update: state.update + 1, what: "an actor parameter" });
-        }
-        // 5. PPO_MW / PPO_CCS: the current policy's value vector (mean critic values over the
-        // batch's episode starts, or over all states when fewer than 8 start here), recorded for
-        // every row weight it was trained on.
-        let mut mo_metrics = None;
-        let t_aols = Instant::now();
-        if state.aols.is_some() {
-            let mut cols: Vec<usize> = (0..batch).filter(|&c| start[c]).collect();
-            if cols.len() < 8 {
-                cols = (0..batch).collect();
+        for (i, s) in steps.iter().enumerate() {
+            buf.done[t * n + i] = s.done();
+            if s.done() {
+                cur.disc_return[i].iter_mut().for_each(|r| *r = 0.0);
             }
-            let mut x = DMatrix::<f32>::zeros(obs_dim, cols.len());
-            for (q, &c) in cols.iter().enumerate() {
-                x.column_mut(q).copy_from(&obs_buf.column(c));
-            }
-            let v_k: Vec<f64> = state
-                .critics
-                .iter()
-                .zip(&unit)
-                .map(|(c, u)| u * c.forward(&x).output.iter().map(|&v| v as f64).sum::<f64>() / cols.len() as f64)
-                .collect();
-            let k = k_obj;
-            let weights: Vec<Vec<f64>> = (0..k).map(|i| state.w[i * k..(i + 1) * k].to_vec()).collect();
-            let aols = state.aols.as_mut().expect("checked");
-            aols.add_policy(v_k.clone(), &weights).map_err(|e| TrainError::Io(format!("AOLS: {e}")))?;
-            let dr = aols.delta_r();
-            state.converged_for = if dr < cfg.aols_eps { state.converged_for + 1 } else { 0 };
-            mo_metrics = Some((aols.values.len(), aols.queue.len(), dr, v_k, aols.lp_failures));
-        }
-        let aols_s = t_aols.elapsed().as_secs_f64();
-        let update_s = t1.elapsed().as_secs_f64();
-        state.update += 1;
-        state.elapsed_s += rollout_s + update_s;
-
-        // 4. Metrics.
-        let (yp, yt): (&Vec<f32>, &Vec<f32>) = (&val[0], &ret[0]);
-        let var_y = variance(yt);
-        let ev = if var_y == 0.0 {
-            f32::NAN
-        } else {
-            1.0 - variance(&yt.iter().zip(yp).map(|(a, b)| a - b).collect::<Vec<_>>()) / var_y
-        };
-        let mut m = UpdateMetrics {
-            update: state.update,
-            global_step: state.global_step,
-            sps: batch as f64 / (rollout_s + update_s),
-            time_s: state.elapsed_s,
-            rollout_s,
-            env_s,
-            update_s,
-            aols_s,
-            learning_rate: lr,
-            episodes: finished.len(),
-            policy_loss: (pl_sum / count as f64) as f32,
-            value_loss: (vl_sum / count as f64) as f32,
-            entropy: state.log_std.iter().map(|l| l + 0.5 * (LOG_2PI + 1.0)).sum(),
-            approx_kl: (kl_sum / samples as f64) as f32,
-            clipfrac: (cf_sum / samples as f64) as f32,
-            explained_variance: ev,
-            grad_norm: (gn_sum / count as f64) as f32,
-            ..Default::default()
-        };
-        if state.config.multi_objective() {
-            let k = k_obj;
-            m.w = Some((0..k).map(|i| state.w[i * k..(i + 1) * k].to_vec()).collect());
-        }
-        if let Some((s_len, q_len, dr, v_k, lp_failures)) = mo_metrics {
-            m.aols_lp_failures = Some(lp_failures);
-            m.undominated = Some(s_len);
-            m.queue = Some(q_len);
-            m.delta_r = dr.is_finite().then_some(dr);
-            m.value_vector = Some(v_k);
-        }
-        if !finished.is_empty() {
-            // The return of the objective named by --objective (Gymnasium's reward by default).
-            let o = mow_core::objectives::index_of(kind.objectives(), &cfg.objective).unwrap_or(state.objectives[0]);
-            let ne = finished.len() as f64;
-            m.episodic_return = Some(finished.iter().map(|(_, s)| s[o]).sum::<f64>() / ne);
-            m.episodic_length = Some(finished.iter().map(|(l, _)| *l as f64).sum::<f64>() / ne);
-            for (j, ob) in kind.objectives().iter().enumerate() {
-                let mean = finished.iter().map(|(l, s)| ob.metric.summarise(s[j], *l)).sum::<f64>() / ne;
-                m.objectives.insert(ob.name.to_string(), mean);
-            }
-        }
-        on_update(state, &m)?;
-        if cfg.stop_after_converged > 0 && state.converged_for >= cfg.stop_after_converged {
-            break; // the paper's stopping rule: Delta_r has stayed under eps
+            cur.ep_start[i] = s.done();
         }
     }
-    Ok(())
+    Ok(stats)
+}
+
+/// Phase 2: GAE advantages and returns of every trained objective, bootstrapped at the
+/// rollout's end from the value of each env's current observation.
+fn advantages(state: &TrainState, buf: &RolloutBuffer, raw_obs: &[f64]) -> (Vec<Vec<f32>>, Vec<Vec<f32>>) {
+    let (n, obs_dim) = (buf.num_envs, state.obs_dim());
+    let mut last_norm = vec![0.0f32; n * obs_dim];
+    for i in 0..n {
+        state.normalise_obs(&raw_obs[i * obs_dim..(i + 1) * obs_dim], &mut last_norm[i * obs_dim..(i + 1) * obs_dim]);
+    }
+    let xl = DMatrix::from_column_slice(obs_dim, n, &last_norm);
+    let (mut adv, mut ret) = (Vec::new(), Vec::new());
+    for (k, critic) in state.critics.iter().enumerate() {
+        let last_v = critic.forward(&xl).output;
+        let last: Vec<f32> = (0..n).map(|i| last_v[(0, i)]).collect();
+        let (a, r) = gae(&buf.rew[k], &buf.val[k], &buf.done, &last, state.config.gamma, state.config.gae_lambda);
+        adv.push(a);
+        ret.push(r);
+    }
+    (adv, ret)
+}
+
+/// GAE(lambda) of one objective over a rollout of `last_val.len()` envs (column `t * n + i` is
+/// env i's step t): `delta_t = r_t + gamma V(s_{t+1}) (1 - done_t) - V(s_t)` and
+/// `A_t = delta_t + gamma lambda (1 - done_t) A_{t+1}`; the return is `A_t + V(s_t)`.
+/// `last_val[i]` is V of env i's observation after the rollout's last step. A truncated
+/// episode's bootstrap is already in its last reward ([`RolloutBuffer::rew`]).
+pub fn gae(rew: &[f32], val: &[f32], done: &[bool], last_val: &[f32], gamma: f64, lambda: f64) -> (Vec<f32>, Vec<f32>) {
+    let n = last_val.len();
+    let t_len = rew.len() / n;
+    let (mut adv, mut ret) = (vec![0.0f32; rew.len()], vec![0.0f32; rew.len()]);
+    for i in 0..n {
+        let mut gae = 0.0f32;
+        for t in (0..t_len).rev() {
+            let col = t * n + i;
+            let next_v = if t + 1 == t_len { last_val[i] } else { val[col + n] };
+            let nonterminal = if done[col] { 0.0 } else { 1.0 };
+            let delta = rew[col] + gamma as f32 * next_v * nonterminal - val[col];
+            gae = delta + (gamma * lambda) as f32 * nonterminal * gae;
+            adv[col] = gae;
+            ret[col] = gae + val[col];
+        }
+    }
+    (adv, ret)
+}
+
+/// Per trained objective, the factor from the critic's normalised value to W's units:
+/// the running return std with `--value-units original`, else 1.
+fn value_units(state: &TrainState) -> Vec<f64> {
+    (0..state.objectives.len())
+        .map(|j| if state.config.value_units == "original" { state.ret_rms[j].std(1e-8)[0] } else { 1.0 })
+        .collect()
+}
+
+/// Phase 3a (PPO_MW, PPO_CCS): every row of W (`I x I`, row-major) moves towards its
+/// objective's marginal weight, `W_i <- (1 - beta) W_i + beta m_i`; a row whose cell of Q holds
+/// no candidate stays where it is.
+pub fn w_step(w: &mut [f64], aols: &crate::ols::Aols, beta: f64) {
+    let k = aols.objectives;
+    for i in 0..k {
+        let current: Vec<f64> = w[i * k..(i + 1) * k].to_vec();
+        let m = aols.marginal_weight(i).unwrap_or(current);
+        crate::ols::update_row(&mut w[i * k..(i + 1) * k], &m, beta);
+    }
+}
+
+/// Phase 3b: the actor's rows, each a list of (batch column, advantage). PPO and PPO-linear
+/// have one (the whole batch, advantage `sum_k weight_k A^k`). PPO_MW and PPO_CCS have one per
+/// objective: row i's sequence (the i-th 1/I of the batch, or all of it with
+/// `--whole-batch-rows`) carries `A^i = sum_j w_ij unit_j A^j`; interleaved rows are
+/// standardised each over its own sequence and then concatenated into one.
+fn actor_rows(state: &TrainState, adv: &[Vec<f32>], unit: &[f64]) -> Vec<Vec<(usize, f32)>> {
+    let cfg = &state.config;
+    let (k, batch) = (adv.len(), cfg.batch_size());
+    if state.aols.is_none() {
+        return vec![(0..batch).map(|c| (c, (0..k).map(|j| state.adv_weights[j] * adv[j][c]).sum())).collect()];
+    }
+    let mut rows = Vec::with_capacity(k);
+    for i in 0..k {
+        let cols = if cfg.whole_batch_rows { 0..batch } else { i * batch / k..(i + 1) * batch / k };
+        let wi: Vec<f32> = (0..k).map(|j| (state.w[i * k + j] * unit[j]) as f32).collect();
+        let mut row: Vec<(usize, f32)> = cols.map(|c| (c, (0..k).map(|j| wi[j] * adv[j][c]).sum())).collect();
+        if cfg.norm_adv && cfg.row_schedule == "interleaved" {
+            // Minibatches mix rows, so each row is standardised over its own sequence.
+            let a: Vec<f32> = row.iter().map(|r| r.1).collect();
+            let (m, sd) = (a.iter().sum::<f32>() / a.len() as f32, variance(&a).sqrt());
+            row.iter_mut().for_each(|r| r.1 = (r.1 - m) / (sd + 1e-8));
+        }
+        rows.push(row);
+    }
+    if cfg.row_schedule == "interleaved" { vec![rows.concat()] } else { rows }
+}
+
+/// Sums over the minibatches of one update, for its metrics.
+#[derive(Default)]
+struct LossSums {
+    policy: f64,
+    value: f64,
+    kl: f64,
+    clipped: f64,
+    grad_norm: f64,
+    minibatches: usize,
+    samples: usize,
+}
+
+/// Phase 4: `update_epochs` epochs over each row, row after row; each epoch shuffles the row
+/// into minibatches of `batch / num_minibatches` samples (a row of 1/I of the batch has 1/I of
+/// them) and takes one Adam step on the clipped surrogate plus the value loss, the global
+/// gradient norm clipped to `max_grad_norm`. Each minibatch's gradient is computed in two fixed
+/// halves (on two threads when there are two), summed in order: the numbers do not depend on
+/// the thread count. The critics are fitted on every minibatch of every row.
+fn optimise(
+    state: &mut TrainState,
+    buf: &RolloutBuffer,
+    ret: &[Vec<f32>],
+    rows: &[Vec<(usize, f32)>],
+    rng: &mut rand::rngs::StdRng,
+) -> Result<LossSums, TrainError> {
+    let cfg = state.config.clone();
+    let mut sums = LossSums::default();
+    let data = Batch { obs: &buf.obs, act: &buf.act, logp: &buf.logp, ret, val: &buf.val };
+    let mb = (cfg.batch_size() / cfg.num_minibatches).max(1);
+    for row in rows {
+        let mut idx = row.clone();
+        for _epoch in 0..cfg.update_epochs {
+            idx.shuffle(rng);
+            for samples_mb in idx.chunks(mb) {
+                let b = samples_mb.len();
+                sums.samples += b;
+                let chunk: Vec<usize> = samples_mb.iter().map(|s| s.0).collect();
+                let mut a_mb: Vec<f32> = samples_mb.iter().map(|s| s.1).collect();
+                if cfg.norm_adv && b > 1 {
+                    let m = a_mb.iter().sum::<f32>() / b as f32;
+                    let sd = (a_mb.iter().map(|a| (a - m) * (a - m)).sum::<f32>() / (b - 1) as f32).sqrt();
+                    a_mb.iter_mut().for_each(|a| *a = (*a - m) / (sd + 1e-8));
+                }
+                let half = b.div_ceil(2);
+                let (c0, c1) = chunk.split_at(half);
+                let (a0, a1) = a_mb.split_at(half);
+                let st: &TrainState = state;
+                // The weights are fixed within the minibatch: stack their first layers once
+                // for both halves.
+                let nets: Vec<&Mlp> = std::iter::once(&st.actor).chain(&st.critics).collect();
+                let stacked = crate::nn::stack(&nets);
+                let sg = |c: &[usize], a: &[f32]| shard_grad(st, stacked.as_ref(), &data, c, a, b);
+                let (g0, g1) = if cfg.threads > 1 && !c1.is_empty() {
+                    rayon::join(|| sg(c0, a0), || sg(c1, a1))
+                } else {
+                    (sg(c0, a0), sg(c1, a1))
+                };
+                let mut grad = g0.actor;
+                for (x, y) in grad.iter_mut().zip(&g1.actor) {
+                    *x += y;
+                }
+                let mut c_grads = g0.critics;
+                for (cg, cg1) in c_grads.iter_mut().zip(&g1.critics) {
+                    for (x, y) in cg.iter_mut().zip(cg1) {
+                        *x += y;
+                    }
+                }
+                let (pl, vl) = (g0.pl + g1.pl, g0.vl + g1.vl);
+                sums.kl += g0.kl + g1.kl;
+                sums.clipped += g0.cf + g1.cf;
+                let mut all: Vec<&[f32]> = vec![&grad];
+                all.extend(c_grads.iter().map(|g| g.as_slice()));
+                let norm = global_norm(&all);
+                if !norm.is_finite() || !pl.is_finite() || !vl.is_finite() {
+                    return Err(TrainError::NonFinite { update: state.update + 1, what: "a loss or gradient" });
+                }
+                let scale = if norm > cfg.max_grad_norm { cfg.max_grad_norm / (norm + 1e-6) } else { 1.0 };
+                if scale != 1.0 {
+                    grad.iter_mut().for_each(|g| *g *= scale);
+                    c_grads.iter_mut().for_each(|g| g.iter_mut().for_each(|x| *x *= scale));
+                }
+                state.actor_opt.step_parts(&mut [&mut state.actor.params, &mut state.log_std], &grad);
+                for ((opt, critic), g) in state.critic_opts.iter_mut().zip(&mut state.critics).zip(&c_grads) {
+                    opt.step(&mut critic.params, g);
+                }
+                sums.policy += (pl / b as f32) as f64;
+                sums.value += (vl / b as f32) as f64;
+                sums.grad_norm += norm as f64;
+                sums.minibatches += 1;
+            }
+        }
+    }
+    Ok(sums)
+}
+
+fn global_norm(gs: &[&[f32]]) -> f32 {
+    gs.iter().flat_map(|g| g.iter()).map(|x| (*x as f64) * (*x as f64)).sum::<f64>().sqrt() as f32
+}
+
+/// Fewer episode starts than this in a batch, and PPO_MW's value vector averages over every
+/// state of the batch instead.
+const MIN_START_STATES: usize = 8;
+
+/// What the AOLS step reports: |S|, |Q|, Delta_r, the value vector added, LP failures so far.
+struct AolsReport {
+    undominated: usize,
+    queue: usize,
+    delta_r: f64,
+    value_vector: Vec<f64>,
+    lp_failures: u64,
+}
+
+/// Phase 5 (PPO_MW, PPO_CCS): the updated policy's value vector (mean critic values over the
+/// batch's episode starts, in W's units) joins S for every row weight it was trained on; Q and
+/// Delta_r are recomputed, and the count of updates with Delta_r below eps moves on.
+fn aols_step(state: &mut TrainState, buf: &RolloutBuffer, unit: &[f64]) -> Result<Option<AolsReport>, TrainError> {
+    let Some(aols) = state.aols.as_mut() else {
+        return Ok(None);
+    };
+    let batch = buf.start.len();
+    let mut cols: Vec<usize> = (0..batch).filter(|&c| buf.start[c]).collect();
+    if cols.len() < MIN_START_STATES {
+        cols = (0..batch).collect();
+    }
+    let mut x = DMatrix::<f32>::zeros(buf.obs.nrows(), cols.len());
+    for (q, &c) in cols.iter().enumerate() {
+        x.column_mut(q).copy_from(&buf.obs.column(c));
+    }
+    let v_k: Vec<f64> = state
+        .critics
+        .iter()
+        .zip(unit)
+        .map(|(c, u)| u * c.forward(&x).output.iter().map(|&v| v as f64).sum::<f64>() / cols.len() as f64)
+        .collect();
+    let k = v_k.len();
+    let weights: Vec<Vec<f64>> = (0..k).map(|i| state.w[i * k..(i + 1) * k].to_vec()).collect();
+    aols.add_policy(v_k.clone(), &weights).map_err(|e| TrainError::Io(format!("AOLS: {e}")))?;
+    let dr = aols.delta_r();
+    state.converged_for = if dr < state.config.aols_eps { state.converged_for + 1 } else { 0 };
+    Ok(Some(AolsReport {
+        undominated: aols.values.len(),
+        queue: aols.queue.len(),
+        delta_r: dr,
+        value_vector: v_k,
+        lp_failures: aols.lp_failures,
+    }))
+}
+
+/// Wall times of one update.
+struct Timing {
+    rollout_s: f64,
+    env_s: f64,
+    update_s: f64,
+    aols_s: f64,
+}
+
+/// Phase 6: the update's metrics (the fixed names of docs/TRAINING.md).
+#[allow(clippy::too_many_arguments)]
+fn update_metrics(
+    state: &TrainState,
+    buf: &RolloutBuffer,
+    ret: &[Vec<f32>],
+    rollout: &RolloutStats,
+    losses: &LossSums,
+    aols: Option<AolsReport>,
+    timing: Timing,
+    lr: f32,
+) -> UpdateMetrics {
+    let cfg = &state.config;
+    let kind = cfg.kind().expect("validated");
+    let batch = buf.logp.len();
+    let (yp, yt) = (&buf.val[0], &ret[0]);
+    let var_y = variance(yt);
+    let ev = if var_y == 0.0 {
+        f32::NAN
+    } else {
+        1.0 - variance(&yt.iter().zip(yp).map(|(a, b)| a - b).collect::<Vec<_>>()) / var_y
+    };
+    let Timing { rollout_s, env_s, update_s, aols_s } = timing;
+    let mut m = UpdateMetrics {
+        update: state.update,
+        global_step: state.global_step,
+        sps: batch as f64 / (rollout_s + update_s),
+        time_s: state.elapsed_s,
+        rollout_s,
+        env_s,
+        update_s,
+        aols_s,
+        learning_rate: lr,
+        episodes: rollout.finished.len(),
+        policy_loss: (losses.policy / losses.minibatches as f64) as f32,
+        value_loss: (losses.value / losses.minibatches as f64) as f32,
+        entropy: state.log_std.iter().map(|l| l + 0.5 * (LOG_2PI + 1.0)).sum(),
+        approx_kl: (losses.kl / losses.samples as f64) as f32,
+        clipfrac: (losses.clipped / losses.samples as f64) as f32,
+        explained_variance: ev,
+        grad_norm: (losses.grad_norm / losses.minibatches as f64) as f32,
+        ..Default::default()
+    };
+    if cfg.multi_objective() {
+        let k = state.objectives.len();
+        m.w = Some((0..k).map(|i| state.w[i * k..(i + 1) * k].to_vec()).collect());
+    }
+    if let Some(a) = aols {
+        m.aols_lp_failures = Some(a.lp_failures);
+        m.undominated = Some(a.undominated);
+        m.queue = Some(a.queue);
+        m.delta_r = a.delta_r.is_finite().then_some(a.delta_r);
+        m.value_vector = Some(a.value_vector);
+    }
+    let finished = &rollout.finished;
+    if !finished.is_empty() {
+        // The return of the objective named by --objective (Gymnasium's reward by default).
+        let o = mow_core::objectives::index_of(kind.objectives(), &cfg.objective).unwrap_or(state.objectives[0]);
+        let ne = finished.len() as f64;
+        m.episodic_return = Some(finished.iter().map(|(_, s)| s[o]).sum::<f64>() / ne);
+        m.episodic_length = Some(finished.iter().map(|(l, _)| *l as f64).sum::<f64>() / ne);
+        for (j, ob) in kind.objectives().iter().enumerate() {
+            let mean = finished.iter().map(|(l, s)| ob.metric.summarise(s[j], *l)).sum::<f64>() / ne;
+            m.objectives.insert(ob.name.to_string(), mean);
+        }
+    }
+    m
 }
 
 /// The rollout, as the update reads it.
@@ -1147,6 +1369,107 @@ mod tests {
         }
         let entropy: f64 = state.log_std.iter().map(|&l| l as f64 + 0.5 * (LOG_2PI as f64 + 1.0)).sum();
         total - cfg.ent_coef as f64 * entropy
+    }
+
+    /// GAE written as its definition, a finite sum per step up to the episode's end or the
+    /// rollout's end: A_t = sum_l (gamma lambda)^l delta_{t+l}. Independent of `gae`'s
+    /// backward recursion.
+    fn gae_by_definition(rew: &[f64], val: &[f64], done: &[bool], last: f64, gamma: f64, lambda: f64) -> Vec<f64> {
+        let t_len = rew.len();
+        let delta: Vec<f64> = (0..t_len)
+            .map(|t| {
+                let next = if done[t] {
+                    0.0
+                } else if t + 1 == t_len {
+                    last
+                } else {
+                    val[t + 1]
+                };
+                rew[t] + gamma * next - val[t]
+            })
+            .collect();
+        (0..t_len)
+            .map(|t| {
+                let mut sum = 0.0;
+                for l in 0..t_len - t {
+                    sum += (gamma * lambda).powi(l as i32) * delta[t + l];
+                    if done[t + l] {
+                        break;
+                    }
+                }
+                sum
+            })
+            .collect()
+    }
+
+    #[test]
+    fn gae_and_returns_match_the_definition_with_terminations_truncations_and_the_final_bootstrap() {
+        let (gamma, lambda) = (0.9, 0.8);
+        // Two envs, five steps; column t * 2 + i. Env 0 terminates at t = 1 (no bootstrap)
+        // and is cut by the rollout's end at t = 4 (bootstrap from last value 2.0). Env 1 hits
+        // its time limit at t = 2: the rollout has added gamma V(final obs) = 0.9 * 1.5 to that
+        // step's reward (0.7), and GAE must not look past it.
+        let env0 = ([1.0, 2.0, 0.5, -1.0, 3.0], [0.5, 1.0, 0.2, 0.3, -0.4], [false, true, false, false, false], 2.0);
+        let env1 = (
+            [0.3, -0.2, 0.7 + 0.9 * 1.5, 0.1, 0.4],
+            [0.1, 0.6, -0.3, 0.8, 0.2],
+            [false, false, true, false, false],
+            -1.0,
+        );
+        let mut rew = vec![0.0f32; 10];
+        let mut val = vec![0.0f32; 10];
+        let mut done = vec![false; 10];
+        for (i, e) in [&env0, &env1].iter().enumerate() {
+            for t in 0..5 {
+                rew[t * 2 + i] = e.0[t] as f32;
+                val[t * 2 + i] = e.1[t] as f32;
+                done[t * 2 + i] = e.2[t];
+            }
+        }
+        let (adv, ret) = gae(&rew, &val, &done, &[env0.3 as f32, env1.3 as f32], gamma, lambda);
+        for (i, e) in [&env0, &env1].iter().enumerate() {
+            let want = gae_by_definition(&e.0, &e.1, &e.2, e.3, gamma, lambda);
+            for t in 0..5 {
+                let (a, r) = (adv[t * 2 + i] as f64, ret[t * 2 + i] as f64);
+                assert!((a - want[t]).abs() < 1e-5, "env {i} t {t}: {a} vs {}", want[t]);
+                assert!((r - (want[t] + e.1[t])).abs() < 1e-5, "return of env {i} t {t}");
+            }
+        }
+        // Three values by hand: the terminated step is r - V = 2 - 1; the step before it adds
+        // gamma lambda of that; the rollout's last step bootstraps, 3 + 0.9 * 2 - (-0.4).
+        assert!((adv[2] - 1.0).abs() < 1e-6);
+        assert!((adv[0] - (1.0 + 0.9 * 1.0 - 0.5 + 0.72 * 1.0)).abs() < 1e-6);
+        assert!((adv[8] - 5.2).abs() < 1e-6);
+        // The truncated step of env 1 does not see env 1's next (new-episode) value 0.8.
+        assert!((adv[5] - (0.7 + 1.35 + 0.3) as f32).abs() < 1e-6);
+    }
+
+    #[test]
+    fn the_w_step_moves_each_row_towards_its_marginal_weight_by_beta() {
+        // Q holds three candidates in objective 0's cell and one in objective 2's; objective 1's
+        // cell is empty. PPO_MW's marginal weight is the candidate of largest Delta in the cell.
+        let mut aols = crate::ols::Aols::new(3, 1e-3, 32, false);
+        let cand = |w: [f64; 3], delta| crate::ols::Candidate { w: w.to_vec(), delta, optimistic: Some(1.0) };
+        aols.queue = vec![
+            cand([0.6, 0.4, 0.0], 2.0),
+            cand([0.5, 0.2, 0.3], 0.5),
+            cand([0.7, 0.3, 0.0], 0.1),
+            cand([0.2, 0.3, 0.5], 1.0),
+        ];
+        let mut w = vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0];
+        w_step(&mut w, &aols, 0.2);
+        let want = [0.92, 0.08, 0.0, 0.0, 1.0, 0.0, 0.04, 0.06, 0.9];
+        for (g, x) in w.iter().zip(want) {
+            assert!((g - x).abs() < 1e-12, "{w:?}");
+        }
+        // beta 1 (the paper's literal rule) replaces the row by the marginal weight.
+        w_step(&mut w, &aols, 1.0);
+        assert_eq!(&w[0..3], &[0.6, 0.4, 0.0]);
+        assert_eq!(&w[6..9], &[0.2, 0.3, 0.5]);
+        // PPO_CCS picks the candidate with the largest w_i in the cell instead.
+        aols.exact = true;
+        w_step(&mut w, &aols, 1.0);
+        assert!(w[0..3].iter().zip([0.7, 0.3, 0.0]).all(|(g, x)| (g - x).abs() < 1e-12), "{w:?}");
     }
 
     #[test]

@@ -15,6 +15,11 @@ fn run(cmd: &mut Command) -> (i32, String, String) {
 
 /// A tiny but real configuration: 4 envs x 64 steps per update, 3 updates.
 fn tiny(out: &Path, seed: u64) -> Command {
+    tiny_steps(out, seed, 768)
+}
+
+/// `tiny` for `steps` env steps (256 per update).
+fn tiny_steps(out: &Path, seed: u64, steps: u64) -> Command {
     let mut c = bin();
     c.args([
         "train",
@@ -23,7 +28,7 @@ fn tiny(out: &Path, seed: u64) -> Command {
         "--objective",
         "mer",
         "--steps",
-        "768",
+        &steps.to_string(),
         "--num-envs",
         "4",
         "--num-steps",
@@ -199,6 +204,69 @@ fn divergence_stops_with_a_clear_error_and_keeps_the_checkpoint() {
     // The kept checkpoint still exports a valid blob.
     let (code, _, err) = run(bin().args(["export", "--run"]).arg(&out).arg("--out").arg(dir.path().join("x.blob")));
     assert_eq!(code, 0, "{err}");
+}
+
+#[test]
+fn a_divergence_after_good_updates_keeps_the_last_good_checkpoint() {
+    // Two good updates, then the run is made to diverge at its third: its checkpoint's
+    // configuration is edited to an absurd learning rate and it is resumed (the simplest way
+    // to turn a healthy run unstable at a chosen update without a test hook in the trainer).
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let mut c = tiny_steps(&out, 5, 512);
+    let (code, _, err) = run(&mut c);
+    assert_eq!(code, 0, "{err}");
+    let good = dir.path().join("good.blob");
+    assert_eq!(run(bin().args(["export", "--run"]).arg(&out).arg("--out").arg(&good)).0, 0);
+    let path = out.join("checkpoint.json");
+    let mut ck: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    assert_eq!(ck["update"], 2);
+    let cfg = ck["config"].as_object_mut().unwrap();
+    cfg.insert("total_steps".into(), 1536.into());
+    cfg.insert("learning_rate".into(), 1e30.into());
+    cfg.insert("max_grad_norm".into(), 1e30.into());
+    cfg.insert("anneal_lr".into(), false.into());
+    std::fs::write(&path, serde_json::to_vec(&ck).unwrap()).unwrap();
+    let (code, _, err) = run(bin().args(["resume", "--run"]).arg(&out));
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("diverged at update 3") && err.contains("last good checkpoint"), "{err}");
+    let kept: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    assert_eq!(kept["update"], 2, "the checkpoint of update 2 is kept");
+    assert_eq!(metrics(&out).len(), 2, "metrics end at the last good checkpoint");
+    // Its policy is the one exported before the divergence, byte for byte.
+    let after = dir.path().join("after.blob");
+    let (code, _, err) = run(bin().args(["export", "--run"]).arg(&out).arg("--out").arg(&after));
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(std::fs::read(&good).unwrap(), std::fs::read(&after).unwrap());
+}
+
+#[test]
+fn ppo_mw_moves_w_off_the_identity_within_a_few_updates() {
+    // Update 1 trains on the extreme weights (W = I); once S holds two value vectors, Q has
+    // corner weights inside the cells and each row moves by beta towards its marginal weight.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let mut c = tiny_steps(&out, 4, 1024);
+    c.args(["--algo", "ppo-mw"]);
+    let (code, _, err) = run(&mut c);
+    assert_eq!(code, 0, "{err}");
+    let m = metrics(&out);
+    let w = |u: usize| -> Vec<Vec<f64>> { serde_json::from_value(m[u]["w"].clone()).unwrap() };
+    let identity = |w: &[Vec<f64>]| {
+        w.iter().enumerate().all(|(i, r)| r.iter().enumerate().all(|(j, &x)| x == (i == j) as u8 as f64))
+    };
+    assert!(identity(&w(0)), "update 1 keeps W = I: {:?}", w(0));
+    let last = w(3);
+    assert!(!identity(&last), "W never left the identity: {last:?}");
+    let off: f64 = last
+        .iter()
+        .enumerate()
+        .flat_map(|(i, r)| r.iter().enumerate().filter(move |(j, _)| *j != i).map(|(_, x)| *x))
+        .sum();
+    assert!(off > 0.01, "off-diagonal mass {off}: {last:?}");
+    for r in &last {
+        assert!(r.iter().all(|&x| x >= 0.0) && (r.iter().sum::<f64>() - 1.0).abs() < 1e-9, "row-stochastic: {r:?}");
+    }
 }
 
 #[test]
