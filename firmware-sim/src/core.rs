@@ -94,8 +94,7 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
 
     /// One control tick: `sensors` in, `actuators` out; returns the monitor `Y` of this tick.
     pub fn tick(&mut self, sensors: &[f32; OBS], actuators: &mut [f32; ACT]) -> &[f32] {
-        for i in 0..OBS {
-            let s = sensors[i];
+        for (i, &s) in sensors.iter().enumerate() {
             if s.is_finite() {
                 self.obs[i] = s;
                 self.last_obs[i] = s;

@@ -72,7 +72,7 @@ pub struct LeF32s<'a>(&'a [u8]);
 impl<'a> LeF32s<'a> {
     /// `None` unless `bytes.len()` is a multiple of 4.
     pub fn new(bytes: &'a [u8]) -> Option<Self> {
-        if bytes.len() % 4 == 0 { Some(LeF32s(bytes)) } else { None }
+        if bytes.len().is_multiple_of(4) { Some(LeF32s(bytes)) } else { None }
     }
     pub fn bytes(&self) -> &'a [u8] {
         self.0

@@ -65,7 +65,7 @@ fn humanoid_blob() -> Vec<u8> {
     ];
     let critics: Vec<[Vec<u8>; 4]> =
         (0..5).map(|_| [le(obs * h, &mut s), le(h, &mut s), le(h, &mut s), le(1, &mut s)]).collect();
-    let mut w = vec![0.0f32; 25];
+    let mut w = [0.0f32; 25];
     for i in 0..5 {
         w[i * 5 + i] = 0.6;
         w[i * 5 + (i + 1) % 5] = 0.4;

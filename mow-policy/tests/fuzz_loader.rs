@@ -95,7 +95,7 @@ fn valid_blob(rng: &mut StdRng) -> Vec<u8> {
     out
 }
 
-fn reseal(b: &mut Vec<u8>) {
+fn reseal(b: &mut [u8]) {
     if b.len() < blob::HEADER_LEN {
         return;
     }

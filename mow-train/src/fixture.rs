@@ -328,10 +328,11 @@ pub fn replay_value(path: &Path, root: &Value) -> Result<ReplayReport, FixtureEr
     let meta = ctx.get(root, "meta", "the fixture")?;
     let env_id = ctx.get(meta, "env_id", "meta")?.as_str().ok_or_else(|| ctx.err("meta.env_id is not a string"))?;
     let kind = EnvKind::parse(env_id).map_err(|_| ctx.err(format!("meta.env_id '{env_id}' is not an env mow has")))?;
-    if let Some(kw) = meta.get("make_kwargs").and_then(Value::as_object) {
-        if !kw.is_empty() && meta.get("env_kwargs_resolved").is_none() {
-            return Err(ctx.err("meta.make_kwargs is not empty but meta.env_kwargs_resolved is missing"));
-        }
+    if let Some(kw) = meta.get("make_kwargs").and_then(Value::as_object)
+        && !kw.is_empty()
+        && meta.get("env_kwargs_resolved").is_none()
+    {
+        return Err(ctx.err("meta.make_kwargs is not empty but meta.env_kwargs_resolved is missing"));
     }
     let cfg = config_from_meta(&ctx, kind, meta)?;
     let model = load_model(kind)?;

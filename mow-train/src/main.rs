@@ -254,6 +254,8 @@ impl TrainArgs {
     }
 }
 
+// TrainArgs is large (every hyperparameter) and parsed once per process: no Box needed.
+#[allow(clippy::large_enum_variant)]
 #[derive(Subcommand)]
 enum Command {
     /// Train a policy; writes config.json, metrics.jsonl and checkpoint.json into --out.
@@ -605,10 +607,11 @@ fn run_cell(dir: &SweepDir, plan: &Plan, cell: &Cell, cfg: PpoConfig) -> Result<
         return Ok(());
     }
     let cdir = dir.cell(name);
-    if let Some(l) = sweep::Lock::read(&cdir) {
-        if l.alive_here() && l.pid != std::process::id() {
-            return Err(Failure::Run(format!("cell {name} is being trained by process {} on this host", l.pid)));
-        }
+    if let Some(l) = sweep::Lock::read(&cdir)
+        && l.alive_here()
+        && l.pid != std::process::id()
+    {
+        return Err(Failure::Run(format!("cell {name} is being trained by process {} on this host", l.pid)));
     }
     sweep::Lock::take(&cdir)?;
     let _ = std::fs::remove_file(cdir.join("failed.txt"));

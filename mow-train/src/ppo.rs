@@ -272,10 +272,9 @@ impl PpoConfig {
             }
             other => return bad(format!("--algo {other} is not one of ppo, ppo-mw, ppo-ccs, ppo-linear")),
         }
-        if !(self.w_beta > 0.0 && self.w_beta <= 1.0)
-            || !(self.aols_eps.is_finite() && self.aols_eps >= 0.0)
-            || self.max_values == 0
-        {
+        let beta_ok = self.w_beta > 0.0 && self.w_beta <= 1.0;
+        let eps_ok = self.aols_eps.is_finite() && self.aols_eps >= 0.0;
+        if !beta_ok || !eps_ok || self.max_values == 0 {
             return bad("--w-beta must lie in (0, 1], --aols-eps must be >= 0 and --max-values positive".into());
         }
         if self.row_schedule != "interleaved" && self.row_schedule != "sequential" {
@@ -287,7 +286,7 @@ impl PpoConfig {
         if self.num_envs == 0 || self.num_steps == 0 || self.update_epochs == 0 || self.num_minibatches == 0 {
             return bad("--num-envs, --num-steps, --update-epochs and --num-minibatches must be positive".into());
         }
-        if self.batch_size() % self.num_minibatches != 0 {
+        if !self.batch_size().is_multiple_of(self.num_minibatches) {
             return bad(format!(
                 "--num-minibatches {} must divide the batch of {} steps",
                 self.num_minibatches,
@@ -489,7 +488,7 @@ impl TrainState {
         // critic get a zero critic and a unit scale; W is the identity (single-objective PPO).
         let mut critics = Vec::with_capacity(n);
         let mut scale = vec![1.0f32; n];
-        for j in 0..n {
+        for (j, scale_j) in scale.iter_mut().enumerate() {
             match self.objectives.iter().position(|&o| o == j) {
                 Some(k) => {
                     let mut c = self.critics[k].to_params();
@@ -501,7 +500,7 @@ impl TrainState {
                         let last = c.layers.last_mut().expect("a critic has layers");
                         last.weight.iter_mut().chain(last.bias.iter_mut()).for_each(|p| *p *= s);
                     } else {
-                        scale[j] = s;
+                        *scale_j = s;
                     }
                     critics.push(c);
                 }
@@ -925,11 +924,11 @@ pub fn gae(rew: &[f32], val: &[f32], done: &[bool], last_val: &[f32], gamma: f64
     let n = last_val.len();
     let t_len = rew.len() / n;
     let (mut adv, mut ret) = (vec![0.0f32; rew.len()], vec![0.0f32; rew.len()]);
-    for i in 0..n {
+    for (i, &last) in last_val.iter().enumerate() {
         let mut gae = 0.0f32;
         for t in (0..t_len).rev() {
             let col = t * n + i;
-            let next_v = if t + 1 == t_len { last_val[i] } else { val[col + n] };
+            let next_v = if t + 1 == t_len { last } else { val[col + n] };
             let nonterminal = if done[col] { 0.0 } else { 1.0 };
             let delta = rew[col] + gamma as f32 * next_v * nonterminal - val[col];
             gae = delta + (gamma * lambda) as f32 * nonterminal * gae;
@@ -1272,8 +1271,8 @@ fn shard_grad(
     let mut d_mean = DMatrix::<f32>::zeros(act_dim, n);
     for (q, &c) in chunk.iter().enumerate() {
         let mut logp = -log_std_sum - 0.5 * act_dim as f32 * LOG_2PI;
-        for j in 0..act_dim {
-            let z = (data.act[(j, c)] - cache.output[(j, q)]) / std[j];
+        for (j, s) in std.iter().enumerate() {
+            let z = (data.act[(j, c)] - cache.output[(j, q)]) / s;
             logp -= 0.5 * z * z;
         }
         let log_ratio = logp - data.logp[c];
@@ -1522,11 +1521,11 @@ mod tests {
             state.normalise_obs(&obs.iter().map(|&o| o as f64).collect::<Vec<_>>(), &mut x);
             let xm = DMatrix::from_column_slice(348, 1, &x);
             let got = snap.values(&obs);
-            for k in 0..5 {
+            for (k, &g) in got.iter().enumerate().take(5) {
                 let v = state.critics[k].forward(&xm).output[(0, 0)];
                 let sd = state.ret_rms[k].std(1e-8)[0] as f32;
                 let (want, scale) = if units == "original" { (v * sd, 1.0) } else { (v, sd) };
-                assert!((got[k] - want).abs() <= 1e-5 * want.abs().max(1.0), "{units} {k}: {} vs {want}", got[k]);
+                assert!((g - want).abs() <= 1e-5 * want.abs().max(1.0), "{units} {k}: {g} vs {want}");
                 assert_eq!(snap.value_scale[k], scale, "{units} {k}");
             }
         }

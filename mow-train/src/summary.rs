@@ -470,18 +470,6 @@ pub fn markdown(e: &EnvResults) -> String {
     s
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn spearman_of_known_orders() {
-        assert_eq!(spearman(&[1.0, 2.0, 3.0], &[10.0, 20.0, 30.0]), Some(1.0));
-        assert_eq!(spearman(&[1.0, 2.0, 3.0], &[3.0, 2.0, 1.0]), Some(-1.0));
-        assert_eq!(spearman(&[1.0, 1.0, 1.0], &[3.0, 2.0, 1.0]), None);
-    }
-}
-
 /// The projections of docs/RESULTS.md: each pair's PNG with every method's seeds marked and the
 /// linear front's means joined (sorted along the x objective).
 pub fn figures(envs: &[EnvResults], out: &Path) -> Result<Vec<PathBuf>, crate::report::ReportError> {
@@ -515,4 +503,16 @@ pub fn figures(envs: &[EnvResults], out: &Path) -> Result<Vec<PathBuf>, crate::r
         }
     }
     Ok(written)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spearman_of_known_orders() {
+        assert_eq!(spearman(&[1.0, 2.0, 3.0], &[10.0, 20.0, 30.0]), Some(1.0));
+        assert_eq!(spearman(&[1.0, 2.0, 3.0], &[3.0, 2.0, 1.0]), Some(-1.0));
+        assert_eq!(spearman(&[1.0, 1.0, 1.0], &[3.0, 2.0, 1.0]), None);
+    }
 }

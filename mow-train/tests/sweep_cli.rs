@@ -165,7 +165,7 @@ fn a_cell_killed_mid_run_shows_as_failed_and_resumes_from_its_checkpoint() {
     )
     .unwrap();
     let at_kill = ckpt["update"].as_u64().unwrap();
-    assert!(at_kill >= 1 && at_kill < 64, "killed at update {at_kill}");
+    assert!((1..64).contains(&at_kill), "killed at update {at_kill}");
     let (_, stdout, _) = sweep(None, &out, &["--status"]);
     assert!(stdout.contains(&format!("{name}  failed: interrupted")), "{stdout}");
     let (code, stdout, err) = sweep(Some(&plan), &out, &[]);
