@@ -3,8 +3,8 @@
 //! observations from the real environment.
 
 use mow_policy::{EvalError, Policy};
+use mow_train::deploy::policy::PolicySnapshot;
 use mow_train::env::{Env, EnvKind};
-use mow_train::policy::PolicySnapshot;
 
 type Humanoid<'a> = Policy<'a, 348, 17, 64, 8>;
 

@@ -4,16 +4,16 @@
 use std::path::Path;
 
 use mow_tests::fixture;
+use mow_train::env::fixture::{TOLERANCE, replay, replay_value};
 use mow_train::env::vector::VecEnv;
 use mow_train::env::{Env, EnvError, EnvKind, RewardTerms, load_model, load_model_from};
-use mow_train::fixture::{TOLERANCE, replay, replay_value};
 use serde_json::Value;
 
 fn load_json(name: &str) -> Value {
     serde_json::from_str(&std::fs::read_to_string(fixture(name)).unwrap()).unwrap()
 }
 
-fn field<'a>(r: &'a mow_train::fixture::ReplayReport, name: &str) -> &'a mow_train::fixture::FieldDeviation {
+fn field<'a>(r: &'a mow_train::env::fixture::ReplayReport, name: &str) -> &'a mow_train::env::fixture::FieldDeviation {
     r.fields.iter().find(|f| f.field == name).unwrap_or_else(|| panic!("report has no field {name}"))
 }
 

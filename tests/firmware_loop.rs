@@ -2,9 +2,9 @@
 //! deterministic fault scenarios whose reports move in the documented direction.
 
 use firmware_sim::host::{ACT, Faults, HumanoidLoop, MujocoPlant, OBS, Plant, RunConfig, RunReport, run};
+use mow_train::deploy::eval::eval_blob;
+use mow_train::deploy::policy::{MlpParams, PolicySnapshot};
 use mow_train::env::EnvKind;
-use mow_train::eval::eval_blob;
-use mow_train::policy::{MlpParams, PolicySnapshot};
 use rand::SeedableRng;
 
 fn blob() -> Vec<u8> {

@@ -6,8 +6,8 @@
 use std::path::PathBuf;
 use std::process::Command;
 
+use mow_train::deploy::policy::PolicySnapshot;
 use mow_train::env::EnvKind;
-use mow_train::policy::PolicySnapshot;
 
 #[test]
 fn policy_links_and_runs_without_std_libc_or_allocator() {

@@ -12,8 +12,8 @@ use std::time::{Duration, Instant};
 use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, Normal};
 
+use mow_train::env::rollout::{EpisodeRecord, RolloutSummary};
 use mow_train::env::{Env, EnvError, EnvKind};
-use mow_train::rollout::{EpisodeRecord, RolloutSummary};
 
 use crate::core::ControlLoop;
 

@@ -247,14 +247,17 @@ pub struct TrainBench {
 
 /// Trains `updates` updates (the first is warm-up and not counted) with `config`, then runs
 /// the raw physics loop on the same cores for as many steps per thread.
-pub fn bench_train(mut config: crate::ppo::PpoConfig, updates: usize) -> Result<TrainBench, crate::ppo::TrainError> {
+pub fn bench_train(
+    mut config: crate::algo::ppo::PpoConfig,
+    updates: usize,
+) -> Result<TrainBench, crate::algo::ppo::TrainError> {
     let kind = config.kind()?;
     config.total_steps = (config.batch_size() * (updates + 1)) as u64;
-    let mut state = crate::ppo::TrainState::new(config.clone())?;
+    let mut state = crate::algo::ppo::TrainState::new(config.clone())?;
     state.action_log = Some(Vec::with_capacity(config.total_steps as usize * 17));
     let mut rows: Vec<(f64, f64, f64, f64, f64)> = Vec::new();
     let mut episodes = 0u64;
-    crate::ppo::train(&mut state, |_, m| {
+    crate::algo::ppo::train(&mut state, |_, m| {
         rows.push((m.sps, m.rollout_s, m.env_s, m.rollout_s + m.update_s, m.aols_s));
         episodes += m.episodes as u64;
         Ok(())
@@ -301,14 +304,14 @@ pub fn bench_train(mut config: crate::ppo::PpoConfig, updates: usize) -> Result<
 /// Replays a training run's env actions (`steps x envs x 17`) through the raw physics loop,
 /// env i from the training's reset seed + i, env i on thread i mod `threads`. Returns the
 /// steps/s over all envs and the episodes ended.
-fn replay(config: &crate::ppo::PpoConfig, log: &[f64], threads: usize) -> Result<(f64, u64), EnvError> {
+fn replay(config: &crate::algo::ppo::PpoConfig, log: &[f64], threads: usize) -> Result<(f64, u64), EnvError> {
     let kind = EnvKind::parse(&config.env)?;
     let model = load_model(kind)?;
     let n = config.num_envs;
     let steps = log.len() / (17 * n);
     let per_env: Vec<Vec<f64>> =
         (0..n).map(|i| (0..steps).flat_map(|t| log[(t * n + i) * 17..][..17].iter().copied()).collect()).collect();
-    let seed = crate::ppo::env_seed(config, 0);
+    let seed = crate::algo::ppo::env_seed(config, 0);
     let start = Instant::now();
     let episodes: u64 = std::thread::scope(|s| {
         let handles: Vec<_> = (0..threads)

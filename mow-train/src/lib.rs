@@ -1,43 +1,34 @@
 //! mow's trainer as a library; the `mow-train` binary is a thin clap layer over it.
 //!
-//! Start reading at [`env`] (Gymnasium-exact environments with vector rewards), then
-//! [`env::vector`] (N envs on K threads), [`fixture`] (replay of Gymnasium-recorded
-//! trajectories), [`rollout`] and [`bench`]; [`policy`] holds the trainer's frozen policy and
-//! its export to the blob, [`inspect`] reads a blob back. Training: [`nn`] (networks, backprop,
-//! Adam), [`normalize`], [`ppo`] (the algorithm, top to bottom), [`run`] (the run folder,
-//! checkpoints, resume), [`eval`] (a blob through `mow-policy` on fixed seeds). Judging: [`pareto`] (dominance,
-//! hypervolume, expected utility), [`ols`] (linear support for AOLS), [`report`].
+//! The code map, in the order a new reader meets it (ARCHITECTURE.md has the invariants):
 //!
-//! With the `trainer` feature off (firmware-sim's host side builds it so), only [`env`] and
-//! [`rollout`] are compiled: the plant, without the solver, the plots or the CLI's crates.
+//! - [`env`](mod@env): the plant. Gymnasium-exact environments with vector rewards, N envs on K
+//!   threads ([`env::vector`]), episode rollouts and their per-objective summaries
+//!   ([`env::rollout`]), and the replay of Gymnasium-recorded trajectories ([`env::fixture`]).
+//! - [`algo`]: the algorithms. PPO, PPO_MW, PPO_CCS and PPO-linear in one loop read top to
+//!   bottom ([`algo::ppo`]), the networks and Adam ([`algo::nn`]), the running normalisers
+//!   ([`algo::normalize`]), and linear support for AOLS ([`algo::ols`]).
+//! - [`run`]: the run folder (config, metrics, checkpoints, resume) and the sweep of many runs
+//!   on local cores or Slurm ([`run::sweep`]).
+//! - [`deploy`]: the deployment side. The trainer's frozen policy and its export to the blob
+//!   ([`deploy::policy`]), evaluation of a blob through `mow-policy` ([`deploy::eval`]), and
+//!   reading a blob back ([`deploy::inspect`]).
+//! - [`report`]: figures and tables from run folders, the Pareto yardstick (dominance,
+//!   hypervolume, expected utility: [`report::pareto`]) and the matrix summary
+//!   ([`report::summary`]).
+//! - [`bench`](mod@bench): env and training speed beside raw physics, in the same run.
+//!
+//! With the `trainer` feature off (firmware-sim's host side builds it so), only the plant is
+//! compiled ([`env`](mod@env) without its fixture replay): no solver, plots, progress bars or CLI crates.
 
 #[cfg(feature = "trainer")]
+pub mod algo;
+#[cfg(feature = "trainer")]
 pub mod bench;
+#[cfg(feature = "trainer")]
+pub mod deploy;
 pub mod env;
 #[cfg(feature = "trainer")]
-pub mod eval;
-#[cfg(feature = "trainer")]
-pub mod fixture;
-#[cfg(feature = "trainer")]
-pub mod inspect;
-#[cfg(feature = "trainer")]
-pub mod nn;
-#[cfg(feature = "trainer")]
-pub mod normalize;
-#[cfg(feature = "trainer")]
-pub mod ols;
-#[cfg(feature = "trainer")]
-pub mod pareto;
-#[cfg(feature = "trainer")]
-pub mod policy;
-#[cfg(feature = "trainer")]
-pub mod ppo;
-#[cfg(feature = "trainer")]
 pub mod report;
-pub mod rollout;
 #[cfg(feature = "trainer")]
 pub mod run;
-#[cfg(feature = "trainer")]
-pub mod summary;
-#[cfg(feature = "trainer")]
-pub mod sweep;

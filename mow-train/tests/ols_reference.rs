@@ -5,7 +5,7 @@
 //! degenerate value sets, I = 2..=5.
 
 use microlp::{ComparisonOp, OptimizationDirection, Problem};
-use mow_train::ols::{Visited, corner_weights, dot, optimistic_value, scalarised_max, support, undominated};
+use mow_train::algo::ols::{Visited, corner_weights, dot, optimistic_value, scalarised_max, support, undominated};
 use nalgebra::{DMatrix, DVector};
 use rand::{Rng, SeedableRng, rngs::StdRng};
 

@@ -4,8 +4,8 @@
 
 use std::path::Path;
 
+use mow_train::algo::ppo::{PpoConfig, TrainState, train};
 use mow_train::env::EnvKind;
-use mow_train::ppo::{PpoConfig, TrainState, train};
 use mow_train::run;
 
 /// 4 envs x 64 steps per update, a checkpoint after every update.

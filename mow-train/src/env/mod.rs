@@ -17,6 +17,9 @@
 //! non-finite action, a wrong buffer length or a step before the first reset is an
 //! [`EnvError`]. Nothing here allocates per step.
 
+#[cfg(feature = "trainer")]
+pub mod fixture;
+pub mod rollout;
 pub mod seeding;
 pub mod vector;
 

@@ -20,11 +20,11 @@ use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_distr::StandardNormal;
 
+use crate::algo::nn::{Adam, Cache, Mlp, Shape};
+use crate::algo::normalize::RunningMeanStd;
+use crate::deploy::policy::{PolicySnapshot, SnapshotProvenance};
 use crate::env::vector::VecEnv;
 use crate::env::{EnvError, EnvKind};
-use crate::nn::{Adam, Cache, Mlp, Shape};
-use crate::normalize::RunningMeanStd;
-use crate::policy::{PolicySnapshot, SnapshotProvenance};
 use mow_core::nn::Activation;
 
 /// Every hyperparameter, with its default. All are CLI flags of `mow-train train` and saved
@@ -364,7 +364,7 @@ pub struct TrainState {
     pub w: Vec<f64>,
     /// AOLS state (PPO_MW, PPO_CCS).
     #[serde(default)]
-    pub aols: Option<crate::ols::Aols>,
+    pub aols: Option<crate::algo::ols::Aols>,
     /// Consecutive updates with Delta_r below eps.
     #[serde(default)]
     pub converged_for: usize,
@@ -435,8 +435,8 @@ impl TrainState {
             }
         }
         let aols = match config.algo.as_str() {
-            "ppo-mw" => Some(crate::ols::Aols::new(k, config.aols_eps, config.max_values, false)),
-            "ppo-ccs" => Some(crate::ols::Aols::new(k, 0.0, config.max_values, true)),
+            "ppo-mw" => Some(crate::algo::ols::Aols::new(k, config.aols_eps, config.max_values, false)),
+            "ppo-ccs" => Some(crate::algo::ols::Aols::new(k, 0.0, config.max_values, true)),
             _ => None,
         };
         Ok(TrainState {
@@ -789,7 +789,7 @@ fn collect_rollout(
 
     // The critics do not change during the rollout: their first layers are stacked once.
     let critics: Vec<&Mlp> = state.critics.iter().collect();
-    let stacked_critics = crate::nn::stack(&critics);
+    let stacked_critics = crate::algo::nn::stack(&critics);
     for t in 0..buf.num_steps {
         for i in 0..n {
             buf.start[t * n + i] = cur.ep_start[i];
@@ -803,8 +803,10 @@ fn collect_rollout(
         }
         let x = DMatrix::from_column_slice(obs_dim, n, &norm_obs);
         let mean = state.actor.forward(&x).output;
-        let values: Vec<DMatrix<f32>> =
-            crate::nn::forward_many(&critics, stacked_critics.as_ref(), &x).into_iter().map(|c| c.output).collect();
+        let values: Vec<DMatrix<f32>> = crate::algo::nn::forward_many(&critics, stacked_critics.as_ref(), &x)
+            .into_iter()
+            .map(|c| c.output)
+            .collect();
         for i in 0..n {
             let col = t * n + i;
             buf.obs.column_mut(col).copy_from(&x.column(i));
@@ -950,12 +952,12 @@ fn value_units(state: &TrainState) -> Vec<f64> {
 /// Phase 3a (PPO_MW, PPO_CCS): every row of W (`I x I`, row-major) moves towards its
 /// objective's marginal weight, `W_i <- (1 - beta) W_i + beta m_i`; a row whose cell of Q holds
 /// no candidate stays where it is.
-pub fn w_step(w: &mut [f64], aols: &crate::ols::Aols, beta: f64) {
+pub fn w_step(w: &mut [f64], aols: &crate::algo::ols::Aols, beta: f64) {
     let k = aols.objectives;
     for i in 0..k {
         let current: Vec<f64> = w[i * k..(i + 1) * k].to_vec();
         let m = aols.marginal_weight(i).unwrap_or(current);
-        crate::ols::update_row(&mut w[i * k..(i + 1) * k], &m, beta);
+        crate::algo::ols::update_row(&mut w[i * k..(i + 1) * k], &m, beta);
     }
 }
 
@@ -1036,7 +1038,7 @@ fn optimise(
                 // The weights are fixed within the minibatch: stack their first layers once
                 // for both halves.
                 let nets: Vec<&Mlp> = std::iter::once(&st.actor).chain(&st.critics).collect();
-                let stacked = crate::nn::stack(&nets);
+                let stacked = crate::algo::nn::stack(&nets);
                 let sg = |c: &[usize], a: &[f32]| shard_grad(st, stacked.as_ref(), &data, c, a, b);
                 let (g0, g1) = if cfg.threads > 1 && !c1.is_empty() {
                     rayon::join(|| sg(c0, a0), || sg(c1, a1))
@@ -1235,7 +1237,7 @@ struct Shard {
 /// of a minibatch), or `None` for separate passes (the same numbers).
 fn shard_grad(
     state: &TrainState,
-    stacked: Option<&crate::nn::Stacked>,
+    stacked: Option<&crate::algo::nn::Stacked>,
     data: &Batch,
     chunk: &[usize],
     adv: &[f32],
@@ -1261,9 +1263,9 @@ fn shard_grad(
         x.column_mut(q).copy_from(&data.obs.column(c));
     }
     // The actor and the critics read the same batch: their first layers share one product
-    // (crate::nn::forward_many; the numbers are those of separate passes).
+    // (crate::algo::nn::forward_many; the numbers are those of separate passes).
     let nets: Vec<&Mlp> = std::iter::once(&state.actor).chain(&state.critics).collect();
-    let mut caches = crate::nn::forward_many(&nets, stacked, &x);
+    let mut caches = crate::algo::nn::forward_many(&nets, stacked, &x);
     let critic_caches = caches.split_off(1);
     let cache = caches.pop().expect("the actor's cache");
     let std: Vec<f32> = state.log_std.iter().map(|l| l.exp()).collect();
@@ -1328,7 +1330,7 @@ fn shard_grad(
     let all_d: Vec<&DMatrix<f32>> = std::iter::once(&d_mean).chain(&d_outs).collect();
     let mut grads: Vec<&mut [f32]> =
         std::iter::once(&mut out.actor[..n_actor]).chain(out.critics.iter_mut().map(|g| g.as_mut_slice())).collect();
-    crate::nn::backward_many(&nets, &x, &all_caches, &all_d, &mut grads);
+    crate::algo::nn::backward_many(&nets, &x, &all_caches, &all_d, &mut grads);
     out
 }
 
@@ -1447,8 +1449,8 @@ mod tests {
     fn the_w_step_moves_each_row_towards_its_marginal_weight_by_beta() {
         // Q holds three candidates in objective 0's cell and one in objective 2's; objective 1's
         // cell is empty. PPO_MW's marginal weight is the candidate of largest Delta in the cell.
-        let mut aols = crate::ols::Aols::new(3, 1e-3, 32, false);
-        let cand = |w: [f64; 3], delta| crate::ols::Candidate { w: w.to_vec(), delta, optimistic: Some(1.0) };
+        let mut aols = crate::algo::ols::Aols::new(3, 1e-3, 32, false);
+        let cand = |w: [f64; 3], delta| crate::algo::ols::Candidate { w: w.to_vec(), delta, optimistic: Some(1.0) };
         aols.queue = vec![
             cand([0.6, 0.4, 0.0], 2.0),
             cand([0.5, 0.2, 0.3], 0.5),
@@ -1569,7 +1571,7 @@ mod tests {
         let (a0, a1) = adv.split_at(5);
         // Through the stacked first layers, as training computes it.
         let nets: Vec<&Mlp> = std::iter::once(&state.actor).chain(&state.critics).collect();
-        let st = crate::nn::stack(&nets);
+        let st = crate::algo::nn::stack(&nets);
         assert!(st.is_some(), "the actor and the critic stack");
         let (g0, g1) =
             (shard_grad(&state, st.as_ref(), &data, h0, a0, b), shard_grad(&state, st.as_ref(), &data, h1, a1, b));

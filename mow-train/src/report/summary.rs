@@ -24,7 +24,7 @@
 use std::path::{Path, PathBuf};
 
 use crate::env::EnvKind;
-use crate::pareto::{dominates, hypervolume, undominated};
+use crate::report::pareto::{dominates, hypervolume, undominated};
 
 #[derive(Debug, thiserror::Error)]
 pub enum SummaryError {
@@ -222,7 +222,7 @@ fn reference_of(refs: &serde_json::Value, ref_path: &Path, env: EnvKind) -> Resu
 }
 
 fn load_sweep(dir: &Path, refs: &serde_json::Value, ref_path: &Path) -> Result<Vec<EnvResults>, SummaryError> {
-    let sweep = crate::sweep::SweepDir(dir.to_path_buf());
+    let sweep = crate::run::sweep::SweepDir(dir.to_path_buf());
     let plan = sweep.held_plan().map_err(|e| bad(dir, e.to_string()))?;
     let env = EnvKind::parse(&plan.env).map_err(|e| bad(&sweep.plan(), e.to_string()))?;
     let reference = reference_of(refs, ref_path, env)?;

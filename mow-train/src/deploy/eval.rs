@@ -7,8 +7,8 @@
 
 use mow_policy::Policy;
 
+use crate::env::rollout::{EpisodeRecord, RolloutSummary};
 use crate::env::{Env, EnvError, EnvKind};
-use crate::rollout::{EpisodeRecord, RolloutSummary};
 
 /// Host-side capacity: hidden layers up to 1024 units.
 pub type HostPolicy<'a> = Policy<'a, 348, 17, 1024, 8>;

@@ -11,7 +11,7 @@ use nalgebra::{DMatrix, DMatrixView, DMatrixViewMut};
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
 
-use crate::policy::{Linear, MlpParams};
+use crate::deploy::policy::{Linear, MlpParams};
 use mow_core::nn::Activation;
 
 /// Sizes of an MLP: `[in, h1, ..., out]`.

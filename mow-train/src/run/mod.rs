@@ -11,10 +11,15 @@
 //! moment leaves the previous checkpoint intact. `metrics.jsonl` is cut back to the
 //! checkpoint's update on resume, so it never holds updates the state does not.
 
+//!
+//! [`sweep`] runs many such folders from one plan, on local cores or on Slurm.
+
+pub mod sweep;
+
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use crate::ppo::{PpoConfig, TrainError, TrainState, UpdateMetrics, train};
+use crate::algo::ppo::{PpoConfig, TrainError, TrainState, UpdateMetrics, train};
 
 pub const CONFIG: &str = "config.json";
 pub const METRICS: &str = "metrics.jsonl";

@@ -10,13 +10,20 @@
 //!
 //! Text is drawn with the embedded DejaVu Sans font, so no system fonts are needed.
 
+//!
+//! Besides the figures: [`pareto`] (Pareto dominance, exact hypervolume, expected utility) and
+//! [`summary`] (the experiment matrix judged with them: `mow-train summary`).
+
+pub mod pareto;
+pub mod summary;
+
 use std::path::{Path, PathBuf};
 
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 
 use crate::env::EnvKind;
-use crate::rollout::RolloutSummary;
+use crate::env::rollout::RolloutSummary;
 
 #[derive(Debug, thiserror::Error)]
 pub enum ReportError {
@@ -67,7 +74,8 @@ pub fn load_run(dir: &Path, episodes: usize, seed: u64, threads: usize) -> Resul
         .map_err(|e| ReportError::Input(format!("{}: {e}", dir.display())))?;
     let metrics = text.lines().filter(|l| !l.trim().is_empty()).filter_map(|l| serde_json::from_str(l).ok()).collect();
     let blob = state.snapshot().export(env!("CARGO_PKG_VERSION")).map_err(|e| ReportError::Input(e.to_string()))?;
-    let eval = crate::eval::eval_blob(&blob, episodes, seed, threads).map_err(|e| ReportError::Input(e.to_string()))?;
+    let eval = crate::deploy::eval::eval_blob(&blob, episodes, seed, threads)
+        .map_err(|e| ReportError::Input(e.to_string()))?;
     let name = dir.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_else(|| "run".into());
     Ok(RunData {
         name,
@@ -305,11 +313,11 @@ pub fn render(out: &Path, runs: &[RunData]) -> Result<Vec<PathBuf>, ReportError>
             None => methods.push((r.method.clone(), vec![r])),
         }
     }
-    let pooled: Vec<(String, usize, crate::rollout::RolloutSummary)> = methods
+    let pooled: Vec<(String, usize, crate::env::rollout::RolloutSummary)> = methods
         .iter()
         .map(|(m, rs)| {
             let episodes = rs.iter().flat_map(|r| r.eval.episodes.iter().cloned()).collect();
-            let summary = crate::rollout::RolloutSummary { env: kind, episodes, env_steps: 0, seconds: 0.0 };
+            let summary = crate::env::rollout::RolloutSummary { env: kind, episodes, env_steps: 0, seconds: 0.0 };
             (m.clone(), rs.len(), summary)
         })
         .collect();

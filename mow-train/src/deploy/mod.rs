@@ -1,0 +1,8 @@
+//! The deployment side of the trainer: what leaves it is a blob, and everything here reads or
+//! writes blobs through the same `mow_core` and `mow-policy` code a controller runs.
+//! [`policy`] freezes a training state and exports it; [`eval`] runs a blob's deterministic
+//! policy on fixed seeds; [`inspect`] shows what a blob holds and whether it is intact.
+
+pub mod eval;
+pub mod inspect;
+pub mod policy;
