@@ -193,6 +193,77 @@ pub fn bench_env(
         .collect())
 }
 
+/// `bench-env`'s table (what the CLI prints without `--json`).
+pub fn env_table(env: EnvKind, steps: u64, reps: u64, rows: &[BenchRow]) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+
+    writeln!(
+        s,
+        "{} with random actions and resets: {steps} steps per thread, median of {reps} interleaved runs",
+        env.gym_id()
+    )
+    .unwrap();
+    writeln!(
+        s,
+        "{:>7} {:>16} {:>22} {:>10} {:>13}",
+        "threads", "env steps/s", "raw physics steps/s", "env/raw", "env overhead"
+    )
+    .unwrap();
+    for r in rows {
+        writeln!(
+            s,
+            "{:>7} {:>16.0} {:>22.0} {:>10.3} {:>12.1}%",
+            r.threads, r.env_steps_per_s, r.raw_physics_steps_per_s, r.env_over_raw, r.env_overhead_percent
+        )
+        .unwrap();
+    }
+    s
+}
+
+impl TrainBench {
+    /// `bench-train`'s report (what the CLI prints without `--json`).
+    pub fn table(&self, env: EnvKind) -> String {
+        use std::fmt::Write;
+        let mut s = String::new();
+
+        writeln!(
+            s,
+            "{}: {} envs on {} threads, {} measured updates ({} env steps in all)",
+            env.gym_id(),
+            self.num_envs,
+            self.threads,
+            self.updates,
+            self.env_steps
+        )
+        .unwrap();
+        writeln!(
+        s,
+                "training ({}): {:.0} env steps/s (rollout {:.0}% of the time, of which inside env.step {:.0}%; AOLS {:.2}%)",
+                self.algo,
+                self.train_steps_per_s,
+                100.0 * self.rollout_share,
+                100.0 * self.env_share,
+                100.0 * self.aols_share
+            ).unwrap();
+        writeln!(
+            s,
+            "raw physics (uniform random actions), same threads, same run: {:.0} steps/s; training / raw = {:.2}",
+            self.raw_physics_steps_per_s, self.train_over_raw
+        )
+        .unwrap();
+        writeln!(
+        s,
+                "raw physics replaying the training's own trajectories: {:.0} steps/s; training (all {} updates, {:.0} steps/s) / replay = {:.2}",
+                self.raw_replay_steps_per_s,
+                self.updates + 1,
+                self.train_total_steps_per_s,
+                self.train_over_replay
+            ).unwrap();
+        s
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

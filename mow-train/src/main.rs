@@ -8,7 +8,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
-use mow_train::algo::ppo::{PpoConfig, TrainError, TrainState, UpdateMetrics};
+use mow_train::algo::ppo::{PpoConfig, TrainError};
 use mow_train::bench;
 use mow_train::deploy::policy::PolicySnapshot;
 use mow_train::deploy::{eval, inspect};
@@ -17,7 +17,9 @@ use mow_train::env::rollout;
 use mow_train::env::vector::VecEnv;
 use mow_train::env::{EnvError, EnvKind};
 use mow_train::run as runs;
-use mow_train::run::sweep::{self, Cell, Plan, SweepDir, SweepError};
+use mow_train::run::progress::Progress;
+use mow_train::run::scheduler::{self, SweepArgs};
+use mow_train::run::sweep::SweepError;
 
 #[derive(Parser)]
 #[command(
@@ -489,67 +491,6 @@ impl From<TrainError> for Failure {
     }
 }
 
-/// Training progress on stderr: an indicatif bar (env steps, steps/s, return, KL, ETA) on a
-/// terminal; one line per update otherwise (logs, scripts, CI), with the same fields.
-struct Progress {
-    bar: Option<indicatif::ProgressBar>,
-}
-
-impl Progress {
-    fn new() -> Progress {
-        use std::io::IsTerminal;
-        let bar = std::io::stderr().is_terminal().then(|| {
-            let bar = indicatif::ProgressBar::new(0);
-            let style =
-                indicatif::ProgressStyle::with_template("{bar:30.cyan/blue} {pos}/{len} env steps | {msg} | ETA {eta}")
-                    .expect("a valid template");
-            bar.set_style(style);
-            bar
-        });
-        Progress { bar }
-    }
-
-    fn update(&mut self, s: &TrainState, m: &UpdateMetrics) {
-        let total = s.config.num_updates();
-        let ret = m.episodic_return.map_or("-".to_string(), |r| format!("{r:.1}"));
-        match &self.bar {
-            Some(bar) => {
-                bar.set_length((total * s.config.batch_size()) as u64);
-                bar.set_position(s.global_step);
-                bar.set_message(format!(
-                    "update {}/{} | {:.0} steps/s | return {} | kl {:.4} | ev {:.2}",
-                    s.update, total, m.sps, ret, m.approx_kl, m.explained_variance
-                ));
-                if s.update >= total {
-                    bar.finish_and_clear();
-                    self.bar = None;
-                    self.update(s, m); // the last update stays on screen as a plain line
-                }
-            }
-            None => {
-                let left = (total - s.update) as f64 * (s.elapsed_s / s.update.max(1) as f64);
-                eprintln!(
-                    "update {}/{} | step {} | {:.0} steps/s | return {} | kl {:.4} | clip {:.3} | ev {:.2} | ETA {:.0} s",
-                    s.update, total, s.global_step, m.sps, ret, m.approx_kl, m.clipfrac, m.explained_variance, left
-                );
-            }
-        }
-    }
-}
-
-struct SweepArgs {
-    plan: Option<PathBuf>,
-    out: PathBuf,
-    scheduler: String,
-    jobs: Option<u64>,
-    cell: Option<String>,
-    dry_run: bool,
-    sbatch_arg: Vec<String>,
-    status: bool,
-    collect: bool,
-    json: bool,
-}
-
 impl From<SweepError> for Failure {
     fn from(e: SweepError) -> Self {
         match e {
@@ -572,288 +513,8 @@ fn parse_train(args: &[String]) -> Result<TrainArgs, String> {
     }
 }
 
-/// Every cell of the plan with its configuration, or the first problem naming its key.
-fn check_plan(plan: &Plan, out: &std::path::Path) -> Result<Vec<(Cell, PpoConfig)>, Failure> {
-    let probe = |key: &str, v: &serde_json::Value, at: String| -> Result<(), Failure> {
-        let mut args = sweep::flag_args(key, v, &at)?;
-        args.extend(["--out".to_string(), "probe".into()]);
-        parse_train(&args).map(|_| ()).map_err(|e| Failure::Input(format!("plan: {at}: {e}")))
-    };
-    probe("env", &serde_json::Value::String(plan.env.clone()), "env".into())?;
-    for (k, v) in &plan.flags {
-        probe(k, v, format!("flags.{k}"))?;
-    }
-    for (k, vals) in &plan.grid {
-        for (i, v) in vals.iter().enumerate() {
-            probe(k, v, format!("grid.{k}[{i}]"))?;
-        }
-    }
-    let dir = SweepDir(out.to_path_buf());
-    let mut cells = Vec::new();
-    for c in plan.cells() {
-        let mut args = plan.train_args(&c)?;
-        args.extend(["--out".to_string(), dir.run(&c.name).display().to_string()]);
-        let t = parse_train(&args).map_err(|e| Failure::Input(format!("plan: cell {}: {e}", c.name)))?;
-        let cfg = t.config();
-        cfg.validate().map_err(|e| Failure::Input(format!("plan: cell {}: {e}", c.name)))?;
-        cells.push((c, cfg));
-    }
-    Ok(cells)
-}
-
-/// Train or resume one cell, then evaluate it into eval.json.
-fn run_cell(dir: &SweepDir, plan: &Plan, cell: &Cell, cfg: PpoConfig) -> Result<(), Failure> {
-    let name = &cell.name;
-    if dir.eval(name).is_file() {
-        println!("{name}: done (eval.json exists)");
-        return Ok(());
-    }
-    let cdir = dir.cell(name);
-    if let Some(l) = sweep::Lock::read(&cdir)
-        && l.alive_here()
-        && l.pid != std::process::id()
-    {
-        return Err(Failure::Run(format!("cell {name} is being trained by process {} on this host", l.pid)));
-    }
-    sweep::Lock::take(&cdir)?;
-    let _ = std::fs::remove_file(cdir.join("failed.txt"));
-    let result = (|| -> Result<(), Failure> {
-        let run = dir.run(name);
-        let mut progress = Progress::new();
-        if run.join(runs::CHECKPOINT).is_file() {
-            eprintln!("{name}: resuming {}", run.display());
-            runs::resume(&run, &mut |s, m| progress.update(s, m))?;
-        } else {
-            if run.exists() {
-                // Killed before its first checkpoint: nothing to keep.
-                std::fs::remove_dir_all(&run).map_err(|e| Failure::Run(format!("{}: {e}", run.display())))?;
-            }
-            eprintln!("{name}: training {} -> {}", cfg.algo, run.display());
-            runs::start(&run, cfg.clone(), &mut |s, m| progress.update(s, m))?;
-        }
-        let blob = blob_of_run(&run)?;
-        let summary = eval::eval_blob(&blob, plan.eval.episodes as usize, plan.eval.seed, plan.threads as usize)
-            .map_err(|e| Failure::Run(e.to_string()))?;
-        runs::write_atomically(&dir.eval(name), format!("{}\n", summary.to_json()).as_bytes())?;
-        Ok(())
-    })();
-    if let Err(e) = &result {
-        let msg = match e {
-            Failure::Run(m) | Failure::Input(m) => m.clone(),
-        };
-        let _ = std::fs::write(cdir.join("failed.txt"), format!("{msg}\n"));
-    }
-    sweep::Lock::release(&cdir);
-    result?;
-    println!("{name}: done");
-    Ok(())
-}
-
-fn sweep_cmd(a: SweepArgs) -> Result<(), Failure> {
-    let dir = SweepDir(a.out.clone());
-    // Every cell is checked before the plan is adopted, so a refused plan creates nothing.
-    let (plan, cells) = match &a.plan {
-        Some(p) => {
-            let text = std::fs::read_to_string(p)
-                .map_err(|e| Failure::Input(format!("cannot read plan {}: {e}; check the path", p.display())))?;
-            let plan = Plan::parse(&text)?;
-            let cells = check_plan(&plan, &a.out)?;
-            dir.adopt(&plan)?;
-            (plan, cells)
-        }
-        None if a.status || a.collect => {
-            let plan = dir.held_plan()?;
-            let cells = check_plan(&plan, &a.out)?;
-            (plan, cells)
-        }
-        None => {
-            return Err(Failure::Input("sweep needs --plan (or --status / --collect with an existing --out)".into()));
-        }
-    };
-    if a.status {
-        let rows: Vec<(String, sweep::CellState, Option<String>)> = cells
-            .iter()
-            .map(|(c, _)| {
-                let (s, d) = dir.state(&c.name);
-                (c.name.clone(), s, d)
-            })
-            .collect();
-        let count = |st: sweep::CellState| rows.iter().filter(|r| r.1 == st).count();
-        use sweep::CellState as S;
-        if a.json {
-            let list: Vec<serde_json::Value> =
-                rows.iter().map(|(n, s, d)| serde_json::json!({"name": n, "state": s.name(), "detail": d})).collect();
-            println!(
-                "{}",
-                serde_json::json!({"cells": list, "done": count(S::Done), "running": count(S::Running),
-                    "failed": count(S::Failed), "not_started": count(S::NotStarted)})
-            );
-        } else {
-            let w = rows.iter().map(|r| r.0.len()).max().unwrap_or(4);
-            for (n, s, d) in &rows {
-                println!("{n:w$}  {}{}", s.name(), d.as_ref().map(|d| format!(": {d}")).unwrap_or_default());
-            }
-            println!(
-                "{} cells: {} done, {} running, {} failed, {} not started",
-                rows.len(),
-                count(S::Done),
-                count(S::Running),
-                count(S::Failed),
-                count(S::NotStarted)
-            );
-        }
-        return Ok(());
-    }
-    if a.collect {
-        let mut list = Vec::new();
-        for (c, _) in &cells {
-            if let Ok(text) = std::fs::read_to_string(dir.eval(&c.name)) {
-                let ev: serde_json::Value = serde_json::from_str(&text)
-                    .map_err(|e| Failure::Run(format!("{}: {e}", dir.eval(&c.name).display())))?;
-                list.push(serde_json::json!({"name": c.name, "params": c.params, "eval": ev}));
-            }
-        }
-        let path = a.out.join("results.json");
-        let body = serde_json::json!({"plan": plan, "cells": list});
-        runs::write_atomically(&path, format!("{}\n", serde_json::to_string_pretty(&body).expect("json")).as_bytes())?;
-        println!("wrote {} ({} of {} cells evaluated)", path.display(), list.len(), cells.len());
-        return Ok(());
-    }
-    if let Some(name) = &a.cell {
-        let (c, cfg) = cells.iter().find(|(c, _)| &c.name == name).ok_or_else(|| {
-            Failure::Input(format!(
-                "no cell {name} in the plan; `mow-train sweep --out {} --status` lists them",
-                a.out.display()
-            ))
-        })?;
-        return run_cell(&dir, &plan, c, cfg.clone());
-    }
-    let pending: Vec<&Cell> = cells.iter().map(|(c, _)| c).filter(|c| !dir.eval(&c.name).is_file()).collect();
-    let abs = |p: &std::path::Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
-    std::fs::create_dir_all(a.out.join("logs")).map_err(|e| Failure::Run(format!("{}: {e}", a.out.display())))?;
-    let exe = std::env::current_exe().map_err(|e| Failure::Run(format!("cannot find mow-train's own path: {e}")))?;
-    if a.scheduler == "slurm" {
-        let todo: Vec<String> = pending
-            .iter()
-            .filter(|c| dir.state(&c.name).0 != sweep::CellState::Running)
-            .map(|c| c.name.clone())
-            .collect();
-        if todo.is_empty() {
-            let done = cells.len() - pending.len();
-            if pending.is_empty() {
-                println!("nothing to submit: all {done} cells are done");
-            } else {
-                println!("nothing to submit: {done} of {} cells are done, {} running", cells.len(), pending.len());
-            }
-            return Ok(());
-        }
-        let out_abs = abs(&a.out);
-        let script =
-            sweep::sbatch_script(&abs(&exe), &out_abs.join("plan.json"), &out_abs, plan.threads, &todo, &a.sbatch_arg);
-        let path = a.out.join("sweep.sbatch");
-        runs::write_atomically(&path, script.as_bytes())?;
-        if a.dry_run {
-            println!("wrote {} ({} tasks); not submitted (--dry-run)", path.display(), todo.len());
-            return Ok(());
-        }
-        let o = std::process::Command::new("sbatch").arg("--parsable").arg(&path).output().map_err(|e| {
-            Failure::Run(format!(
-                "cannot run sbatch ({e}): install Slurm (scripts/slurm-local.sh brings up a single-node one) or use --scheduler local"
-            ))
-        })?;
-        if !o.status.success() {
-            return Err(Failure::Run(format!(
-                "sbatch refused {}: {}",
-                path.display(),
-                String::from_utf8_lossy(&o.stderr).trim()
-            )));
-        }
-        let id = String::from_utf8_lossy(&o.stdout).trim().split(';').next().unwrap_or("").to_string();
-        println!(
-            "submitted job {id}: {} tasks, one per unfinished cell; logs under {}",
-            todo.len(),
-            a.out.join("logs").display()
-        );
-        println!("{id}");
-        return Ok(());
-    }
-    // Cells a live process on this host still trains (e.g. children of a sweep killed with -9)
-    // are left to it.
-    let pending: Vec<&Cell> = pending
-        .into_iter()
-        .filter(|c| match sweep::Lock::read(&dir.cell(&c.name)) {
-            Some(l) if l.alive_here() => {
-                println!("skip {}: running (process {} on this host)", c.name, l.pid);
-                false
-            }
-            _ => true,
-        })
-        .collect();
-    let jobs = a.jobs.map(|j| j as usize).unwrap_or_else(|| (cores() / plan.threads as usize).max(1));
-    let done = cells.iter().filter(|(c, _)| dir.eval(&c.name).is_file()).count();
-    println!("{} cells: {done} done, {} to run, {jobs} at a time", cells.len(), pending.len());
-    let plan_abs = abs(&dir.plan());
-    let mut queue = pending.into_iter();
-    let mut running: Vec<(String, std::process::Child)> = Vec::new();
-    let mut failed = 0usize;
-    loop {
-        while running.len() < jobs {
-            let Some(c) = queue.next() else { break };
-            let log_path = dir.log(&c.name);
-            let log = std::fs::OpenOptions::new()
-                .create(true)
-                .append(true)
-                .open(&log_path)
-                .map_err(|e| Failure::Run(format!("{}: {e}", log_path.display())))?;
-            let child = std::process::Command::new(&exe)
-                .args(["sweep", "--plan"])
-                .arg(&plan_abs)
-                .arg("--out")
-                .arg(&a.out)
-                .arg("--cell")
-                .arg(&c.name)
-                .stdout(std::process::Stdio::null())
-                .stderr(log)
-                .spawn()
-                .map_err(|e| Failure::Run(format!("cannot start {}: {e}", exe.display())))?;
-            println!("start {} (log {})", c.name, log_path.display());
-            running.push((c.name.clone(), child));
-        }
-        if running.is_empty() {
-            break;
-        }
-        std::thread::sleep(std::time::Duration::from_millis(100));
-        let mut i = 0;
-        while i < running.len() {
-            match running[i].1.try_wait() {
-                Ok(Some(st)) => {
-                    let (name, _) = running.remove(i);
-                    if st.success() {
-                        println!("end {name}: done");
-                    } else {
-                        failed += 1;
-                        let (_, detail) = dir.state(&name);
-                        println!("end {name}: failed ({st}): {}", detail.unwrap_or_default());
-                    }
-                }
-                Ok(None) => i += 1,
-                Err(e) => return Err(Failure::Run(format!("waiting for cell {}: {e}", running[i].0))),
-            }
-        }
-    }
-    if failed > 0 {
-        return Err(Failure::Run(format!(
-            "{failed} cells failed; `mow-train sweep --out {} --status` shows why",
-            a.out.display()
-        )));
-    }
-    println!("all {} cells done", cells.len());
-    Ok(())
-}
-
 fn blob_of_run(run: &std::path::Path) -> Result<Vec<u8>, Failure> {
-    let state = runs::load_checkpoint(run).map_err(|e| Failure::Input(e.to_string()))?;
-    state.snapshot().export(env!("CARGO_PKG_VERSION")).map_err(|e| Failure::Run(format!("export failed: {e}")))
+    runs::export_blob(run).map_err(|e| Failure::Input(e.to_string()))
 }
 
 impl From<FixtureError> for Failure {
@@ -894,20 +555,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             if json {
                 println!("{}", serde_json::json!({ "env": env.name(), "rows": rows }));
             } else {
-                println!(
-                    "{} with random actions and resets: {steps} steps per thread, median of {reps} interleaved runs",
-                    env.gym_id()
-                );
-                println!(
-                    "{:>7} {:>16} {:>22} {:>10} {:>13}",
-                    "threads", "env steps/s", "raw physics steps/s", "env/raw", "env overhead"
-                );
-                for r in &rows {
-                    println!(
-                        "{:>7} {:>16.0} {:>22.0} {:>10.3} {:>12.1}%",
-                        r.threads, r.env_steps_per_s, r.raw_physics_steps_per_s, r.env_over_raw, r.env_overhead_percent
-                    );
-                }
+                print!("{}", bench::env_table(env, steps, reps, &rows));
             }
             Ok(())
         }
@@ -927,33 +575,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             if json {
                 println!("{}", serde_json::json!(r));
             } else {
-                println!(
-                    "{}: {} envs on {} threads, {} measured updates ({} env steps in all)",
-                    env.gym_id(),
-                    r.num_envs,
-                    r.threads,
-                    r.updates,
-                    r.env_steps
-                );
-                println!(
-                    "training ({}): {:.0} env steps/s (rollout {:.0}% of the time, of which inside env.step {:.0}%; AOLS {:.2}%)",
-                    r.algo,
-                    r.train_steps_per_s,
-                    100.0 * r.rollout_share,
-                    100.0 * r.env_share,
-                    100.0 * r.aols_share
-                );
-                println!(
-                    "raw physics (uniform random actions), same threads, same run: {:.0} steps/s; training / raw = {:.2}",
-                    r.raw_physics_steps_per_s, r.train_over_raw
-                );
-                println!(
-                    "raw physics replaying the training's own trajectories: {:.0} steps/s; training (all {} updates, {:.0} steps/s) / replay = {:.2}",
-                    r.raw_replay_steps_per_s,
-                    r.updates + 1,
-                    r.train_total_steps_per_s,
-                    r.train_over_replay
-                );
+                print!("{}", r.table(env));
             }
             Ok(())
         }
@@ -990,86 +612,34 @@ fn run(cli: Cli) -> Result<(), Failure> {
             if json {
                 println!("{}", serde_json::to_string(&rep).expect("finite numbers serialise"));
             } else {
-                println!("{} points, {} objectives", inp.points.len(), inp.reference.len());
-                println!("undominated: {:?}", rep.undominated);
-                println!("hypervolume above {:?}: {}", inp.reference, rep.hypervolume);
-                match rep.eum {
-                    Some(e) => {
-                        println!("expected utility over {} weights: {e}", inp.utility_weights.map_or(0, |w| w.len()))
-                    }
-                    None => println!("expected utility: - (no utility_weights)"),
-                }
+                print!("{}", rep.text(&inp));
             }
             Ok(())
         }
         Command::Summary { results, out, markdown, figures } => {
-            let envs = mow_train::report::summary::load(&results).map_err(|e| Failure::Input(e.to_string()))?;
-            let text =
-                serde_json::to_string_pretty(&mow_train::report::summary::summary_json(&envs)).expect("finite numbers");
-            mow_train::run::write_atomically(&out, format!("{text}\n").as_bytes())
-                .map_err(|e| Failure::Run(e.to_string()))?;
-            println!("wrote {}", out.display());
-            if let Some(md) = markdown {
-                let body: String = envs.iter().map(mow_train::report::summary::markdown).collect::<Vec<_>>().join("\n");
-                let head = "<!-- generated by `mow-train summary --markdown`; do not edit -->\n\n";
-                mow_train::run::write_atomically(&md, format!("{head}{body}").as_bytes())
-                    .map_err(|e| Failure::Run(e.to_string()))?;
-                println!("wrote {}", md.display());
-            }
-            if let Some(dir) = figures {
-                for f in mow_train::report::summary::figures(&envs, &dir).map_err(|e| Failure::Run(e.to_string()))? {
-                    println!("wrote {}", f.display());
-                }
+            let written = mow_train::report::summary::write(&results, &out, markdown.as_deref(), figures.as_deref())
+                .map_err(|e| match e {
+                    mow_train::report::summary::WriteError::Input(m) => Failure::Input(m),
+                    mow_train::report::summary::WriteError::Output(m) => Failure::Run(m),
+                })?;
+            for f in written {
+                println!("wrote {}", f.display());
             }
             Ok(())
         }
         Command::Sweep { plan, out, scheduler, jobs, cell, dry_run, sbatch_arg, status, collect, json } => {
-            sweep_cmd(SweepArgs { plan, out, scheduler, jobs, cell, dry_run, sbatch_arg, status, collect, json })
+            let exe =
+                std::env::current_exe().map_err(|e| Failure::Run(format!("cannot find mow-train's own path: {e}")))?;
+            let parse = |a: &[String]| parse_train(a).map(|t| t.config());
+            let args = SweepArgs { plan, out, scheduler, jobs, cell, dry_run, sbatch_arg, status, collect, json };
+            Ok(scheduler::sweep(args, &parse, &exe)?)
         }
         Command::Ccs { input } => {
-            #[derive(serde::Deserialize)]
-            struct In {
-                values: Vec<Vec<f64>>,
-                #[serde(default)]
-                visited: Vec<mow_train::algo::ols::Visited>,
-                #[serde(default)]
-                eps: f64,
-            }
             let text = std::fs::read_to_string(&input)
                 .map_err(|e| Failure::Input(format!("cannot read {}: {e}; check the path", input.display())))?;
-            let inp: In = serde_json::from_str(&text).map_err(|e| {
-                Failure::Input(format!(
-                    "{}: {e}; expected {{\"values\": [[...]], \"visited\": [{{\"w\": [...], \"u\": x}}], \"eps\": e}}",
-                    input.display()
-                ))
-            })?;
-            let sup = mow_train::algo::ols::support(&inp.values, &inp.visited, inp.eps)
+            let report = mow_train::algo::ols::support_json(&text)
                 .map_err(|e| Failure::Input(format!("{}: {e}", input.display())))?;
-            let num =
-                |x: f64| serde_json::Number::from_f64(x).map_or(serde_json::Value::Null, serde_json::Value::Number);
-            let corners: Vec<serde_json::Value> = sup
-                .corners
-                .iter()
-                .map(|c| {
-                    serde_json::json!({
-                        "w": c.w,
-                        "value": c.value,
-                        "optimistic": c.optimistic,
-                        "delta": num(c.delta),
-                        "unbounded": c.optimistic.is_none(),
-                    })
-                })
-                .collect();
-            println!(
-                "{}",
-                serde_json::json!({
-                    "objectives": inp.values[0].len(),
-                    "eps": inp.eps,
-                    "undominated": sup.undominated,
-                    "corners": corners,
-                    "delta_r": num(sup.delta_r()),
-                })
-            );
+            println!("{report}");
             Ok(())
         }
         Command::Train(args) => {

@@ -546,6 +546,45 @@ pub fn update_row(row: &mut [f64], marginal: &[f64], beta: f64) {
     row.iter_mut().for_each(|r| *r /= s);
 }
 
+/// `mow-train ccs`: the linear support of `{"values": [[...]], "visited": [{"w": [...], "u": x}],
+/// "eps": e}` (visited and eps optional) as JSON: the undominated indices, every corner weight
+/// with its value, optimistic bound and Delta (null when unbounded), and Delta_r.
+pub fn support_json(input: &str) -> Result<serde_json::Value, String> {
+    #[derive(serde::Deserialize)]
+    struct In {
+        values: Vec<Vec<f64>>,
+        #[serde(default)]
+        visited: Vec<Visited>,
+        #[serde(default)]
+        eps: f64,
+    }
+    let inp: In = serde_json::from_str(input).map_err(|e| {
+        format!("{e}; expected {{\"values\": [[...]], \"visited\": [{{\"w\": [...], \"u\": x}}], \"eps\": e}}")
+    })?;
+    let sup = support(&inp.values, &inp.visited, inp.eps).map_err(|e| e.to_string())?;
+    let num = |x: f64| serde_json::Number::from_f64(x).map_or(serde_json::Value::Null, serde_json::Value::Number);
+    let corners: Vec<serde_json::Value> = sup
+        .corners
+        .iter()
+        .map(|c| {
+            serde_json::json!({
+                "w": c.w,
+                "value": c.value,
+                "optimistic": c.optimistic,
+                "delta": num(c.delta),
+                "unbounded": c.optimistic.is_none(),
+            })
+        })
+        .collect();
+    Ok(serde_json::json!({
+        "objectives": inp.values[0].len(),
+        "eps": inp.eps,
+        "undominated": sup.undominated,
+        "corners": corners,
+        "delta_r": num(sup.delta_r()),
+    }))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

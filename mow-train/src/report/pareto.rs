@@ -197,6 +197,26 @@ fn wfg(pts: Vec<Vec<f64>>, d: usize) -> f64 {
     }
 }
 
+impl ParetoReport {
+    /// `pareto`'s plain-text report of `input` (what the CLI prints without `--json`).
+    pub fn text(&self, input: &ParetoInput) -> String {
+        let eum = match self.eum {
+            Some(e) => {
+                format!("expected utility over {} weights: {e}", input.utility_weights.as_ref().map_or(0, |w| w.len()))
+            }
+            None => "expected utility: - (no utility_weights)".into(),
+        };
+        format!(
+            "{} points, {} objectives\nundominated: {:?}\nhypervolume above {:?}: {}\n{eum}\n",
+            input.points.len(),
+            input.reference.len(),
+            self.undominated,
+            input.reference,
+            self.hypervolume
+        )
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -14,6 +14,8 @@
 //!
 //! [`sweep`] runs many such folders from one plan, on local cores or on Slurm.
 
+pub mod progress;
+pub mod scheduler;
 pub mod sweep;
 
 use std::io::Write;
@@ -118,4 +120,10 @@ pub fn resume(dir: &Path, progress: Progress) -> Result<TrainState, TrainError> 
     cut_metrics(dir, state.update)?;
     run_loop(dir, &mut state, progress)?;
     Ok(state)
+}
+
+/// The blob of the run in `dir`, exported from its last checkpoint (what `export --run` writes).
+pub fn export_blob(dir: &Path) -> Result<Vec<u8>, TrainError> {
+    let state = load_checkpoint(dir)?;
+    state.snapshot().export(env!("CARGO_PKG_VERSION")).map_err(|e| TrainError::Io(format!("export failed: {e}")))
 }

@@ -22,6 +22,9 @@ pub enum SweepError {
     /// A bad plan or a bad request (exit 2); the message names the key.
     #[error("{0}")]
     Plan(String),
+    /// A cell or the scheduler failed (exit 1).
+    #[error("{0}")]
+    Failed(String),
     /// Reading or writing the sweep's folder failed.
     #[error("{path}: {message}")]
     Io { path: PathBuf, message: String },
