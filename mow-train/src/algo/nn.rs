@@ -435,42 +435,6 @@ mod tests {
         }
     }
 
-    /// The trainer computes a rollout's values after it, over chunks of up to 1,024 columns,
-    /// instead of one pass per step of `num_envs` columns (`ppo::collect_rollout`, from 8 envs
-    /// on). That keeps its numbers only if a column's value does not depend on how many columns
-    /// share the pass: pinned here at the trainer's sizes, for one critic (PPO) and five
-    /// stacked ones (PPO_MW on Humanoid).
-    #[test]
-    fn value_passes_do_not_depend_on_the_batch() {
-        let mut rng = rand::rngs::StdRng::seed_from_u64(12);
-        for k in [1usize, 5] {
-            let nets: Vec<Mlp> = (0..k)
-                .map(|_| {
-                    let mut n = Mlp::orthogonal(Shape(vec![348, 64, 1]), Activation::Relu, 1.4, 1.0, &mut rng);
-                    n.params.iter_mut().for_each(|p| *p += rng.random_range(-0.05..0.05));
-                    n
-                })
-                .collect();
-            let refs: Vec<&Mlp> = nets.iter().collect();
-            let st = stack(&refs);
-            let x = DMatrix::<f32>::from_fn(348, 1024, |_, _| rng.random_range(-3.0..3.0));
-            let whole = forward_many(&refs, st.as_ref(), &x);
-            for step in [8usize, 12, 16, 64] {
-                for c0 in (0..1024 - step).step_by(step * 7) {
-                    let part = forward_many(&refs, st.as_ref(), &x.columns(c0, step).into_owned());
-                    for j in 0..k {
-                        let a = &whole[j].output.as_slice()[c0..c0 + step];
-                        let b = part[j].output.as_slice();
-                        assert!(
-                            a.iter().zip(b).all(|(p, q)| p.to_bits() == q.to_bits()),
-                            "{k} critics, {step} columns at {c0}: {a:?} vs {b:?}"
-                        );
-                    }
-                }
-            }
-        }
-    }
-
     #[test]
     fn backward_matches_finite_differences() {
         let mut rng = rand::rngs::StdRng::seed_from_u64(1);

@@ -755,12 +755,6 @@ struct RolloutStats {
     env_s: f64,
 }
 
-/// Columns per pass of the critics over a rollout's observations.
-const VALUE_CHUNK: usize = 1024;
-/// From this many envs on, the critics' values are computed after the rollout (see
-/// `collect_rollout`).
-const VALUE_BATCH_MIN_ENVS: usize = 8;
-
 /// Phase 1: `num_envs x num_steps` steps of the Gaussian actor. Observations are normalised by
 /// running statistics (updated before each step); each trained objective's reward is scaled by
 /// the running std of its discounted return; a time-limit truncation adds the bootstrap
@@ -793,16 +787,9 @@ fn collect_rollout(
     let mut env_actions = vec![0.0f64; n * act_dim];
     let mut stats = RolloutStats { finished: Vec::new(), env_s: 0.0 };
 
-    // Columns where a held rate adds gamma V(s_t) to its reward.
-    let mut held: Vec<usize> = Vec::new();
-    // The critics do not change during the rollout: their first layers are stacked once. With
-    // at least VALUE_BATCH_MIN_ENVS envs, the values of the whole rollout are computed after it
-    // in a few large passes (each column the same sum in the same order as a step's pass, as
-    // `nn::tests::value_passes_do_not_depend_on_the_batch` pins); with fewer, a step's pass
-    // takes another matrix-product path, so they are computed step by step as before.
+    // The critics do not change during the rollout: their first layers are stacked once.
     let critics: Vec<&Mlp> = state.critics.iter().collect();
-    let stacked = crate::algo::nn::stack(&critics);
-    let batched_values = n >= VALUE_BATCH_MIN_ENVS;
+    let stacked_critics = crate::algo::nn::stack(&critics);
     for t in 0..buf.num_steps {
         for i in 0..n {
             buf.start[t * n + i] = cur.ep_start[i];
@@ -816,12 +803,10 @@ fn collect_rollout(
         }
         let x = DMatrix::from_column_slice(obs_dim, n, &norm_obs);
         let mean = state.actor.forward(&x).output;
-        if !batched_values {
-            let values = crate::algo::nn::forward_many(&critics, stacked.as_ref(), &x);
-            for (k, v) in values.iter().enumerate() {
-                buf.val[k][t * n..(t + 1) * n].copy_from_slice(v.output.as_slice());
-            }
-        }
+        let values: Vec<DMatrix<f32>> = crate::algo::nn::forward_many(&critics, stacked_critics.as_ref(), &x)
+            .into_iter()
+            .map(|c| c.output)
+            .collect();
         for i in 0..n {
             let col = t * n + i;
             buf.obs.column_mut(col).copy_from(&x.column(i));
@@ -834,6 +819,9 @@ fn collect_rollout(
                 env_actions[i * act_dim + j] = a.clamp(state.action_low[j], state.action_high[j]) as f64;
             }
             buf.logp[col] = logp - log_std_sum - 0.5 * act_dim as f32 * LOG_2PI;
+            for (k, v) in values.iter().enumerate() {
+                buf.val[k][col] = v[(0, i)];
+            }
         }
         if let Some(log) = state.action_log.as_mut() {
             log.extend_from_slice(&env_actions);
@@ -889,9 +877,14 @@ fn collect_rollout(
         // A termination does not end a rate objective (with `rates_continue_at_termination`):
         // its last rate is held, r + gamma V(s_t), whose fixed point is r / (1 - gamma). The
         // critic at the (never trained on) terminal observation is not used: it extrapolates.
-        // (Added after the loop, once the values are known.)
         if any_rate {
-            held.extend(steps.iter().enumerate().filter(|(_, s)| s.terminated).map(|(i, _)| t * n + i));
+            for (i, s) in steps.iter().enumerate() {
+                if s.terminated {
+                    for k in (0..k_obj).filter(|&k| is_rate[k]) {
+                        buf.rew[k][t * n + i] += gamma as f32 * buf.val[k][t * n + i];
+                    }
+                }
+            }
         }
         for (i, s) in steps.iter().enumerate() {
             buf.done[t * n + i] = s.done();
@@ -899,19 +892,6 @@ fn collect_rollout(
                 cur.disc_return[i].iter_mut().for_each(|r| *r = 0.0);
             }
             cur.ep_start[i] = s.done();
-        }
-    }
-    let batch = buf.logp.len();
-    for c0 in (0..if batched_values { batch } else { 0 }).step_by(VALUE_CHUNK) {
-        let c1 = (c0 + VALUE_CHUNK).min(batch);
-        let x = buf.obs.columns(c0, c1 - c0).into_owned();
-        for (k, cache) in crate::algo::nn::forward_many(&critics, stacked.as_ref(), &x).into_iter().enumerate() {
-            buf.val[k][c0..c1].copy_from_slice(cache.output.as_slice());
-        }
-    }
-    for &col in &held {
-        for k in (0..k_obj).filter(|&k| is_rate[k]) {
-            buf.rew[k][col] += gamma as f32 * buf.val[k][col];
         }
     }
     Ok(stats)
