@@ -26,6 +26,9 @@ runs=(
   "mo-humanoid-ppo|--env mo-humanoid --algo ppo --objective velocity"
   # Standup never terminates: 1,536 steps per env cross the 1,000-step time limit (truncation
   # bootstrap, automatic reset mid-rollout).
+  # 8 envs, the Humanoid default (matrix products of a step take the large-matrix path).
+  "ppo-mw-8envs|--env humanoid --algo ppo-mw --steps 1536 --num-envs 8 --num-steps 64"
+  "ppo-8envs-rates|--env humanoid --algo ppo-mw --rates-continue-at-termination --steps 1536 --num-envs 8 --num-steps 64"
   "standup-truncation|--env humanoid-standup --algo ppo-mw --steps 3072 --num-envs 2 --num-steps 512"
 )
 strip() {  # metrics without wall-clock fields; the checkpoint without elapsed_s
