@@ -120,11 +120,14 @@ pub fn dense<W: F32Source + ?Sized, B: F32Source + ?Sized>(
         // Four separate 8-lane accumulators stay in vector registers.
         let (mut a0, mut a1, mut a2, mut a3) = ([0.0f32; 8], [0.0f32; 8], [0.0f32; 8], [0.0f32; 8]);
         for (i, &xi) in x.iter().enumerate() {
-            let base = i * rows + r0;
-            madd8(&mut a0, wt.at_n(base), xi);
-            madd8(&mut a1, wt.at_n(base + 8), xi);
-            madd8(&mut a2, wt.at_n(base + 16), xi);
-            madd8(&mut a3, wt.at_n(base + 24), xi);
+            // One read of the 32 weights (one bounds check), then the four lane blocks.
+            let w: [f32; 32] = wt.at_n(i * rows + r0);
+            for k in 0..8 {
+                a0[k] += w[k] * xi;
+                a1[k] += w[8 + k] * xi;
+                a2[k] += w[16 + k] * xi;
+                a3[k] += w[24 + k] * xi;
+            }
         }
         for (c, a) in [a0, a1, a2, a3].iter().enumerate() {
             for (k, v) in a.iter().enumerate() {
