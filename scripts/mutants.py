@@ -11,22 +11,22 @@ import subprocess, sys
 
 # (file, exact text, replacement, the test command that must fail)
 muts = [
- ("mow-train/src/ppo.rs", "let nonterminal = if done[col] { 0.0 } else { 1.0 };", "let nonterminal = if done[col] && false { 0.0 } else { 1.0 };",
+ ("mow-train/src/algo/ppo.rs", "let nonterminal = if done[col] { 0.0 } else { 1.0 };", "let nonterminal = if done[col] && false { 0.0 } else { 1.0 };",
   "cargo test --release -p mow-train --lib -- ppo::tests::gae"),
- ("mow-train/src/ppo.rs", "crate::ols::update_row(&mut w[i * k..(i + 1) * k], &m, beta);", "crate::ols::update_row(&mut w[i * k..(i + 1) * k], &m, beta * 0.5);",
+ ("mow-train/src/algo/ppo.rs", "crate::algo::ols::update_row(&mut w[i * k..(i + 1) * k], &m, beta);", "crate::algo::ols::update_row(&mut w[i * k..(i + 1) * k], &m, beta * 0.5);",
   "cargo test --release -p mow-train --lib -- ppo::tests::the_w_step"),
- ("mow-train/src/run.rs", "let mut state = load_checkpoint(dir)?;", "let ck = load_checkpoint(dir)?; let mut state = TrainState::new(ck.config.clone())?; state.update = ck.update; state.global_step = ck.global_step;",
+ ("mow-train/src/run/mod.rs", "let mut state = load_checkpoint(dir)?;", "let ck = load_checkpoint(dir)?; let mut state = TrainState::new(ck.config.clone())?; state.update = ck.update; state.global_step = ck.global_step;",
   "cargo test --release -p mow-train --test run_state -- resume"),
- ("mow-train/src/run.rs", "let json = serde_json::to_vec(state)",
-  "let mut st = state.clone(); st.obs_rms = crate::normalize::RunningMeanStd::new(st.obs_rms.mean.len()); let state = &st; let json = serde_json::to_vec(state)",
+ ("mow-train/src/run/mod.rs", "let json = serde_json::to_vec(state)",
+  "let mut st = state.clone(); st.obs_rms = crate::algo::normalize::RunningMeanStd::new(st.obs_rms.mean.len()); let state = &st; let json = serde_json::to_vec(state)",
   "cargo test --release -p mow-train --test run_state -- every_checkpoint"),
- ("mow-train/src/run.rs", "    if result.is_err() {", "    if result.is_err() { let _ = save_checkpoint(dir, state);",
+ ("mow-train/src/run/mod.rs", "    if result.is_err() {", "    if result.is_err() { let _ = save_checkpoint(dir, state);",
   "cargo test --release -p mow-train --test train_cli -- a_divergence_after"),
  ("firmware-sim/src/host.rs", "                command = fresh;", "                command = fresh; } { command = fresh;",
   "cargo test --release -p mow-tests --test firmware_loop -- a_missed_deadline"),
- ("mow-train/src/nn.rs", "                    *v += bb;", "                    *v -= bb;",
+ ("mow-train/src/algo/nn.rs", "                    *v += bb;", "                    *v -= bb;",
   "cargo test --release -p mow-train --lib -- nn::tests::forward_matches_plain_loops"),
- ("mow-train/src/ppo.rs", "w_step(&mut state.w, aols, cfg.w_beta);", "let _ = aols;",
+ ("mow-train/src/algo/ppo.rs", "w_step(&mut state.w, aols, cfg.w_beta);", "let _ = aols;",
   "cargo test --release -p mow-train --test train_cli -- ppo_mw_moves_w"),
 ]
 survived = False
