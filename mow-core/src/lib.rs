@@ -5,9 +5,11 @@
 //! - [`nn`]: the MLP forward pass (one function for trainer and controller, bit-identical),
 //!   the observation normaliser and `Y = W V`.
 //! - [`blob`]: the versioned policy blob (header, CRC-32, postcard payload) and its validation.
+//! - [`signature`]: the Ed25519 signature trailer of a signed blob and its verification.
 #![no_std]
 #![forbid(unsafe_code)]
 
 pub mod blob;
 pub mod nn;
 pub mod objectives;
+pub mod signature;
