@@ -78,6 +78,14 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
         })
     }
 
+    /// [`ControlLoop::boot`] of a blob that must carry a valid signature by `public_key`'s
+    /// holder (a `const` of the controller build): an unsigned, foreign-signed or altered blob
+    /// is refused before anything is decoded.
+    pub fn boot_signed(blob: &'a [u8], public_key: &[u8; 32]) -> Result<Self, BlobError> {
+        let body = mow_core::signature::verify(blob, public_key)?;
+        Self::boot(body)
+    }
+
     pub fn policy(&self) -> &Policy<'a, OBS, ACT, WIDTH, OBJ> {
         &self.policy
     }

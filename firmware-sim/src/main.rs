@@ -75,6 +75,10 @@ enum Command {
         /// the 15,000 us budget).
         #[arg(long, default_value_t = 0)]
         compute_delay_us: u64,
+        /// Boot only a blob signed by this public key (`mow.pub`): an unsigned, altered or
+        /// foreign-signed blob is refused with exit 2.
+        #[arg(long)]
+        public_key: Option<PathBuf>,
         /// Spend the compute delay on every N-th tick only (1: every tick).
         #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
         compute_delay_every: u64,
@@ -97,6 +101,7 @@ fn main() -> ExitCode {
         actuator_saturation,
         compute_delay_us,
         compute_delay_every,
+        public_key,
     } = Cli::parse().command;
     let bytes = match std::fs::read(&blob) {
         Ok(b) => b,
@@ -105,7 +110,24 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let mut fw = match HumanoidLoop::boot(&bytes) {
+    let key = match &public_key {
+        None => None,
+        Some(p) => match std::fs::read_to_string(p).ok().and_then(|t| mow_core::signature::parse_hex_key(&t)) {
+            Some(k) => Some(k),
+            None => {
+                eprintln!(
+                    "error: cannot read public key {}: not a file of 64 hex digits (mow-train keygen writes one)",
+                    p.display()
+                );
+                return ExitCode::from(2);
+            }
+        },
+    };
+    let booted = match &key {
+        Some(k) => HumanoidLoop::boot_signed(&bytes, k),
+        None => HumanoidLoop::boot(&bytes),
+    };
+    let mut fw = match booted {
         Ok(fw) => fw,
         Err(e) => {
             eprintln!("error: {} refused at boot: {e}", blob.display());

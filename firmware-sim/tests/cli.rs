@@ -80,3 +80,77 @@ fn report_has_the_documented_shape_and_bad_blobs_exit_2() {
     let (code, _, _) = run(&["--dropout", "1.5"], &blob);
     assert_eq!(code, 2);
 }
+
+#[test]
+fn signed_blobs_boot_and_unsigned_altered_or_foreign_ones_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let mt = mow_train();
+    assert!(mt.exists(), "mow-train is built beside firmware-sim by the workspace test");
+    let mt_run = |args: &[&str]| {
+        let o = Command::new(&mt).args(args).output().unwrap();
+        (o.status.code().unwrap_or(-1), String::from_utf8(o.stdout).unwrap(), String::from_utf8(o.stderr).unwrap())
+    };
+    let d = |name: &str| dir.path().join(name).display().to_string();
+    let (code, out, err) = mt_run(&["keygen", "--out", &d("k")]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("fingerprint"), "{out}");
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let mode = std::fs::metadata(dir.path().join("k/mow.key")).unwrap().permissions().mode();
+        assert_eq!(mode & 0o777, 0o600, "the secret key is private");
+    }
+    let (code, _, err) = mt_run(&["keygen", "--out", &d("k")]);
+    assert_eq!(code, 2, "keygen never overwrites a key: {err}");
+    assert_eq!(mt_run(&["keygen", "--out", &d("other")]).0, 0);
+
+    let (signed, unsigned, foreign) = (d("signed.blob"), d("unsigned.blob"), d("foreign.blob"));
+    assert_eq!(mt_run(&["export-random", "--seed", "3", "--sign", &d("k/mow.key"), "--out", &signed]).0, 0);
+    assert_eq!(mt_run(&["export-random", "--seed", "3", "--out", &unsigned]).0, 0);
+    assert_eq!(mt_run(&["export-random", "--seed", "3", "--sign", &d("other/mow.key"), "--out", &foreign]).0, 0);
+    let pubkey = d("k/mow.pub");
+
+    // inspect shows the signer and verifies with --public-key.
+    let (code, out, err) = mt_run(&["inspect", &signed]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("signer key fingerprint") && out.contains("not verified"), "{out}");
+    let (code, out, _) = mt_run(&["inspect", &signed, "--public-key", &pubkey]);
+    assert_eq!(code, 0);
+    assert!(out.contains("verified"), "{out}");
+    let (code, js, _) = mt_run(&["inspect", &signed, "--json", "--public-key", &pubkey]);
+    assert_eq!(code, 0);
+    let v: serde_json::Value = serde_json::from_str(&js).unwrap();
+    assert_eq!((v["signature"]["signed"].clone(), v["signature"]["verified"].clone()), (true.into(), true.into()));
+
+    // Booted with the key: the signed blob runs, and as its unsigned twin does.
+    let (code, a, err) = run(&["--episodes", "1", "--json", "--public-key", &pubkey], std::path::Path::new(&signed));
+    assert_eq!(code, 0, "{err}");
+    let (_, b, _) = run(&["--episodes", "1", "--json"], std::path::Path::new(&unsigned));
+    let (a, b): (serde_json::Value, serde_json::Value) =
+        (serde_json::from_str(&a).unwrap(), serde_json::from_str(&b).unwrap());
+    assert_eq!(a["objectives"], b["objectives"]);
+
+    // Altered after signing, with the CRC recomputed so that only the signature can tell.
+    let mut t = std::fs::read(&signed).unwrap();
+    let n = u32::from_le_bytes(t[8..12].try_into().unwrap()) as usize;
+    t[16 + n / 2] ^= 0x04;
+    let crc = mow_core::blob::crc32(&t[16..16 + n]);
+    t[12..16].copy_from_slice(&crc.to_le_bytes());
+    let tampered = d("tampered.blob");
+    std::fs::write(&tampered, &t).unwrap();
+    assert_eq!(
+        run(&["--episodes", "1"], std::path::Path::new(&tampered)).0,
+        0,
+        "without a key the CRC-valid blob boots"
+    );
+
+    for (blob, why) in [(&unsigned, "not signed"), (&tampered, "changed after signing"), (&foreign, "another key")] {
+        let (code, _, err) = run(&["--episodes", "1", "--public-key", &pubkey], std::path::Path::new(blob));
+        assert_eq!(code, 2, "{blob}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "one line: {err}");
+        assert!(err.contains(why), "{blob}: {err}");
+        let (code, _, err) = mt_run(&["inspect", blob, "--public-key", &pubkey]);
+        assert_eq!(code, 2, "inspect {blob}: {err}");
+        assert!(err.contains(why), "inspect {blob}: {err}");
+    }
+}

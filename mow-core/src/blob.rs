@@ -67,6 +67,13 @@ pub enum BlobError {
     ExceedsCapacity { what: &'static str, needed: usize, capacity: usize },
     /// The output buffer of [`encode`] is too small.
     BufferTooSmall { capacity: usize },
+    /// A signature was required but the blob has no signature trailer
+    /// ([`crate::signature`]).
+    Unsigned,
+    /// Signed, but by another key than the trusted one (its first 8 bytes).
+    OtherSigner { fingerprint: [u8; 8] },
+    /// The signature does not match the bytes: they were changed after signing.
+    BadSignature,
 }
 
 impl fmt::Display for BlobError {
@@ -112,6 +119,17 @@ impl fmt::Display for BlobError {
             }
             BlobError::BufferTooSmall { capacity } => {
                 write!(f, "output buffer of {capacity} bytes is too small for the blob")
+            }
+            BlobError::Unsigned => write!(f, "blob is not signed (export it with --sign KEY)"),
+            BlobError::OtherSigner { fingerprint } => {
+                write!(f, "blob is signed by another key (fingerprint ")?;
+                for b in fingerprint {
+                    write!(f, "{b:02x}")?;
+                }
+                write!(f, "), not the trusted one")
+            }
+            BlobError::BadSignature => {
+                write!(f, "blob signature does not match its bytes: the blob was changed after signing")
             }
         }
     }
@@ -427,7 +445,11 @@ pub fn read_header(bytes: &[u8]) -> Result<Header, BlobError> {
 }
 
 /// Decodes and validates a blob, borrowing every array in place from `bytes`.
+///
+/// A signed blob ([`crate::signature`]) decodes too: its trailer is set aside, not verified
+/// (`mow_policy::Policy::from_signed_blob` verifies).
 pub fn decode(bytes: &[u8]) -> Result<PolicyBlob<'_>, BlobError> {
+    let bytes = crate::signature::split(bytes).map_or(bytes, |(body, _, _)| body);
     read_header(bytes)?;
     let (blob, rest) =
         postcard::take_from_bytes::<PolicyBlob>(&bytes[HEADER_LEN..]).map_err(|_| BlobError::Malformed)?;

@@ -1,5 +1,5 @@
-//! The Ed25519 signature trailer of a signed blob (work in progress for format version 2,
-//! issue 12; not yet written by `export`).
+//! The Ed25519 signature trailer of a signed blob (`mow-train export --sign`,
+//! `mow_policy::Policy::from_signed_blob`).
 //!
 //! A signed blob is the blob's bytes (16-byte header and payload, `16 + n` bytes) followed by a
 //! 100-byte trailer: ASCII `MOWS`, the signer's 32-byte Ed25519 public key, and the 64-byte
@@ -7,44 +7,18 @@
 //! version nor the declared length can be changed without breaking it). The header's CRC still
 //! covers the payload only: an attacker who recomputes it leaves the signature wrong.
 //!
+//! A signed blob of any format version is that blob followed by the trailer; the version's
+//! own rules apply to the body (`docs/BLOB_FORMAT.md`, "Signed blobs").
+//!
 //! Contract: [`verify`] never panics and never allocates, whatever the bytes; if it returns
 //! `Ok(body)`, `body` is exactly the bytes the holder of `public_key`'s secret key signed.
 
-use core::fmt;
+use crate::blob::BlobError;
 
 /// First four bytes of the trailer.
 pub const TRAILER_MAGIC: [u8; 4] = *b"MOWS";
 /// Bytes of the trailer: magic, public key, signature.
 pub const TRAILER_LEN: usize = 4 + 32 + 64;
-
-/// Why a blob is not accepted as signed by the expected key.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum SignatureError {
-    /// No signature trailer: the blob is unsigned.
-    Unsigned,
-    /// Signed, but by another key than the one the controller trusts.
-    OtherSigner { fingerprint: [u8; 8] },
-    /// The signature does not match the bytes: they were changed after signing.
-    BadSignature,
-}
-
-impl fmt::Display for SignatureError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            SignatureError::Unsigned => write!(f, "blob is not signed; export it with --sign KEY"),
-            SignatureError::OtherSigner { fingerprint } => {
-                write!(f, "blob is signed by another key (fingerprint ")?;
-                for b in fingerprint {
-                    write!(f, "{b:02x}")?;
-                }
-                write!(f, "), not the one this build trusts")
-            }
-            SignatureError::BadSignature => {
-                write!(f, "blob signature does not match its bytes: the blob was changed after signing")
-            }
-        }
-    }
-}
 
 /// A key's fingerprint as `inspect` prints it: its first 8 bytes.
 pub fn fingerprint(public_key: &[u8; 32]) -> [u8; 8] {
@@ -73,14 +47,14 @@ pub fn split(bytes: &[u8]) -> Option<(&[u8], &[u8; 32], &[u8; 64])> {
 }
 
 /// Checks that `bytes` is a body signed by `public_key`; returns the body.
-pub fn verify<'a>(bytes: &'a [u8], public_key: &[u8; 32]) -> Result<&'a [u8], SignatureError> {
-    let (body, key, sig) = split(bytes).ok_or(SignatureError::Unsigned)?;
+pub fn verify<'a>(bytes: &'a [u8], public_key: &[u8; 32]) -> Result<&'a [u8], BlobError> {
+    let (body, key, sig) = split(bytes).ok_or(BlobError::Unsigned)?;
     if key != public_key {
-        return Err(SignatureError::OtherSigner { fingerprint: fingerprint(key) });
+        return Err(BlobError::OtherSigner { fingerprint: fingerprint(key) });
     }
     let pk = ed25519_compact::PublicKey::new(*public_key);
     let sig = ed25519_compact::Signature::new(*sig);
-    pk.verify(body, &sig).map_err(|_| SignatureError::BadSignature)?;
+    pk.verify(body, &sig).map_err(|_| BlobError::BadSignature)?;
     Ok(body)
 }
 
@@ -94,6 +68,21 @@ pub fn trailer(body: &[u8], seed: &[u8; 32]) -> [u8; TRAILER_LEN] {
     t[4..36].copy_from_slice(kp.pk.as_ref());
     t[36..].copy_from_slice(sig.as_ref());
     t
+}
+
+/// A key file's text (`mow.pub`, `mow.key`: 64 hex digits, surrounding whitespace ignored) as
+/// its 32 bytes; `None` if it is not that.
+pub fn parse_hex_key(text: &str) -> Option<[u8; 32]> {
+    let t = text.trim().as_bytes();
+    if t.len() != 64 {
+        return None;
+    }
+    let digit = |c: u8| (c as char).to_digit(16).map(|d| d as u8);
+    let mut out = [0u8; 32];
+    for (i, o) in out.iter_mut().enumerate() {
+        *o = digit(t[2 * i])? << 4 | digit(t[2 * i + 1])?;
+    }
+    Some(out)
 }
 
 /// The public key of the secret seed `seed`.
@@ -151,31 +140,31 @@ mod tests {
         let pk = public_key(&seed);
         assert_eq!(verify(&signed, &pk), Ok(body));
         // Unsigned: the body alone, and a body whose tail merely looks like a trailer's length.
-        assert_eq!(verify(body, &pk), Err(SignatureError::Unsigned));
+        assert_eq!(verify(body, &pk), Err(BlobError::Unsigned));
         // Any byte of header or payload changed.
         for at in [0, 4, 9, 16, 55] {
             let mut t = signed;
             t[at] ^= 0x01;
             let e = verify(&t, &pk).unwrap_err();
-            assert!(matches!(e, SignatureError::BadSignature | SignatureError::Unsigned), "byte {at}: {e:?}");
+            assert!(matches!(e, BlobError::BadSignature | BlobError::Unsigned), "byte {at}: {e:?}");
         }
         for at in [20, 40, 55] {
             let mut t = signed;
             t[at] ^= 0x80;
-            assert_eq!(verify(&t, &pk), Err(SignatureError::BadSignature), "payload byte {at}");
+            assert_eq!(verify(&t, &pk), Err(BlobError::BadSignature), "payload byte {at}");
         }
         // The signature itself changed.
         let mut t = signed;
         t[56 + 40] ^= 1;
-        assert_eq!(verify(&t, &pk), Err(SignatureError::BadSignature));
+        assert_eq!(verify(&t, &pk), Err(BlobError::BadSignature));
         // Signed by another key: named by its fingerprint.
         let mut f = [0u8; 56 + TRAILER_LEN];
         f[..56].copy_from_slice(body);
         f[56..].copy_from_slice(&trailer(body, &other));
-        assert_eq!(verify(&f, &pk), Err(SignatureError::OtherSigner { fingerprint: fingerprint(&public_key(&other)) }));
+        assert_eq!(verify(&f, &pk), Err(BlobError::OtherSigner { fingerprint: fingerprint(&public_key(&other)) }));
         // ... and a foreign trailer carrying the trusted key but another's signature.
         let mut g = f;
         g[60..92].copy_from_slice(&pk);
-        assert_eq!(verify(&g, &pk), Err(SignatureError::BadSignature));
+        assert_eq!(verify(&g, &pk), Err(BlobError::BadSignature));
     }
 }

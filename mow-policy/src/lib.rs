@@ -3,6 +3,8 @@
 //!
 //! # Contract
 //!
+//! - [`Policy::from_signed_blob`] first checks the blob's Ed25519 signature against a trusted
+//!   public key, then loads it as `from_blob` does.
 //! - [`Policy::from_blob`] validates everything once: magic, format version, CRC-32, the
 //!   postcard payload, every shape, every float, W's row-stochasticity, and the blob's dims
 //!   against the caller's compile-time capacity. Any failure is a [`BlobError`].
@@ -95,6 +97,8 @@ fn layers<'m, 'a>(m: &'m Mlp<'a>) -> ([LayerRef<'m, LeF32s<'a>>; MAX_LAYERS], us
 
 impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usize> Policy<'a, OBS, ACT, WIDTH, OBJ> {
     /// Decodes and validates `bytes` (see the crate contract). The weights stay in `bytes`.
+    /// A signed blob loads too, without its signature being checked: a controller that must
+    /// run only its own trainer's policies uses [`Policy::from_signed_blob`].
     pub fn from_blob(bytes: &'a [u8]) -> Result<Self, BlobError> {
         let blob = decode(bytes)?;
         capacity("obs_dim", blob.obs_dim as usize, OBS)?;
@@ -104,6 +108,16 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
         // each critic's single value.
         capacity("layer width", blob.max_width(), WIDTH)?;
         Ok(Policy { blob, x: [0.0; OBS], h0: [0.0; WIDTH], h1: [0.0; WIDTH], v: [0.0; OBJ] })
+    }
+
+    /// [`Policy::from_blob`] of a blob signed with the secret key of `public_key` (typically a
+    /// `const` baked into the controller build): refuses an unsigned blob
+    /// ([`BlobError::Unsigned`]), a blob signed by another key ([`BlobError::OtherSigner`]) and
+    /// a blob with any byte of header or payload changed after signing
+    /// ([`BlobError::BadSignature`]), before decoding anything.
+    pub fn from_signed_blob(bytes: &'a [u8], public_key: &[u8; 32]) -> Result<Self, BlobError> {
+        let body = mow_core::signature::verify(bytes, public_key)?;
+        Self::from_blob(body)
     }
 
     pub fn obs_dim(&self) -> usize {

@@ -252,3 +252,36 @@ fn capacity_and_lengths_are_checked() {
     assert_eq!(p.w(0, 1), Some(0.25));
     assert_eq!(p.w(3, 0), None);
 }
+
+#[test]
+fn the_signed_loader_never_panics_and_accepts_only_the_signed_bytes() {
+    let iters: usize = std::env::var("MOW_FUZZ_ITERS").ok().and_then(|s| s.parse().ok()).unwrap_or(30_000) / 3;
+    let mut rng = StdRng::seed_from_u64(0x51a9);
+    let good = valid_blob(&mut rng);
+    let seed = [5u8; 32];
+    let pk = mow_core::signature::public_key(&seed);
+    let mut signed = good.clone();
+    signed.extend_from_slice(&mow_core::signature::trailer(&good, &seed));
+    assert!(Small::from_signed_blob(&signed, &pk).is_ok());
+    assert_eq!(Small::from_signed_blob(&good, &pk).err(), Some(BlobError::Unsigned));
+    let mut outcomes: BTreeMap<String, usize> = BTreeMap::new();
+    for _ in 0..iters {
+        // Mutate the whole signed blob, trailer included (the resealing mutations recompute
+        // the CRC, as an attacker would).
+        let (bytes, how) = mutate(&signed, &mut rng);
+        match Small::from_signed_blob(&bytes, &pk) {
+            Ok(mut p) => {
+                assert_eq!(bytes, signed, "{how}: only the signed bytes load");
+                exercise(&mut p, &mut rng);
+            }
+            Err(e) => {
+                let name = format!("{e:?}");
+                *outcomes.entry(name.split([' ', '{', '(']).next().unwrap().to_string()).or_default() += 1;
+            }
+        }
+    }
+    println!("{iters} mutated signed blobs refused by kind: {outcomes:?}");
+    for kind in ["BadSignature", "Unsigned"] {
+        assert!(outcomes.get(kind).copied().unwrap_or(0) > 0, "no {kind} among {outcomes:?}");
+    }
+}

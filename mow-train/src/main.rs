@@ -11,7 +11,7 @@ use clap::{Parser, Subcommand};
 use mow_train::algo::ppo::{PpoConfig, TrainError};
 use mow_train::bench;
 use mow_train::deploy::policy::PolicySnapshot;
-use mow_train::deploy::{eval, inspect};
+use mow_train::deploy::{eval, inspect, keys};
 use mow_train::env::fixture::{self, FixtureError};
 use mow_train::env::rollout;
 use mow_train::env::vector::VecEnv;
@@ -291,6 +291,14 @@ enum Command {
         run: PathBuf,
         #[arg(long)]
         out: PathBuf,
+        /// Sign the blob with this secret key (`mow.key` from `keygen`).
+        #[arg(long)]
+        sign: Option<PathBuf>,
+    },
+    /// Make an Ed25519 key pair for signing blobs: DIR/mow.key (secret, mode 0600) and DIR/mow.pub.
+    Keygen {
+        #[arg(long)]
+        out: PathBuf,
     },
     /// Replay a Gymnasium-recorded fixture and report the largest relative deviation per field.
     Replay {
@@ -435,6 +443,9 @@ enum Command {
         /// Print one JSON object instead of the table (also for an invalid blob: "valid": false).
         #[arg(long)]
         json: bool,
+        /// Verify the blob's signature against this public key (`mow.pub`); exit 2 if it fails.
+        #[arg(long)]
+        public_key: Option<PathBuf>,
     },
     /// Write a blob with random weights (the paper's network sizes, identity W): exercises the
     /// blob path end to end; it is not a trained policy.
@@ -445,6 +456,9 @@ enum Command {
         seed: u64,
         #[arg(long)]
         out: PathBuf,
+        /// Sign the blob with this secret key (`mow.key` from `keygen`).
+        #[arg(long)]
+        sign: Option<PathBuf>,
     },
     /// Roll out random actions for whole episodes and report every objective's episode metric.
     Rollout {
@@ -689,17 +703,44 @@ fn run(cli: Cli) -> Result<(), Failure> {
             }
             Ok(())
         }
-        Command::Export { run, out } => {
-            let bytes = blob_of_run(&run)?;
+        Command::Export { run, out, sign } => {
+            let mut bytes = blob_of_run(&run)?;
+            if let Some(key) = &sign {
+                let seed = keys::read_secret(key).map_err(Failure::Input)?;
+                bytes = keys::sign(&bytes, &seed);
+            }
             runs::write_atomically(&out, &bytes)?;
-            println!("wrote {} ({} bytes)", out.display(), bytes.len());
+            match &sign {
+                Some(_) => println!(
+                    "wrote {} ({} bytes, signed by key {})",
+                    out.display(),
+                    bytes.len(),
+                    keys::fingerprint(mow_core::signature::split(&bytes).expect("just signed").1)
+                ),
+                None => println!("wrote {} ({} bytes)", out.display(), bytes.len()),
+            }
             Ok(())
         }
-        Command::Inspect { file, json } => {
+        Command::Keygen { out } => {
+            let (sk, pk) = keys::keygen(&out).map_err(Failure::Input)?;
+            let public = keys::read_public(&pk).map_err(Failure::Run)?;
+            println!(
+                "wrote {} (secret, mode 0600) and {}; fingerprint {}",
+                sk.display(),
+                pk.display(),
+                keys::fingerprint(&public)
+            );
+            Ok(())
+        }
+        Command::Inspect { file, json, public_key } => {
             let bytes = std::fs::read(&file)
                 .map_err(|e| Failure::Input(format!("cannot read blob {}: {e}; check the path", file.display())))?;
+            let key = match &public_key {
+                Some(p) => Some(keys::read_public(p).map_err(Failure::Input)?),
+                None => None,
+            };
             if json {
-                let mut report = inspect::report(&bytes);
+                let mut report = inspect::report(&bytes, key.as_ref());
                 report["file"] = serde_json::json!(file.display().to_string());
                 println!("{report}");
                 if report["valid"] != true {
@@ -709,16 +750,27 @@ fn run(cli: Cli) -> Result<(), Failure> {
                         report["error"].as_str().unwrap_or("invalid")
                     )));
                 }
+                if report["signature"]["verified"] == false {
+                    return Err(Failure::Input(format!(
+                        "{}: {}",
+                        file.display(),
+                        report["signature"]["error"].as_str().unwrap_or("signature not verified")
+                    )));
+                }
                 return Ok(());
             }
-            let table = inspect::table(&bytes).map_err(|e| Failure::Input(format!("{}: {e}", file.display())))?;
+            let table =
+                inspect::table(&bytes, key.as_ref()).map_err(|e| Failure::Input(format!("{}: {e}", file.display())))?;
             print!("{table}");
             Ok(())
         }
-        Command::ExportRandom { env, seed, out } => {
-            let blob = PolicySnapshot::random(env, seed)
+        Command::ExportRandom { env, seed, out, sign } => {
+            let mut blob = PolicySnapshot::random(env, seed)
                 .export(env!("CARGO_PKG_VERSION"))
                 .map_err(|e| Failure::Run(format!("export failed: {e}")))?;
+            if let Some(key) = &sign {
+                blob = keys::sign(&blob, &keys::read_secret(key).map_err(Failure::Input)?);
+            }
             runs::write_atomically(&out, &blob)?;
             println!("wrote {} ({} bytes, random weights)", out.display(), blob.len());
             Ok(())

@@ -34,8 +34,9 @@ fn w_rows(b: &PolicyBlob) -> Vec<Vec<f32>> {
 
 /// The JSON report of a blob. On a bad blob: `{"valid": false, "error": ...}` plus whatever of
 /// the header could be read.
-pub fn report(bytes: &[u8]) -> Value {
+pub fn report(bytes: &[u8], public_key: Option<&[u8; 32]>) -> Value {
     let mut out = json!({ "bytes": bytes.len() });
+    out["signature"] = signature_json(bytes, public_key);
     if bytes.len() >= blob::HEADER_LEN {
         out["header"] = json!({
             "magic": String::from_utf8_lossy(&bytes[0..4]),
@@ -83,11 +84,52 @@ pub fn report(bytes: &[u8]) -> Value {
     out
 }
 
+/// `{"signed": bool, "fingerprint": hex or null, "verified": bool or null, "error": ...}`:
+/// `verified` is null unless a public key was given.
+fn signature_json(bytes: &[u8], public_key: Option<&[u8; 32]>) -> Value {
+    let signer = mow_core::signature::split(bytes).map(|(_, k, _)| *k);
+    let mut v = json!({
+        "signed": signer.is_some(),
+        "fingerprint": signer.map(|k| crate::deploy::keys::fingerprint(&k)),
+        "verified": null,
+    });
+    if let Some(pk) = public_key {
+        let r = mow_core::signature::verify(bytes, pk);
+        v["verified"] = json!(r.is_ok());
+        if let Err(e) = r {
+            v["error"] = json!(e.to_string());
+        }
+    }
+    v
+}
+
+/// Checks the signature of `bytes` against `public_key` (what `inspect --public-key` does).
+pub fn verify(bytes: &[u8], public_key: &[u8; 32]) -> Result<(), BlobError> {
+    mow_core::signature::verify(bytes, public_key).map(|_| ())
+}
+
 /// The readable form of [`report`].
-pub fn table(bytes: &[u8]) -> Result<String, BlobError> {
+pub fn table(bytes: &[u8], public_key: Option<&[u8; 32]>) -> Result<String, BlobError> {
     let b = blob::decode(bytes)?;
     let mut s = String::new();
     s += &format!("mow policy blob, format version {}, {} bytes, CRC-32 ok\n", blob::FORMAT_VERSION, bytes.len());
+    match (mow_core::signature::split(bytes), public_key) {
+        (None, Some(_)) => return Err(BlobError::Unsigned),
+        (None, None) => s += "signature: none (unsigned)\n",
+        (Some((_, k, _)), None) => {
+            s += &format!(
+                "signature: ed25519, signer key fingerprint {} (not verified; pass --public-key)\n",
+                crate::deploy::keys::fingerprint(k)
+            )
+        }
+        (Some((_, k, _)), Some(pk)) => {
+            verify(bytes, pk)?;
+            s += &format!(
+                "signature: ed25519, signer key fingerprint {}, verified\n",
+                crate::deploy::keys::fingerprint(k)
+            )
+        }
+    }
     let p = &b.provenance;
     s += &format!(
         "provenance: env {} | algorithm {} | seed {} | {} env steps | mow {}\n",

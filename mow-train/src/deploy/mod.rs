@@ -1,8 +1,10 @@
 //! The deployment side of the trainer: what leaves it is a blob, and everything here reads or
 //! writes blobs through the same `mow_core` and `mow-policy` code a controller runs.
 //! [`policy`] freezes a training state and exports it; [`eval`] runs a blob's deterministic
-//! policy on fixed seeds; [`inspect`] shows what a blob holds and whether it is intact.
+//! policy on fixed seeds; [`inspect`] shows what a blob holds and whether it is intact;
+//! [`keys`] makes and reads the Ed25519 keys that sign blobs.
 
 pub mod eval;
 pub mod inspect;
+pub mod keys;
 pub mod policy;

@@ -1,0 +1,74 @@
+//! Signing keys for blobs (`mow-train keygen`, `export --sign`, `inspect --public-key`,
+//! `firmware-sim run --public-key`).
+//!
+//! A key pair is two text files: `mow.key`, the 32-byte Ed25519 secret seed as 64 hex digits
+//! (mode 0600), and `mow.pub`, the 32-byte public key as 64 hex digits. A controller build
+//! bakes the public key in as a `const [u8; 32]`. The signature itself is
+//! [`mow_core::signature`]'s trailer.
+
+use std::path::{Path, PathBuf};
+
+/// The secret key's file name inside `keygen --out DIR`.
+pub const SECRET_FILE: &str = "mow.key";
+/// The public key's file name inside `keygen --out DIR`.
+pub const PUBLIC_FILE: &str = "mow.pub";
+
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// A key's fingerprint as printed (its first 8 bytes in hex).
+pub fn fingerprint(public_key: &[u8; 32]) -> String {
+    hex(&mow_core::signature::fingerprint(public_key))
+}
+
+fn read_hex32(path: &Path, what: &str) -> Result<[u8; 32], String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {what} {}: {e}", path.display()))?;
+    mow_core::signature::parse_hex_key(&text)
+        .ok_or_else(|| format!("{} is not a mow {what} (64 hex digits, as `mow-train keygen` writes)", path.display()))
+}
+
+/// Reads a secret key file (`mow.key`).
+pub fn read_secret(path: &Path) -> Result<[u8; 32], String> {
+    read_hex32(path, "secret key")
+}
+
+/// Reads a public key file (`mow.pub`).
+pub fn read_public(path: &Path) -> Result<[u8; 32], String> {
+    read_hex32(path, "public key")
+}
+
+/// Writes a fresh key pair into `dir` (created if missing); refuses to overwrite a key.
+/// Returns the two paths.
+pub fn keygen(dir: &Path) -> Result<(PathBuf, PathBuf), String> {
+    use rand::TryRngCore;
+    let (sk, pk) = (dir.join(SECRET_FILE), dir.join(PUBLIC_FILE));
+    if sk.exists() || pk.exists() {
+        return Err(format!("{} already holds a key; keygen does not overwrite keys", dir.display()));
+    }
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let mut seed = [0u8; 32];
+    rand::rngs::OsRng.try_fill_bytes(&mut seed).map_err(|e| format!("no OS randomness for the key: {e}"))?;
+    let public = mow_core::signature::public_key(&seed);
+    {
+        use std::io::Write;
+        let mut opts = std::fs::OpenOptions::new();
+        opts.write(true).create_new(true);
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::OpenOptionsExt;
+            opts.mode(0o600);
+        }
+        let mut f = opts.open(&sk).map_err(|e| format!("{}: {e}", sk.display()))?;
+        writeln!(f, "{}", hex(&seed)).map_err(|e| format!("{}: {e}", sk.display()))?;
+    }
+    std::fs::write(&pk, format!("{}\n", hex(&public))).map_err(|e| format!("{}: {e}", pk.display()))?;
+    Ok((sk, pk))
+}
+
+/// `blob` followed by its signature trailer under the secret `seed`.
+pub fn sign(blob: &[u8], seed: &[u8; 32]) -> Vec<u8> {
+    let mut out = blob.to_vec();
+    out.extend_from_slice(&mow_core::signature::trailer(blob, seed));
+    out
+}
