@@ -201,6 +201,15 @@ fn main() {
     let load_ns = time_ns(20, || {
         black_box(Policy::<348, 17, 64, 8>::from_blob(black_box(&bytes)).unwrap());
     });
+    // The same blob signed: Ed25519 verification (SHA-512 over the whole blob, then the curve
+    // check) before the same validation.
+    let seed = [3u8; 32];
+    let key = mow_core::signature::public_key(&seed);
+    let mut signed = bytes.clone();
+    signed.extend_from_slice(&mow_core::signature::trailer(&bytes, &seed));
+    let signed_load_ns = time_ns(5, || {
+        black_box(Policy::<348, 17, 64, 8>::from_signed_blob(black_box(&signed), &key).unwrap());
+    });
     // Where the time of `act` goes: the first actor layer alone, on the blob's own bytes.
     let l0 = p.blob().actor.layers[0];
     let mut h = [0.0f32; 64];
@@ -227,7 +236,7 @@ fn main() {
     let mon_floor = mon_macs as f64 / peak;
     if json {
         println!(
-            "{{\"act_ns\":{act_ns:.1},\"act_floor_ns\":{act_floor:.1},\"act_over_floor\":{:.2},\"monitor_ns\":{mon_ns:.1},\"monitor_floor_ns\":{mon_floor:.1},\"monitor_over_floor\":{:.2},\"load_ns\":{load_ns:.1},\"layer0_ns\":{layer0_ns:.1},\"actor_weight_read_ns\":{read_ns:.1},\"fma_peak_macs_per_ns\":{peak:.2},\"act_macs\":{act_macs},\"monitor_macs\":{mon_macs},\"ram_bytes\":{ram},\"blob_bytes\":{},\"heap_allocations_eval\":{allocs_eval},\"heap_allocations_load\":{allocs_load}}}",
+            "{{\"act_ns\":{act_ns:.1},\"act_floor_ns\":{act_floor:.1},\"act_over_floor\":{:.2},\"monitor_ns\":{mon_ns:.1},\"monitor_floor_ns\":{mon_floor:.1},\"monitor_over_floor\":{:.2},\"load_ns\":{load_ns:.1},\"signed_load_ns\":{signed_load_ns:.1},\"layer0_ns\":{layer0_ns:.1},\"actor_weight_read_ns\":{read_ns:.1},\"fma_peak_macs_per_ns\":{peak:.2},\"act_macs\":{act_macs},\"monitor_macs\":{mon_macs},\"ram_bytes\":{ram},\"blob_bytes\":{},\"heap_allocations_eval\":{allocs_eval},\"heap_allocations_load\":{allocs_load}}}",
             act_ns / act_floor,
             mon_ns / mon_floor,
             bytes.len()
@@ -262,6 +271,7 @@ fn main() {
         22272
     );
     println!("{:<28} {:>10.0}", "from_blob (validate all)", load_ns);
+    println!("{:<28} {:>10.0}", "from_signed_blob (+ Ed25519)", signed_load_ns);
     println!(
         "memory floor of act: reading the actor's {} weight bytes once takes {read_ns:.0} ns ({:.2} x the FMA floor); act is {:.2} x it",
         actor_bytes.len(),
