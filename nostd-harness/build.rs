@@ -4,4 +4,6 @@ fn main() {
     println!("cargo::rustc-link-arg-bins=-nostdlib");
     println!("cargo::rustc-link-arg-bins=-static");
     println!("cargo::rerun-if-env-changed=MOW_HARNESS_BLOB");
+    println!("cargo::rerun-if-env-changed=MOW_HARNESS_SIGNED_BLOB");
+    println!("cargo::rerun-if-env-changed=MOW_HARNESS_PUBLIC_KEY");
 }

@@ -21,7 +21,15 @@ fn policy_links_and_runs_without_std_libc_or_allocator() {
         snap.w[i * 5 + (i + 1) % 5] = 0.4;
     }
     let blob = target.join("harness.blob");
-    std::fs::write(&blob, snap.export("harness").unwrap()).unwrap();
+    let bytes = snap.export("harness").unwrap();
+    std::fs::write(&blob, &bytes).unwrap();
+    // A signed copy and the signer's public key (32 raw bytes, baked in with include_bytes!).
+    let seed = [11u8; 32];
+    let (signed, key) = (target.join("harness_signed.blob"), target.join("harness.pub.bin"));
+    let mut s = bytes.clone();
+    s.extend_from_slice(&mow_core::signature::trailer(&bytes, &seed));
+    std::fs::write(&signed, s).unwrap();
+    std::fs::write(&key, mow_core::signature::public_key(&seed)).unwrap();
 
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let out = Command::new(cargo)
@@ -30,6 +38,8 @@ fn policy_links_and_runs_without_std_libc_or_allocator() {
         .arg("--target-dir")
         .arg(&target)
         .env("MOW_HARNESS_BLOB", &blob)
+        .env("MOW_HARNESS_SIGNED_BLOB", &signed)
+        .env("MOW_HARNESS_PUBLIC_KEY", &key)
         .env_remove("RUSTFLAGS")
         .output()
         .unwrap();

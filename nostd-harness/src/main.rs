@@ -1,8 +1,9 @@
 //! Links `mow-policy` the way a controller build does and runs it once: load the embedded
 //! blob, refuse a truncated copy, compute the action and the objective monitor for a fixed
 //! observation, and write the action's bytes to stdout for the host test to compare with the
-//! trainer's evaluation; then one tick of firmware-sim's no_std control-loop core. Exit code 0
-//! on success; 10-17 name the step that failed.
+//! trainer's evaluation; then one tick of firmware-sim's no_std control-loop core, and the
+//! same from a signed copy booted against a baked-in public key (Ed25519 verified with no std
+//! and no heap). Exit code 0 on success; 10-21 name the step that failed.
 //!
 //! Linux x86_64 only (raw syscalls); no bare-metal target can be installed on these machines,
 //! so this host binary with no std, no libc and no allocator stands in for one.
@@ -16,6 +17,9 @@ use core::panic::PanicInfo;
 use mow_policy::Policy;
 
 static BLOB: &[u8] = include_bytes!(env!("MOW_HARNESS_BLOB"));
+/// The same blob signed, and the signer's public key as a controller build bakes it in.
+static SIGNED_BLOB: &[u8] = include_bytes!(env!("MOW_HARNESS_SIGNED_BLOB"));
+const PUBLIC_KEY: [u8; 32] = *include_bytes!(env!("MOW_HARNESS_PUBLIC_KEY"));
 
 fn exit(code: i32) -> ! {
     // SAFETY: exit_group(2) takes one integer and does not return.
@@ -149,6 +153,28 @@ fn run() -> i32 {
     fw.tick(&obs, &mut command);
     if command.iter().zip(&action).any(|(a, b)| a.to_bits() != b.to_bits()) {
         return 17;
+    }
+    // Signed boot: the signed copy verifies and gives the same command; the unsigned blob and
+    // another key are refused.
+    let mut signed = match firmware_sim::core::ControlLoop::<348, 17, 64, 8>::boot_signed(SIGNED_BLOB, &PUBLIC_KEY) {
+        Ok(f) => f,
+        Err(_) => return 18,
+    };
+    let mut signed_command = [0.0f32; 17];
+    signed.tick(&obs, &mut signed_command);
+    if signed_command.iter().zip(&action).any(|(a, b)| a.to_bits() != b.to_bits()) {
+        return 19;
+    }
+    if !matches!(Policy::<348, 17, 64, 8>::from_signed_blob(BLOB, &PUBLIC_KEY), Err(mow_policy::BlobError::Unsigned)) {
+        return 20;
+    }
+    let mut other = PUBLIC_KEY;
+    other[0] ^= 1;
+    if !matches!(
+        Policy::<348, 17, 64, 8>::from_signed_blob(SIGNED_BLOB, &other),
+        Err(mow_policy::BlobError::OtherSigner { .. })
+    ) {
+        return 21;
     }
     let mut out = [0u8; 17 * 4 + 8 * 4];
     for (i, a) in action.iter().enumerate() {
