@@ -540,8 +540,14 @@ impl From<FixtureError> for Failure {
     }
 }
 
-fn cores() -> usize {
-    std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)
+use mow_train::run::cores;
+
+/// `--sign KEY` of `export` and `export-random`: the blob with its signature trailer appended.
+fn signed(blob: Vec<u8>, key: Option<&std::path::Path>) -> Result<Vec<u8>, Failure> {
+    match key {
+        None => Ok(blob),
+        Some(k) => Ok(keys::sign(&blob, &keys::read_secret(k).map_err(Failure::Input)?)),
+    }
 }
 
 fn run(cli: Cli) -> Result<(), Failure> {
@@ -704,19 +710,17 @@ fn run(cli: Cli) -> Result<(), Failure> {
             Ok(())
         }
         Command::Export { run, out, sign } => {
-            let mut bytes = blob_of_run(&run)?;
-            if let Some(key) = &sign {
-                let seed = keys::read_secret(key).map_err(Failure::Input)?;
-                bytes = keys::sign(&bytes, &seed);
-            }
+            let bytes = signed(blob_of_run(&run)?, sign.as_deref())?;
             runs::write_atomically(&out, &bytes)?;
-            match &sign {
-                Some(_) => println!(
-                    "wrote {} ({} bytes, signed by key {})",
-                    out.display(),
-                    bytes.len(),
-                    keys::fingerprint(mow_core::signature::split(&bytes).expect("just signed").1)
-                ),
+            match mow_core::signature::split(&bytes) {
+                Some((_, key, _)) => {
+                    println!(
+                        "wrote {} ({} bytes, signed by key {})",
+                        out.display(),
+                        bytes.len(),
+                        keys::fingerprint(key)
+                    )
+                }
                 None => println!("wrote {} ({} bytes)", out.display(), bytes.len()),
             }
             Ok(())
@@ -765,12 +769,10 @@ fn run(cli: Cli) -> Result<(), Failure> {
             Ok(())
         }
         Command::ExportRandom { env, seed, out, sign } => {
-            let mut blob = PolicySnapshot::random(env, seed)
+            let blob = PolicySnapshot::random(env, seed)
                 .export(env!("CARGO_PKG_VERSION"))
                 .map_err(|e| Failure::Run(format!("export failed: {e}")))?;
-            if let Some(key) = &sign {
-                blob = keys::sign(&blob, &keys::read_secret(key).map_err(Failure::Input)?);
-            }
+            let blob = signed(blob, sign.as_deref())?;
             runs::write_atomically(&out, &blob)?;
             println!("wrote {} ({} bytes, random weights)", out.display(), blob.len());
             Ok(())

@@ -18,6 +18,19 @@ fn tiny(algo: &str, updates: u64) -> PpoConfig {
     c
 }
 
+/// Trains `state` on and returns it as it stood after update `at`.
+fn state_after(mut state: TrainState, at: usize) -> TrainState {
+    let mut seen = None;
+    train(&mut state, |s, _| {
+        if s.update == at {
+            seen = Some(s.clone());
+        }
+        Ok(())
+    })
+    .unwrap();
+    seen.expect("the run reaches that update")
+}
+
 fn blob(s: &TrainState) -> Vec<u8> {
     s.snapshot().export("test").unwrap()
 }
@@ -72,30 +85,13 @@ fn resume_trains_on_from_the_checkpointed_state() {
         })
         .unwrap();
         // ... equals training the checkpoint's state directly.
-        let mut direct = at3.clone();
-        let mut want = None;
-        train(&mut direct, |s, _| {
-            if s.update == 4 {
-                want = Some(s.clone());
-            }
-            Ok(())
-        })
-        .unwrap();
-        let (mut got, mut want) = (resumed.unwrap(), want.unwrap());
+        let (mut got, mut want) = (resumed.unwrap(), state_after(at3.clone(), 4));
         (got.elapsed_s, want.elapsed_s) = (0.0, 0.0);
         assert!(got == want, "{algo}: update 4 after resume differs from update 4 trained from the checkpoint");
         // And a fresh state given the same update count would not have landed there.
         let mut fresh = TrainState::new(tiny(algo, 5)).unwrap();
         (fresh.update, fresh.global_step) = (3, 768);
-        let mut from_fresh = None;
-        train(&mut fresh, |s, _| {
-            if s.update == 4 {
-                from_fresh = Some(s.clone());
-            }
-            Ok(())
-        })
-        .unwrap();
-        assert_ne!(from_fresh.unwrap().actor.params, got.actor.params);
+        assert_ne!(state_after(fresh, 4).actor.params, got.actor.params);
         // The metrics file holds each update once.
         let lines = std::fs::read_to_string(d.join(run::METRICS)).unwrap();
         let updates: Vec<u64> = lines

@@ -189,7 +189,7 @@ impl PpoConfig {
             },
             total_steps: 1_000_000,
             seed: 1,
-            threads: std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
+            threads: crate::run::cores(),
             num_envs: if env == EnvKind::HumanoidStandup { 2 } else { 8 },
             num_steps: 2048,
             gamma: 0.99,

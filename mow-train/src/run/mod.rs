@@ -122,6 +122,11 @@ pub fn resume(dir: &Path, progress: Progress) -> Result<TrainState, TrainError> 
     Ok(state)
 }
 
+/// Cores this process may use (the default thread count of `train`, `eval` and the sweep).
+pub fn cores() -> usize {
+    std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)
+}
+
 /// The blob of the run in `dir`, exported from its last checkpoint (what `export --run` writes).
 pub fn export_blob(dir: &Path) -> Result<Vec<u8>, TrainError> {
     let state = load_checkpoint(dir)?;

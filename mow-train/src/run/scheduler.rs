@@ -22,10 +22,6 @@ impl From<TrainError> for SweepError {
     }
 }
 
-fn cores() -> usize {
-    std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)
-}
-
 /// What `mow-train sweep` was asked (its flags, docs/SWEEP.md).
 pub struct SweepArgs {
     pub plan: Option<PathBuf>,
@@ -263,7 +259,7 @@ pub fn sweep(a: SweepArgs, parse: TrainParser, exe: &Path) -> Result<(), SweepEr
             _ => true,
         })
         .collect();
-    let jobs = a.jobs.map(|j| j as usize).unwrap_or_else(|| (cores() / plan.threads as usize).max(1));
+    let jobs = a.jobs.map(|j| j as usize).unwrap_or_else(|| (super::cores() / plan.threads as usize).max(1));
     let done = cells.iter().filter(|(c, _)| dir.eval(&c.name).is_file()).count();
     println!("{} cells: {done} done, {} to run, {jobs} at a time", cells.len(), pending.len());
     let plan_abs = abs(&dir.plan());
