@@ -11,7 +11,7 @@
 //! other dimensions than the build's compile-time sizes; after a successful boot, [`ControlLoop::tick`]
 //! never panics and never allocates.
 
-use mow_policy::{BlobError, Policy};
+use mow_policy::{BlobError, EvalError, Policy};
 
 /// Counters and monitor statistics the firmware keeps.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -94,6 +94,13 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
         self.policy.num_objectives()
     }
 
+    /// Switches, without rebooting, to the policy of the blob whose evaluated objective vector
+    /// maximises `preference` ([`Policy::select`]); returns its index. The held inputs, the last
+    /// action and the statistics carry over; a refused preference leaves the running policy.
+    pub fn select(&mut self, preference: &[f32]) -> Result<usize, EvalError> {
+        self.policy.select(preference)
+    }
+
     /// Starts a new episode: forgets the held inputs and action (statistics are kept).
     pub fn reset(&mut self) {
         self.last_obs = [0.0; OBS];
@@ -118,7 +125,7 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
                 self.stats.held_actions += 1;
             }
         }
-        let blob = self.policy.blob();
+        let blob = self.policy.view();
         for (j, a) in actuators.iter().enumerate() {
             let (lo, hi) = (blob.action_low.get(j).unwrap_or(f32::MIN), blob.action_high.get(j).unwrap_or(f32::MAX));
             if *a <= lo || *a >= hi {

@@ -4,7 +4,9 @@
 //! - [`objectives`]: names, order, directions and episode metrics of every env's objectives.
 //! - [`nn`]: the MLP forward pass (one function for trainer and controller, bit-identical),
 //!   the observation normaliser and `Y = W V`.
-//! - [`blob`]: the versioned policy blob (header, CRC-32, postcard payload) and its validation.
+//! - [`blob`]: the versioned policy blob (header, CRC-32, postcard payload; v1 one f32 policy,
+//!   v2 a set of f32 or int8 policies) and its validation.
+//! - [`quant`]: the integer-only int8 forward pass of v2's int8 networks.
 //! - [`signature`]: the Ed25519 signature trailer of a signed blob and its verification.
 #![no_std]
 #![forbid(unsafe_code)]
@@ -12,4 +14,5 @@
 pub mod blob;
 pub mod nn;
 pub mod objectives;
+pub mod quant;
 pub mod signature;

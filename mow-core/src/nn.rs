@@ -70,6 +70,8 @@ impl F32Source for [f32] {
 pub struct LeF32s<'a>(&'a [u8]);
 
 impl<'a> LeF32s<'a> {
+    /// No values.
+    pub const EMPTY: LeF32s<'static> = LeF32s(&[]);
     /// `None` unless `bytes.len()` is a multiple of 4.
     pub fn new(bytes: &'a [u8]) -> Option<Self> {
         if bytes.len().is_multiple_of(4) { Some(LeF32s(bytes)) } else { None }

@@ -13,7 +13,7 @@ use std::hint::black_box;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
-use mow_core::blob::{self, Dense, Floats, Mlp, Normaliser, ObjectiveMeta, PolicyBlob, Provenance};
+use mow_core::blob::{self, Dense, Floats, Mlp, Net, Normaliser, ObjectiveMeta, PolicyBlob, Provenance};
 use mow_core::nn::Activation;
 use mow_core::objectives::HUMANOID;
 use mow_policy::Policy;
@@ -211,14 +211,15 @@ fn main() {
         black_box(Policy::<348, 17, 64, 8>::from_signed_blob(black_box(&signed), &key).unwrap());
     });
     // Where the time of `act` goes: the first actor layer alone, on the blob's own bytes.
-    let l0 = p.blob().actor.layers[0];
+    let Net::F32(actor) = p.view().actor.clone() else { unreachable!("a v1 blob's actor is f32") };
+    let l0 = actor.layers[0];
     let mut h = [0.0f32; 64];
     let layer0_ns = time_ns(2000, || {
         mow_core::nn::dense(l0.weight.source(), l0.bias.source(), black_box(&obs), &mut h, Some(Activation::Relu))
     });
     // The memory floor: only reading the actor's weights once, as every call must (they do not
     // fit in L1). Integer adds (one-cycle latency, 16 lanes) so that only the loads limit it.
-    let actor_bytes: Vec<u8> = p.blob().actor.layers.iter().flat_map(|l| l.weight.source().bytes().to_vec()).collect();
+    let actor_bytes: Vec<u8> = actor.layers.iter().flat_map(|l| l.weight.source().bytes().to_vec()).collect();
     let read_ns = time_ns(2000, || {
         let mut lanes = [0u32; 16];
         for c in black_box(&actor_bytes[..]).chunks_exact(64) {
@@ -229,8 +230,8 @@ fn main() {
         black_box(lanes);
     });
     let (peak, kind) = fma_peak_macs_per_ns();
-    let act_macs = p.blob().actor.macs();
-    let mon_macs: usize = p.blob().critics.iter().map(Mlp::macs).sum::<usize>() + 25;
+    let act_macs = p.view().actor.macs();
+    let mon_macs: usize = p.view().critics.iter().map(Net::macs).sum::<usize>() + 25;
     let ram = std::mem::size_of::<Policy<'static, 348, 17, 64, 8>>();
     let act_floor = act_macs as f64 / peak;
     let mon_floor = mon_macs as f64 / peak;

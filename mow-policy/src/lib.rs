@@ -1,5 +1,6 @@
-//! The controller-side runtime of mow: loads one policy blob and evaluates the trained actor
-//! and the W-weighted objective monitor `Y = W V`, with no heap and no panics.
+//! The controller-side runtime of mow: loads a policy blob (format v1, or v2 with one or more
+//! f32 or int8 policies) and evaluates the trained actor and the W-weighted objective monitor
+//! `Y = W V`, with no heap and no panics.
 //!
 //! # Contract
 //!
@@ -8,14 +9,19 @@
 //! - [`Policy::from_blob`] validates everything once: magic, format version, CRC-32, the
 //!   postcard payload, every shape, every float, W's row-stochasticity, and the blob's dims
 //!   against the caller's compile-time capacity. Any failure is a [`BlobError`].
-//! - If `from_blob` returned `Ok`, [`Policy::act`], [`Policy::values`] and [`Policy::monitor`]
-//!   never panic and never allocate. Their only failure modes are a wrong buffer length and a
+//! - If `from_blob` returned `Ok`, [`Policy::act`], [`Policy::values`], [`Policy::monitor`],
+//!   [`Policy::select`] and [`Policy::select_index`] never panic and never allocate. Their only failure modes are a wrong buffer length and a
 //!   non-finite observation, both an [`EvalError`]; they never return NaN or infinite outputs.
 //! - Weights are read in place from the blob bytes (which may sit in flash). RAM is the
 //!   `Policy` value itself: the decoded layer descriptors plus activation scratch sized by the
 //!   const generics (`OBS` observation entries, `WIDTH` hidden units, `OBJ` objectives).
-//! - The arithmetic is `mow_core::nn`, the same function the trainer evaluates with, so a
+//! - The arithmetic is `mow_core::nn` (f32) and `mow_core::quant` (int8, integer-only between
+//!   the input and the output layer), the same functions the trainer evaluates with, so a
 //!   blob's actions equal the trainer's bit for bit.
+//! - A v2 blob with several policies runs one at a time: the first after loading, another after
+//!   [`Policy::select`] (the policy whose evaluated objective vector maximises a preference's dot
+//!   product) or [`Policy::select_index`]. Switching decodes the chosen policy from the blob again
+//!   (microseconds to a few milliseconds, no allocation); RAM does not grow with the set.
 //!
 //! A non-finite observation entry is refused with [`EvalError::NonFiniteObservation`] (it names
 //! the first bad index); the caller chooses the fallback (firmware-sim holds the last action).
@@ -24,12 +30,13 @@
 
 use core::fmt;
 
-pub use mow_core::blob::{BlobError, ObjectiveMeta, PolicyBlob, Provenance};
-use mow_core::blob::{MAX_LAYERS, Mlp, decode};
-use mow_core::nn::{self, F32Source, LayerRef, LeF32s};
+pub use mow_core::blob::{BlobError, Net, ObjectiveMeta, PolicyView, Provenance};
+use mow_core::blob::{MAX_LAYERS, Mlp, Opened, QMlp, open, v2::MAX_POLICIES};
+use mow_core::nn::{self, Activation, F32Source, LayerRef, LeF32s};
 pub use mow_core::objectives;
+use mow_core::quant::{self, I8s, LeI32s, QLayerRef};
 
-/// Errors of an evaluation after a successful load.
+/// Errors of an evaluation or a policy switch after a successful load.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum EvalError {
     /// The observation has the wrong number of entries.
@@ -41,6 +48,12 @@ pub enum EvalError {
     /// The network produced a non-finite value (possible only with extreme weights); the output
     /// buffer was left untouched.
     NonFiniteOutput,
+    /// A preference has the wrong number of entries (one per objective).
+    PreferenceLength { expected: usize, got: usize },
+    /// Preference entry `index` is NaN or infinite.
+    NonFinitePreference { index: usize },
+    /// There is no policy `index` in this blob (it holds `count`).
+    NoSuchPolicy { index: usize, count: usize },
 }
 
 impl fmt::Display for EvalError {
@@ -58,6 +71,15 @@ impl fmt::Display for EvalError {
             EvalError::NonFiniteOutput => {
                 write!(f, "the network produced a non-finite output; refused")
             }
+            EvalError::PreferenceLength { expected, got } => {
+                write!(f, "preference has {got} weights, the blob has {expected} objectives")
+            }
+            EvalError::NonFinitePreference { index } => {
+                write!(f, "preference weight {index} is not finite")
+            }
+            EvalError::NoSuchPolicy { index, count } => {
+                write!(f, "no policy {index} in this blob (it holds {count}: 0 to {})", count.saturating_sub(1))
+            }
         }
     }
 }
@@ -67,10 +89,17 @@ impl fmt::Display for EvalError {
 ///
 /// For Humanoid: `Policy<'static, 348, 17, 64, 5>`.
 pub struct Policy<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usize> {
-    blob: PolicyBlob<'a>,
+    opened: Opened<'a>,
+    view: PolicyView<'a>,
+    selected: usize,
+    /// Each policy's evaluated objective vector (zeros when the blob has none).
+    vectors: [[f32; OBJ]; MAX_POLICIES],
     x: [f32; OBS],
     h0: [f32; WIDTH],
     h1: [f32; WIDTH],
+    qx: [i8; OBS],
+    q0: [i8; WIDTH],
+    q1: [i8; WIDTH],
     v: [f32; OBJ],
 }
 
@@ -95,19 +124,90 @@ fn layers<'m, 'a>(m: &'m Mlp<'a>) -> ([LayerRef<'m, LeF32s<'a>>; MAX_LAYERS], us
     (out, m.layers.len())
 }
 
+fn qlayers<'a>(m: &QMlp<'a>) -> ([QLayerRef<'a>; MAX_LAYERS], usize) {
+    let empty = QLayerRef {
+        inputs: 0,
+        outputs: 0,
+        weight: I8s(&[]),
+        bias: LeI32s::EMPTY,
+        multiplier: LeI32s::EMPTY,
+        shift: I8s(&[]),
+        out_scale: LeF32s::EMPTY,
+    };
+    let mut out = [empty; MAX_LAYERS];
+    for (o, l) in out.iter_mut().zip(m.layers.iter()) {
+        *o = QLayerRef {
+            inputs: l.inputs as usize,
+            outputs: l.outputs as usize,
+            weight: l.weight,
+            bias: l.bias,
+            multiplier: l.multiplier,
+            shift: l.shift,
+            out_scale: *l.out_scale.source(),
+        };
+    }
+    (out, m.layers.len())
+}
+
+/// Scratch of one forward pass.
+struct Scratch<'s> {
+    h0: &'s mut [f32],
+    h1: &'s mut [f32],
+    qx: &'s mut [i8],
+    q0: &'s mut [i8],
+    q1: &'s mut [i8],
+}
+
+/// Runs `net` on the normalised observation `x`; returns its output (inside the scratch).
+fn forward<'s>(net: &Net<'_>, act: Activation, x: &[f32], s: Scratch<'s>) -> &'s [f32] {
+    match net {
+        Net::F32(m) => {
+            let (ls, count) = layers(m);
+            nn::mlp_forward(&ls[..count], act, x, s.h0, s.h1)
+        }
+        Net::Int8(m) => {
+            let (ls, count) = qlayers(m);
+            let out = ls[count - 1].outputs;
+            quant::qmlp_forward(&ls[..count], m.input_scale, x, s.qx, s.q0, s.q1, &mut s.h0[..out]);
+            &s.h0[..out]
+        }
+    }
+}
+
 impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usize> Policy<'a, OBS, ACT, WIDTH, OBJ> {
-    /// Decodes and validates `bytes` (see the crate contract). The weights stay in `bytes`.
-    /// A signed blob loads too, without its signature being checked: a controller that must
-    /// run only its own trainer's policies uses [`Policy::from_signed_blob`].
+    /// Decodes and validates `bytes` (see the crate contract), every policy of a set included;
+    /// the first policy is selected. The weights stay in `bytes`. A signed blob loads too,
+    /// without its signature being checked: a controller that must run only its own trainer's
+    /// policies uses [`Policy::from_signed_blob`].
     pub fn from_blob(bytes: &'a [u8]) -> Result<Self, BlobError> {
-        let blob = decode(bytes)?;
-        capacity("obs_dim", blob.obs_dim as usize, OBS)?;
-        capacity("act_dim", blob.act_dim as usize, ACT)?;
-        capacity("objective count", blob.num_objectives(), OBJ)?;
-        // The last layer of a network writes into scratch too: the actor's act_dim outputs and
-        // each critic's single value.
-        capacity("layer width", blob.max_width(), WIDTH)?;
-        Ok(Policy { blob, x: [0.0; OBS], h0: [0.0; WIDTH], h1: [0.0; WIDTH], v: [0.0; OBJ] })
+        let opened = open(bytes)?;
+        capacity("obs_dim", opened.obs_dim(), OBS)?;
+        capacity("act_dim", opened.act_dim(), ACT)?;
+        capacity("objective count", opened.objectives().len(), OBJ)?;
+        let mut vectors = [[0.0f32; OBJ]; MAX_POLICIES];
+        for (i, row) in vectors.iter_mut().enumerate().take(opened.policy_count()) {
+            let view = opened.policy(i)?;
+            // The last layer of a network writes into scratch too: the actor's act_dim outputs
+            // and each critic's single value.
+            capacity("layer width", view.max_width(), WIDTH)?;
+            for (r, e) in row.iter_mut().zip(view.evaluated.iter()) {
+                *r = e;
+            }
+        }
+        let view = opened.policy(0)?;
+        Ok(Policy {
+            opened,
+            view,
+            selected: 0,
+            vectors,
+            x: [0.0; OBS],
+            h0: [0.0; WIDTH],
+            h1: [0.0; WIDTH],
+            qx: [0; OBS],
+            q0: [0; WIDTH],
+            q1: [0; WIDTH],
+            v: [0.0; OBJ],
+        })
     }
 
     /// [`Policy::from_blob`] of a blob signed with the secret key of `public_key` (typically a
@@ -120,37 +220,97 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
         Self::from_blob(body)
     }
 
+    /// The blob's format version (1 or 2).
+    pub fn format_version(&self) -> u16 {
+        self.opened.version()
+    }
+    /// Number of policies in the blob (1 for v1).
+    pub fn policy_count(&self) -> usize {
+        self.opened.policy_count()
+    }
+    /// Index of the policy that `act`, `values` and `monitor` run.
+    pub fn selected(&self) -> usize {
+        self.selected
+    }
+    /// Policy `i`'s evaluated objective vector (`None` out of range or when it has none).
+    pub fn evaluated(&self, i: usize) -> Option<&[f32]> {
+        if i >= self.policy_count() || (self.policy_count() == 1 && self.view.evaluated.is_empty()) {
+            return None;
+        }
+        Some(&self.vectors[i][..self.num_objectives()])
+    }
+
+    /// Runs policy `index` from now on (its normaliser, actor, critics and W).
+    pub fn select_index(&mut self, index: usize) -> Result<(), EvalError> {
+        let count = self.policy_count();
+        if index >= count {
+            return Err(EvalError::NoSuchPolicy { index, count });
+        }
+        // Validated at load; decoding it again cannot fail.
+        self.view = self.opened.policy(index).map_err(|_| EvalError::NoSuchPolicy { index, count })?;
+        self.selected = index;
+        Ok(())
+    }
+
+    /// Runs the policy whose evaluated objective vector `e` maximises `preference . e` (the
+    /// lowest index among equals) and returns its index. `preference` has one finite weight per
+    /// objective, in the blob's objective order; the vectors are in each objective's own units
+    /// (every objective maximised), so weights trade those units. A single-policy blob always
+    /// selects policy 0.
+    pub fn select(&mut self, preference: &[f32]) -> Result<usize, EvalError> {
+        let k = self.num_objectives();
+        if preference.len() != k {
+            return Err(EvalError::PreferenceLength { expected: k, got: preference.len() });
+        }
+        if let Some(index) = preference.iter().position(|x| !x.is_finite()) {
+            return Err(EvalError::NonFinitePreference { index });
+        }
+        let mut best = 0;
+        let mut best_u = f32::NEG_INFINITY;
+        for (i, e) in self.vectors.iter().enumerate().take(self.policy_count()) {
+            let u: f32 = e.iter().zip(preference).map(|(a, b)| a * b).sum();
+            if u > best_u {
+                best = i;
+                best_u = u;
+            }
+        }
+        if best != self.selected {
+            self.select_index(best)?;
+        }
+        Ok(best)
+    }
+
     pub fn obs_dim(&self) -> usize {
-        self.blob.obs_dim as usize
+        self.view.obs_dim as usize
     }
     pub fn act_dim(&self) -> usize {
-        self.blob.act_dim as usize
+        self.view.act_dim as usize
     }
     pub fn num_objectives(&self) -> usize {
-        self.blob.num_objectives()
+        self.view.num_objectives()
     }
     /// Objective names, directions and metrics, in the order of V, Y and W.
     pub fn objectives(&self) -> &[ObjectiveMeta<'a>] {
-        &self.blob.objectives
+        &self.view.objectives
     }
-    /// W's entry in row `i`, column `j` (`None` out of range).
+    /// W's entry in row `i`, column `j` of the selected policy (`None` out of range).
     pub fn w(&self, i: usize, j: usize) -> Option<f32> {
         let n = self.num_objectives();
         if i >= n || j >= n {
             return None;
         }
-        self.blob.w.get(i * n + j)
+        self.view.w.get(i * n + j)
     }
     /// Scale that turns critic `j`'s value into the objective's own units.
     pub fn value_scale(&self, j: usize) -> Option<f32> {
-        self.blob.value_scale.get(j)
+        self.view.value_scale.get(j)
     }
     pub fn provenance(&self) -> &Provenance<'a> {
-        &self.blob.provenance
+        &self.view.provenance
     }
-    /// The decoded blob (shapes already validated).
-    pub fn blob(&self) -> &PolicyBlob<'a> {
-        &self.blob
+    /// The selected policy as decoded (shapes already validated).
+    pub fn view(&self) -> &PolicyView<'a> {
+        &self.view
     }
 
     /// Normalises `obs` into the scratch, refusing non-finite entries.
@@ -162,7 +322,7 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
         if let Some(index) = obs.iter().position(|x| !x.is_finite()) {
             return Err(EvalError::NonFiniteObservation { index });
         }
-        let norm = &self.blob.obs_norm;
+        let norm = &self.view.obs_norm;
         let stats = norm.mean.iter().zip(norm.inv_std.iter());
         for ((xi, &o), (mean, inv_std)) in self.x.iter_mut().zip(obs).zip(stats) {
             *xi = nn::normalise(o, mean, inv_std, norm.clip);
@@ -177,13 +337,14 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
             return Err(EvalError::OutLength { what: "action", expected: m, got: action.len() });
         }
         self.load_obs(obs)?;
-        let n = self.obs_dim();
-        let (ls, count) = layers(&self.blob.actor);
-        let mean = nn::mlp_forward(&ls[..count], self.blob.activation, &self.x[..n], &mut self.h0, &mut self.h1);
+        let (lo, hi) = (*self.view.action_low.source(), *self.view.action_high.source());
+        let (actor, activation) = (&self.view.actor, self.view.activation);
+        let n = self.view.obs_dim as usize;
+        let s = Scratch { h0: &mut self.h0, h1: &mut self.h1, qx: &mut self.qx, q0: &mut self.q0, q1: &mut self.q1 };
+        let mean = forward(actor, activation, &self.x[..n], s);
         if mean.iter().any(|x| !x.is_finite()) {
             return Err(EvalError::NonFiniteOutput);
         }
-        let (lo, hi) = (self.blob.action_low.source(), self.blob.action_high.source());
         for (i, (a, &u)) in action.iter_mut().zip(mean).enumerate() {
             *a = nn::clip_action(u, lo.at(i), hi.at(i));
         }
@@ -205,11 +366,12 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
     }
 
     fn critic_values(&mut self) -> Result<(), EvalError> {
-        let n = self.obs_dim();
-        for (j, c) in self.blob.critics.iter().enumerate() {
-            let (ls, count) = layers(c);
-            let out = nn::mlp_forward(&ls[..count], self.blob.activation, &self.x[..n], &mut self.h0, &mut self.h1);
-            let value = out[0];
+        let n = self.view.obs_dim as usize;
+        let activation = self.view.activation;
+        for (j, c) in self.view.critics.iter().enumerate() {
+            let s =
+                Scratch { h0: &mut self.h0, h1: &mut self.h1, qx: &mut self.qx, q0: &mut self.q0, q1: &mut self.q1 };
+            let value = forward(c, activation, &self.x[..n], s)[0];
             if !value.is_finite() {
                 return Err(EvalError::NonFiniteOutput);
             }
@@ -229,7 +391,7 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
         }
         self.load_obs(obs)?;
         self.critic_values()?;
-        nn::mat_vec(self.blob.w.source(), &self.v[..k], y);
+        nn::mat_vec(self.view.w.source(), &self.v[..k], y);
         if y.iter().any(|x| !x.is_finite()) {
             return Err(EvalError::NonFiniteOutput);
         }

@@ -1,7 +1,10 @@
-//! The policy blob, format version 1: one byte string that carries a trained policy from the
-//! trainer to a controller. `docs/BLOB_FORMAT.md` specifies it byte by byte.
+//! The policy blob: one byte string that carries trained policies from the trainer to a
+//! controller. `docs/BLOB_FORMAT.md` specifies it byte by byte.
 //!
-//! Layout: a fixed 16-byte header, then a postcard-encoded [`PolicyBlob`] payload.
+//! Layout: a fixed 16-byte header, then a postcard-encoded payload: a [`PolicyBlob`] in format
+//! version 1 (one f32 policy), a [`v2::PolicySet`] in version 2 (one or more policies, each with
+//! f32 or int8 networks and its evaluated objective vector). [`open`] reads either and hands out
+//! each policy as a version-independent [`PolicyView`].
 //!
 //! | offset | size | field |
 //! |---|---|---|
@@ -15,9 +18,12 @@
 //! The header never changes between versions; any change to the payload's schema or meaning
 //! takes a new version number, and a loader refuses versions it does not know.
 //!
-//! Contract: [`decode`] never panics and never allocates, whatever the bytes; if it returns
-//! `Ok`, every shape in the blob chains, every array has the length its dims say, every float
-//! is finite, W is row-stochastic, and the forward pass over it cannot index out of bounds.
+//! Contract: [`open`] and [`decode`] never panic and never allocate, whatever the bytes; if they
+//! return `Ok`, every shape in the blob chains, every array has the length its dims say, every
+//! float is finite, W is row-stochastic, every int8 layer's bias and requantisation parameters
+//! are in range, and the forward passes over it cannot index out of bounds or overflow.
+
+pub mod v2;
 
 use core::fmt;
 
@@ -25,9 +31,15 @@ use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 use crate::nn::{Activation, F32Source, LeF32s};
 use crate::objectives::{Direction, EpisodeMetric, MAX_OBJECTIVES};
+use crate::quant::{BIAS_LIMIT, I8s, LeI32s, MAX_SHIFT};
 
 pub const MAGIC: [u8; 4] = *b"MOWB";
+/// Format version 1: one f32 policy ([`PolicyBlob`]).
 pub const FORMAT_VERSION: u16 = 1;
+/// Format version 2: a set of policies, f32 or int8 ([`v2::PolicySet`]).
+pub const FORMAT_VERSION_2: u16 = 2;
+/// The newest version this build reads (it reads every version from 1 up to this one).
+pub const LATEST_VERSION: u16 = FORMAT_VERSION_2;
 pub const HEADER_LEN: usize = 16;
 /// Most layers in one network (hidden layers + output layer).
 pub const MAX_LAYERS: usize = 6;
@@ -43,7 +55,8 @@ pub enum BlobError {
     TooShort { len: usize },
     /// The first four bytes are not `MOWB`: this is not a mow policy blob.
     BadMagic,
-    /// A format version this build does not read.
+    /// A format version this build does not read (`supported` is the newest it reads; it reads
+    /// every version from 1 up to it).
     UnsupportedVersion { found: u16, supported: u16 },
     /// The reserved header bytes are not zero.
     ReservedNotZero,
@@ -51,7 +64,7 @@ pub enum BlobError {
     LengthMismatch { declared: usize, actual: usize },
     /// The payload's CRC-32 disagrees with the header: the bytes were corrupted.
     CrcMismatch { stored: u32, computed: u32 },
-    /// The payload is not a valid postcard encoding of the v1 schema.
+    /// The payload is not a valid postcard encoding of its version's schema.
     Malformed,
     /// The payload decodes but bytes are left over after it.
     TrailingBytes,
@@ -86,7 +99,7 @@ impl fmt::Display for BlobError {
             BlobError::UnsupportedVersion { found, supported } => {
                 write!(
                     f,
-                    "blob format version {found} is not supported (this build reads version {supported}); re-export the policy with a matching mow"
+                    "blob format version {found} is not supported (this build reads versions 1 to {supported}); re-export the policy with a matching mow"
                 )
             }
             BlobError::ReservedNotZero => write!(f, "blob header's reserved bytes are not zero (corrupt header)"),
@@ -99,7 +112,7 @@ impl fmt::Display for BlobError {
             BlobError::CrcMismatch { stored, computed } => {
                 write!(f, "blob is corrupt: payload CRC-32 is {computed:08x}, header says {stored:08x}")
             }
-            BlobError::Malformed => write!(f, "blob payload is not a valid version-1 encoding"),
+            BlobError::Malformed => write!(f, "blob payload is not a valid encoding of its format version"),
             BlobError::TrailingBytes => write!(f, "blob payload has bytes after its end"),
             BlobError::Shape { what, expected, found } => {
                 write!(f, "blob field {what} has {found} entries, expected {expected}")
@@ -214,6 +227,83 @@ impl Mlp<'_> {
     }
 }
 
+/// One int8 dense layer (format v2; the arithmetic is [`crate::quant`]). `weight` is
+/// `inputs x outputs` int8 values input-major, as [`Dense`]; `bias` is `outputs` int32 values
+/// in the accumulator's scale, each within `+-2^30`. A hidden layer has `multiplier` (int32,
+/// `>= 0`) and `shift` (`1..=62`) per output and an empty `out_scale`; the output layer has
+/// empty `multiplier` and `shift` and a finite f32 `out_scale` per output.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct QDense<'a> {
+    pub inputs: u16,
+    pub outputs: u16,
+    #[serde(borrow)]
+    pub weight: I8s<'a>,
+    #[serde(borrow)]
+    pub bias: LeI32s<'a>,
+    #[serde(borrow)]
+    pub multiplier: LeI32s<'a>,
+    #[serde(borrow)]
+    pub shift: I8s<'a>,
+    #[serde(borrow)]
+    pub out_scale: Floats<'a>,
+}
+
+/// An int8 MLP: the normalised observation is quantised with `input_scale` (finite, > 0),
+/// hidden layers are ReLU in int8, the last layer's output is real (f32).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct QMlp<'a> {
+    pub input_scale: f32,
+    #[serde(borrow)]
+    pub layers: heapless::Vec<QDense<'a>, MAX_LAYERS>,
+}
+
+/// A network of format v2: f32 (variant 0, as in v1) or int8 (variant 1).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Net<'a> {
+    #[serde(borrow)]
+    F32(Mlp<'a>),
+    #[serde(borrow)]
+    Int8(QMlp<'a>),
+}
+
+impl Net<'_> {
+    /// `"f32"` or `"int8"`: the weight type.
+    pub fn weight_type(&self) -> &'static str {
+        match self {
+            Net::F32(_) => "f32",
+            Net::Int8(_) => "int8",
+        }
+    }
+    fn widths(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
+        let (f, q) = match self {
+            Net::F32(m) => (Some(m.layers.iter().map(|l| (l.inputs as usize, l.outputs as usize))), None),
+            Net::Int8(m) => (None, Some(m.layers.iter().map(|l| (l.inputs as usize, l.outputs as usize)))),
+        };
+        f.into_iter().flatten().chain(q.into_iter().flatten())
+    }
+    pub fn layer_count(&self) -> usize {
+        self.widths().count()
+    }
+    pub fn input_dim(&self) -> usize {
+        self.widths().next().map_or(0, |(i, _)| i)
+    }
+    pub fn output_dim(&self) -> usize {
+        self.widths().last().map_or(0, |(_, o)| o)
+    }
+    /// The widest layer output (the scratch a forward pass needs).
+    pub fn max_width(&self) -> usize {
+        self.widths().map(|(_, o)| o).max().unwrap_or(0)
+    }
+    /// Multiply-adds of one forward pass.
+    pub fn macs(&self) -> usize {
+        self.widths().map(|(i, o)| i * o).sum()
+    }
+    /// `(inputs, outputs)` of every layer, in order.
+    pub fn shape(&self) -> heapless::Vec<(usize, usize), MAX_LAYERS> {
+        self.widths().collect()
+    }
+}
+
 /// Name, direction and episode metric of one objective (see [`crate::objectives`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct ObjectiveMeta<'a> {
@@ -300,34 +390,8 @@ impl<'a> PolicyBlob<'a> {
         let obs = self.obs_dim as usize;
         let act = self.act_dim as usize;
         let n_obj = self.objectives.len();
-        if obs == 0 {
-            return Err(BlobError::BadDims { what: "obs_dim", value: 0 });
-        }
-        if act == 0 {
-            return Err(BlobError::BadDims { what: "act_dim", value: 0 });
-        }
-        if n_obj == 0 {
-            return Err(BlobError::BadDims { what: "objective count", value: 0 });
-        }
-        for o in &self.objectives {
-            if o.name.is_empty() || o.name.len() > MAX_NAME_LEN || o.label.len() > MAX_NAME_LEN {
-                return Err(BlobError::BadValue { what: "objective name" });
-            }
-        }
-        shape("obs_norm.mean", &self.obs_norm.mean, obs)?;
-        shape("obs_norm.inv_std", &self.obs_norm.inv_std, obs)?;
-        finite("obs_norm.mean", &self.obs_norm.mean)?;
-        finite("obs_norm.inv_std", &self.obs_norm.inv_std)?;
-        if !(self.obs_norm.clip.is_finite() && self.obs_norm.clip > 0.0) {
-            return Err(BlobError::BadValue { what: "obs_norm.clip" });
-        }
-        shape("action_low", &self.action_low, act)?;
-        shape("action_high", &self.action_high, act)?;
-        finite("action_low", &self.action_low)?;
-        finite("action_high", &self.action_high)?;
-        if self.action_low.iter().zip(self.action_high.iter()).any(|(l, h)| l > h) {
-            return Err(BlobError::BadValue { what: "action bounds (low > high)" });
-        }
+        check_shared(obs, act, &self.objectives, &self.action_low, &self.action_high)?;
+        check_normaliser(&self.obs_norm, obs)?;
         check_mlp("actor", &self.actor, obs, act)?;
         shape("log_std", &self.log_std, act)?;
         finite("log_std", &self.log_std)?;
@@ -337,38 +401,262 @@ impl<'a> PolicyBlob<'a> {
         for c in &self.critics {
             check_mlp("critic", c, obs, 1)?;
         }
-        shape("w", &self.w, n_obj * n_obj)?;
-        finite("w", &self.w)?;
-        for i in 0..n_obj {
-            let mut sum = 0.0f32;
-            for j in 0..n_obj {
-                let x = self.w.0.at(i * n_obj + j);
-                if x < 0.0 {
-                    return Err(BlobError::BadValue { what: "w (negative entry)" });
-                }
-                sum += x;
-            }
-            if (sum - 1.0).abs() > W_ROW_TOLERANCE {
-                return Err(BlobError::BadValue { what: "w (a row does not sum to 1)" });
-            }
-        }
-        shape("value_scale", &self.value_scale, n_obj)?;
-        finite("value_scale", &self.value_scale)?;
-        if self.value_scale.iter().any(|s| s <= 0.0) {
-            return Err(BlobError::BadValue { what: "value_scale (must be > 0)" });
-        }
-        Ok(())
+        check_w_and_scales(&self.w, &self.value_scale, n_obj)
     }
 }
 
-fn shape(what: &'static str, f: &Floats, expected: usize) -> Result<(), BlobError> {
+/// The fields every version shares: dims, objectives, action bounds.
+pub(crate) fn check_shared(
+    obs: usize,
+    act: usize,
+    objectives: &[ObjectiveMeta],
+    action_low: &Floats,
+    action_high: &Floats,
+) -> Result<(), BlobError> {
+    if obs == 0 {
+        return Err(BlobError::BadDims { what: "obs_dim", value: 0 });
+    }
+    if act == 0 {
+        return Err(BlobError::BadDims { what: "act_dim", value: 0 });
+    }
+    if objectives.is_empty() {
+        return Err(BlobError::BadDims { what: "objective count", value: 0 });
+    }
+    for o in objectives {
+        if o.name.is_empty() || o.name.len() > MAX_NAME_LEN || o.label.len() > MAX_NAME_LEN {
+            return Err(BlobError::BadValue { what: "objective name" });
+        }
+    }
+    shape("action_low", action_low, act)?;
+    shape("action_high", action_high, act)?;
+    finite("action_low", action_low)?;
+    finite("action_high", action_high)?;
+    if action_low.iter().zip(action_high.iter()).any(|(l, h)| l > h) {
+        return Err(BlobError::BadValue { what: "action bounds (low > high)" });
+    }
+    Ok(())
+}
+
+pub(crate) fn check_normaliser(norm: &Normaliser, obs: usize) -> Result<(), BlobError> {
+    shape("obs_norm.mean", &norm.mean, obs)?;
+    shape("obs_norm.inv_std", &norm.inv_std, obs)?;
+    finite("obs_norm.mean", &norm.mean)?;
+    finite("obs_norm.inv_std", &norm.inv_std)?;
+    if !(norm.clip.is_finite() && norm.clip > 0.0) {
+        return Err(BlobError::BadValue { what: "obs_norm.clip" });
+    }
+    Ok(())
+}
+
+/// W (I x I, row-stochastic) and the value scales (I, > 0).
+pub(crate) fn check_w_and_scales(w: &Floats, value_scale: &Floats, n_obj: usize) -> Result<(), BlobError> {
+    shape("w", w, n_obj * n_obj)?;
+    finite("w", w)?;
+    for i in 0..n_obj {
+        let mut sum = 0.0f32;
+        for j in 0..n_obj {
+            let x = w.0.at(i * n_obj + j);
+            if x < 0.0 {
+                return Err(BlobError::BadValue { what: "w (negative entry)" });
+            }
+            sum += x;
+        }
+        if (sum - 1.0).abs() > W_ROW_TOLERANCE {
+            return Err(BlobError::BadValue { what: "w (a row does not sum to 1)" });
+        }
+    }
+    shape("value_scale", value_scale, n_obj)?;
+    finite("value_scale", value_scale)?;
+    if value_scale.iter().any(|s| s <= 0.0) {
+        return Err(BlobError::BadValue { what: "value_scale (must be > 0)" });
+    }
+    Ok(())
+}
+
+/// One policy as a controller runs it, whatever the format version: v1's single policy, or one
+/// entry of a v2 set with the set's shared fields. Produced by [`Opened::policy`], validated.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PolicyView<'a> {
+    pub provenance: Provenance<'a>,
+    pub obs_dim: u16,
+    pub act_dim: u16,
+    pub activation: Activation,
+    pub objectives: heapless::Vec<ObjectiveMeta<'a>, MAX_OBJECTIVES>,
+    pub obs_norm: Normaliser<'a>,
+    pub action_low: Floats<'a>,
+    pub action_high: Floats<'a>,
+    pub actor: Net<'a>,
+    pub log_std: Floats<'a>,
+    pub critics: heapless::Vec<Net<'a>, MAX_OBJECTIVES>,
+    pub w: Floats<'a>,
+    pub value_scale: Floats<'a>,
+    /// The policy's objective vector measured at export (one mean episode metric per objective,
+    /// every objective maximised), or empty when none was recorded (always empty in v1).
+    pub evaluated: Floats<'a>,
+}
+
+impl PolicyView<'_> {
+    pub fn num_objectives(&self) -> usize {
+        self.objectives.len()
+    }
+    /// Widest layer of any network.
+    pub fn max_width(&self) -> usize {
+        self.critics.iter().map(Net::max_width).fold(self.actor.max_width(), usize::max)
+    }
+}
+
+impl<'a> From<PolicyBlob<'a>> for PolicyView<'a> {
+    fn from(b: PolicyBlob<'a>) -> Self {
+        PolicyView {
+            provenance: b.provenance,
+            obs_dim: b.obs_dim,
+            act_dim: b.act_dim,
+            activation: b.activation,
+            objectives: b.objectives,
+            obs_norm: b.obs_norm,
+            action_low: b.action_low,
+            action_high: b.action_high,
+            actor: Net::F32(b.actor),
+            log_std: b.log_std,
+            critics: b.critics.into_iter().map(Net::F32).collect(),
+            w: b.w,
+            value_scale: b.value_scale,
+            evaluated: Floats(LeF32s::EMPTY),
+        }
+    }
+}
+
+/// A decoded and validated blob of any supported version.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Opened<'a> {
+    V1(PolicyBlob<'a>),
+    V2(v2::PolicySet<'a>),
+}
+
+impl<'a> Opened<'a> {
+    pub fn version(&self) -> u16 {
+        match self {
+            Opened::V1(_) => FORMAT_VERSION,
+            Opened::V2(_) => FORMAT_VERSION_2,
+        }
+    }
+    /// Number of policies (1 for v1).
+    pub fn policy_count(&self) -> usize {
+        match self {
+            Opened::V1(_) => 1,
+            Opened::V2(s) => s.policies.len(),
+        }
+    }
+    pub fn obs_dim(&self) -> usize {
+        match self {
+            Opened::V1(b) => b.obs_dim as usize,
+            Opened::V2(s) => s.obs_dim as usize,
+        }
+    }
+    pub fn act_dim(&self) -> usize {
+        match self {
+            Opened::V1(b) => b.act_dim as usize,
+            Opened::V2(s) => s.act_dim as usize,
+        }
+    }
+    pub fn objectives(&self) -> &[ObjectiveMeta<'a>] {
+        match self {
+            Opened::V1(b) => &b.objectives,
+            Opened::V2(s) => &s.objectives,
+        }
+    }
+    /// Policy `i` (`0..policy_count()`), decoded and validated against the set; for a blob that
+    /// [`open`] accepted this fails only for `i` out of range.
+    pub fn policy(&self, i: usize) -> Result<PolicyView<'a>, BlobError> {
+        match self {
+            Opened::V1(b) if i == 0 => Ok(PolicyView::from(b.clone())),
+            Opened::V1(_) => Err(BlobError::BadDims { what: "policy index", value: i }),
+            Opened::V2(s) => s.policy(i),
+        }
+    }
+}
+
+/// Decodes and validates a blob of any version this build reads (a signed blob's trailer is
+/// set aside, not verified), borrowing every array in place from `bytes`.
+pub fn open(bytes: &[u8]) -> Result<Opened<'_>, BlobError> {
+    let body = crate::signature::split(bytes).map_or(bytes, |(body, _, _)| body);
+    let header = read_header(body)?;
+    match header.version {
+        FORMAT_VERSION => decode(body).map(Opened::V1),
+        _ => v2::decode_set(body).map(Opened::V2),
+    }
+}
+
+pub(crate) fn check_net(
+    what: &'static str,
+    net: &Net,
+    activation: Activation,
+    inputs: usize,
+    outputs: usize,
+) -> Result<(), BlobError> {
+    match net {
+        Net::F32(m) => check_mlp(what, m, inputs, outputs),
+        Net::Int8(m) => {
+            if activation != Activation::Relu {
+                return Err(BlobError::BadValue { what: "activation (int8 networks need relu)" });
+            }
+            if !(m.input_scale.is_finite() && m.input_scale > 0.0) {
+                return Err(BlobError::BadValue { what: "input_scale (must be finite and > 0)" });
+            }
+            if m.layers.is_empty() {
+                return Err(BlobError::BadDims { what: "layer count", value: 0 });
+            }
+            let last = m.layers.len() - 1;
+            let mut prev = inputs;
+            for (k, l) in m.layers.iter().enumerate() {
+                let (i, o) = (l.inputs as usize, l.outputs as usize);
+                if i != prev {
+                    return Err(BlobError::Shape { what, expected: prev, found: i });
+                }
+                if o == 0 {
+                    return Err(BlobError::BadDims { what: "layer width", value: 0 });
+                }
+                len("layer weight", l.weight.len(), i * o)?;
+                len("layer bias", l.bias.len(), o)?;
+                if l.bias.iter().any(|b| !(-BIAS_LIMIT..=BIAS_LIMIT).contains(&b)) {
+                    return Err(BlobError::BadValue { what: "int8 bias (beyond +-2^30)" });
+                }
+                let (mults, shifts, scales) = if k == last { (0, 0, o) } else { (o, o, 0) };
+                len("layer multiplier", l.multiplier.len(), mults)?;
+                len("layer shift", l.shift.len(), shifts)?;
+                len("layer out_scale", l.out_scale.len(), scales)?;
+                if l.multiplier.iter().any(|m| m < 0) {
+                    return Err(BlobError::BadValue { what: "int8 multiplier (negative)" });
+                }
+                if l.shift.iter().any(|n| !(1..=MAX_SHIFT as i8).contains(&n)) {
+                    return Err(BlobError::BadValue { what: "int8 shift (outside 1..=62)" });
+                }
+                finite("layer out_scale", &l.out_scale)?;
+                prev = o;
+            }
+            if prev != outputs {
+                return Err(BlobError::Shape { what, expected: outputs, found: prev });
+            }
+            Ok(())
+        }
+    }
+}
+
+fn len(what: &'static str, found: usize, expected: usize) -> Result<(), BlobError> {
+    if found != expected {
+        return Err(BlobError::Shape { what, expected, found });
+    }
+    Ok(())
+}
+
+pub(crate) fn shape(what: &'static str, f: &Floats, expected: usize) -> Result<(), BlobError> {
     if f.len() != expected {
         return Err(BlobError::Shape { what, expected, found: f.len() });
     }
     Ok(())
 }
 
-fn finite(what: &'static str, f: &Floats) -> Result<(), BlobError> {
+pub(crate) fn finite(what: &'static str, f: &Floats) -> Result<(), BlobError> {
     match f.iter().position(|x| !x.is_finite()) {
         Some(index) => Err(BlobError::NonFinite { what, index }),
         None => Ok(()),
@@ -425,8 +713,8 @@ pub fn read_header(bytes: &[u8]) -> Result<Header, BlobError> {
         return Err(BlobError::BadMagic);
     }
     let version = u16::from_le_bytes([bytes[4], bytes[5]]);
-    if version != FORMAT_VERSION {
-        return Err(BlobError::UnsupportedVersion { found: version, supported: FORMAT_VERSION });
+    if !(FORMAT_VERSION..=LATEST_VERSION).contains(&version) {
+        return Err(BlobError::UnsupportedVersion { found: version, supported: LATEST_VERSION });
     }
     if bytes[6] != 0 || bytes[7] != 0 {
         return Err(BlobError::ReservedNotZero);
@@ -444,13 +732,17 @@ pub fn read_header(bytes: &[u8]) -> Result<Header, BlobError> {
     Ok(Header { version, payload_len, crc32: stored })
 }
 
-/// Decodes and validates a blob, borrowing every array in place from `bytes`.
+/// Decodes and validates a version-1 blob, borrowing every array in place from `bytes` (a
+/// version-2 blob is [`BlobError::UnsupportedVersion`] here; [`open`] reads every version).
 ///
 /// A signed blob ([`crate::signature`]) decodes too: its trailer is set aside, not verified
 /// (`mow_policy::Policy::from_signed_blob` verifies).
 pub fn decode(bytes: &[u8]) -> Result<PolicyBlob<'_>, BlobError> {
     let bytes = crate::signature::split(bytes).map_or(bytes, |(body, _, _)| body);
-    read_header(bytes)?;
+    let header = read_header(bytes)?;
+    if header.version != FORMAT_VERSION {
+        return Err(BlobError::UnsupportedVersion { found: header.version, supported: FORMAT_VERSION });
+    }
     let (blob, rest) =
         postcard::take_from_bytes::<PolicyBlob>(&bytes[HEADER_LEN..]).map_err(|_| BlobError::Malformed)?;
     if !rest.is_empty() {
@@ -463,14 +755,19 @@ pub fn decode(bytes: &[u8]) -> Result<PolicyBlob<'_>, BlobError> {
 /// Validates `blob` and writes header + payload into `out`; returns the blob's length.
 pub fn encode(blob: &PolicyBlob, out: &mut [u8]) -> Result<usize, BlobError> {
     blob.validate()?;
+    write_blob(FORMAT_VERSION, blob, out)
+}
+
+/// Header + postcard payload of `value` into `out`.
+pub(crate) fn write_blob<T: Serialize>(version: u16, value: &T, out: &mut [u8]) -> Result<usize, BlobError> {
     if out.len() < HEADER_LEN {
         return Err(BlobError::BufferTooSmall { capacity: out.len() });
     }
     let capacity = out.len();
     let (head, body) = out.split_at_mut(HEADER_LEN);
-    let n = postcard::to_slice(blob, body).map_err(|_| BlobError::BufferTooSmall { capacity })?.len();
+    let n = postcard::to_slice(value, body).map_err(|_| BlobError::BufferTooSmall { capacity })?.len();
     head[0..4].copy_from_slice(&MAGIC);
-    head[4..6].copy_from_slice(&FORMAT_VERSION.to_le_bytes());
+    head[4..6].copy_from_slice(&version.to_le_bytes());
     head[6..8].copy_from_slice(&[0, 0]);
     head[8..12].copy_from_slice(&(n as u32).to_le_bytes());
     let crc = crc32(&body[..n]);

@@ -1,0 +1,187 @@
+//! Format version 2: a set of one or more policies for one plant, each with f32 or int8
+//! networks, its own provenance, normaliser, W and value scales, and the objective vector it
+//! was measured at when exported (what `mow_policy::Policy::select` chooses by).
+//!
+//! The payload is a [`PolicySet`]: the fields every policy shares (dims, objectives, action
+//! bounds), then each policy as a nested byte string holding a postcard [`PolicyEntry`]. Nesting
+//! lets a controller decode one policy at a time, so the RAM it needs does not grow with the
+//! number of policies. `docs/BLOB_FORMAT.md` specifies it field by field.
+
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+use super::{
+    BlobError, FORMAT_VERSION_2, Floats, HEADER_LEN, Net, Normaliser, ObjectiveMeta, PolicyView, Provenance, check_net,
+    check_normaliser, check_shared, check_w_and_scales, finite, read_header, shape, write_blob,
+};
+use crate::nn::Activation;
+use crate::objectives::MAX_OBJECTIVES;
+
+/// Most policies in one set.
+pub const MAX_POLICIES: usize = 16;
+
+/// A byte string inside the payload (a varint length, then the bytes), borrowed in place.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Nested<'a>(pub &'a [u8]);
+
+impl Serialize for Nested<'_> {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_bytes(self.0)
+    }
+}
+
+impl<'de: 'a, 'a> Deserialize<'de> for Nested<'a> {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        Ok(Nested(<&'de [u8]>::deserialize(d)?))
+    }
+}
+
+/// The version-2 payload. Field order is wire order.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PolicySet<'a> {
+    pub obs_dim: u16,
+    pub act_dim: u16,
+    /// I objectives, 1..=8, in the order of every policy's critics, W and evaluated vector.
+    #[serde(borrow)]
+    pub objectives: heapless::Vec<ObjectiveMeta<'a>, MAX_OBJECTIVES>,
+    /// Actuator bounds (shared: the policies drive one plant); `low <= high`.
+    #[serde(borrow)]
+    pub action_low: Floats<'a>,
+    #[serde(borrow)]
+    pub action_high: Floats<'a>,
+    /// 1..=16 policies, each a postcard [`PolicyEntry`]. With more than one, every entry carries
+    /// its evaluated vector.
+    #[serde(borrow)]
+    pub policies: heapless::Vec<Nested<'a>, MAX_POLICIES>,
+}
+
+/// One policy of a set. Field order is wire order.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PolicyEntry<'a> {
+    #[serde(borrow)]
+    pub provenance: Provenance<'a>,
+    /// Activation of the hidden layers of every network of this policy (`Relu` if any is int8).
+    pub activation: Activation,
+    #[serde(borrow)]
+    pub obs_norm: Normaliser<'a>,
+    /// obs_dim -> ... -> act_dim.
+    #[serde(borrow)]
+    pub actor: Net<'a>,
+    /// act_dim entries (carried for inspection; the deployed action is the mean).
+    #[serde(borrow)]
+    pub log_std: Floats<'a>,
+    /// One per objective: obs_dim -> ... -> 1.
+    #[serde(borrow)]
+    pub critics: heapless::Vec<Net<'a>, MAX_OBJECTIVES>,
+    /// I x I row-major, row-stochastic.
+    #[serde(borrow)]
+    pub w: Floats<'a>,
+    /// I entries, > 0.
+    #[serde(borrow)]
+    pub value_scale: Floats<'a>,
+    /// Empty, or I finite entries: the mean episode metric per objective measured at export
+    /// (every objective maximised).
+    #[serde(borrow)]
+    pub evaluated: Floats<'a>,
+}
+
+impl<'a> PolicySet<'a> {
+    /// Checks the shared fields and every entry against them.
+    pub fn validate(&self) -> Result<(), BlobError> {
+        check_shared(
+            self.obs_dim as usize,
+            self.act_dim as usize,
+            &self.objectives,
+            &self.action_low,
+            &self.action_high,
+        )?;
+        if self.policies.is_empty() {
+            return Err(BlobError::BadDims { what: "policy count", value: 0 });
+        }
+        for i in 0..self.policies.len() {
+            let view = self.policy(i)?;
+            if self.policies.len() > 1 && view.evaluated.is_empty() {
+                return Err(BlobError::BadValue {
+                    what: "evaluated (every policy of a set needs its objective vector)",
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Policy `i`, decoded from its nested bytes and validated against the shared fields.
+    pub fn policy(&self, i: usize) -> Result<PolicyView<'a>, BlobError> {
+        let bytes = self.policies.get(i).ok_or(BlobError::BadDims { what: "policy index", value: i })?.0;
+        let (e, rest) = postcard::take_from_bytes::<PolicyEntry<'a>>(bytes).map_err(|_| BlobError::Malformed)?;
+        if !rest.is_empty() {
+            return Err(BlobError::TrailingBytes);
+        }
+        e.validate(self)?;
+        Ok(PolicyView {
+            provenance: e.provenance,
+            obs_dim: self.obs_dim,
+            act_dim: self.act_dim,
+            activation: e.activation,
+            objectives: self.objectives.clone(),
+            obs_norm: e.obs_norm,
+            action_low: self.action_low,
+            action_high: self.action_high,
+            actor: e.actor,
+            log_std: e.log_std,
+            critics: e.critics,
+            w: e.w,
+            value_scale: e.value_scale,
+            evaluated: e.evaluated,
+        })
+    }
+}
+
+impl PolicyEntry<'_> {
+    /// Checks this entry against its set's shared fields.
+    pub fn validate(&self, set: &PolicySet) -> Result<(), BlobError> {
+        let (obs, act, n_obj) = (set.obs_dim as usize, set.act_dim as usize, set.objectives.len());
+        check_normaliser(&self.obs_norm, obs)?;
+        check_net("actor", &self.actor, self.activation, obs, act)?;
+        shape("log_std", &self.log_std, act)?;
+        finite("log_std", &self.log_std)?;
+        if self.critics.len() != n_obj {
+            return Err(BlobError::Shape { what: "critics", expected: n_obj, found: self.critics.len() });
+        }
+        for c in &self.critics {
+            check_net("critic", c, self.activation, obs, 1)?;
+        }
+        check_w_and_scales(&self.w, &self.value_scale, n_obj)?;
+        if !self.evaluated.is_empty() {
+            shape("evaluated", &self.evaluated, n_obj)?;
+            finite("evaluated", &self.evaluated)?;
+        }
+        Ok(())
+    }
+}
+
+/// Decodes and validates a version-2 blob (header already checked by the caller or not).
+pub fn decode_set(bytes: &[u8]) -> Result<PolicySet<'_>, BlobError> {
+    let header = read_header(bytes)?;
+    if header.version != FORMAT_VERSION_2 {
+        return Err(BlobError::UnsupportedVersion { found: header.version, supported: FORMAT_VERSION_2 });
+    }
+    let (set, rest) = postcard::take_from_bytes::<PolicySet>(&bytes[HEADER_LEN..]).map_err(|_| BlobError::Malformed)?;
+    if !rest.is_empty() {
+        return Err(BlobError::TrailingBytes);
+    }
+    set.validate()?;
+    Ok(set)
+}
+
+/// The postcard bytes of one entry (what [`PolicySet::policies`] holds) into `out`; returns
+/// their length. Validated when the set is encoded.
+pub fn encode_entry(entry: &PolicyEntry, out: &mut [u8]) -> Result<usize, BlobError> {
+    let capacity = out.len();
+    postcard::to_slice(entry, out).map(|b| b.len()).map_err(|_| BlobError::BufferTooSmall { capacity })
+}
+
+/// Validates `set` (every entry included) and writes header + payload into `out`; returns the
+/// blob's length.
+pub fn encode_set(set: &PolicySet, out: &mut [u8]) -> Result<usize, BlobError> {
+    set.validate()?;
+    write_blob(FORMAT_VERSION_2, set, out)
+}

@@ -1,0 +1,300 @@
+//! Integer-only int8 inference: the arithmetic of format v2's `Int8` networks.
+//!
+//! The scheme is TFLite's full-integer one, symmetric (every zero point is 0):
+//!
+//! - **Input.** The normalised observation `x` (f32) becomes `q = clamp(round(x / s_x), -127, 127)`
+//!   with the network's input scale `s_x` ([`quantize_input`]). This is the only float step
+//!   before the output layer.
+//! - **Dense layer.** Weights are int8 with one scale per output channel; the bias is int32 in
+//!   the accumulator's scale. `acc_o = bias_o + sum_i w_io * q_i` in int32 ([`qdense`]).
+//! - **Hidden layer, ReLU.** `acc_o` is requantised to the next layer's int8 input by the real
+//!   factor `M_o = s_in * s_w,o / s_out`, stored as an int32 multiplier `m_o` and a right shift
+//!   `n_o` (`M_o = m_o / 2^n_o`): `clamp((acc_o * m_o + 2^(n_o - 1)) >> n_o, 0, 127)` in 64-bit
+//!   integers ([`requantize_relu`]); the clamp at 0 is the ReLU. No floating point.
+//! - **Output layer.** `acc_o` times the per-output f32 `out_scale_o = s_in * s_w,o` is the
+//!   network's output in real units (the actor's mean, a critic's value).
+//!
+//! Integer sums do not depend on their order, so any loop order gives the same bits: the
+//! trainer's reference, this crate and a controller agree exactly. The accumulator cannot
+//! overflow: the blob loader bounds `|bias| <= 2^30` and a layer's inputs to `u16`, so
+//! `|acc| <= 2^30 + 65535 * 127 * 127 < 2^31`.
+
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+/// Largest magnitude of an int8 value in this scheme (symmetric: -128 is never produced).
+pub const Q_MAX: i32 = 127;
+/// Largest `|bias|` a blob may carry (keeps the int32 accumulator from overflowing).
+pub const BIAS_LIMIT: i32 = 1 << 30;
+/// The right shift `n` of a requantisation multiplier is in `1..=MAX_SHIFT`.
+pub const MAX_SHIFT: u8 = 62;
+
+/// Bytes read as `i8`s, in place.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct I8s<'a>(pub &'a [u8]);
+
+impl<'a> I8s<'a> {
+    pub fn len(&self) -> usize {
+        self.0.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.0.is_empty()
+    }
+    /// Element `i` (callers guarantee `i < len()`).
+    #[inline]
+    pub fn at(&self, i: usize) -> i8 {
+        self.0[i] as i8
+    }
+    pub fn iter(&self) -> impl Iterator<Item = i8> + 'a {
+        self.0.iter().map(|&b| b as i8)
+    }
+    pub fn bytes(&self) -> &'a [u8] {
+        self.0
+    }
+}
+
+/// `i32`s stored as little-endian bytes (4 per value), read in place.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct LeI32s<'a>(&'a [u8]);
+
+impl<'a> LeI32s<'a> {
+    /// No values.
+    pub const EMPTY: LeI32s<'static> = LeI32s(&[]);
+    /// `None` unless `bytes.len()` is a multiple of 4.
+    pub fn new(bytes: &'a [u8]) -> Option<Self> {
+        if bytes.len().is_multiple_of(4) { Some(LeI32s(bytes)) } else { None }
+    }
+    pub fn len(&self) -> usize {
+        self.0.len() / 4
+    }
+    pub fn is_empty(&self) -> bool {
+        self.0.is_empty()
+    }
+    /// Element `i` (callers guarantee `i < len()`).
+    #[inline]
+    pub fn at(&self, i: usize) -> i32 {
+        let b = &self.0[4 * i..4 * i + 4];
+        i32::from_le_bytes([b[0], b[1], b[2], b[3]])
+    }
+    pub fn iter(&self) -> impl Iterator<Item = i32> + 'a {
+        self.0.chunks_exact(4).map(|c| i32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+    }
+    pub fn bytes(&self) -> &'a [u8] {
+        self.0
+    }
+}
+
+impl Serialize for I8s<'_> {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_bytes(self.0)
+    }
+}
+
+impl<'de: 'a, 'a> Deserialize<'de> for I8s<'a> {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        Ok(I8s(<&'de [u8]>::deserialize(d)?))
+    }
+}
+
+impl Serialize for LeI32s<'_> {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_bytes(self.0)
+    }
+}
+
+impl<'de: 'a, 'a> Deserialize<'de> for LeI32s<'a> {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let bytes: &'de [u8] = <&'de [u8]>::deserialize(d)?;
+        LeI32s::new(bytes).ok_or_else(|| serde::de::Error::custom("int32 array length is not a multiple of 4"))
+    }
+}
+
+/// `clamp(round(x / scale), -127, 127)`, rounding half away from zero. `scale > 0` (checked at
+/// load); a NaN becomes 0 (callers refuse non-finite observations first).
+#[inline]
+pub fn quantize_input(x: f32, scale: f32) -> i8 {
+    let r = libm::roundf(x / scale);
+    let c = if r > Q_MAX as f32 {
+        Q_MAX as f32
+    } else if r < -(Q_MAX as f32) {
+        -(Q_MAX as f32)
+    } else {
+        r
+    };
+    c as i8
+}
+
+/// `clamp((acc * multiplier + 2^(shift - 1)) >> shift, 0, 127)` in 64-bit integers: the
+/// accumulator requantised by `multiplier / 2^shift`, rounded half up, then ReLU and int8
+/// saturation. `shift` outside `1..=62` is clamped into it (the loader refuses such blobs).
+#[inline]
+pub fn requantize_relu(acc: i32, multiplier: i32, shift: u8) -> i8 {
+    let n = shift.clamp(1, MAX_SHIFT) as u32;
+    let p = acc as i64 * multiplier as i64 + (1i64 << (n - 1));
+    (p >> n).clamp(0, Q_MAX as i64) as i8
+}
+
+/// The int32 accumulators of one dense layer: `acc_o = bias_o + sum_i w[i * rows + o] * x_i`
+/// (weights input-major, as f32 layers), handed to `out(o, acc_o)` for every output in order.
+/// Inputs equal to 0 (every ReLU-clipped unit) are skipped: an exact shortcut for integers.
+/// Callers guarantee `w.len() == x.len() * rows` and `b.len() == rows`.
+#[inline]
+pub fn qdense<F: FnMut(usize, i32)>(w: I8s, b: LeI32s, x: &[i8], rows: usize, mut out: F) {
+    const BLOCK: usize = 32;
+    let mut r0 = 0;
+    while r0 < rows {
+        let n = BLOCK.min(rows - r0);
+        let mut acc = [0i32; BLOCK];
+        for (i, &xi) in x.iter().enumerate() {
+            if xi == 0 {
+                continue;
+            }
+            let xi = xi as i32;
+            let base = i * rows + r0;
+            let ws = &w.0[base..base + n];
+            for (a, &wk) in acc.iter_mut().zip(ws) {
+                *a += (wk as i8 as i32) * xi;
+            }
+        }
+        for (k, a) in acc.iter().enumerate().take(n) {
+            out(r0 + k, a + b.at(r0 + k));
+        }
+        r0 += n;
+    }
+}
+
+/// One int8 layer as the forward pass sees it. Hidden layers carry `multiplier` and `shift`
+/// (one per output); the output layer carries `out_scale` (one per output).
+#[derive(Clone, Copy, Debug)]
+pub struct QLayerRef<'w> {
+    pub inputs: usize,
+    pub outputs: usize,
+    pub weight: I8s<'w>,
+    pub bias: LeI32s<'w>,
+    pub multiplier: LeI32s<'w>,
+    pub shift: I8s<'w>,
+    pub out_scale: crate::nn::LeF32s<'w>,
+}
+
+/// Runs an int8 MLP (hidden layers ReLU) on the normalised observation `x`: quantises it into
+/// `qx` with `input_scale`, ping-pongs the hidden activations through `a` and `b` (each at least
+/// as wide as the widest hidden layer) and writes the output layer's real values into `out`
+/// (its width). Callers guarantee the shapes chain (the blob loader checks them once).
+pub fn qmlp_forward(
+    layers: &[QLayerRef<'_>],
+    input_scale: f32,
+    x: &[f32],
+    qx: &mut [i8],
+    a: &mut [i8],
+    b: &mut [i8],
+    out: &mut [f32],
+) {
+    use crate::nn::F32Source;
+    for (q, &v) in qx.iter_mut().zip(x) {
+        *q = quantize_input(v, input_scale);
+    }
+    let last = layers.len() - 1;
+    let (mut cur, mut next): (&mut [i8], &mut [i8]) = (a, b);
+    for (li, l) in layers.iter().enumerate() {
+        let input: &[i8] = if li == 0 { &qx[..l.inputs] } else { &next[..l.inputs] };
+        if li == last {
+            qdense(l.weight, l.bias, input, l.outputs, |o, acc| out[o] = acc as f32 * l.out_scale.at(o));
+        } else {
+            qdense(l.weight, l.bias, input, l.outputs, |o, acc| {
+                cur[o] = requantize_relu(acc, l.multiplier.at(o), l.shift.at(o) as u8)
+            });
+            core::mem::swap(&mut cur, &mut next);
+        }
+    }
+}
+
+/// The `(multiplier, shift)` with `multiplier / 2^shift` closest to `m` (`m >= 0`, finite):
+/// `multiplier` in `[2^30, 2^31)` when `m` allows it, `shift` in `1..=62`. Used by the exporter.
+pub fn multiplier_of(m: f64) -> (i32, u8) {
+    if !(m.is_finite() && m > 0.0) {
+        return (0, 1);
+    }
+    // m = f * 2^e with f in [0.5, 1): multiplier = f * 2^31, shift = 31 - e.
+    let mut e = libm::floor(libm::log2(m)) as i32 + 1;
+    let mut f = m / libm::exp2(e as f64);
+    if f >= 1.0 {
+        f /= 2.0;
+        e += 1;
+    }
+    if f < 0.5 {
+        f *= 2.0;
+        e -= 1;
+    }
+    let mut mult = libm::round(f * (1u64 << 31) as f64) as i64;
+    if mult == 1i64 << 31 {
+        mult /= 2;
+        e += 1;
+    }
+    let shift = 31 - e;
+    if shift < 1 {
+        // m >= 2^30: saturate (never needed by real layers).
+        return (i32::MAX, 1);
+    }
+    if shift > MAX_SHIFT as i32 {
+        // m below 2^-31: keep the largest shift and a smaller multiplier.
+        let extra = shift - MAX_SHIFT as i32;
+        let m2 = if extra >= 63 { 0 } else { mult >> extra };
+        return (m2 as i32, MAX_SHIFT);
+    }
+    (mult as i32, shift as u8)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn input_quantisation_rounds_half_away_and_saturates() {
+        assert_eq!(quantize_input(0.0, 0.1), 0);
+        assert_eq!(quantize_input(0.25, 0.1), 3); // 2.5 -> 3
+        assert_eq!(quantize_input(-0.25, 0.1), -3);
+        assert_eq!(quantize_input(0.04, 0.1), 0);
+        assert_eq!(quantize_input(100.0, 0.1), 127);
+        assert_eq!(quantize_input(-100.0, 0.1), -127);
+        assert_eq!(quantize_input(f32::NAN, 0.1), 0);
+    }
+
+    #[test]
+    fn requantisation_matches_real_arithmetic() {
+        // M = 0.3: 1000 * 0.3 = 300 -> 127 (saturated); 100 * 0.3 = 30; -5 -> 0 (ReLU).
+        let (m, n) = multiplier_of(0.3);
+        assert!((m as f64 / 2f64.powi(n as i32) - 0.3).abs() < 1e-9);
+        assert!((1 << 30..i32::MAX).contains(&m));
+        assert_eq!(requantize_relu(1000, m, n), 127);
+        assert_eq!(requantize_relu(100, m, n), 30);
+        assert_eq!(requantize_relu(-5, m, n), 0);
+        assert_eq!(requantize_relu(4, m, n), 1); // 1.2
+        // Half up, with exactly representable factors: 4 * 0.375 = 1.5 -> 2; 6 * 0.25 = 1.5 -> 2.
+        let (m, n) = multiplier_of(0.375);
+        assert_eq!(m as i64 * 8, 3i64 << n);
+        assert_eq!(requantize_relu(4, m, n), 2);
+        assert_eq!(requantize_relu(3, m, n), 1); // 1.125
+        let (m, n) = multiplier_of(0.25);
+        assert_eq!(requantize_relu(6, m, n), 2);
+        assert_eq!(requantize_relu(5, m, n), 1); // 1.25
+        // Extreme accumulators do not overflow.
+        assert_eq!(requantize_relu(i32::MAX, i32::MAX, 1), 127);
+        assert_eq!(requantize_relu(i32::MIN, i32::MAX, 1), 0);
+        for &x in &[1e-12, 1e-6, 0.001, 0.5, 0.999, 1.0, 7.5, 1e3] {
+            let (m, n) = multiplier_of(x);
+            let back = m as f64 / 2f64.powi(n as i32);
+            assert!((back - x).abs() <= x * 1e-6 + 2f64.powi(-62), "{x}: {m} >> {n} = {back}");
+        }
+    }
+
+    #[test]
+    fn dense_accumulates_bias_plus_products() {
+        // 3 inputs, 2 outputs, input-major: w(i, o) = w[i * 2 + o].
+        let w = [1i8, -2, 3, 4, -5, 6].map(|v| v as u8);
+        let b = [10i32, -20].iter().flat_map(|v| v.to_le_bytes()).collect::<heapless::Vec<u8, 8>>();
+        let x = [2i8, 0, -1];
+        let mut got = [0i32; 2];
+        qdense(I8s(&w), LeI32s::new(&b).unwrap(), &x, 2, |o, a| got[o] = a);
+        // o0: 10 + 1*2 + 3*0 + (-5)*(-1) = 17; o1: -20 + (-2)*2 + 4*0 + 6*(-1) = -30.
+        assert_eq!(got, [17, -30]);
+    }
+}
