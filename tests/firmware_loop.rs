@@ -14,8 +14,13 @@ fn blob() -> Vec<u8> {
 fn go(bytes: &[u8], episodes: usize, ticks: Option<u64>, faults: Faults) -> RunReport {
     let mut fw = HumanoidLoop::boot(bytes).unwrap();
     let mut plant = MujocoPlant::new(EnvKind::Humanoid).unwrap();
-    run(&mut fw, &mut plant, EnvKind::Humanoid, &RunConfig { episodes, seed: 1000, ticks, realtime: false, faults })
-        .unwrap()
+    run(
+        &mut fw,
+        &mut plant,
+        EnvKind::Humanoid,
+        &RunConfig { episodes, seed: 1000, ticks, realtime: false, faults, switches: Vec::new() },
+    )
+    .unwrap()
 }
 
 fn metric(r: &RunReport, name: &str) -> f64 {
@@ -121,7 +126,7 @@ impl Plant for Recording {
 fn commands(bytes: &[u8], ticks: u64, faults: Faults) -> (RunReport, Vec<[f32; ACT]>) {
     let mut fw = HumanoidLoop::boot(bytes).unwrap();
     let mut plant = Recording { plant: MujocoPlant::new(EnvKind::Humanoid).unwrap(), commands: Vec::new() };
-    let cfg = RunConfig { episodes: 1, seed: 1000, ticks: Some(ticks), realtime: false, faults };
+    let cfg = RunConfig { episodes: 1, seed: 1000, ticks: Some(ticks), realtime: false, faults, switches: Vec::new() };
     let r = run(&mut fw, &mut plant, EnvKind::Humanoid, &cfg).unwrap();
     (r, plant.commands)
 }

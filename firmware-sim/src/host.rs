@@ -134,6 +134,21 @@ pub struct RunConfig {
     pub ticks: Option<u64>,
     pub realtime: bool,
     pub faults: Faults,
+    /// Policy switches without reboot: before run tick `t` (counted over the whole run from 0),
+    /// select by the preference ([`ControlLoop::select`]). Sorted by tick.
+    pub switches: Vec<(u64, Vec<f32>)>,
+}
+
+/// One policy switch during the run.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Switch {
+    pub tick: u64,
+    pub preference: Vec<f32>,
+    /// The selected policy's index, or why the preference was refused (the policy kept running).
+    pub policy: Option<usize>,
+    pub error: Option<String>,
+    /// Time the switch took (decoding the chosen policy from the blob).
+    pub ns: u64,
 }
 
 /// Per-tick compute time of the firmware side against the budget.
@@ -167,6 +182,10 @@ pub struct RunReport {
     pub held_actions: u64,
     pub ticks: u64,
     pub faults: Faults,
+    pub policy_count: usize,
+    /// The policy running when the run started.
+    pub first_policy: usize,
+    pub switches: Vec<Switch>,
 }
 
 impl RunReport {
@@ -184,6 +203,9 @@ impl RunReport {
         v["held_actions"] = serde_json::json!(self.held_actions);
         v["ticks"] = serde_json::json!(self.ticks);
         v["faults"] = serde_json::json!(self.faults);
+        v["policy_count"] = serde_json::json!(self.policy_count);
+        v["policy"] = serde_json::json!(self.first_policy);
+        v["policy_switches"] = serde_json::json!(self.switches);
         v
     }
 
@@ -208,6 +230,16 @@ impl RunReport {
             self.held_actions,
             self.saturation.iter().sum::<u64>()
         );
+        if self.policy_count > 1 {
+            s += &format!("policy {} of {} at the start", self.first_policy, self.policy_count);
+            for w in &self.switches {
+                match (w.policy, &w.error) {
+                    (Some(i), _) => s += &format!("; tick {}: policy {i} ({} ns)", w.tick, w.ns),
+                    (None, e) => s += &format!("; tick {}: refused ({})", w.tick, e.as_deref().unwrap_or("")),
+                }
+            }
+            s += "\n";
+        }
         s
     }
 }
@@ -252,6 +284,9 @@ pub fn run(
     let mut reward = Vec::new();
     let start = Instant::now();
     let mut total_ticks = 0u64;
+    let first_policy = fw.policy().selected();
+    let mut switches = Vec::new();
+    let mut pending_switches = cfg.switches.iter().peekable();
     for e in 0..cfg.episodes {
         plant.reset(cfg.seed + e as u64, &mut sensors)?;
         fw.reset();
@@ -271,6 +306,18 @@ pub fn run(
                     x = f32::NAN;
                 }
                 *fr = x;
+            }
+            // Policy switches due at this tick, between two control periods.
+            while let Some((_, pref)) = pending_switches.next_if(|(t, _)| *t <= total_ticks) {
+                let t = Instant::now();
+                let r = fw.select(pref);
+                switches.push(Switch {
+                    tick: total_ticks,
+                    preference: pref.clone(),
+                    policy: r.ok(),
+                    error: r.err().map(|e| e.to_string()),
+                    ns: t.elapsed().as_nanos() as u64,
+                });
             }
             // The firmware side, timed.
             let t0 = Instant::now();
@@ -352,5 +399,8 @@ pub fn run(
         held_actions: stats.held_actions,
         ticks: total_ticks,
         faults: cfg.faults.clone(),
+        policy_count: fw.policy().policy_count(),
+        first_policy,
+        switches,
     })
 }

@@ -34,6 +34,20 @@ fn parse_nonneg(s: &str) -> Result<f32, String> {
     }
 }
 
+fn parse_weights(s: &str) -> Result<Vec<f32>, String> {
+    let w: Result<Vec<f32>, _> = s.split(',').map(|x| x.trim().parse::<f32>()).collect();
+    match w {
+        Ok(w) if !w.is_empty() && w.iter().all(|x| x.is_finite()) => Ok(w),
+        _ => Err(format!("'{s}' is not a comma-separated list of finite weights (e.g. 1,0,0,0,0)")),
+    }
+}
+
+fn parse_switch(s: &str) -> Result<(u64, Vec<f32>), String> {
+    let (tick, w) = s.split_once(':').ok_or_else(|| format!("'{s}' is not TICK:w1,...,wI"))?;
+    let tick = tick.trim().parse::<u64>().map_err(|_| format!("'{tick}' in '{s}' is not a tick number"))?;
+    Ok((tick, parse_weights(w)?))
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Run the blob for whole episodes and print the report.
@@ -82,6 +96,14 @@ enum Command {
         /// Spend the compute delay on every N-th tick only (1: every tick).
         #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
         compute_delay_every: u64,
+        /// For a blob with several policies: boot the one whose evaluated objective vector
+        /// maximises w . vector (one weight per objective, in the blob's order).
+        #[arg(long, value_parser = parse_weights)]
+        preference: Option<Vec<f32>>,
+        /// Switch policy without reboot before run tick TICK (counted from 0 over the whole run),
+        /// by a preference as --preference; repeatable.
+        #[arg(long, value_parser = parse_switch)]
+        preference_at: Vec<(u64, Vec<f32>)>,
     },
 }
 
@@ -102,6 +124,8 @@ fn main() -> ExitCode {
         compute_delay_us,
         compute_delay_every,
         public_key,
+        preference,
+        mut preference_at,
     } = Cli::parse().command;
     let bytes = match std::fs::read(&blob) {
         Ok(b) => b,
@@ -150,6 +174,20 @@ fn main() -> ExitCode {
         );
         return ExitCode::from(2);
     }
+    let k = fw.num_objectives();
+    for w in preference.iter().chain(preference_at.iter().map(|(_, w)| w)) {
+        if w.len() != k {
+            eprintln!("error: a preference has {} weights but the blob has {k} objectives", w.len());
+            return ExitCode::from(2);
+        }
+    }
+    if let Some(w) = &preference
+        && let Err(e) = fw.select(w)
+    {
+        eprintln!("error: --preference refused: {e}");
+        return ExitCode::from(2);
+    }
+    preference_at.sort_by_key(|(t, _)| *t);
     let faults = Faults {
         sensor_noise,
         dropout,
@@ -159,7 +197,7 @@ fn main() -> ExitCode {
         compute_delay_us,
         compute_delay_every,
     };
-    let cfg = RunConfig { episodes: episodes as usize, seed, ticks, realtime, faults };
+    let cfg = RunConfig { episodes: episodes as usize, seed, ticks, realtime, faults, switches: preference_at };
     match run(&mut fw, &mut plant, env, &cfg) {
         Ok(report) => {
             if json {

@@ -139,26 +139,40 @@ pub fn requantize_relu(acc: i32, multiplier: i32, shift: u8) -> i8 {
 /// Callers guarantee `w.len() == x.len() * rows` and `b.len() == rows`.
 #[inline]
 pub fn qdense<F: FnMut(usize, i32)>(w: I8s, b: LeI32s, x: &[i8], rows: usize, mut out: F) {
-    const BLOCK: usize = 32;
     let mut r0 = 0;
-    while r0 < rows {
-        let n = BLOCK.min(rows - r0);
-        let mut acc = [0i32; BLOCK];
+    while r0 + 32 <= rows {
+        // Four 8-lane accumulators and one fixed-size read of 32 weights per input, the shape
+        // the f32 kernel has, so that they stay in vector registers.
+        let (mut a0, mut a1, mut a2, mut a3) = ([0i32; 8], [0i32; 8], [0i32; 8], [0i32; 8]);
         for (i, &xi) in x.iter().enumerate() {
             if xi == 0 {
                 continue;
             }
             let xi = xi as i32;
             let base = i * rows + r0;
-            let ws = &w.0[base..base + n];
-            for (a, &wk) in acc.iter_mut().zip(ws) {
-                *a += (wk as i8 as i32) * xi;
+            let Ok(ws) = <[u8; 32]>::try_from(&w.0[base..base + 32]) else { continue };
+            for k in 0..8 {
+                a0[k] += (ws[k] as i8 as i32) * xi;
+                a1[k] += (ws[8 + k] as i8 as i32) * xi;
+                a2[k] += (ws[16 + k] as i8 as i32) * xi;
+                a3[k] += (ws[24 + k] as i8 as i32) * xi;
             }
         }
-        for (k, a) in acc.iter().enumerate().take(n) {
-            out(r0 + k, a + b.at(r0 + k));
+        for (c, a) in [a0, a1, a2, a3].iter().enumerate() {
+            for (k, v) in a.iter().enumerate() {
+                let o = r0 + 8 * c + k;
+                out(o, v + b.at(o));
+            }
         }
-        r0 += n;
+        r0 += 32;
+    }
+    while r0 < rows {
+        let mut acc = 0i32;
+        for (i, &xi) in x.iter().enumerate() {
+            acc += (w.at(i * rows + r0) as i32) * (xi as i32);
+        }
+        out(r0, acc + b.at(r0));
+        r0 += 1;
     }
 }
 

@@ -275,3 +275,299 @@ fn payload_defects_are_refused_even_with_a_valid_crc() {
     assert!(matches!(encode(&tiny(&bad), &mut buf), Err(BlobError::BadValue { .. })));
     assert!(matches!(encode(&tiny(&a), &mut buf[..40]), Err(BlobError::BufferTooSmall { .. })));
 }
+
+// ---------------------------------------------------------------------------------------------
+// Format version 2: a set of two policies, one f32 and one int8, assembled from the spec.
+
+use mow_core::blob::v2::{self, Nested, PolicyEntry, PolicySet};
+use mow_core::blob::{Net, QDense, QMlp, open};
+use mow_core::quant::{I8s, LeI32s};
+
+fn i32s(xs: &[i32]) -> Vec<u8> {
+    xs.iter().flat_map(|x| x.to_le_bytes()).collect()
+}
+fn i8s(xs: &[i8]) -> Vec<u8> {
+    xs.iter().map(|&x| x as u8).collect()
+}
+
+/// The int8 entry's arrays: actor 2 -> 2 (ReLU) -> 1, critics 2 -> 1.
+struct QArrays {
+    w1: Vec<u8>,
+    b1: Vec<u8>,
+    m1: Vec<u8>,
+    n1: Vec<u8>,
+    w2: Vec<u8>,
+    b2: Vec<u8>,
+    s2: Vec<u8>,
+    cw: Vec<u8>,
+    cb: Vec<u8>,
+    cs: Vec<u8>,
+    empty: Vec<u8>,
+    eval_a: Vec<u8>,
+    eval_b: Vec<u8>,
+}
+
+fn qarrays() -> QArrays {
+    QArrays {
+        w1: i8s(&[1, -2, 3, 4]),
+        b1: i32s(&[10, -20]),
+        m1: i32s(&[1 << 30, (1 << 30) + 1]),
+        n1: i8s(&[31, 32]),
+        w2: i8s(&[5, -6]),
+        b2: i32s(&[7]),
+        s2: le(&[0.5]),
+        cw: i8s(&[1, 1]),
+        cb: i32s(&[0]),
+        cs: le(&[1.0]),
+        empty: Vec::new(),
+        eval_a: le(&[500.0, -0.25]),
+        eval_b: le(&[300.0, -0.125]),
+    }
+}
+
+fn f32_entry<'a>(a: &'a Arrays, q: &'a QArrays) -> PolicyEntry<'a> {
+    let b = tiny(a);
+    PolicyEntry {
+        provenance: b.provenance,
+        activation: Activation::Relu,
+        obs_norm: b.obs_norm,
+        actor: Net::F32(b.actor),
+        log_std: b.log_std,
+        critics: b.critics.into_iter().map(Net::F32).collect(),
+        w: b.w,
+        value_scale: b.value_scale,
+        evaluated: f(&q.eval_a),
+    }
+}
+
+fn int8_entry<'a>(a: &'a Arrays, q: &'a QArrays) -> PolicyEntry<'a> {
+    let qd = |i, o, w: &'a [u8], b: &'a [u8], m: &'a [u8], n: &'a [u8], s: &'a [u8]| QDense {
+        inputs: i,
+        outputs: o,
+        weight: I8s(w),
+        bias: LeI32s::new(b).unwrap(),
+        multiplier: LeI32s::new(m).unwrap(),
+        shift: I8s(n),
+        out_scale: f(s),
+    };
+    let mut actor = heapless::Vec::new();
+    actor.push(qd(2, 2, &q.w1, &q.b1, &q.m1, &q.n1, &q.empty)).unwrap();
+    actor.push(qd(2, 1, &q.w2, &q.b2, &q.empty, &q.empty, &q.s2)).unwrap();
+    let mut critics = heapless::Vec::new();
+    for _ in 0..2 {
+        let mut layers = heapless::Vec::new();
+        layers.push(qd(2, 1, &q.cw, &q.cb, &q.empty, &q.empty, &q.cs)).unwrap();
+        critics.push(Net::Int8(QMlp { input_scale: 0.25, layers })).unwrap();
+    }
+    let b = tiny(a);
+    PolicyEntry {
+        provenance: Provenance { algorithm: "ppo-linear", seed: 7, ..b.provenance },
+        activation: Activation::Relu,
+        obs_norm: b.obs_norm,
+        actor: Net::Int8(QMlp { input_scale: 0.25, layers: actor }),
+        log_std: b.log_std,
+        critics,
+        w: f(&a.w),
+        value_scale: f(&a.scale),
+        evaluated: f(&q.eval_b),
+    }
+}
+
+impl Spec {
+    fn bytes(&mut self, b: &[u8]) -> &mut Self {
+        self.floats(b)
+    }
+    fn provenance(&mut self, algorithm: &str, seed: u64) -> &mut Self {
+        self.str("Humanoid-v5").str(algorithm).varint(seed).varint(1_000_000).str("0.1.0")
+    }
+}
+
+/// Entry of the f32 policy: provenance, activation, normaliser, actor (Net variant 0 = F32,
+/// then an MLP as in v1), log_std, critics (count, each variant 0 + MLP), W, value scales,
+/// evaluated vector.
+fn spec_f32_entry(a: &Arrays, q: &QArrays) -> Vec<u8> {
+    let mut s = Spec(Vec::new());
+    s.provenance("ppo-mw", 300).varint(0);
+    s.floats(&a.mean).floats(&a.inv_std).f32(10.0);
+    s.varint(0).varint(2).dense(2, 2, &a.a1w, &a.a1b).dense(2, 1, &a.a2w, &a.a2b);
+    s.floats(&a.log_std);
+    s.varint(2);
+    s.varint(0).varint(1).dense(2, 1, &a.c1w, &a.c1b);
+    s.varint(0).varint(1).dense(2, 1, &a.c2w, &a.c2b);
+    s.floats(&a.w).floats(&a.scale).floats(&q.eval_a);
+    s.0
+}
+
+/// Entry of the int8 policy: Net variant 1 = Int8: input scale (f32), layer count, each layer
+/// inputs, outputs, then five byte strings: weight (i8), bias (i32 LE), multiplier (i32 LE),
+/// shift (u8), out_scale (f32 LE).
+fn spec_int8_entry(a: &Arrays, q: &QArrays) -> Vec<u8> {
+    let mut s = Spec(Vec::new());
+    s.provenance("ppo-linear", 7).varint(0);
+    s.floats(&a.mean).floats(&a.inv_std).f32(10.0);
+    s.varint(1).f32(0.25).varint(2);
+    s.varint(2).varint(2).bytes(&q.w1).bytes(&q.b1).bytes(&q.m1).bytes(&q.n1).bytes(&[]);
+    s.varint(2).varint(1).bytes(&q.w2).bytes(&q.b2).bytes(&[]).bytes(&[]).bytes(&q.s2);
+    s.floats(&a.log_std);
+    s.varint(2);
+    for _ in 0..2 {
+        s.varint(1).f32(0.25).varint(1);
+        s.varint(2).varint(1).bytes(&q.cw).bytes(&q.cb).bytes(&[]).bytes(&[]).bytes(&q.cs);
+    }
+    s.floats(&a.w).floats(&a.scale).floats(&q.eval_b);
+    s.0
+}
+
+/// The set: obs_dim, act_dim, objectives (as v1), action bounds, policy count, each policy as
+/// a byte string (varint length, then its entry).
+fn spec_set_blob(a: &Arrays, q: &QArrays) -> Vec<u8> {
+    let mut s = Spec(Vec::new());
+    s.varint(2).varint(1);
+    s.varint(2).str("mer").str("MER").varint(0).varint(1).str("qctrl").str("QCtrl").varint(0).varint(2);
+    s.floats(&a.low).floats(&a.high);
+    s.varint(2).bytes(&spec_f32_entry(a, q)).bytes(&spec_int8_entry(a, q));
+    let payload = s.0;
+    let mut out = b"MOWB".to_vec();
+    out.extend_from_slice(&2u16.to_le_bytes());
+    out.extend_from_slice(&[0, 0]);
+    out.extend_from_slice(&(payload.len() as u32).to_le_bytes());
+    out.extend_from_slice(&crc32_reference(&payload).to_le_bytes());
+    out.extend_from_slice(&payload);
+    out
+}
+
+fn encoded_set(a: &Arrays, q: &QArrays) -> Vec<u8> {
+    let (mut e1, mut e2) = ([0u8; 1024], [0u8; 1024]);
+    let n1 = v2::encode_entry(&f32_entry(a, q), &mut e1).unwrap();
+    let n2 = v2::encode_entry(&int8_entry(a, q), &mut e2).unwrap();
+    let b = tiny(a);
+    let mut policies = heapless::Vec::new();
+    policies.push(Nested(&e1[..n1])).unwrap();
+    policies.push(Nested(&e2[..n2])).unwrap();
+    let set = PolicySet {
+        obs_dim: 2,
+        act_dim: 1,
+        objectives: b.objectives,
+        action_low: b.action_low,
+        action_high: b.action_high,
+        policies,
+    };
+    let mut buf = [0u8; 2048];
+    let n = v2::encode_set(&set, &mut buf).unwrap();
+    buf[..n].to_vec()
+}
+
+/// The 429 bytes of the two-policy set above, as `encode_set` wrote them when format v2 was fixed.
+const GOLDEN_V2_HEX: &str = concat!(
+    "4d4f5742020000009d01000084eaf6c0020102036d6572034d4552000105716374726c05514374726c000204cdccccbe",
+    "04cdcccc3e02b0010b48756d616e6f69642d76350670706f2d6d77ac02c0843d05302e312e3000080000003f000080bf",
+    "08000000400000803e0000204100020202100000803f00000000000000bf0000004008000000000000003e0201080000",
+    "403f000080be040000803d04000000bf02000102010800004040000040c0040000803f00010201080000c0bf0000003f",
+    "0400000000100000403f0000803e000000000000803f08000020410000003f080000fa43000080bec3010b48756d616e",
+    "6f69642d76350a70706f2d6c696e65617207c0843d05302e312e3000080000003f000080bf08000000400000803e0000",
+    "2041010000803e0202020401fe0304080a000000ecffffff080000004001000040021f200002010205fa040700000000",
+    "00040000003f04000000bf02010000803e01020102010104000000000000040000803f010000803e0102010201010400",
+    "0000000000040000803f100000403f0000803e000000000000803f08000020410000003f0800009643000000be",
+);
+
+#[test]
+fn v2_encode_writes_exactly_the_specified_bytes() {
+    let (a, q) = (arrays(), qarrays());
+    let want = spec_set_blob(&a, &q);
+    assert_eq!(hex(&encoded_set(&a, &q)), hex(&want));
+    assert_eq!(hex(&want), GOLDEN_V2_HEX, "the golden bytes of format v2 changed");
+}
+
+#[test]
+fn v2_opens_to_the_specified_policies() {
+    let (a, q) = (arrays(), qarrays());
+    let bytes = spec_set_blob(&a, &q);
+    let opened = open(&bytes).unwrap();
+    assert_eq!(opened.version(), 2);
+    assert_eq!(opened.policy_count(), 2);
+    let p0 = opened.policy(0).unwrap();
+    let e0 = f32_entry(&a, &q);
+    assert_eq!(p0.actor, e0.actor);
+    assert_eq!(p0.evaluated.iter().collect::<Vec<_>>(), [500.0, -0.25]);
+    let p1 = opened.policy(1).unwrap();
+    assert_eq!(p1.actor, int8_entry(&a, &q).actor);
+    assert_eq!(p1.provenance.algorithm, "ppo-linear");
+    assert_eq!(p1.action_high.iter().collect::<Vec<_>>(), [0.4]);
+    assert!(opened.policy(2).is_err());
+    // v1's decode refuses v2 by version; open reads v1 as one f32 policy.
+    assert_eq!(decode(&bytes), Err(BlobError::UnsupportedVersion { found: 2, supported: 1 }));
+    let v1_bytes = spec_blob(&a);
+    let v1 = open(&v1_bytes).unwrap();
+    assert_eq!((v1.version(), v1.policy_count()), (1, 1));
+    assert_eq!(v1.policy(0).unwrap().actor, Net::F32(tiny(&a).actor));
+    let mut b = bytes.clone();
+    b[4] = 3;
+    assert_eq!(open(&b).map(|_| ()), Err(BlobError::UnsupportedVersion { found: 3, supported: 2 }));
+}
+
+/// Rebuilds the set with the int8 entry changed by `edit`.
+fn set_with(edit: impl Fn(&mut PolicyEntry)) -> Result<(), BlobError> {
+    let (a, q) = (arrays(), qarrays());
+    let (mut e1, mut e2) = ([0u8; 1024], [0u8; 1024]);
+    let n1 = v2::encode_entry(&f32_entry(&a, &q), &mut e1).unwrap();
+    let mut e = int8_entry(&a, &q);
+    edit(&mut e);
+    let n2 = v2::encode_entry(&e, &mut e2).unwrap();
+    let b = tiny(&a);
+    let mut policies = heapless::Vec::new();
+    policies.push(Nested(&e1[..n1])).unwrap();
+    policies.push(Nested(&e2[..n2])).unwrap();
+    let set = PolicySet {
+        obs_dim: 2,
+        act_dim: 1,
+        objectives: b.objectives,
+        action_low: b.action_low,
+        action_high: b.action_high,
+        policies,
+    };
+    set.validate()
+}
+
+#[test]
+fn v2_defects_are_refused() {
+    assert_eq!(set_with(|_| {}), Ok(()));
+    let empty: &'static [u8] = &[];
+    assert_eq!(
+        set_with(|e| e.evaluated = Floats::from_le_bytes(empty).unwrap()),
+        Err(BlobError::BadValue { what: "evaluated (every policy of a set needs its objective vector)" })
+    );
+    assert_eq!(
+        set_with(|e| e.activation = Activation::Tanh),
+        Err(BlobError::BadValue { what: "activation (int8 networks need relu)" })
+    );
+    let with_layer = |edit: fn(&mut QDense)| {
+        set_with(move |e| {
+            if let Net::Int8(m) = &mut e.actor {
+                edit(&mut m.layers[0]);
+            }
+        })
+    };
+    const SHIFT0: &[u8] = &[0, 32];
+    assert_eq!(with_layer(|l| l.shift = I8s(SHIFT0)), Err(BlobError::BadValue { what: "int8 shift (outside 1..=62)" }));
+    const NEG: &[u8] = &[0xff, 0xff, 0xff, 0xff, 0, 0, 0, 0x40];
+    assert_eq!(
+        with_layer(|l| l.multiplier = LeI32s::new(NEG).unwrap()),
+        Err(BlobError::BadValue { what: "int8 multiplier (negative)" })
+    );
+    const BIG: &[u8] = &[1, 0, 0, 0x40, 0, 0, 0, 0];
+    assert_eq!(
+        with_layer(|l| l.bias = LeI32s::new(BIG).unwrap()),
+        Err(BlobError::BadValue { what: "int8 bias (beyond +-2^30)" })
+    );
+    const SCALE: &[u8] = &[0, 0, 0x80, 0x3f, 0, 0, 0x80, 0x3f];
+    assert!(matches!(
+        with_layer(|l| l.out_scale = Floats::from_le_bytes(SCALE).unwrap()),
+        Err(BlobError::Shape { what: "layer out_scale", .. })
+    ));
+    assert!(matches!(
+        set_with(|e| if let Net::Int8(m) = &mut e.actor {
+            m.input_scale = 0.0
+        }),
+        Err(BlobError::BadValue { .. })
+    ));
+}

@@ -11,7 +11,7 @@ use clap::{Parser, Subcommand};
 use mow_train::algo::ppo::{PpoConfig, TrainError};
 use mow_train::bench;
 use mow_train::deploy::policy::PolicySnapshot;
-use mow_train::deploy::{eval, inspect, keys};
+use mow_train::deploy::{eval, export, inspect, keys};
 use mow_train::env::fixture::{self, FixtureError};
 use mow_train::env::rollout;
 use mow_train::env::vector::VecEnv;
@@ -285,15 +285,37 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Write the policy blob of a run's last checkpoint.
+    /// Write the policy blob of a run's last checkpoint (format v1), or of several runs and/or
+    /// int8 networks (format v2, a set the controller selects from at run time).
     Export {
-        #[arg(long)]
-        run: PathBuf,
+        /// A run folder; repeat for a set of several policies (e.g. a linear front plus PPO_MW).
+        #[arg(long, required = true)]
+        run: Vec<PathBuf>,
         #[arg(long)]
         out: PathBuf,
         /// Sign the blob with this secret key (`mow.key` from `keygen`).
         #[arg(long)]
         sign: Option<PathBuf>,
+        /// Store every network as int8 (integer-only hidden layers; ReLU policies only).
+        #[arg(long, value_parser = ["int8"])]
+        quantize: Option<String>,
+        /// Closed-loop steps of the f32 policy that calibrate the int8 scales (reset seeds 2000...).
+        #[arg(long, default_value_t = 10_000, value_parser = clap::value_parser!(u64).range(1..=10_000_000))]
+        calibration_steps: u64,
+        /// Held-out closed-loop steps (reset seeds 3000...) on which int8 and f32 actions are
+        /// compared and the largest difference printed; 0 skips the comparison.
+        #[arg(long, default_value_t = 10_000, value_parser = clap::value_parser!(u64).range(0..=10_000_000))]
+        check_steps: u64,
+        /// Episodes (reset seeds 1000...) that measure each policy's evaluated objective vector;
+        /// default 20 for a set of several policies, 0 for one.
+        #[arg(long, value_parser = clap::value_parser!(u64).range(0..=100_000))]
+        eval_episodes: Option<u64>,
+        /// Worker threads of that evaluation (default: all cores).
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1024))]
+        threads: Option<u64>,
+        /// Blob format version: 1 (one f32 policy; the default when it can hold the request) or 2.
+        #[arg(long, value_parser = clap::value_parser!(u16).range(1..=2))]
+        format_version: Option<u16>,
     },
     /// Make an Ed25519 key pair for signing blobs: DIR/mow.key (secret, mode 0600) and DIR/mow.pub.
     Keygen {
@@ -709,8 +731,56 @@ fn run(cli: Cli) -> Result<(), Failure> {
             }
             Ok(())
         }
-        Command::Export { run, out, sign } => {
-            let bytes = signed(blob_of_run(&run)?, sign.as_deref())?;
+        Command::Export {
+            run,
+            out,
+            sign,
+            quantize,
+            calibration_steps,
+            check_steps,
+            eval_episodes,
+            threads,
+            format_version,
+        } => {
+            let req = export::ExportRequest {
+                runs: run,
+                int8: quantize.as_deref() == Some("int8"),
+                calibration_steps: calibration_steps as usize,
+                check_steps: check_steps as usize,
+                eval_episodes: eval_episodes.map(|e| e as usize),
+                threads: threads.map(|t| t as usize).unwrap_or_else(cores),
+                format_version,
+            };
+            let done = export::export(&req, env!("CARGO_PKG_VERSION")).map_err(|e| match e {
+                export::ExportError::Input(m) => Failure::Input(m),
+                export::ExportError::Failed(m) => Failure::Run(m),
+            })?;
+            for r in &done.int8 {
+                println!(
+                    "{}: int8 {} bytes, f32 {} bytes ({:.1}%), calibrated on {} observations",
+                    r.run.display(),
+                    r.int8_bytes,
+                    r.f32_bytes,
+                    100.0 * r.int8_bytes as f64 / r.f32_bytes as f64,
+                    r.calibration_observations
+                );
+                if let Some(g) = r.gap {
+                    println!(
+                        "{}: int8 vs f32 action on {} held-out observations: max |diff| {:.5}, mean |diff| {:.6}",
+                        r.run.display(),
+                        g.observations,
+                        g.max_abs,
+                        g.mean_abs
+                    );
+                }
+            }
+            for (r, e) in req.runs.iter().zip(&done.evaluated) {
+                if let Some(v) = e {
+                    let v: Vec<String> = v.iter().map(|x| format!("{x:.4}")).collect();
+                    println!("{}: evaluated [{}]", r.display(), v.join(", "));
+                }
+            }
+            let bytes = signed(done.bytes, sign.as_deref())?;
             runs::write_atomically(&out, &bytes)?;
             match mow_core::signature::split(&bytes) {
                 Some((_, key, _)) => {

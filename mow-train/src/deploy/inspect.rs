@@ -1,15 +1,22 @@
-//! `mow-train inspect FILE`: what a blob holds (header, dims, objectives, W, provenance) and
-//! whether it is intact. Reads through the same loader as the controller, so a blob that
-//! inspects as valid is one `mow-policy` accepts.
+//! `mow-train inspect FILE`: what a blob holds (header, dims, weight type, objectives, W,
+//! provenance; for a v2 set every policy and its evaluated vector) and whether it is intact.
+//! Reads through the same loader as the controller, so a blob that inspects as valid is one
+//! `mow-policy` accepts.
 
 use serde_json::{Value, json};
 
-use mow_core::blob::{self, BlobError, Mlp, PolicyBlob};
+use mow_core::blob::{self, BlobError, Net, PolicyView};
 use mow_core::nn::F32Source;
 
-fn hidden(m: &Mlp) -> Vec<u16> {
-    let n = m.layers.len();
-    m.layers.iter().take(n.saturating_sub(1)).map(|l| l.outputs).collect()
+fn hidden(m: &Net) -> Vec<usize> {
+    let shape = m.shape();
+    shape.iter().take(shape.len().saturating_sub(1)).map(|&(_, o)| o).collect()
+}
+
+/// `"int8"` when every network is int8, `"f32"` when every one is f32, else `"mixed"`.
+fn weight_type(b: &PolicyView) -> &'static str {
+    let t = b.actor.weight_type();
+    if b.critics.iter().all(|c| c.weight_type() == t) { t } else { "mixed" }
 }
 
 fn direction(d: mow_core::objectives::Direction) -> &'static str {
@@ -27,7 +34,7 @@ fn metric(m: mow_core::objectives::EpisodeMetric) -> &'static str {
     }
 }
 
-fn w_rows(b: &PolicyBlob) -> Vec<Vec<f32>> {
+fn w_rows(b: &PolicyView) -> Vec<Vec<f32>> {
     let n = b.num_objectives();
     (0..n).map(|i| (0..n).map(|j| b.w.source().at(i * n + j)).collect()).collect()
 }
@@ -45,43 +52,64 @@ pub fn report(bytes: &[u8], public_key: Option<&[u8; 32]>) -> Value {
             "crc32": format!("{:08x}", u32::from_le_bytes([bytes[12], bytes[13], bytes[14], bytes[15]])),
         });
     }
-    match blob::decode(bytes) {
+    match blob::open(bytes).and_then(|o| {
+        let views = (0..o.policy_count()).map(|i| o.policy(i)).collect::<Result<Vec<_>, _>>()?;
+        Ok((o.version(), views))
+    }) {
         Err(e) => {
             out["valid"] = json!(false);
             out["error"] = json!(e.to_string());
         }
-        Ok(b) => {
+        Ok((version, views)) => {
             out["valid"] = json!(true);
             out["integrity"] = json!("magic, version, length, CRC-32 and every shape and value check passed");
-            out["dims"] = json!({
-                "obs": b.obs_dim,
-                "act": b.act_dim,
-                "objectives": b.num_objectives(),
-                "actor_hidden": hidden(&b.actor),
-                "critic_hidden": b.critics.iter().map(hidden).collect::<Vec<_>>(),
-                "activation": b.activation.name(),
-                "actor_macs": b.actor.macs(),
-                "critic_macs": b.critics.iter().map(Mlp::macs).sum::<usize>(),
-            });
-            out["objectives"] = b
-                .objectives
-                .iter()
-                .map(|o| json!({"name": o.name, "label": o.label, "direction": direction(o.direction), "metric": metric(o.metric)}))
-                .collect();
-            out["w"] = json!(w_rows(&b));
-            out["value_scale"] = json!(b.value_scale.iter().collect::<Vec<_>>());
-            out["log_std"] = json!(b.log_std.iter().collect::<Vec<_>>());
-            out["obs_clip"] = json!(b.obs_norm.clip);
-            out["provenance"] = json!({
-                "env_id": b.provenance.env_id,
-                "algorithm": b.provenance.algorithm,
-                "seed": b.provenance.seed,
-                "env_steps": b.provenance.env_steps,
-                "project_version": b.provenance.project_version,
-            });
+            out["format_version"] = json!(version);
+            out["policy_count"] = json!(views.len());
+            let policies: Vec<Value> = views.iter().map(policy_json).collect();
+            // The first policy's fields at the top level (the layout of v1 reports).
+            if let Value::Object(first) = &policies[0] {
+                for (k, v) in first {
+                    out[k] = v.clone();
+                }
+            }
+            out["policies"] = json!(policies);
         }
     }
     out
+}
+
+fn policy_json(b: &PolicyView) -> Value {
+    json!({
+        "weight_type": weight_type(b),
+        "dims": {
+            "obs": b.obs_dim,
+            "act": b.act_dim,
+            "objectives": b.num_objectives(),
+            "actor_hidden": hidden(&b.actor),
+            "critic_hidden": b.critics.iter().map(hidden).collect::<Vec<_>>(),
+            "activation": b.activation.name(),
+            "weight_type": weight_type(b),
+            "actor_macs": b.actor.macs(),
+            "critic_macs": b.critics.iter().map(Net::macs).sum::<usize>(),
+        },
+        "objectives": b
+            .objectives
+            .iter()
+            .map(|o| json!({"name": o.name, "label": o.label, "direction": direction(o.direction), "metric": metric(o.metric)}))
+            .collect::<Vec<_>>(),
+        "w": w_rows(b),
+        "value_scale": b.value_scale.iter().collect::<Vec<_>>(),
+        "log_std": b.log_std.iter().collect::<Vec<_>>(),
+        "obs_clip": b.obs_norm.clip,
+        "evaluated": if b.evaluated.is_empty() { Value::Null } else { json!(b.evaluated.iter().collect::<Vec<_>>()) },
+        "provenance": {
+            "env_id": b.provenance.env_id,
+            "algorithm": b.provenance.algorithm,
+            "seed": b.provenance.seed,
+            "env_steps": b.provenance.env_steps,
+            "project_version": b.provenance.project_version,
+        },
+    })
 }
 
 /// `{"signed": bool, "fingerprint": hex or null, "verified": bool or null, "error": ...}`:
@@ -110,9 +138,15 @@ pub fn verify(bytes: &[u8], public_key: &[u8; 32]) -> Result<(), BlobError> {
 
 /// The readable form of [`report`].
 pub fn table(bytes: &[u8], public_key: Option<&[u8; 32]>) -> Result<String, BlobError> {
-    let b = blob::decode(bytes)?;
+    let opened = blob::open(bytes)?;
     let mut s = String::new();
-    s += &format!("mow policy blob, format version {}, {} bytes, CRC-32 ok\n", blob::FORMAT_VERSION, bytes.len());
+    s += &format!(
+        "mow policy blob, format version {}, {} bytes, CRC-32 ok, {} {}\n",
+        opened.version(),
+        bytes.len(),
+        opened.policy_count(),
+        if opened.policy_count() == 1 { "policy" } else { "policies (selected at run time by preference)" }
+    );
     match (mow_core::signature::split(bytes), public_key) {
         (None, Some(_)) => return Err(BlobError::Unsigned),
         (None, None) => s += "signature: none (unsigned)\n",
@@ -130,12 +164,24 @@ pub fn table(bytes: &[u8], public_key: Option<&[u8; 32]>) -> Result<String, Blob
             )
         }
     }
+    for i in 0..opened.policy_count() {
+        let b = opened.policy(i)?;
+        if opened.policy_count() > 1 {
+            s += &format!("--- policy {i} ---\n");
+        }
+        policy_table(&mut s, &b);
+    }
+    Ok(s)
+}
+
+fn policy_table(s: &mut String, b: &PolicyView) {
     let p = &b.provenance;
-    s += &format!(
+    *s += &format!(
         "provenance: env {} | algorithm {} | seed {} | {} env steps | mow {}\n",
         p.env_id, p.algorithm, p.seed, p.env_steps, p.project_version
     );
-    s += &format!(
+    *s += &format!("weights: {}\n", weight_type(b));
+    *s += &format!(
         "actor: {} -> {:?} -> {} ({}), critics: {} x ({} -> {:?} -> 1)\n",
         b.obs_dim,
         hidden(&b.actor),
@@ -145,27 +191,32 @@ pub fn table(bytes: &[u8], public_key: Option<&[u8; 32]>) -> Result<String, Blob
         b.obs_dim,
         b.critics.first().map(hidden).unwrap_or_default()
     );
-    s += "objectives:";
+    *s += "objectives:";
     for o in &b.objectives {
-        s += &format!(" {} ({}, {})", o.label, direction(o.direction), metric(o.metric));
+        *s += &format!(" {} ({}, {})", o.label, direction(o.direction), metric(o.metric));
     }
-    s += "\nW (row i: objective i's marginal weight over the objectives):\n";
-    s += &format!("{:>9}", "");
-    for o in &b.objectives {
-        s += &format!("{:>9}", o.label);
-    }
-    s += "\n";
-    for (o, row) in b.objectives.iter().zip(w_rows(&b)) {
-        s += &format!("{:>9}", o.label);
-        for x in row {
-            s += &format!("{x:>9.4}");
+    if !b.evaluated.is_empty() {
+        *s += "\nevaluated:";
+        for (o, v) in b.objectives.iter().zip(b.evaluated.iter()) {
+            *s += &format!(" {}={v:.4}", o.label);
         }
-        s += "\n";
     }
-    s += "value scales:";
+    *s += "\nW (row i: objective i's marginal weight over the objectives):\n";
+    *s += &format!("{:>9}", "");
+    for o in &b.objectives {
+        *s += &format!("{:>9}", o.label);
+    }
+    *s += "\n";
+    for (o, row) in b.objectives.iter().zip(w_rows(b)) {
+        *s += &format!("{:>9}", o.label);
+        for x in row {
+            *s += &format!("{x:>9.4}");
+        }
+        *s += "\n";
+    }
+    *s += "value scales:";
     for (o, v) in b.objectives.iter().zip(b.value_scale.iter()) {
-        s += &format!(" {}={v:.4}", o.label);
+        *s += &format!(" {}={v:.4}", o.label);
     }
-    s += "\n";
-    Ok(s)
+    *s += "\n";
 }

@@ -1,15 +1,21 @@
 //! The trainer's frozen policy ([`PolicySnapshot`]): the weights and normaliser as exported,
 //! evaluated on the trainer side with the same `mow_core::nn` functions the controller runs,
-//! and encoded into a version-1 blob ([`PolicySnapshot::export`]).
+//! and encoded into a version-1 blob ([`PolicySnapshot::export`]) or, with int8 networks or
+//! several policies, a version-2 set ([`export_set`]).
 //!
 //! Because both sides call one forward pass over the same f32 values, the actions, critic
 //! values and `Y = W V` computed here equal those of `mow-policy` on the exported blob bit for bit
 //! (`tests/blob_roundtrip.rs` checks it).
 
-use mow_core::blob::{self, BlobError, Dense, Floats, Mlp, Normaliser, ObjectiveMeta, PolicyBlob, Provenance};
+use mow_core::blob::v2::{self, Nested, PolicyEntry, PolicySet};
+use mow_core::blob::{
+    self, BlobError, Dense, Floats, Mlp, Net, Normaliser, ObjectiveMeta, PolicyBlob, Provenance, QDense, QMlp,
+};
 use mow_core::nn::{self, Activation, LayerRef};
+use mow_core::quant::{I8s, LeI32s};
 use rand::{Rng, SeedableRng};
 
+use super::quantize::{LayerBytes, QuantMlp, QuantPolicy};
 use crate::env::EnvKind;
 
 /// One dense layer: `weight[i * outputs + o]` is the weight from input `i` to output `o`
@@ -149,7 +155,8 @@ impl PolicySnapshot {
         }
     }
 
-    fn normalised(&self, obs: &[f32]) -> Vec<f32> {
+    /// The observation as the networks see it: `clamp((x - mean) * inv_std, -clip, clip)`.
+    pub fn normalised(&self, obs: &[f32]) -> Vec<f32> {
         obs.iter()
             .enumerate()
             .map(|(i, &o)| nn::normalise(o, self.obs_mean[i], self.obs_inv_std[i], self.obs_clip))
@@ -196,12 +203,7 @@ impl PolicySnapshot {
         };
         let actor_bytes = mlp_bytes(&self.actor);
         let critic_bytes: Vec<_> = self.critics.iter().map(mlp_bytes).collect();
-        let mut metas = heapless::Vec::new();
-        for o in objectives {
-            metas
-                .push(ObjectiveMeta { name: o.name, label: o.label, direction: o.direction, metric: o.metric })
-                .map_err(|_| BlobError::BadDims { what: "objective count", value: objectives.len() })?;
-        }
+        let metas = object_metas(kind)?;
         let mut critics = heapless::Vec::new();
         for (c, b) in self.critics.iter().zip(&critic_bytes) {
             critics
@@ -258,4 +260,144 @@ fn mlp<'b>(m: &MlpParams, bytes: &'b [(Vec<u8>, Vec<u8>)]) -> Result<Mlp<'b>, Bl
 
 fn dim16(what: &'static str, x: usize) -> Result<u16, BlobError> {
     u16::try_from(x).map_err(|_| BlobError::BadDims { what, value: x })
+}
+
+fn object_metas(kind: EnvKind) -> Result<heapless::Vec<ObjectiveMeta<'static>, 8>, BlobError> {
+    let objectives = kind.objectives();
+    let mut metas = heapless::Vec::new();
+    for o in objectives {
+        metas
+            .push(ObjectiveMeta { name: o.name, label: o.label, direction: o.direction, metric: o.metric })
+            .map_err(|_| BlobError::BadDims { what: "objective count", value: objectives.len() })?;
+    }
+    Ok(metas)
+}
+
+/// One policy of a version-2 set: its snapshot, its int8 networks if quantised, and its
+/// evaluated objective vector (one mean episode metric per objective) if measured.
+pub struct ExportEntry<'s> {
+    pub snapshot: &'s PolicySnapshot,
+    pub quant: Option<&'s QuantPolicy>,
+    pub evaluated: Option<Vec<f32>>,
+}
+
+fn qmlp<'b>(m: &QuantMlp, bytes: &'b [LayerBytes]) -> Result<QMlp<'b>, BlobError> {
+    let mut layers = heapless::Vec::new();
+    for (l, b) in m.layers.iter().zip(bytes) {
+        let q = QDense {
+            inputs: dim16("layer inputs", l.inputs)?,
+            outputs: dim16("layer outputs", l.outputs)?,
+            weight: I8s(&b.weight),
+            bias: LeI32s::new(&b.bias).expect("whole i32s"),
+            multiplier: LeI32s::new(&b.multiplier).expect("whole i32s"),
+            shift: I8s(&b.shift),
+            out_scale: floats(&b.out_scale),
+        };
+        layers.push(q).map_err(|_| BlobError::BadDims { what: "layer count", value: m.layers.len() })?;
+    }
+    Ok(QMlp { input_scale: m.input_scale, layers })
+}
+
+/// The postcard bytes of one set entry.
+fn entry_bytes(e: &ExportEntry, project_version: &str) -> Result<Vec<u8>, BlobError> {
+    let s = e.snapshot;
+    let mean = le_bytes(&s.obs_mean);
+    let inv_std = le_bytes(&s.obs_inv_std);
+    let log_std = le_bytes(&s.log_std);
+    let w = le_bytes(&s.w);
+    let scale = le_bytes(&s.value_scale);
+    let evaluated = le_bytes(e.evaluated.as_deref().unwrap_or(&[]));
+    let f32_bytes = |m: &MlpParams| -> Vec<(Vec<u8>, Vec<u8>)> {
+        m.layers.iter().map(|l| (le_bytes(&l.weight), le_bytes(&l.bias))).collect()
+    };
+    let q_bytes = |m: &QuantMlp| -> Vec<LayerBytes> { m.layers.iter().map(|l| l.bytes()).collect() };
+    // Byte buffers of every network first (f32 or int8); the entry borrows them.
+    let nets: Vec<&MlpParams> = std::iter::once(&s.actor).chain(&s.critics).collect();
+    let qnets: Option<Vec<&QuantMlp>> = e.quant.map(|q| std::iter::once(&q.actor).chain(&q.critics).collect());
+    let fb: Vec<Vec<(Vec<u8>, Vec<u8>)>> = match &qnets {
+        None => nets.iter().map(|m| f32_bytes(m)).collect(),
+        Some(_) => Vec::new(),
+    };
+    let qb: Vec<Vec<LayerBytes>> = qnets.as_ref().map(|q| q.iter().map(|m| q_bytes(m)).collect()).unwrap_or_default();
+    let mut built: Vec<Net> = Vec::with_capacity(nets.len());
+    match &qnets {
+        None => {
+            for (m, b) in nets.iter().zip(&fb) {
+                built.push(Net::F32(mlp(m, b)?));
+            }
+        }
+        Some(q) => {
+            if q.len() != nets.len() {
+                return Err(BlobError::Shape { what: "int8 networks", expected: nets.len(), found: q.len() });
+            }
+            for (m, b) in q.iter().zip(&qb) {
+                built.push(Net::Int8(qmlp(m, b)?));
+            }
+        }
+    }
+    let mut it = built.into_iter();
+    let actor = it.next().ok_or(BlobError::BadDims { what: "layer count", value: 0 })?;
+    let mut critics = heapless::Vec::new();
+    for c in it {
+        critics.push(c).map_err(|_| BlobError::BadDims { what: "objective count", value: s.critics.len() })?;
+    }
+    let entry = PolicyEntry {
+        provenance: Provenance {
+            env_id: &s.provenance.env_id,
+            algorithm: &s.provenance.algorithm,
+            seed: s.provenance.seed,
+            env_steps: s.provenance.env_steps,
+            project_version,
+        },
+        activation: s.activation(),
+        obs_norm: Normaliser { mean: floats(&mean), inv_std: floats(&inv_std), clip: s.obs_clip },
+        actor,
+        log_std: floats(&log_std),
+        critics,
+        w: floats(&w),
+        value_scale: floats(&scale),
+        evaluated: floats(&evaluated),
+    };
+    let raw = 4 * (s.obs_mean.len() * 2 + s.log_std.len() + s.w.len() + s.value_scale.len() + 8)
+        + fb.iter().flatten().map(|(a, b)| a.len() + b.len()).sum::<usize>()
+        + qb.iter()
+            .flatten()
+            .map(|b| b.weight.len() + b.bias.len() + b.multiplier.len() + b.shift.len() + b.out_scale.len())
+            .sum::<usize>();
+    let mut out = vec![0u8; raw + 4096];
+    let n = v2::encode_entry(&entry, &mut out)?;
+    out.truncate(n);
+    Ok(out)
+}
+
+/// Encodes `entries` as one version-2 blob. They must share the env (dims, objectives and action
+/// bounds); with more than one, each needs its evaluated vector.
+pub fn export_set(entries: &[ExportEntry], project_version: &str) -> Result<Vec<u8>, BlobError> {
+    let first = entries.first().ok_or(BlobError::BadDims { what: "policy count", value: 0 })?.snapshot;
+    let kind = first.kind().ok_or(BlobError::BadValue { what: "env (unknown to this mow)" })?;
+    for e in entries {
+        let s = e.snapshot;
+        if s.env != first.env || s.action_low != first.action_low || s.action_high != first.action_high {
+            return Err(BlobError::BadValue { what: "policies of a set (another env or other action bounds)" });
+        }
+    }
+    let bodies = entries.iter().map(|e| entry_bytes(e, project_version)).collect::<Result<Vec<_>, _>>()?;
+    let low = le_bytes(&first.action_low);
+    let high = le_bytes(&first.action_high);
+    let mut policies = heapless::Vec::new();
+    for b in &bodies {
+        policies.push(Nested(b)).map_err(|_| BlobError::BadDims { what: "policy count", value: bodies.len() })?;
+    }
+    let set = PolicySet {
+        obs_dim: dim16("obs_dim", first.obs_mean.len())?,
+        act_dim: dim16("act_dim", first.action_low.len())?,
+        objectives: object_metas(kind)?,
+        action_low: floats(&low),
+        action_high: floats(&high),
+        policies,
+    };
+    let mut out = vec![0u8; blob::HEADER_LEN + bodies.iter().map(|b| b.len() + 8).sum::<usize>() + 4096];
+    let n = v2::encode_set(&set, &mut out)?;
+    out.truncate(n);
+    Ok(out)
 }
