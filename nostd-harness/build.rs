@@ -6,4 +6,5 @@ fn main() {
     println!("cargo::rerun-if-env-changed=MOW_HARNESS_BLOB");
     println!("cargo::rerun-if-env-changed=MOW_HARNESS_SIGNED_BLOB");
     println!("cargo::rerun-if-env-changed=MOW_HARNESS_PUBLIC_KEY");
+    println!("cargo::rerun-if-env-changed=MOW_HARNESS_SET_BLOB");
 }

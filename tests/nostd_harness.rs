@@ -6,7 +6,8 @@
 use std::path::PathBuf;
 use std::process::Command;
 
-use mow_train::deploy::policy::PolicySnapshot;
+use mow_train::deploy::policy::{ExportEntry, PolicySnapshot, export_set};
+use mow_train::deploy::quantize::quantize_policy;
 use mow_train::env::EnvKind;
 
 #[test]
@@ -30,6 +31,21 @@ fn policy_links_and_runs_without_std_libc_or_allocator() {
     s.extend_from_slice(&mow_core::signature::trailer(&bytes, &seed));
     std::fs::write(&signed, s).unwrap();
     std::fs::write(&key, mow_core::signature::public_key(&seed)).unwrap();
+    // A v2 set: policy 0 the same snapshot in int8 (calibrated on synthetic normalised
+    // observations), policy 1 the f32 snapshot; the harness selects policy 1 by preference.
+    let calib: Vec<Vec<f32>> =
+        (0..64).map(|k| (0..348).map(|i| (((i * 7 + k * 13) % 41) as f32 - 20.0) * 0.1).collect()).collect();
+    let q = quantize_policy(&snap, &calib).unwrap();
+    let set_bytes = export_set(
+        &[
+            ExportEntry { snapshot: &snap, quant: Some(&q), evaluated: Some(vec![1.0, 0.0, 0.0, 0.0, 0.0]) },
+            ExportEntry { snapshot: &snap, quant: None, evaluated: Some(vec![0.0, 1.0, 0.0, 0.0, 0.0]) },
+        ],
+        "harness",
+    )
+    .unwrap();
+    let set = target.join("harness_set.blob");
+    std::fs::write(&set, &set_bytes).unwrap();
 
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let out = Command::new(cargo)
@@ -40,6 +56,7 @@ fn policy_links_and_runs_without_std_libc_or_allocator() {
         .env("MOW_HARNESS_BLOB", &blob)
         .env("MOW_HARNESS_SIGNED_BLOB", &signed)
         .env("MOW_HARNESS_PUBLIC_KEY", &key)
+        .env("MOW_HARNESS_SET_BLOB", &set)
         .env_remove("RUSTFLAGS")
         .output()
         .unwrap();
@@ -51,7 +68,13 @@ fn policy_links_and_runs_without_std_libc_or_allocator() {
     let obs: Vec<f32> = (0..348).map(|i| (i % 7) as f32 * 0.25 - 0.75).collect();
     let mut want: Vec<u8> = snap.act(&obs).iter().flat_map(|a| a.to_le_bytes()).collect();
     want.extend(snap.monitor(&obs).iter().flat_map(|y| y.to_le_bytes()));
-    assert_eq!(run.stdout, want, "no_std action and Y = W V equal the trainer's, bit for bit");
+    // Then the int8 policy's action: the trainer's int8 forward pass, clipped.
+    let mean = q.actor.forward(&snap.normalised(&obs));
+    let int8: Vec<f32> =
+        mean.iter().enumerate().map(|(j, u)| u.clamp(snap.action_low[j], snap.action_high[j])).collect();
+    want.extend(int8.iter().flat_map(|a| a.to_le_bytes()));
+    assert_eq!(run.stdout, want, "no_std action, Y = W V and int8 action equal the trainer's, bit for bit");
+    assert_ne!(int8, snap.act(&obs), "int8 differs from f32 somewhere");
 
     // No allocator and nothing left for a libc to supply.
     let nm = Command::new("nm").arg(&exe).output().expect("nm (binutils) is installed with gcc");

@@ -30,8 +30,9 @@
 
 use core::fmt;
 
+use mow_core::blob::v2::{MAX_POLICIES, PolicySet};
 pub use mow_core::blob::{BlobError, Net, ObjectiveMeta, PolicyView, Provenance};
-use mow_core::blob::{MAX_LAYERS, Mlp, Opened, QMlp, open, v2::MAX_POLICIES};
+use mow_core::blob::{FORMAT_VERSION, FORMAT_VERSION_2, MAX_LAYERS, Mlp, Opened, QMlp, open};
 use mow_core::nn::{self, Activation, F32Source, LayerRef, LeF32s};
 pub use mow_core::objectives;
 use mow_core::quant::{self, I8s, LeI32s, QLayerRef};
@@ -89,7 +90,9 @@ impl fmt::Display for EvalError {
 ///
 /// For Humanoid: `Policy<'static, 348, 17, 64, 5>`.
 pub struct Policy<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usize> {
-    opened: Opened<'a>,
+    /// A v2 blob's set (the other policies are decoded from it on a switch); `None` for v1,
+    /// whose one policy is `view`.
+    set: Option<PolicySet<'a>>,
     view: PolicyView<'a>,
     selected: usize,
     /// Each policy's evaluated objective vector (zeros when the blob has none).
@@ -195,8 +198,12 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
             }
         }
         let view = opened.policy(0)?;
+        let set = match opened {
+            Opened::V1(_) => None,
+            Opened::V2(s) => Some(s),
+        };
         Ok(Policy {
-            opened,
+            set,
             view,
             selected: 0,
             vectors,
@@ -222,11 +229,11 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
 
     /// The blob's format version (1 or 2).
     pub fn format_version(&self) -> u16 {
-        self.opened.version()
+        if self.set.is_some() { FORMAT_VERSION_2 } else { FORMAT_VERSION }
     }
     /// Number of policies in the blob (1 for v1).
     pub fn policy_count(&self) -> usize {
-        self.opened.policy_count()
+        self.set.as_ref().map_or(1, |s| s.policies.len())
     }
     /// Index of the policy that `act`, `values` and `monitor` run.
     pub fn selected(&self) -> usize {
@@ -247,7 +254,9 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
             return Err(EvalError::NoSuchPolicy { index, count });
         }
         // Validated at load; decoding it again cannot fail.
-        self.view = self.opened.policy(index).map_err(|_| EvalError::NoSuchPolicy { index, count })?;
+        if let Some(set) = &self.set {
+            self.view = set.policy(index).map_err(|_| EvalError::NoSuchPolicy { index, count })?;
+        }
         self.selected = index;
         Ok(())
     }

@@ -285,3 +285,159 @@ fn the_signed_loader_never_panics_and_accepts_only_the_signed_bytes() {
         assert!(outcomes.get(kind).copied().unwrap_or(0) > 0, "no {kind} among {outcomes:?}");
     }
 }
+
+/// A valid version-2 set: policy 0 f32 (6 -> 5 -> 3, critics 6 -> 4 -> 1), policy 1 int8 (the
+/// same shapes), each with its evaluated vector.
+fn valid_set(rng: &mut StdRng) -> Vec<u8> {
+    use mow_core::blob::v2::{self, Nested, PolicyEntry, PolicySet};
+    use mow_core::blob::{Net, QDense, QMlp};
+    use mow_core::quant::{I8s, LeI32s};
+    let shapes: [&[(usize, usize)]; 4] = [&[(6, 5), (5, 3)], &[(6, 4), (4, 1)], &[(6, 4), (4, 1)], &[(6, 4), (4, 1)]];
+    // f32 arrays: (weight, bias) per layer per network.
+    let fl: Vec<Vec<(Vec<u8>, Vec<u8>)>> = shapes
+        .iter()
+        .map(|s| {
+            s.iter()
+                .map(|&(i, o)| {
+                    let mut r = |n| le(&(0..n).map(|_| rng.random_range(-1.0f32..1.0)).collect::<Vec<_>>());
+                    (r(i * o), r(o))
+                })
+                .collect()
+        })
+        .collect();
+    // int8 arrays: (weight, bias, multiplier, shift, out_scale) per layer per network.
+    type Q = (Vec<u8>, Vec<u8>, Vec<u8>, Vec<u8>, Vec<u8>);
+    let ql: Vec<Vec<Q>> = shapes
+        .iter()
+        .map(|s| {
+            let last = s.len() - 1;
+            s.iter()
+                .enumerate()
+                .map(|(k, &(i, o))| {
+                    let w: Vec<u8> = (0..i * o).map(|_| rng.random::<u8>()).collect();
+                    let b: Vec<u8> = (0..o).flat_map(|_| rng.random_range(-5000i32..5000).to_le_bytes()).collect();
+                    if k == last {
+                        let s = le(&(0..o).map(|_| rng.random_range(1e-5f32..1e-2)).collect::<Vec<_>>());
+                        (w, b, vec![], vec![], s)
+                    } else {
+                        let m: Vec<u8> =
+                            (0..o).flat_map(|_| rng.random_range(1i32 << 30..i32::MAX).to_le_bytes()).collect();
+                        let n: Vec<u8> = (0..o).map(|_| rng.random_range(31u8..=40)).collect();
+                        (w, b, m, n, vec![])
+                    }
+                })
+                .collect()
+        })
+        .collect();
+    let norm = (le(&[0.1, -0.2, 0.3, 0.0, 0.5, -1.0]), le(&[1.0, 2.0, 0.5, 1.0, 1.0, 3.0]));
+    let (low, high, log_std) = (le(&[-0.4; 3]), le(&[0.4; 3]), le(&[-0.5; 3]));
+    let (w, scale) = (le(&[0.5, 0.25, 0.25, 0.0, 1.0, 0.0, 0.2, 0.2, 0.6]), le(&[1.0, 2.0, 3.0]));
+    let (e0, e1) = (le(&[100.0, 0.5, -0.2]), le(&[80.0, 0.7, -0.1]));
+    fn f(b: &[u8]) -> Floats<'_> {
+        Floats::from_le_bytes(b).unwrap()
+    }
+    let net_f32 = |n: usize| {
+        let mut layers = heapless::Vec::new();
+        for (l, (wb, bb)) in shapes[n].iter().zip(&fl[n]) {
+            layers.push(Dense { inputs: l.0 as u16, outputs: l.1 as u16, weight: f(wb), bias: f(bb) }).unwrap();
+        }
+        Net::F32(Mlp { layers })
+    };
+    let net_i8 = |n: usize| {
+        let mut layers = heapless::Vec::new();
+        for (l, (wb, bb, mb, nb, sb)) in shapes[n].iter().zip(&ql[n]) {
+            layers
+                .push(QDense {
+                    inputs: l.0 as u16,
+                    outputs: l.1 as u16,
+                    weight: I8s(wb),
+                    bias: LeI32s::new(bb).unwrap(),
+                    multiplier: LeI32s::new(mb).unwrap(),
+                    shift: I8s(nb),
+                    out_scale: f(sb),
+                })
+                .unwrap();
+        }
+        Net::Int8(QMlp { input_scale: 0.05, layers })
+    };
+    let entry = |int8: bool, eval: &'static str| {
+        let net = |n| if int8 { net_i8(n) } else { net_f32(n) };
+        PolicyEntry {
+            provenance: Provenance {
+                env_id: "Humanoid-v5",
+                algorithm: eval,
+                seed: 1,
+                env_steps: 2,
+                project_version: "0.1.0",
+            },
+            activation: Activation::Relu,
+            obs_norm: Normaliser { mean: f(&norm.0), inv_std: f(&norm.1), clip: 5.0 },
+            actor: net(0),
+            log_std: f(&log_std),
+            critics: (1..4).map(net).collect(),
+            w: f(&w),
+            value_scale: f(&scale),
+            evaluated: f(if int8 { &e1 } else { &e0 }),
+        }
+    };
+    let (mut b0, mut b1) = (vec![0u8; 4096], vec![0u8; 4096]);
+    let n0 = v2::encode_entry(&entry(false, "ppo-mw"), &mut b0).unwrap();
+    let n1 = v2::encode_entry(&entry(true, "ppo-linear"), &mut b1).unwrap();
+    let mut objectives = heapless::Vec::new();
+    for (n, l) in [("mel", "MEL"), ("lvel", "LVel"), ("qim", "QIm")] {
+        objectives
+            .push(ObjectiveMeta { name: n, label: l, direction: Direction::Maximize, metric: EpisodeMetric::Sum })
+            .unwrap();
+    }
+    let mut policies = heapless::Vec::new();
+    policies.push(Nested(&b0[..n0])).unwrap();
+    policies.push(Nested(&b1[..n1])).unwrap();
+    let set = PolicySet { obs_dim: 6, act_dim: 3, objectives, action_low: f(&low), action_high: f(&high), policies };
+    let mut out = vec![0u8; 8192];
+    let n = v2::encode_set(&set, &mut out).unwrap();
+    out.truncate(n);
+    out
+}
+
+#[test]
+fn the_v2_loader_never_panics_on_mutated_sets() {
+    let iters: usize = std::env::var("MOW_FUZZ_ITERS").ok().and_then(|s| s.parse().ok()).unwrap_or(30_000) / 2;
+    let mut rng = StdRng::seed_from_u64(0x5e72);
+    let good = valid_set(&mut rng);
+    let mut p = Small::from_blob(&good).expect("the unmutated set loads");
+    assert_eq!((p.format_version(), p.policy_count()), (2, 2));
+    exercise(&mut p, &mut rng);
+    assert_eq!(p.select(&[0.0, 1.0, 0.0]), Ok(1));
+    assert_eq!(p.view().actor.weight_type(), "int8");
+    exercise(&mut p, &mut rng);
+    let mut outcomes: BTreeMap<String, usize> = BTreeMap::new();
+    let mut accepted = 0;
+    for _ in 0..iters {
+        let (bytes, how) = mutate(&good, &mut rng);
+        match Small::from_blob(&bytes) {
+            Ok(mut p) => {
+                accepted += 1;
+                exercise(&mut p, &mut rng);
+                for i in 0..p.policy_count() + 1 {
+                    let r = p.select_index(i);
+                    assert_eq!(r.is_ok(), i < p.policy_count(), "{how}");
+                    exercise(&mut p, &mut rng);
+                }
+                let w = [rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)];
+                let i = p.select(&w).unwrap();
+                assert!(i < p.policy_count());
+                exercise(&mut p, &mut rng);
+            }
+            Err(e) => {
+                let name = format!("{e:?}");
+                *outcomes.entry(name.split([' ', '{', '(']).next().unwrap().to_string()).or_default() += 1;
+                assert!(!e.to_string().is_empty(), "{how}");
+            }
+        }
+    }
+    println!("{iters} mutated v2 sets: {accepted} accepted (finite outputs), refused by kind: {outcomes:?}");
+    for kind in ["CrcMismatch", "LengthMismatch", "Malformed", "BadValue", "Shape"] {
+        assert!(outcomes.get(kind).copied().unwrap_or(0) > 0, "no {kind} among {outcomes:?}");
+    }
+    assert!(accepted > 0, "some payload bit flips leave a valid set (a changed weight)");
+}

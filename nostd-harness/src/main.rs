@@ -3,7 +3,9 @@
 //! observation, and write the action's bytes to stdout for the host test to compare with the
 //! trainer's evaluation; then one tick of firmware-sim's no_std control-loop core, and the
 //! same from a signed copy booted against a baked-in public key (Ed25519 verified with no std
-//! and no heap). Exit code 0 on success; 10-21 name the step that failed.
+//! and no heap). Then a format-v2 set: its int8 policy's action (no floating point between
+//! input and output layer), and a switch by preference to its f32 policy. Exit code 0 on
+//! success; 10-25 name the step that failed.
 //!
 //! Linux x86_64 only (raw syscalls); no bare-metal target can be installed on these machines,
 //! so this host binary with no std, no libc and no allocator stands in for one.
@@ -20,6 +22,8 @@ static BLOB: &[u8] = include_bytes!(env!("MOW_HARNESS_BLOB"));
 /// The same blob signed, and the signer's public key as a controller build bakes it in.
 static SIGNED_BLOB: &[u8] = include_bytes!(env!("MOW_HARNESS_SIGNED_BLOB"));
 const PUBLIC_KEY: [u8; 32] = *include_bytes!(env!("MOW_HARNESS_PUBLIC_KEY"));
+/// A format-v2 set: policy 0 int8, policy 1 the f32 policy of `BLOB`.
+static SET_BLOB: &[u8] = include_bytes!(env!("MOW_HARNESS_SET_BLOB"));
 
 fn exit(code: i32) -> ! {
     // SAFETY: exit_group(2) takes one integer and does not return.
@@ -176,14 +180,36 @@ fn run() -> i32 {
     ) {
         return 21;
     }
-    let mut out = [0u8; 17 * 4 + 8 * 4];
+    // The v2 set: the int8 policy runs first (integer-only hidden layers); a preference
+    // selects the f32 policy, which then acts exactly as the v1 blob did.
+    let mut set = match Policy::<348, 17, 64, 8>::from_blob(SET_BLOB) {
+        Ok(p) => p,
+        Err(_) => return 22,
+    };
+    let mut int8_action = [0.0f32; 17];
+    if set.act(&obs, &mut int8_action).is_err() || !int8_action.iter().all(|a| a.is_finite() && a.abs() <= 0.4) {
+        return 23;
+    }
+    if set.select(&[0.0, 1.0, 0.0, 0.0, 0.0]) != Ok(1) {
+        return 24;
+    }
+    let mut f32_action = [0.0f32; 17];
+    if set.act(&obs, &mut f32_action).is_err() || f32_action.iter().zip(&action).any(|(a, b)| a.to_bits() != b.to_bits())
+    {
+        return 25;
+    }
+    let mut out = [0u8; 17 * 4 + 8 * 4 + 17 * 4];
     for (i, a) in action.iter().enumerate() {
         out[4 * i..4 * i + 4].copy_from_slice(&a.to_le_bytes());
     }
     for (i, x) in y.iter().take(k).enumerate() {
         out[68 + 4 * i..72 + 4 * i].copy_from_slice(&x.to_le_bytes());
     }
-    write_stdout(&out[..68 + 4 * k]);
+    let at = 68 + 4 * k;
+    for (i, a) in int8_action.iter().enumerate() {
+        out[at + 4 * i..at + 4 * i + 4].copy_from_slice(&a.to_le_bytes());
+    }
+    write_stdout(&out[..at + 68]);
     0
 }
 
