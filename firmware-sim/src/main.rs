@@ -34,6 +34,14 @@ fn parse_nonneg(s: &str) -> Result<f32, String> {
     }
 }
 
+/// One weight per objective (`--preference`).
+#[derive(Clone, Debug)]
+struct Weights(Vec<f32>);
+
+fn parse_preference(s: &str) -> Result<Weights, String> {
+    parse_weights(s).map(Weights)
+}
+
 fn parse_weights(s: &str) -> Result<Vec<f32>, String> {
     let w: Result<Vec<f32>, _> = s.split(',').map(|x| x.trim().parse::<f32>()).collect();
     match w {
@@ -98,8 +106,8 @@ enum Command {
         compute_delay_every: u64,
         /// For a blob with several policies: boot the one whose evaluated objective vector
         /// maximises w . vector (one weight per objective, in the blob's order).
-        #[arg(long, value_parser = parse_weights)]
-        preference: Option<Vec<f32>>,
+        #[arg(long, value_parser = parse_preference)]
+        preference: Option<Weights>,
         /// Switch policy without reboot before run tick TICK (counted from 0 over the whole run),
         /// by a preference as --preference; repeatable.
         #[arg(long, value_parser = parse_switch)]
@@ -175,14 +183,14 @@ fn main() -> ExitCode {
         return ExitCode::from(2);
     }
     let k = fw.num_objectives();
-    for w in preference.iter().chain(preference_at.iter().map(|(_, w)| w)) {
+    for w in preference.iter().map(|w| &w.0).chain(preference_at.iter().map(|(_, w)| w)) {
         if w.len() != k {
             eprintln!("error: a preference has {} weights but the blob has {k} objectives", w.len());
             return ExitCode::from(2);
         }
     }
     if let Some(w) = &preference
-        && let Err(e) = fw.select(w)
+        && let Err(e) = fw.select(&w.0)
     {
         eprintln!("error: --preference refused: {e}");
         return ExitCode::from(2);

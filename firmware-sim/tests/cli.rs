@@ -154,3 +154,49 @@ fn signed_blobs_boot_and_unsigned_altered_or_foreign_ones_are_refused() {
         assert!(err.contains(why), "inspect {blob}: {err}");
     }
 }
+
+#[test]
+fn preferences_select_and_switch_policies_of_a_set() {
+    let dir = tempfile::tempdir().unwrap();
+    let mt = mow_train();
+    assert!(mt.exists(), "mow-train is built beside firmware-sim by the workspace test");
+    let d = |name: &str| dir.path().join(name).display().to_string();
+    // Two tiny real trainings, exported as one set (each policy evaluated on 1 episode).
+    for (name, seed) in [("a", "1"), ("b", "2")] {
+        let o = Command::new(&mt)
+            .args(["train", "--env", "humanoid", "--steps", "256", "--num-envs", "2", "--num-steps", "128"])
+            .args(["--num-minibatches", "2", "--update-epochs", "1", "--threads", "2", "--seed", seed, "--out"])
+            .arg(d(name))
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let set = d("set.blob");
+    let o = Command::new(&mt)
+        .args(["export", "--eval-episodes", "1", "--run", &d("a"), "--run", &d("b"), "--out", &set])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let blob = std::path::Path::new(&set);
+    let (code, out, err) = run(&["--episodes", "1", "--ticks", "30", "--json", "--preference-at", "5:0,1,0,0,0"], blob);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!((v["policy_count"].as_u64(), v["policy"].as_u64()), (Some(2), Some(0)));
+    let sw = &v["policy_switches"][0];
+    assert_eq!(sw["tick"], 5);
+    assert!(sw["policy"].as_u64().unwrap() < 2);
+    assert!(sw["ns"].as_u64().unwrap() > 0);
+    assert_eq!(sw["preference"].as_array().unwrap().len(), 5);
+    // Bad preferences: exit 2, one line.
+    for args in [
+        &["--preference", "1,0"][..],
+        &["--preference", "1,x,0,0,0"][..],
+        &["--preference-at", "5"][..],
+        &["--preference-at", "t:1,0,0,0,0"][..],
+        &["--preference-at", "3:1,0,0"][..],
+    ] {
+        let (code, _, err) = run(&[&["--episodes", "1"][..], args].concat(), blob);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(err.starts_with("error: ") && err.contains("preference"), "{err}");
+    }
+}

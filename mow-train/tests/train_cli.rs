@@ -475,3 +475,81 @@ fn the_defaults_and_the_paper_preset_write_their_values_and_flags_win_over_both(
     c.args(["--preset", "fast"]);
     assert_eq!(run(&mut c).0, 2);
 }
+
+#[test]
+fn export_writes_int8_blobs_and_sets_of_several_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    assert_eq!(run(&mut tiny(&a, 1)).0, 0);
+    let mut c = tiny(&b, 2);
+    c.args(["--algo", "ppo-mw"]);
+    assert_eq!(run(&mut c).0, 0);
+
+    // int8: a v2 blob of one policy, a quarter of the f32 size, with its action gap printed.
+    let (q, f) = (dir.path().join("q.blob"), dir.path().join("f.blob"));
+    let (code, out, err) = run(bin()
+        .args(["export", "--quantize", "int8", "--calibration-steps", "300", "--check-steps", "200", "--run"])
+        .arg(&a)
+        .arg("--out")
+        .arg(&q));
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("calibrated on 300 observations"), "{out}");
+    assert!(out.contains("on 200 held-out observations: max |diff|"), "{out}");
+    assert_eq!(run(bin().args(["export", "--run"]).arg(&a).arg("--out").arg(&f)).0, 0);
+    let (qb, fb) = (std::fs::read(&q).unwrap(), std::fs::read(&f).unwrap());
+    assert!(qb.len() * 10 < fb.len() * 3, "{} vs {}", qb.len(), fb.len());
+    let (code, js, _) = run(bin().arg("inspect").arg(&q).arg("--json"));
+    assert_eq!(code, 0);
+    let v: serde_json::Value = serde_json::from_str(&js).unwrap();
+    assert_eq!((v["format_version"].as_u64(), v["policy_count"].as_u64()), (Some(2), Some(1)));
+    assert_eq!(v["weight_type"], "int8");
+    assert_eq!(v["dims"]["weight_type"], "int8");
+    assert_eq!(v["provenance"]["algorithm"], "ppo");
+    let (code, table, _) = run(bin().arg("inspect").arg(&q));
+    assert_eq!(code, 0);
+    assert!(table.contains("weights: int8"), "{table}");
+    let f_js: serde_json::Value = serde_json::from_str(&run(bin().arg("inspect").arg(&f).arg("--json")).1).unwrap();
+    assert_eq!((f_js["format_version"].as_u64(), f_js["weight_type"].as_str()), (Some(1), Some("f32")));
+
+    // A set of two runs: each policy's evaluated vector is its own eval.
+    let set = dir.path().join("set.blob");
+    let (code, out, err) = run(bin()
+        .args(["export", "--eval-episodes", "2", "--run"])
+        .arg(&a)
+        .arg("--run")
+        .arg(&b)
+        .arg("--out")
+        .arg(&set));
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(out.matches(": evaluated [").count(), 2, "{out}");
+    let v: serde_json::Value = serde_json::from_str(&run(bin().arg("inspect").arg(&set).arg("--json")).1).unwrap();
+    assert_eq!(v["policy_count"], 2);
+    assert_eq!(v["policies"][1]["provenance"]["algorithm"], "ppo-mw");
+    let e = run(bin().args(["eval", "--episodes", "2", "--json", "--run"]).arg(&b));
+    let e: serde_json::Value = serde_json::from_str(&e.1).unwrap();
+    for (j, name) in ["mel", "mer", "lvel", "qctrl", "qim"].iter().enumerate() {
+        let want = e["objectives"][name]["mean"].as_f64().unwrap() as f32;
+        assert_eq!(v["policies"][1]["evaluated"][j].as_f64().unwrap() as f32, want, "{name}");
+    }
+
+    // Refusals: one line, exit 2, nothing written.
+    let bad = dir.path().join("bad.blob");
+    for args in [
+        vec!["--quantize", "int8", "--format-version", "1"],
+        vec!["--quantize", "int4"],
+        vec!["--format-version", "3"],
+        vec!["--eval-episodes", "0", "--run", b.to_str().unwrap()],
+    ] {
+        let (code, _, err) = run(bin().arg("export").args(&args).arg("--run").arg(&a).arg("--out").arg(&bad));
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(!bad.exists(), "{args:?}");
+    }
+    // --format-version 2 holds one f32 policy too, and loads as the v1 blob does.
+    let v2 = dir.path().join("v2.blob");
+    assert_eq!(run(bin().args(["export", "--format-version", "2", "--run"]).arg(&a).arg("--out").arg(&v2)).0, 0);
+    let e1 = run(bin().args(["eval", "--episodes", "2", "--json", "--blob"]).arg(&f));
+    let e2 = run(bin().args(["eval", "--episodes", "2", "--json", "--blob"]).arg(&v2));
+    let (x, y): (serde_json::Value, serde_json::Value) =
+        (serde_json::from_str(&e1.1).unwrap(), serde_json::from_str(&e2.1).unwrap());
+    assert_eq!(x["objectives"], y["objectives"]);
+}
