@@ -259,6 +259,8 @@ pub struct QMlp<'a> {
 
 /// A network of format v2: f32 (variant 0, as in v1) or int8 (variant 1).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+// No heap to box the larger variant into; both are a few hundred bytes of descriptors.
+#[allow(clippy::large_enum_variant)]
 pub enum Net<'a> {
     #[serde(borrow)]
     F32(Mlp<'a>),
@@ -528,6 +530,8 @@ impl<'a> From<PolicyBlob<'a>> for PolicyView<'a> {
 
 /// A decoded and validated blob of any supported version.
 #[derive(Clone, Debug, PartialEq)]
+// No heap to box into; an `Opened` lives on the stack only while a blob is loaded.
+#[allow(clippy::large_enum_variant)]
 pub enum Opened<'a> {
     V1(PolicyBlob<'a>),
     V2(v2::PolicySet<'a>),
