@@ -4,7 +4,9 @@
 # trajectory), trains PPO_MW briefly on Humanoid-v5 (12 updates of 8 envs x 512 steps), exports
 # the policy blob, inspects it (W and the objectives), and replays it in firmware-sim: the
 # firmware's fixed-timestep closed loop against MuJoCo, with the objective table, timing and the
-# on-board objective monitor; then renders the report figures. About half a minute after the build.
+# on-board objective monitor; then renders the report figures; last, replays a policy trained for
+# 1M steps and shipped int8 (demo/README.md) so that a humanoid that walks is seen too. About
+# half a minute after the build.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 bash scripts/setup.sh
@@ -24,5 +26,8 @@ echo "== 4. replay the blob in firmware-sim (fixed 15 ms ticks, seeds 1000..1009
 "$fw" run --blob "$run/policy.blob" --env humanoid --episodes 10 --seed 1000
 echo "== 5. figures and the objective table"
 "$mow" report --out "$run/report" --episodes 10 "$run" | sed 's/^/  /'
+echo "== 6. a policy trained for 1M steps (PPO on MER, int8; demo/README.md) in the same loop"
+"$mow" inspect demo/humanoid_ppo_mer_int8.blob | head -4
+"$fw" run --blob demo/humanoid_ppo_mer_int8.blob --env humanoid --episodes 10 --seed 1000
 echo "run folder: $run (config.json, metrics.jsonl with W per update, checkpoint.json, policy.blob)"
 echo "figures: $run/report/*.png (W heatmap, W over training, Delta_r, learning curves, radar); table: $run/report/table.md"
