@@ -278,3 +278,20 @@ fn the_closed_loop_with_a_selected_policy_equals_that_policy_s_own_blob() {
         assert_ne!(a, b, "tick {t}: the two policies differ here");
     }
 }
+
+#[test]
+fn the_shipped_demo_policy_walks() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../demo/humanoid_ppo_mer_int8.blob");
+    let bytes = std::fs::read(path).unwrap();
+    let p = Humanoid::from_blob(&bytes).unwrap();
+    assert_eq!(p.view().actor.weight_type(), "int8");
+    assert_eq!(p.provenance().env_steps, 1_003_520);
+    let mut fw = HumanoidLoop::boot(&bytes).unwrap();
+    let mut plant = MujocoPlant::new(EnvKind::Humanoid).unwrap();
+    let cfg = RunConfig { episodes: 3, seed: 1000, ticks: None, realtime: false, faults: Faults::default(), switches: vec![] };
+    let r = run(&mut fw, &mut plant, EnvKind::Humanoid, &cfg).unwrap();
+    let j = r.summary.to_json();
+    // demo/README.md: MEL 171.5, MER 899.6 over 20 episodes; a random policy falls within ~25.
+    let (mel, mer) = (j["objectives"]["mel"]["mean"].as_f64().unwrap(), j["objectives"]["mer"]["mean"].as_f64().unwrap());
+    assert!(mel > 100.0 && mer > 500.0, "{mel} {mer}");
+}
