@@ -288,10 +288,18 @@ fn the_shipped_demo_policy_walks() {
     assert_eq!(p.provenance().env_steps, 1_003_520);
     let mut fw = HumanoidLoop::boot(&bytes).unwrap();
     let mut plant = MujocoPlant::new(EnvKind::Humanoid).unwrap();
-    let cfg = RunConfig { episodes: 3, seed: 1000, ticks: None, realtime: false, faults: Faults::default(), switches: vec![] };
+    let cfg = RunConfig {
+        episodes: 3,
+        seed: 1000,
+        ticks: None,
+        realtime: false,
+        faults: Faults::default(),
+        switches: vec![],
+    };
     let r = run(&mut fw, &mut plant, EnvKind::Humanoid, &cfg).unwrap();
     let j = r.summary.to_json();
     // demo/README.md: MEL 171.5, MER 899.6 over 20 episodes; a random policy falls within ~25.
-    let (mel, mer) = (j["objectives"]["mel"]["mean"].as_f64().unwrap(), j["objectives"]["mer"]["mean"].as_f64().unwrap());
+    let (mel, mer) =
+        (j["objectives"]["mel"]["mean"].as_f64().unwrap(), j["objectives"]["mer"]["mean"].as_f64().unwrap());
     assert!(mel > 100.0 && mer > 500.0, "{mel} {mer}");
 }

@@ -316,6 +316,10 @@ enum Command {
         /// Blob format version: 1 (one f32 policy; the default when it can hold the request) or 2.
         #[arg(long, value_parser = clap::value_parser!(u16).range(1..=2))]
         format_version: Option<u16>,
+        /// `blob` (for mow-policy) or `onnx` (the actor with its normaliser and action clip, for
+        /// onnxruntime, tract and other ONNX tools; one f32 policy).
+        #[arg(long, default_value = "blob", value_parser = ["blob", "onnx"])]
+        format: String,
     },
     /// Make an Ed25519 key pair for signing blobs: DIR/mow.key (secret, mode 0600) and DIR/mow.pub.
     Keygen {
@@ -741,7 +745,11 @@ fn run(cli: Cli) -> Result<(), Failure> {
             eval_episodes,
             threads,
             format_version,
+            format,
         } => {
+            if format == "onnx" && sign.is_some() {
+                return Err(Failure::Input("--sign signs blobs; an ONNX model is not signed".into()));
+            }
             let req = export::ExportRequest {
                 runs: run,
                 int8: quantize.as_deref() == Some("int8"),
@@ -750,6 +758,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 eval_episodes: eval_episodes.map(|e| e as usize),
                 threads: threads.map(|t| t as usize).unwrap_or_else(cores),
                 format_version,
+                onnx: format == "onnx",
             };
             let done = export::export(&req, env!("CARGO_PKG_VERSION")).map_err(|e| match e {
                 export::ExportError::Input(m) => Failure::Input(m),

@@ -544,6 +544,19 @@ fn export_writes_int8_blobs_and_sets_of_several_runs() {
         assert_eq!(code, 2, "{args:?}: {err}");
         assert!(!bad.exists(), "{args:?}");
     }
+    // ONNX: one f32 policy (tract checks its actions: scripts/onnx_check.sh).
+    let m = dir.path().join("actor.onnx");
+    let (code, _, err) = run(bin().args(["export", "--format", "onnx", "--run"]).arg(&a).arg("--out").arg(&m));
+    assert_eq!(code, 0, "{err}");
+    let onnx = std::fs::read(&m).unwrap();
+    for needle in [&b"mow_policy"[..], b"MatMul", b"Relu", b"action_high", b"obs_inv_std"] {
+        assert!(onnx.windows(needle.len()).any(|w| w == needle), "{}", String::from_utf8_lossy(needle));
+    }
+    for args in [vec!["--quantize", "int8"], vec!["--sign", "k"], vec!["--format", "tflite"]] {
+        let (code, _, err) =
+            run(bin().args(["export", "--format", "onnx", "--run"]).arg(&a).args(&args).arg("--out").arg(&bad));
+        assert_eq!(code, 2, "{args:?}: {err}");
+    }
     // --format-version 2 holds one f32 policy too, and loads as the v1 blob does.
     let v2 = dir.path().join("v2.blob");
     assert_eq!(run(bin().args(["export", "--format-version", "2", "--run"]).arg(&a).arg("--out").arg(&v2)).0, 0);

@@ -32,6 +32,8 @@ pub struct ExportRequest {
     pub threads: usize,
     /// `None`: 1 when the blob can be v1, else 2.
     pub format_version: Option<u16>,
+    /// Write the actor as an ONNX model instead of a blob (`--format onnx`).
+    pub onnx: bool,
 }
 
 /// The int8 report of one policy.
@@ -49,6 +51,7 @@ pub struct Int8Report {
 #[derive(Clone, Debug)]
 pub struct Exported {
     pub bytes: Vec<u8>,
+    /// Blob format version (0: an ONNX model, not a blob).
     pub version: u16,
     pub evaluated: Vec<Option<Vec<f32>>>,
     pub int8: Vec<Int8Report>,
@@ -69,6 +72,18 @@ fn failed<E: std::fmt::Display>(what: &str) -> impl Fn(E) -> ExportError + '_ {
 pub fn export(req: &ExportRequest, project_version: &str) -> Result<Exported, ExportError> {
     if req.runs.is_empty() {
         return Err(ExportError::Input("export needs at least one --run".into()));
+    }
+    if req.onnx {
+        if req.runs.len() > 1 || req.int8 || req.format_version.is_some() {
+            return Err(ExportError::Input(
+                "--format onnx writes one f32 policy: one --run, no --quantize, no --format-version".into(),
+            ));
+        }
+        let snap = crate::run::load_checkpoint(&req.runs[0])
+            .map_err(|e| ExportError::Input(format!("{}: {e}", req.runs[0].display())))?
+            .snapshot();
+        let bytes = super::onnx::actor_onnx(&snap, project_version);
+        return Ok(Exported { bytes, version: 0, evaluated: vec![None], int8: Vec::new() });
     }
     let needs_v2 = req.int8 || req.runs.len() > 1;
     let version = match req.format_version {

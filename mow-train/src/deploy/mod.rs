@@ -9,5 +9,6 @@ pub mod eval;
 pub mod export;
 pub mod inspect;
 pub mod keys;
+pub mod onnx;
 pub mod policy;
 pub mod quantize;

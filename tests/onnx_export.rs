@@ -1,0 +1,59 @@
+//! `export --format onnx` checked by tract, an ONNX runtime independent of mow: the model gives
+//! the actions mow-policy gives for the same policy's blob, within 1e-5, on observations of the
+//! real environment. Not in the default suite (tract adds minutes of build):
+//! `bash scripts/onnx_check.sh` runs it, on a random-weight policy and, when `MOW_ONNX_RUN`
+//! names a run folder, on that trained policy too.
+
+use mow_policy::Policy;
+use mow_train::deploy::onnx::actor_onnx;
+use mow_train::deploy::policy::PolicySnapshot;
+use mow_train::env::{Env, EnvKind};
+use tract_onnx::prelude::*;
+
+/// Largest |onnx - mow| over `steps` observations of the policy's own closed loop.
+fn gap(snap: &PolicySnapshot, steps: u64) -> f32 {
+    let model = tract_onnx::onnx()
+        .model_for_read(&mut &actor_onnx(snap, "test")[..])
+        .unwrap()
+        .with_input_fact(0, f32::fact([1, 348]).into())
+        .unwrap()
+        .into_optimized()
+        .unwrap()
+        .into_runnable()
+        .unwrap();
+    let bytes = snap.export("test").unwrap();
+    let mut policy = Policy::<348, 17, 64, 8>::from_blob(&bytes).unwrap();
+    let mut env = Env::new(EnvKind::Humanoid).unwrap();
+    let mut obs = vec![0.0f64; 348];
+    env.reset(Some(5), &mut obs).unwrap();
+    let (mut a, mut worst, mut at_bound) = ([0.0f32; 17], 0.0f32, 0u64);
+    for t in 0..steps {
+        let o32: Vec<f32> = obs.iter().map(|&x| x as f32).collect();
+        policy.act(&o32, &mut a).unwrap();
+        let input: Tensor = tract_ndarray::Array2::from_shape_vec((1, 348), o32).unwrap().into();
+        let out = model.run(tvec!(input.into())).unwrap();
+        let got = out[0].to_array_view::<f32>().unwrap();
+        assert_eq!(got.shape(), &[1, 17]);
+        for (j, (&x, &y)) in got.iter().zip(&a).enumerate() {
+            assert!((x - y).abs() <= 1e-5, "t {t} actuator {j}: onnx {x} mow {y}");
+            worst = worst.max((x - y).abs());
+            at_bound += (y.abs() == 0.4) as u64;
+        }
+        let act: Vec<f64> = a.iter().map(|&x| x as f64).collect();
+        if env.step(&act, &mut obs).unwrap().done() {
+            env.reset(Some(100 + t), &mut obs).unwrap();
+        }
+    }
+    assert!(at_bound < steps * 17, "not every action at a bound");
+    worst
+}
+
+#[test]
+fn the_onnx_model_acts_as_the_blob_does() {
+    let snap = PolicySnapshot::random(EnvKind::Humanoid, 12);
+    println!("random-weight policy: largest |onnx - mow| over 300 observations: {:e}", gap(&snap, 300));
+    if let Ok(run) = std::env::var("MOW_ONNX_RUN") {
+        let snap = mow_train::run::load_checkpoint(std::path::Path::new(&run)).unwrap().snapshot();
+        println!("{run}: largest |onnx - mow| over 2000 observations: {:e}", gap(&snap, 2000));
+    }
+}
