@@ -32,6 +32,29 @@ cell() {
   local start; start=$(date -u +%FT%TZ)
   echo "start $env/$label seed $seed: train --env $env --seed $seed $* --threads 1 --out $run"
   # A killed or failed training must not be evaluated and copied as a result: stop the cell.
+  if [ -f "$run/checkpoint.json" ] && ! python3 - "$run/config.json" "$seed" "$@" <<'PY'
+# The checkpoint must be of this cell's configuration (a folder left by another experiment at
+# the same path once resumed as a matrix cell): seed and every flag of the job line.
+import json, sys
+cfg = json.load(open(sys.argv[1])); seed = int(sys.argv[2]); args = sys.argv[3:]
+keys = {"--steps": "total_steps", "--num-steps": "num_steps", "--init-log-std": "init_log_std",
+        "--algo": "algo", "--objective": "objective", "--w-beta": "w_beta", "--weights": "weights"}
+bad = [] if cfg.get("seed") == seed else [("seed", seed, cfg.get("seed"))]
+for flag, value in zip(args, args[1:]):
+    if flag in keys:
+        have = cfg.get(keys[flag])
+        want = [float(x) for x in value.split(",")] if flag == "--weights" else value
+        if flag not in ("--algo", "--objective", "--weights"):
+            want, have = float(want), float(have)
+        if want != have:
+            bad.append((flag, want, have))
+if bad:
+    print("checkpoint of another configuration:", bad, file=sys.stderr)
+sys.exit(1 if bad else 0)
+PY
+  then
+    echo "FAILED $env/$label seed $seed (its checkpoint folder $run holds another configuration)"; return 1
+  fi
   if [ -f "$run/checkpoint.json" ]; then
     "$MOW" resume --run "$run" 2>>"$run.log" || { echo "FAILED $env/$label seed $seed (resume; $run.log)"; return 1; }
   else
