@@ -4,26 +4,12 @@
 
 use mow_policy::{EvalError, Policy};
 use mow_train::deploy::policy::PolicySnapshot;
-use mow_train::env::{Env, EnvKind};
+use mow_train::env::EnvKind;
 
 type Humanoid<'a> = Policy<'a, 348, 17, 64, 8>;
 
-/// Observations of real episodes with random actions (as f32, as the controller gets them).
 fn observations(kind: EnvKind, n: usize) -> Vec<Vec<f32>> {
-    let mut env = Env::new(kind).unwrap();
-    let mut obs = vec![0.0; env.obs_dim()];
-    env.reset(Some(11), &mut obs).unwrap();
-    let mut out = Vec::new();
-    let mut t = 0u64;
-    while out.len() < n {
-        out.push(obs.iter().map(|&x| x as f32).collect());
-        t += 1;
-        let a: Vec<f64> = (0..17).map(|j| (((t * 31 + j * 17) % 97) as f64 / 97.0 - 0.5) * 0.8).collect();
-        if env.step(&a, &mut obs).unwrap().done() {
-            env.reset(None, &mut obs).unwrap();
-        }
-    }
-    out
+    mow_tests::observations(kind, n, 11)
 }
 
 #[test]

@@ -2,30 +2,17 @@
 //! reference, int8 against f32 on real observations, and a set of policies chosen by
 //! preference, in `mow-policy` and in firmware-sim's closed loop.
 
-use firmware_sim::host::{ACT, Faults, HumanoidLoop, MujocoPlant, OBS, Plant, RunConfig, RunReport, run};
+use firmware_sim::host::{Faults, HumanoidLoop, MujocoPlant, RunConfig, RunReport, run};
 use mow_policy::{EvalError, Policy};
+use mow_tests::Recording;
 use mow_train::deploy::policy::{ExportEntry, PolicySnapshot, export_set};
 use mow_train::deploy::quantize::{QuantMlp, QuantPolicy, compare_actions, quantize_policy};
-use mow_train::env::{Env, EnvKind};
+use mow_train::env::EnvKind;
 
 type Humanoid<'a> = Policy<'a, 348, 17, 64, 8>;
 
-/// Observations of a real episode stream with deterministic pseudo-random actions.
 fn observations(n: usize, seed: u64) -> Vec<Vec<f32>> {
-    let mut env = Env::new(EnvKind::Humanoid).unwrap();
-    let mut obs = vec![0.0; env.obs_dim()];
-    env.reset(Some(seed), &mut obs).unwrap();
-    let mut out = Vec::new();
-    let mut t = seed;
-    while out.len() < n {
-        out.push(obs.iter().map(|&x| x as f32).collect());
-        t += 1;
-        let a: Vec<f64> = (0..17).map(|j| (((t * 31 + j * 17) % 97) as f64 / 97.0 - 0.5) * 0.8).collect();
-        if env.step(&a, &mut obs).unwrap().done() {
-            env.reset(None, &mut obs).unwrap();
-        }
-    }
-    out
+    mow_tests::observations(EnvKind::Humanoid, n, seed)
 }
 
 fn quantised(snap: &PolicySnapshot, calib_seed: u64) -> QuantPolicy {
@@ -201,35 +188,6 @@ fn a_set_needs_every_evaluated_vector_and_one_env() {
         ExportEntry { snapshot: &c, quant: None, evaluated: Some(vec![1.0; 3]) },
     ];
     assert!(matches!(export_set(&mixed, "t"), Err(mow_policy::BlobError::BadValue { .. })));
-}
-
-/// The MuJoCo plant, recording every command the actuators received.
-struct Recording {
-    plant: MujocoPlant,
-    commands: Vec<[f32; ACT]>,
-    sensors: Vec<[f32; OBS]>,
-}
-
-impl Plant for Recording {
-    fn reset(&mut self, seed: u64, sensors: &mut [f32; OBS]) -> Result<(), mow_train::env::EnvError> {
-        self.plant.reset(seed, sensors)?;
-        self.sensors.push(*sensors);
-        Ok(())
-    }
-    fn advance(
-        &mut self,
-        actuators: &[f32; ACT],
-        sensors: &mut [f32; OBS],
-        reward: &mut Vec<f64>,
-    ) -> Result<bool, mow_train::env::EnvError> {
-        self.commands.push(*actuators);
-        let done = self.plant.advance(actuators, sensors, reward)?;
-        self.sensors.push(*sensors);
-        Ok(done)
-    }
-    fn period_s(&self) -> f64 {
-        self.plant.period_s()
-    }
 }
 
 fn closed_loop(bytes: &[u8], preference: Option<&[f32]>, switches: Vec<(u64, Vec<f32>)>) -> (RunReport, Recording) {

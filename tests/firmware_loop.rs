@@ -1,7 +1,8 @@
 //! Host-side closed-loop tests of the firmware: equivalence with `mow-train eval`, and
 //! deterministic fault scenarios whose reports move in the documented direction.
 
-use firmware_sim::host::{ACT, Faults, HumanoidLoop, MujocoPlant, OBS, Plant, RunConfig, RunReport, run};
+use firmware_sim::host::{ACT, Faults, HumanoidLoop, MujocoPlant, RunConfig, RunReport, run};
+use mow_tests::Recording;
 use mow_train::deploy::eval::eval_blob;
 use mow_train::deploy::policy::{MlpParams, PolicySnapshot};
 use mow_train::env::EnvKind;
@@ -103,33 +104,9 @@ fn blobs_the_build_cannot_run_are_refused_at_boot() {
     assert!(e.to_string().contains("capacity"), "{e}");
 }
 
-/// The MuJoCo plant, recording every command the actuators received.
-struct Recording {
-    plant: MujocoPlant,
-    commands: Vec<[f32; ACT]>,
-}
-
-impl Plant for Recording {
-    fn reset(&mut self, seed: u64, sensors: &mut [f32; OBS]) -> Result<(), mow_train::env::EnvError> {
-        self.plant.reset(seed, sensors)
-    }
-    fn advance(
-        &mut self,
-        actuators: &[f32; ACT],
-        sensors: &mut [f32; OBS],
-        reward: &mut Vec<f64>,
-    ) -> Result<bool, mow_train::env::EnvError> {
-        self.commands.push(*actuators);
-        self.plant.advance(actuators, sensors, reward)
-    }
-    fn period_s(&self) -> f64 {
-        self.plant.period_s()
-    }
-}
-
 fn commands(bytes: &[u8], ticks: u64, faults: Faults) -> (RunReport, Vec<[f32; ACT]>) {
     let mut fw = HumanoidLoop::boot(bytes).unwrap();
-    let mut plant = Recording { plant: MujocoPlant::new(EnvKind::Humanoid).unwrap(), commands: Vec::new() };
+    let mut plant = Recording::new(EnvKind::Humanoid);
     let cfg = RunConfig { episodes: 1, seed: 1000, ticks: Some(ticks), realtime: false, faults, switches: Vec::new() };
     let r = run(&mut fw, &mut plant, EnvKind::Humanoid, &cfg).unwrap();
     (r, plant.commands)

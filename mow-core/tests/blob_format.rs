@@ -436,11 +436,15 @@ fn spec_set_blob(a: &Arrays, q: &QArrays) -> Vec<u8> {
     out
 }
 
-fn encoded_set(a: &Arrays, q: &QArrays) -> Vec<u8> {
+/// The set of the f32 entry and the int8 entry (changed by `edit`), validated and encoded.
+fn build_set(edit: impl Fn(&mut PolicyEntry)) -> Result<Vec<u8>, BlobError> {
+    let (a, q) = (arrays(), qarrays());
     let (mut e1, mut e2) = ([0u8; 1024], [0u8; 1024]);
-    let n1 = v2::encode_entry(&f32_entry(a, q), &mut e1).unwrap();
-    let n2 = v2::encode_entry(&int8_entry(a, q), &mut e2).unwrap();
-    let b = tiny(a);
+    let n1 = v2::encode_entry(&f32_entry(&a, &q), &mut e1).unwrap();
+    let mut e = int8_entry(&a, &q);
+    edit(&mut e);
+    let n2 = v2::encode_entry(&e, &mut e2).unwrap();
+    let b = tiny(&a);
     let mut policies = heapless::Vec::new();
     policies.push(Nested(&e1[..n1])).unwrap();
     policies.push(Nested(&e2[..n2])).unwrap();
@@ -453,8 +457,8 @@ fn encoded_set(a: &Arrays, q: &QArrays) -> Vec<u8> {
         policies,
     };
     let mut buf = [0u8; 2048];
-    let n = v2::encode_set(&set, &mut buf).unwrap();
-    buf[..n].to_vec()
+    let n = v2::encode_set(&set, &mut buf)?;
+    Ok(buf[..n].to_vec())
 }
 
 /// The 429 bytes of the two-policy set above, as `encode_set` wrote them when format v2 was fixed.
@@ -474,7 +478,7 @@ const GOLDEN_V2_HEX: &str = concat!(
 fn v2_encode_writes_exactly_the_specified_bytes() {
     let (a, q) = (arrays(), qarrays());
     let want = spec_set_blob(&a, &q);
-    assert_eq!(hex(&encoded_set(&a, &q)), hex(&want));
+    assert_eq!(hex(&build_set(|_| {}).unwrap()), hex(&want));
     assert_eq!(hex(&want), GOLDEN_V2_HEX, "the golden bytes of format v2 changed");
 }
 
@@ -505,27 +509,8 @@ fn v2_opens_to_the_specified_policies() {
     assert_eq!(open(&b).map(|_| ()), Err(BlobError::UnsupportedVersion { found: 3, supported: 2 }));
 }
 
-/// Rebuilds the set with the int8 entry changed by `edit`.
 fn set_with(edit: impl Fn(&mut PolicyEntry)) -> Result<(), BlobError> {
-    let (a, q) = (arrays(), qarrays());
-    let (mut e1, mut e2) = ([0u8; 1024], [0u8; 1024]);
-    let n1 = v2::encode_entry(&f32_entry(&a, &q), &mut e1).unwrap();
-    let mut e = int8_entry(&a, &q);
-    edit(&mut e);
-    let n2 = v2::encode_entry(&e, &mut e2).unwrap();
-    let b = tiny(&a);
-    let mut policies = heapless::Vec::new();
-    policies.push(Nested(&e1[..n1])).unwrap();
-    policies.push(Nested(&e2[..n2])).unwrap();
-    let set = PolicySet {
-        obs_dim: 2,
-        act_dim: 1,
-        objectives: b.objectives,
-        action_low: b.action_low,
-        action_high: b.action_high,
-        policies,
-    };
-    set.validate()
+    build_set(edit).map(|_| ())
 }
 
 #[test]

@@ -167,6 +167,13 @@ fn mutate(good: &[u8], rng: &mut StdRng) -> (Vec<u8>, &'static str) {
     (b, name)
 }
 
+/// Counts a refusal under its variant's name (`CrcMismatch`, `Shape`, ...).
+fn count(outcomes: &mut BTreeMap<String, usize>, e: &BlobError) {
+    let name = format!("{e:?}");
+    *outcomes.entry(name.split([' ', '{', '(']).next().unwrap().to_string()).or_default() += 1;
+    assert!(!e.to_string().is_empty());
+}
+
 fn exercise(p: &mut Small<'_>, rng: &mut StdRng) {
     let n = p.obs_dim();
     for _ in 0..3 {
@@ -205,18 +212,13 @@ fn the_loader_never_panics_on_mutated_blobs() {
     let mut outcomes: BTreeMap<String, usize> = BTreeMap::new();
     let mut accepted = 0;
     for _ in 0..iters {
-        let (bytes, how) = mutate(&good, &mut rng);
+        let (bytes, _) = mutate(&good, &mut rng);
         match Small::from_blob(&bytes) {
             Ok(mut p) => {
                 accepted += 1;
                 exercise(&mut p, &mut rng);
             }
-            Err(e) => {
-                let name = format!("{e:?}");
-                let key = name.split([' ', '{', '(']).next().unwrap().to_string();
-                *outcomes.entry(key).or_default() += 1;
-                assert!(!e.to_string().is_empty(), "{how}");
-            }
+            Err(e) => count(&mut outcomes, &e),
         }
     }
     println!("{iters} mutated blobs: {accepted} accepted (finite outputs), refused by kind: {outcomes:?}");
@@ -274,10 +276,7 @@ fn the_signed_loader_never_panics_and_accepts_only_the_signed_bytes() {
                 assert_eq!(bytes, signed, "{how}: only the signed bytes load");
                 exercise(&mut p, &mut rng);
             }
-            Err(e) => {
-                let name = format!("{e:?}");
-                *outcomes.entry(name.split([' ', '{', '(']).next().unwrap().to_string()).or_default() += 1;
-            }
+            Err(e) => count(&mut outcomes, &e),
         }
     }
     println!("{iters} mutated signed blobs refused by kind: {outcomes:?}");
@@ -428,11 +427,7 @@ fn the_v2_loader_never_panics_on_mutated_sets() {
                 assert!(i < p.policy_count());
                 exercise(&mut p, &mut rng);
             }
-            Err(e) => {
-                let name = format!("{e:?}");
-                *outcomes.entry(name.split([' ', '{', '(']).next().unwrap().to_string()).or_default() += 1;
-                assert!(!e.to_string().is_empty(), "{how}");
-            }
+            Err(e) => count(&mut outcomes, &e),
         }
     }
     println!("{iters} mutated v2 sets: {accepted} accepted (finite outputs), refused by kind: {outcomes:?}");

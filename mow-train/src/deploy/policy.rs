@@ -80,6 +80,19 @@ pub struct SnapshotProvenance {
     pub env_steps: u64,
 }
 
+impl SnapshotProvenance {
+    /// The blob's provenance fields, borrowing these strings.
+    fn wire<'s>(&'s self, project_version: &'s str) -> Provenance<'s> {
+        Provenance {
+            env_id: &self.env_id,
+            algorithm: &self.algorithm,
+            seed: self.seed,
+            env_steps: self.env_steps,
+            project_version,
+        }
+    }
+}
+
 /// Everything a blob carries, owned by the trainer.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PolicySnapshot {
@@ -211,13 +224,7 @@ impl PolicySnapshot {
                 .map_err(|_| BlobError::BadDims { what: "objective count", value: self.critics.len() })?;
         }
         let blob = PolicyBlob {
-            provenance: Provenance {
-                env_id: &self.provenance.env_id,
-                algorithm: &self.provenance.algorithm,
-                seed: self.provenance.seed,
-                env_steps: self.provenance.env_steps,
-                project_version,
-            },
+            provenance: self.provenance.wire(project_version),
             obs_dim: dim16("obs_dim", self.obs_mean.len())?,
             act_dim: dim16("act_dim", self.action_low.len())?,
             activation: self.activation(),
@@ -342,13 +349,7 @@ fn entry_bytes(e: &ExportEntry, project_version: &str) -> Result<Vec<u8>, BlobEr
         critics.push(c).map_err(|_| BlobError::BadDims { what: "objective count", value: s.critics.len() })?;
     }
     let entry = PolicyEntry {
-        provenance: Provenance {
-            env_id: &s.provenance.env_id,
-            algorithm: &s.provenance.algorithm,
-            seed: s.provenance.seed,
-            env_steps: s.provenance.env_steps,
-            project_version,
-        },
+        provenance: s.provenance.wire(project_version),
         activation: s.activation(),
         obs_norm: Normaliser { mean: floats(&mean), inv_std: floats(&inv_std), clip: s.obs_clip },
         actor,
