@@ -122,6 +122,11 @@ pub fn dense<W: F32Source + ?Sized, B: F32Source + ?Sized>(
         // Four separate 8-lane accumulators stay in vector registers.
         let (mut a0, mut a1, mut a2, mut a3) = ([0.0f32; 8], [0.0f32; 8], [0.0f32; 8], [0.0f32; 8]);
         for (i, &xi) in x.iter().enumerate() {
+            // A zero input (every ReLU-clipped unit) adds nothing: skipping it gives the same
+            // bits, since a sum that starts at +0 never becomes -0 by adding +-0 products.
+            if xi == 0.0 {
+                continue;
+            }
             // One read of the 32 weights (one bounds check), then the four lane blocks.
             let w: [f32; 32] = wt.at_n(i * rows + r0);
             for k in 0..8 {
@@ -286,7 +291,13 @@ mod tests {
             for (i, v) in b.iter().enumerate() {
                 bb[4 * i..4 * i + 4].copy_from_slice(&v.to_le_bytes());
             }
-            let x: [f32; 33] = core::array::from_fn(|i| (i as f32 * 0.7).sin());
+            // Zero inputs, +0 and -0 (ReLU-clipped units, normalised constants), are skipped by
+            // `dense`: the bits must not change.
+            let x: [f32; 33] = core::array::from_fn(|i| match i % 5 {
+                1 => 0.0,
+                3 if i % 2 == 0 => -0.0,
+                _ => (i as f32 * 0.7).sin(),
+            });
             let want = naive(&w[..rows * cols], &b, &x[..cols], rows);
             let mut y1 = [0.0f32; 40];
             dense(&w[..rows * cols], &b[..rows], &x[..cols], &mut y1[..rows], None);
