@@ -84,6 +84,10 @@ struct TrainArgs {
     /// ppo-mw / ppo-ccs: train every row of W on the whole batch instead of its 1/I chunk.
     #[arg(long)]
     whole_batch_rows: bool,
+    /// ppo-mw / ppo-ccs: a preference over the actor's rows, one non-negative weight per
+    /// objective: row i's advantages are scaled by I w_i / sum(w) (default: all rows alike, the paper).
+    #[arg(long, value_parser = parse_weights)]
+    row_weights: Option<Weights>,
     /// ppo-mw: stop once Delta_r has stayed below --aols-eps for this many updates (0: never).
     #[arg(long, default_value_t = 0)]
     stop_after_converged: u64,
@@ -246,6 +250,7 @@ impl TrainArgs {
         }
         c.max_values = self.max_values as usize;
         c.whole_batch_rows = self.whole_batch_rows;
+        c.row_weights = self.row_weights.as_ref().map(|w| w.0.clone());
         c.stop_after_converged = self.stop_after_converged as usize;
         if let Some(r) = &self.row_schedule {
             c.row_schedule = r.clone();

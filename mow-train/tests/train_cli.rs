@@ -566,3 +566,28 @@ fn export_writes_int8_blobs_and_sets_of_several_runs() {
         (serde_json::from_str(&e1.1).unwrap(), serde_json::from_str(&e2.1).unwrap());
     assert_eq!(x["objectives"], y["objectives"]);
 }
+
+#[test]
+fn row_weights_are_a_preference_over_the_actor_s_rows() {
+    let dir = tempfile::tempdir().unwrap();
+    let go = |name: &str, extra: &[&str]| {
+        let out = dir.path().join(name);
+        let mut c = tiny(&out, 5);
+        c.args(["--algo", "ppo-mw"]).args(extra);
+        let (code, _, err) = run(&mut c);
+        assert_eq!(code, 0, "{name}: {err}");
+        metrics(&out).into_iter().map(untimed).collect::<Vec<_>>()
+    };
+    let paper = go("paper", &[]);
+    // Equal weights are the paper's reading, to the bit; a one-hot preference is not.
+    assert_eq!(go("equal", &["--row-weights", "2,2,2,2,2"]), paper);
+    assert_ne!(go("mer", &["--row-weights", "0,1,0,0,0"]), paper);
+    let cfg: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("mer/config.json")).unwrap()).unwrap();
+    assert_eq!(cfg["row_weights"], serde_json::json!([0.0, 1.0, 0.0, 0.0, 0.0]));
+    for (algo, w) in [("ppo-mw", "1,1"), ("ppo-mw", "0,0,0,0,0"), ("ppo-mw", "1,-1,0,0,0"), ("ppo", "1,1,1,1,1")] {
+        let mut c = tiny(&dir.path().join("bad"), 1);
+        c.args(["--algo", algo, "--row-weights", w]);
+        assert_eq!(run(&mut c).0, 2, "{algo} {w}");
+    }
+}

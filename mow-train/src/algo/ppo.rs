@@ -103,6 +103,11 @@ pub struct PpoConfig {
     /// `ppo-mw`/`ppo-ccs`: update every row of W on the whole batch instead of its 1/I chunk.
     #[serde(default)]
     pub whole_batch_rows: bool,
+    /// `ppo-mw`/`ppo-ccs`: a preference over the actor's rows: row i's advantages are scaled by
+    /// `I * w_i / sum(w)` before the epochs (None: every row weighs the same, the paper's
+    /// reading). Not in the paper; docs/TRAINING.md.
+    #[serde(default)]
+    pub row_weights: Option<Vec<f64>>,
     /// `ppo-mw`: stop once Delta_r stays below `aols_eps` for this many updates (0: never).
     #[serde(default)]
     pub stop_after_converged: usize,
@@ -217,6 +222,7 @@ impl PpoConfig {
             w_beta: 0.2,
             max_values: default_max_values(),
             whole_batch_rows: false,
+            row_weights: None,
             stop_after_converged: 0,
             row_schedule: "interleaved".into(),
             rates_continue_at_termination: false,
@@ -271,6 +277,13 @@ impl PpoConfig {
                 }
             }
             other => return bad(format!("--algo {other} is not one of ppo, ppo-mw, ppo-ccs, ppo-linear")),
+        }
+        if let Some(w) = &self.row_weights {
+            let n = kind.objectives().len();
+            let ok = w.len() == n && w.iter().all(|&x| x.is_finite() && x >= 0.0) && w.iter().sum::<f64>() > 0.0;
+            if !ok || !matches!(self.algo.as_str(), "ppo-mw" | "ppo-ccs") {
+                return bad(format!("--row-weights is for ppo-mw and ppo-ccs: {n} non-negative numbers, not all zero"));
+            }
         }
         let beta_ok = self.w_beta > 0.0 && self.w_beta <= 1.0;
         let eps_ok = self.aols_eps.is_finite() && self.aols_eps >= 0.0;
@@ -982,6 +995,11 @@ fn actor_rows(state: &TrainState, adv: &[Vec<f32>], unit: &[f64]) -> Vec<Vec<(us
             let a: Vec<f32> = row.iter().map(|r| r.1).collect();
             let (m, sd) = (a.iter().sum::<f32>() / a.len() as f32, variance(&a).sqrt());
             row.iter_mut().for_each(|r| r.1 = (r.1 - m) / (sd + 1e-8));
+        }
+        if let Some(pref) = &cfg.row_weights {
+            // A preference over the rows: row i weighs I w_i / sum(w) of a uniform row.
+            let scale = (k as f64 * pref[i] / pref.iter().sum::<f64>()) as f32;
+            row.iter_mut().for_each(|r| r.1 *= scale);
         }
         rows.push(row);
     }
