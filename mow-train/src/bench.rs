@@ -400,3 +400,72 @@ fn replay(config: &crate::algo::ppo::PpoConfig, log: &[f64], threads: usize) -> 
     });
     Ok(((steps * n) as f64 / start.elapsed().as_secs_f64(), episodes))
 }
+
+/// One blob's latency in `bench-blob`.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct BlobLatency {
+    pub file: String,
+    pub bytes: usize,
+    pub weights: String,
+    /// Median over the rounds of the mean time of one call, on the same real observations.
+    pub act_ns: f64,
+    pub monitor_ns: f64,
+}
+
+/// `mow-train bench-blob`: `act` and `monitor` of every blob through `mow-policy` (one core), on
+/// `n_obs` observations of the first blob's own closed loop; `rounds` rounds alternate between
+/// the blobs (A, B, A, B, ...) and the median of each is reported, because this machine's speed
+/// drifts. Blobs of one env only.
+pub fn bench_blobs(blobs: &[(String, Vec<u8>)], n_obs: usize, rounds: usize) -> Result<Vec<BlobLatency>, String> {
+    use crate::deploy::eval::HostPolicy;
+    let first = blobs.first().ok_or("bench-blob needs at least one --blob")?;
+    let obs = crate::deploy::quantize::closed_loop_observations(&first.1, n_obs, 1000)?;
+    let mut policies: Vec<HostPolicy<'_>> = Vec::new();
+    for (name, b) in blobs {
+        let p = HostPolicy::from_blob(b).map_err(|e| format!("{name}: {e}"))?;
+        if let Some(p0) = policies.first()
+            && p.provenance().env_id != p0.provenance().env_id
+        {
+            return Err(format!(
+                "{name} was trained on {}, the first blob on {}: compare blobs of one env",
+                p.provenance().env_id,
+                p0.provenance().env_id
+            ));
+        }
+        policies.push(p);
+    }
+    let mut act = vec![Vec::new(); blobs.len()];
+    let mut mon = vec![Vec::new(); blobs.len()];
+    let (mut a, mut v, mut y) = ([0.0f32; 17], [0.0f32; 8], [0.0f32; 8]);
+    for _ in 0..rounds {
+        for (k, p) in policies.iter_mut().enumerate() {
+            let (m, n) = (p.act_dim(), p.num_objectives());
+            let t = Instant::now();
+            for o in &obs {
+                p.act(std::hint::black_box(o), &mut a[..m]).map_err(|e| e.to_string())?;
+            }
+            act[k].push(t.elapsed().as_nanos() as f64 / obs.len() as f64);
+            let t = Instant::now();
+            for o in &obs {
+                p.monitor(std::hint::black_box(o), &mut v[..n], &mut y[..n]).map_err(|e| e.to_string())?;
+            }
+            mon[k].push(t.elapsed().as_nanos() as f64 / obs.len() as f64);
+        }
+    }
+    let median = |xs: &mut Vec<f64>| {
+        xs.sort_by(f64::total_cmp);
+        xs[xs.len() / 2]
+    };
+    Ok(blobs
+        .iter()
+        .zip(policies.iter())
+        .enumerate()
+        .map(|(k, ((name, b), p))| BlobLatency {
+            file: name.clone(),
+            bytes: b.len(),
+            weights: p.view().actor.weight_type().to_string(),
+            act_ns: median(&mut act[k]),
+            monitor_ns: median(&mut mon[k]),
+        })
+        .collect())
+}

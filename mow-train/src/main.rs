@@ -363,6 +363,20 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Latency of `act` and of the objective monitor of one or more blobs (e.g. f32 beside int8)
+    /// through mow-policy on one core, on real observations of the first blob's closed loop.
+    BenchBlob {
+        /// A blob; repeat to compare (rounds alternate between them).
+        #[arg(long, required = true)]
+        blob: Vec<PathBuf>,
+        /// Observations per round (reset seeds 1000...).
+        #[arg(long, default_value_t = 2000, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
+        observations: u64,
+        #[arg(long, default_value_t = 9, value_parser = clap::value_parser!(u64).range(1..=1000))]
+        rounds: u64,
+        #[arg(long)]
+        json: bool,
+    },
     /// Training throughput (rollout + update) beside raw physics on the same cores, one run.
     BenchTrain {
         #[arg(long, default_value = "humanoid", value_parser = parse_env)]
@@ -607,6 +621,28 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 println!("{}", serde_json::json!({ "env": env.name(), "rows": rows }));
             } else {
                 print!("{}", bench::env_table(env, steps, reps, &rows));
+            }
+            Ok(())
+        }
+        Command::BenchBlob { blob, observations, rounds, json } => {
+            let mut blobs = Vec::new();
+            for b in &blob {
+                let bytes = std::fs::read(b)
+                    .map_err(|e| Failure::Input(format!("cannot read blob {}: {e}; check the path", b.display())))?;
+                blobs.push((b.display().to_string(), bytes));
+            }
+            let rows = bench::bench_blobs(&blobs, observations as usize, rounds as usize).map_err(Failure::Input)?;
+            if json {
+                println!("{}", serde_json::json!({ "observations": observations, "rounds": rounds, "blobs": rows }));
+            } else {
+                println!("{observations} observations x {rounds} alternating rounds, one core, medians");
+                println!("{:<48} {:>9} {:>6} {:>10} {:>12}", "blob", "bytes", "type", "act ns", "monitor ns");
+                for r in &rows {
+                    println!(
+                        "{:<48} {:>9} {:>6} {:>10.0} {:>12.0}",
+                        r.file, r.bytes, r.weights, r.act_ns, r.monitor_ns
+                    );
+                }
             }
             Ok(())
         }

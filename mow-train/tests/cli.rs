@@ -366,3 +366,33 @@ fn summary_writes_the_documented_shape_with_hand_computed_fronts_and_dominance()
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("another configuration"), "{err}");
 }
+
+#[test]
+fn bench_blob_reports_each_blob_and_refuses_bad_ones() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b, s) = (dir.path().join("a.blob"), dir.path().join("b.blob"), dir.path().join("s.blob"));
+    assert_eq!(run(bin().args(["export-random", "--seed", "1", "--out"]).arg(&a)).0, 0);
+    assert_eq!(run(bin().args(["export-random", "--seed", "2", "--out"]).arg(&b)).0, 0);
+    assert_eq!(run(bin().args(["export-random", "--env", "humanoid-standup", "--out"]).arg(&s)).0, 0);
+    let (code, out, err) = run(bin()
+        .args(["bench-blob", "--observations", "20", "--rounds", "1", "--json", "--blob"])
+        .arg(&a)
+        .arg("--blob")
+        .arg(&b));
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let rows = v["blobs"].as_array().unwrap();
+    assert_eq!(rows.len(), 2);
+    for r in rows {
+        assert_eq!(r["weights"], "f32");
+        assert!(r["act_ns"].as_f64().unwrap() > 0.0 && r["monitor_ns"].as_f64().unwrap() > 0.0);
+        assert!(r["bytes"].as_u64().unwrap() > 500_000);
+    }
+    // Another env's blob beside the first, a missing file: exit 2 with one line.
+    for other in [&s, &dir.path().join("missing.blob")] {
+        let (code, _, err) =
+            run(bin().args(["bench-blob", "--observations", "5", "--blob"]).arg(&a).arg("--blob").arg(other));
+        assert_eq!(code, 2, "{err}");
+        assert_eq!(err.trim().lines().count(), 1, "{err}");
+    }
+}
