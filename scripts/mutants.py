@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Hand-made mutants of the trainer and firmware-sim: each breaks one behaviour that a test
+"""Hand-made mutants of the trainer, firmware-sim and the blob runtime: each breaks one behaviour that a test
 names (issue 13, "tests that can fail") and must make that test fail. Run by hand from the
 repository root on a clean tree (each file is restored after its mutant):
 
@@ -28,6 +28,15 @@ muts = [
   "cargo test --release -p mow-train --lib -- nn::tests::forward_matches_plain_loops"),
  ("mow-train/src/algo/ppo.rs", "w_step(&mut state.w, aols, cfg.w_beta);", "let _ = aols;",
   "cargo test --release -p mow-train --test train_cli -- ppo_mw_moves_w"),
+ # Blob v2 (issue 12): int8 requantisation without its rounding term; select by the worst
+ # policy instead of the best; a switch that keeps running the old policy.
+ ("mow-core/src/quant.rs", "let p = acc as i64 * multiplier as i64 + (1i64 << (n - 1));", "let p = acc as i64 * multiplier as i64;",
+  "cargo test --release -p mow-tests --test blob_v2 -- int8_policy_equals"),
+ ("mow-policy/src/lib.rs", "            if u > best_u {", "            if -u > best_u {",
+  "cargo test --release -p mow-tests --test blob_v2 -- a_one_hot_preference"),
+ ("mow-policy/src/lib.rs", "            self.view = set.policy(index).map_err(|_| EvalError::NoSuchPolicy { index, count })?;",
+  "            let _ = set.policy(index).map_err(|_| EvalError::NoSuchPolicy { index, count })?;",
+  "cargo test --release -p mow-tests --test blob_v2 -- the_closed_loop_with_a_selected"),
 ]
 survived = False
 for f, a, b, cmd in muts:
