@@ -167,15 +167,19 @@ fn crc32_reference(bytes: &[u8]) -> u32 {
     !c
 }
 
-fn spec_blob(a: &Arrays) -> Vec<u8> {
-    let payload = spec_payload(a);
+/// The 16-byte header of the spec (magic, version, reserved, length, CRC-32), then `payload`.
+fn envelope(version: u16, payload: &[u8]) -> Vec<u8> {
     let mut out = b"MOWB".to_vec();
-    out.extend_from_slice(&1u16.to_le_bytes());
+    out.extend_from_slice(&version.to_le_bytes());
     out.extend_from_slice(&[0, 0]);
     out.extend_from_slice(&(payload.len() as u32).to_le_bytes());
-    out.extend_from_slice(&crc32_reference(&payload).to_le_bytes());
-    out.extend_from_slice(&payload);
+    out.extend_from_slice(&crc32_reference(payload).to_le_bytes());
+    out.extend_from_slice(payload);
     out
+}
+
+fn spec_blob(a: &Arrays) -> Vec<u8> {
+    envelope(1, &spec_payload(a))
 }
 
 /// The 217 bytes of the tiny blob above, as `encode` wrote them when format v1 was fixed.
@@ -426,14 +430,7 @@ fn spec_set_blob(a: &Arrays, q: &QArrays) -> Vec<u8> {
     s.varint(2).str("mer").str("MER").varint(0).varint(1).str("qctrl").str("QCtrl").varint(0).varint(2);
     s.floats(&a.low).floats(&a.high);
     s.varint(2).bytes(&spec_f32_entry(a, q)).bytes(&spec_int8_entry(a, q));
-    let payload = s.0;
-    let mut out = b"MOWB".to_vec();
-    out.extend_from_slice(&2u16.to_le_bytes());
-    out.extend_from_slice(&[0, 0]);
-    out.extend_from_slice(&(payload.len() as u32).to_le_bytes());
-    out.extend_from_slice(&crc32_reference(&payload).to_le_bytes());
-    out.extend_from_slice(&payload);
-    out
+    envelope(2, &s.0)
 }
 
 /// The set of the f32 entry and the int8 entry (changed by `edit`), validated and encoded.

@@ -30,9 +30,9 @@
 
 use core::fmt;
 
-use mow_core::blob::v2::{MAX_POLICIES, PolicySet};
+use mow_core::blob::v2::{self, MAX_POLICIES, PolicySet};
 pub use mow_core::blob::{BlobError, Net, ObjectiveMeta, PolicyView, Provenance};
-use mow_core::blob::{FORMAT_VERSION, FORMAT_VERSION_2, MAX_LAYERS, Mlp, Opened, QMlp, open};
+use mow_core::blob::{FORMAT_VERSION, FORMAT_VERSION_2, MAX_LAYERS, Mlp, QMlp, decode, read_header};
 use mow_core::nn::{self, Activation, F32Source, LayerRef, LeF32s};
 pub use mow_core::objectives;
 use mow_core::quant::{self, I8s, LeI32s, QLayerRef};
@@ -113,6 +113,23 @@ fn capacity(what: &'static str, needed: usize, capacity: usize) -> Result<(), Bl
     Ok(())
 }
 
+/// A policy's dims against the build's capacity; its evaluated vector into `row`.
+fn check_capacity<const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usize>(
+    view: &PolicyView,
+    row: &mut [f32; OBJ],
+) -> Result<(), BlobError> {
+    capacity("obs_dim", view.obs_dim as usize, OBS)?;
+    capacity("act_dim", view.act_dim as usize, ACT)?;
+    capacity("objective count", view.num_objectives(), OBJ)?;
+    // The last layer of a network writes into scratch too: the actor's act_dim outputs and each
+    // critic's single value.
+    capacity("layer width", view.max_width(), WIDTH)?;
+    for (r, e) in row.iter_mut().zip(view.evaluated.iter()) {
+        *r = e;
+    }
+    Ok(())
+}
+
 fn layers<'m, 'a>(m: &'m Mlp<'a>) -> ([LayerRef<'m, LeF32s<'a>>; MAX_LAYERS], usize) {
     let empty = m.layers[0].weight.source();
     let mut out = [LayerRef { inputs: 0, outputs: 0, weight: empty, bias: empty }; MAX_LAYERS];
@@ -183,28 +200,31 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
     /// without its signature being checked: a controller that must run only its own trainer's
     /// policies uses [`Policy::from_signed_blob`].
     pub fn from_blob(bytes: &'a [u8]) -> Result<Self, BlobError> {
-        let opened = open(bytes)?;
-        capacity("obs_dim", opened.obs_dim(), OBS)?;
-        capacity("act_dim", opened.act_dim(), ACT)?;
-        capacity("objective count", opened.objectives().len(), OBJ)?;
+        // One validation pass: v1 decodes and validates its one policy; v2 checks the shared
+        // fields, then validates each entry as it is visited here.
+        let body = mow_core::signature::split(bytes).map_or(bytes, |(body, _, _)| body);
         let mut vectors = [[0.0f32; OBJ]; MAX_POLICIES];
-        for (i, row) in vectors.iter_mut().enumerate().take(opened.policy_count()) {
-            let view = opened.policy(i)?;
-            // The last layer of a network writes into scratch too: the actor's act_dim outputs
-            // and each critic's single value.
-            capacity("layer width", view.max_width(), WIDTH)?;
-            for (r, e) in row.iter_mut().zip(view.evaluated.iter()) {
-                *r = e;
+        let (set, first) = match read_header(body)?.version {
+            FORMAT_VERSION => {
+                let view = PolicyView::from(decode(body)?);
+                check_capacity::<OBS, ACT, WIDTH, OBJ>(&view, &mut vectors[0])?;
+                (None, view)
             }
-        }
-        let view = opened.policy(0)?;
-        let set = match opened {
-            Opened::V1(_) => None,
-            Opened::V2(s) => Some(s),
+            _ => {
+                let set = v2::read_set(body)?;
+                let mut first = None;
+                for (row, view) in vectors.iter_mut().zip(set.views()) {
+                    let view = view?;
+                    check_capacity::<OBS, ACT, WIDTH, OBJ>(&view, row)?;
+                    first.get_or_insert(view);
+                }
+                let first = first.ok_or(BlobError::BadDims { what: "policy count", value: 0 })?;
+                (Some(set), first)
+            }
         };
         Ok(Policy {
             set,
-            view,
+            view: first,
             selected: 0,
             vectors,
             x: [0.0; OBS],

@@ -87,6 +87,12 @@ pub struct PolicyEntry<'a> {
 impl<'a> PolicySet<'a> {
     /// Checks the shared fields and every entry against them.
     pub fn validate(&self) -> Result<(), BlobError> {
+        self.check_shared()?;
+        self.views().try_for_each(|v| v.map(drop))
+    }
+
+    /// The fields every entry shares, and the policy count.
+    fn check_shared(&self) -> Result<(), BlobError> {
         check_shared(
             self.obs_dim as usize,
             self.act_dim as usize,
@@ -97,15 +103,22 @@ impl<'a> PolicySet<'a> {
         if self.policies.is_empty() {
             return Err(BlobError::BadDims { what: "policy count", value: 0 });
         }
-        for i in 0..self.policies.len() {
+        Ok(())
+    }
+
+    /// Every policy in order, each decoded and validated against the set (with more than one
+    /// policy, each must carry its evaluated vector): one pass over the entries.
+    pub fn views(&self) -> impl Iterator<Item = Result<PolicyView<'a>, BlobError>> + '_ {
+        let several = self.policies.len() > 1;
+        (0..self.policies.len()).map(move |i| {
             let view = self.policy(i)?;
-            if self.policies.len() > 1 && view.evaluated.is_empty() {
+            if several && view.evaluated.is_empty() {
                 return Err(BlobError::BadValue {
                     what: "evaluated (every policy of a set needs its objective vector)",
                 });
             }
-        }
-        Ok(())
+            Ok(view)
+        })
     }
 
     /// Policy `i`, decoded from its nested bytes and validated against the shared fields.
@@ -158,8 +171,16 @@ impl PolicyEntry<'_> {
     }
 }
 
-/// Decodes and validates a version-2 blob (header already checked by the caller or not).
+/// Decodes and validates a version-2 blob, every entry included.
 pub fn decode_set(bytes: &[u8]) -> Result<PolicySet<'_>, BlobError> {
+    let set = read_set(bytes)?;
+    set.views().try_for_each(|v| v.map(drop))?;
+    Ok(set)
+}
+
+/// Decodes a version-2 blob and checks its header and shared fields, not yet its entries:
+/// for a loader that validates each entry as it visits it ([`PolicySet::views`]), once.
+pub fn read_set(bytes: &[u8]) -> Result<PolicySet<'_>, BlobError> {
     let header = read_header(bytes)?;
     if header.version != FORMAT_VERSION_2 {
         return Err(BlobError::UnsupportedVersion { found: header.version, supported: FORMAT_VERSION_2 });
@@ -168,7 +189,7 @@ pub fn decode_set(bytes: &[u8]) -> Result<PolicySet<'_>, BlobError> {
     if !rest.is_empty() {
         return Err(BlobError::TrailingBytes);
     }
-    set.validate()?;
+    set.check_shared()?;
     Ok(set)
 }
 
