@@ -105,6 +105,11 @@ struct TrainArgs {
     /// normalised).
     #[arg(long, value_parser = ["original", "normalised"])]
     value_units: Option<String>,
+    /// Env groups of the rollout (must divide --num-envs): 1 (default) steps every env together;
+    /// G > 1 runs G groups on the worker threads with no barrier between their steps
+    /// (faster; other numbers, which depend on G and never on --threads; docs/TRAINING.md).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=1024))]
+    env_groups: u64,
     /// The objective to maximise (humanoid: mel, mer, lvel, qctrl, qim; humanoid-standup:
     /// standup, qctrl, qim; mo-humanoid: velocity, energy). Default: mer / standup / velocity.
     #[arg(long)]
@@ -259,6 +264,7 @@ impl TrainArgs {
         if let Some(u) = &self.value_units {
             c.value_units = u.clone();
         }
+        c.env_groups = self.env_groups as usize;
         c
     }
 }
@@ -395,6 +401,9 @@ enum Command {
         num_steps: u64,
         #[arg(long, default_value_t = 32, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
         num_minibatches: u64,
+        /// As train's --env-groups.
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=1024))]
+        env_groups: u64,
         #[arg(long)]
         json: bool,
     },
@@ -646,7 +655,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             }
             Ok(())
         }
-        Command::BenchTrain { env, algo, updates, threads, num_envs, num_steps, num_minibatches, json } => {
+        Command::BenchTrain { env, algo, updates, threads, num_envs, num_steps, num_minibatches, env_groups, json } => {
             let mut c = PpoConfig::defaults(env);
             c.algo = algo;
             if let Some(t) = threads {
@@ -657,6 +666,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             }
             c.num_steps = num_steps as usize;
             c.num_minibatches = num_minibatches as usize;
+            c.env_groups = env_groups as usize;
             c.validate()?;
             let r = bench::bench_train(c, updates as usize)?;
             if json {

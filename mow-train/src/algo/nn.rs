@@ -157,12 +157,13 @@ impl Mlp {
             if o == 1 {
                 // A single output (a critic's value): the sums written out, in the order
                 // nalgebra's small-matrix path adds them, so the numbers are unchanged.
-                for (k, g) in grad[wo..wo + i].iter_mut().enumerate() {
-                    let mut acc = *g;
-                    for (q, dq) in d.iter().enumerate() {
-                        acc += x[(k, q)] * dq;
+                // Each gradient element takes its products in sample order; the loop runs
+                // over samples outside, so the inner loop over inputs is contiguous.
+                let g = &mut grad[wo..wo + i];
+                for (xc, dq) in x.as_slice().chunks_exact(i).zip(d.iter()) {
+                    for (gk, xv) in g.iter_mut().zip(xc) {
+                        *gk += xv * dq;
                     }
-                    *g = acc;
                 }
             } else {
                 let mut gw = DMatrixViewMut::from_slice(&mut grad[wo..wo + i * o], o, i);
@@ -315,15 +316,32 @@ pub fn backward_many(
 /// input order from its first product, as nalgebra's small-matrix path does, without its
 /// per-element call overhead.
 fn row_times(w: &[f32], x: &DMatrix<f32>) -> DMatrix<f32> {
-    DMatrix::from_iterator(
-        1,
-        x.ncols(),
-        x.column_iter().map(|col| {
-            let mut it = col.iter().zip(w);
-            let (c0, w0) = it.next().expect("a layer has inputs");
-            it.fold(c0 * w0, |acc, (c, wk)| acc + c * wk)
-        }),
-    )
+    const LANES: usize = 8;
+    let i = x.nrows();
+    let mut out = DMatrix::<f32>::zeros(1, x.ncols());
+    // Eight columns at a time: eight independent sums (each still in input order), so the
+    // additions of one column do not wait for each other's latency.
+    let cols = x.as_slice().chunks_exact(i * LANES);
+    let tail = cols.remainder();
+    let (body, rest) = out.as_mut_slice().split_at_mut(x.ncols() / LANES * LANES);
+    for (block, o) in cols.zip(body.chunks_exact_mut(LANES)) {
+        let mut acc = [0.0f32; LANES];
+        for (j, a) in acc.iter_mut().enumerate() {
+            *a = block[j * i] * w[0];
+        }
+        for (k, &wk) in w.iter().enumerate().skip(1) {
+            for (j, a) in acc.iter_mut().enumerate() {
+                *a += block[j * i + k] * wk;
+            }
+        }
+        o.copy_from_slice(&acc);
+    }
+    for (col, o) in tail.chunks_exact(i).zip(rest) {
+        let mut it = col.iter().zip(w);
+        let (c0, w0) = it.next().expect("a layer has inputs");
+        *o = it.fold(c0 * w0, |acc, (c, wk)| acc + c * wk);
+    }
+    out
 }
 
 /// A `rows x cols` matrix with orthonormal rows or columns (whichever are fewer), from the QR

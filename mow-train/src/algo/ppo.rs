@@ -23,7 +23,7 @@ use rand_distr::StandardNormal;
 use crate::algo::nn::{Adam, Cache, Mlp, Shape};
 use crate::algo::normalize::RunningMeanStd;
 use crate::deploy::policy::{PolicySnapshot, SnapshotProvenance};
-use crate::env::vector::VecEnv;
+use crate::env::vector::{EnvGroup, EnvStep, VecEnv};
 use crate::env::{EnvError, EnvKind};
 use mow_core::nn::Activation;
 
@@ -132,6 +132,19 @@ pub struct PpoConfig {
     /// `normalised`.
     #[serde(default = "default_value_units_literal")]
     pub value_units: String,
+    /// Env groups of the rollout (must divide `num_envs`). 1 (the default): every env steps
+    /// together (lockstep) and the running statistics take all envs each step. G > 1: G groups,
+    /// each on its own worker thread with no barrier between the groups' steps (EnvPool-style),
+    /// each normalising with the rollout's starting statistics updated by its own envs and
+    /// sampling from its own generator; the shared statistics take every step of all envs in
+    /// lockstep order at the rollout's end. Faster on several threads; other numbers (depending
+    /// on G, never on the thread count). Not in the paper; docs/TRAINING.md.
+    #[serde(default = "default_env_groups")]
+    pub env_groups: usize,
+}
+
+fn default_env_groups() -> usize {
+    1
 }
 
 fn default_value_units_literal() -> String {
@@ -227,6 +240,7 @@ impl PpoConfig {
             row_schedule: "interleaved".into(),
             rates_continue_at_termination: false,
             value_units: "original".into(),
+            env_groups: 1,
         }
     }
 
@@ -333,6 +347,12 @@ impl PpoConfig {
             || self.actor_hidden.iter().chain(&self.critic_hidden).any(|&h| h == 0 || h > 1024)
         {
             return bad("hidden sizes must be 1..=4 layers of 1..=1024 units".into());
+        }
+        if self.env_groups == 0 || !self.num_envs.is_multiple_of(self.env_groups) {
+            return bad(format!(
+                "--env-groups {} must be positive and divide --num-envs {}",
+                self.env_groups, self.num_envs
+            ));
         }
         if self.threads == 0 {
             return bad("--threads must be positive".into());
@@ -718,6 +738,26 @@ impl EnvCursor {
             ep_start: vec![true; n],
         }
     }
+
+    /// Envs `first..first + len`, as a cursor of their own (for an env group).
+    fn part(&self, first: usize, len: usize) -> EnvCursor {
+        let d = self.raw_obs.len() / self.ep_start.len();
+        EnvCursor {
+            raw_obs: self.raw_obs[first * d..(first + len) * d].to_vec(),
+            disc_return: self.disc_return[first..first + len].to_vec(),
+            ep_sums: self.ep_sums[first..first + len].to_vec(),
+            ep_start: self.ep_start[first..first + len].to_vec(),
+        }
+    }
+
+    /// Writes a group's cursor back over envs `first..`.
+    fn join(&mut self, first: usize, part: &EnvCursor) {
+        let (d, len) = (self.raw_obs.len() / self.ep_start.len(), part.ep_start.len());
+        self.raw_obs[first * d..(first + len) * d].copy_from_slice(&part.raw_obs);
+        self.disc_return[first..first + len].clone_from_slice(&part.disc_return);
+        self.ep_sums[first..first + len].clone_from_slice(&part.ep_sums);
+        self.ep_start[first..first + len].copy_from_slice(&part.ep_start);
+    }
 }
 
 /// One update's rollout. Column `t * num_envs + i` is env i's step t.
@@ -758,20 +798,130 @@ impl RolloutBuffer {
             start: vec![false; batch],
         }
     }
+
+    /// Copies a group's buffer (its envs from `first`) into this one's columns.
+    fn scatter(&mut self, part: &RolloutBuffer, first: usize) {
+        let (n, p) = (self.num_envs, part.num_envs);
+        for t in 0..self.num_steps {
+            let (to, from) = (t * n + first, t * p);
+            self.obs.columns_mut(to, p).copy_from(&part.obs.columns(from, p));
+            self.act.columns_mut(to, p).copy_from(&part.act.columns(from, p));
+            self.logp[to..to + p].copy_from_slice(&part.logp[from..from + p]);
+            for (r, pr) in self.rew.iter_mut().zip(&part.rew) {
+                r[to..to + p].copy_from_slice(&pr[from..from + p]);
+            }
+            self.done[to..to + p].copy_from_slice(&part.done[from..from + p]);
+            self.start[to..to + p].copy_from_slice(&part.start[from..from + p]);
+        }
+    }
 }
 
 /// What a rollout reports besides its buffer.
 struct RolloutStats {
-    /// Episodes that ended: their length and every objective's reward sum.
+    /// Episodes that ended, in step order (and env order within a step): their length and
+    /// every objective's reward sum.
     finished: Vec<(u32, Vec<f64>)>,
-    /// Wall time inside the vector env's step.
+    /// Wall time inside the envs' step (with env groups: the mean over the groups).
     env_s: f64,
 }
 
-/// Phase 1: `num_envs x num_steps` steps of the Gaussian actor. Observations are normalised by
-/// running statistics (updated before each step); each trained objective's reward is scaled by
-/// the running std of its discounted return; a time-limit truncation adds the bootstrap
-/// `gamma V(final observation)` to the reward, since GAE stops at every episode end.
+/// The running statistics a rollout moves: the observation normaliser and, per trained
+/// objective, the statistics of its discounted return (reward scaling).
+struct RolloutRms {
+    obs: RunningMeanStd,
+    ret: Vec<RunningMeanStd>,
+}
+
+/// What stepping a group of envs needs: [`VecEnv`] (every env, on the worker threads) and
+/// [`EnvGroup`] (a slice of them, on the calling thread).
+trait Stepper {
+    fn step_all(&mut self, actions: &[f64]) -> Result<(), EnvError>;
+    fn steps(&self) -> &[EnvStep];
+    fn current_obs(&self) -> &[f64];
+    fn last_obs(&self) -> &[f64];
+}
+
+impl Stepper for VecEnv {
+    fn step_all(&mut self, actions: &[f64]) -> Result<(), EnvError> {
+        self.step(actions).map(|_| ())
+    }
+    fn steps(&self) -> &[EnvStep] {
+        self.last_steps()
+    }
+    fn current_obs(&self) -> &[f64] {
+        self.obs()
+    }
+    fn last_obs(&self) -> &[f64] {
+        self.final_obs()
+    }
+}
+
+impl Stepper for EnvGroup<'_> {
+    fn step_all(&mut self, actions: &[f64]) -> Result<(), EnvError> {
+        self.step(actions).map(|_| ())
+    }
+    fn steps(&self) -> &[EnvStep] {
+        self.last_steps()
+    }
+    fn current_obs(&self) -> &[f64] {
+        self.obs()
+    }
+    fn last_obs(&self) -> &[f64] {
+        self.final_obs()
+    }
+}
+
+/// What one group's loop hands back besides its buffer. Env indices are the vector env's.
+#[derive(Default)]
+struct GroupOut {
+    /// (step, env, length, reward sums) of every episode that ended.
+    finished: Vec<(usize, usize, u32, Vec<f64>)>,
+    env_s: f64,
+    /// Per step with time-limit truncations: the step, the truncated envs and their final
+    /// observations normalised as at that step (their values are added after the rollout).
+    truncations: Vec<(usize, Vec<usize>, Vec<f32>)>,
+    /// (step, env) of every termination (for the held rates).
+    terminations: Vec<(usize, usize)>,
+    /// With env groups: each step's raw observations (before the step) and discounted
+    /// returns (after it, per objective then env), for the shared statistics' replay.
+    obs_history: Vec<f64>,
+    ret_history: Vec<f64>,
+    /// The env actions sent, `steps x envs x act_dim`, when the state logs them.
+    actions: Vec<f64>,
+}
+
+fn normalise_with(rms: &RunningMeanStd, clip: f32, raw: &[f64], out: &mut [f32]) {
+    let clip = clip as f64;
+    for (j, (o, &x)) in out.iter_mut().zip(raw).enumerate() {
+        let z = (x - rms.mean[j]) / (rms.var[j] + 1e-8).sqrt();
+        *o = z.clamp(-clip, clip) as f32;
+    }
+}
+
+/// Runs `f` over `0..n`, spread over the worker threads (at least `min_len` items per task)
+/// when the caller is one of them.
+fn par_map<T: Send>(n: usize, min_len: usize, f: impl Fn(usize) -> T + Sync + Send) -> Vec<T> {
+    use rayon::prelude::*;
+    if rayon::current_thread_index().is_some() {
+        (0..n).into_par_iter().with_min_len(min_len).map(f).collect()
+    } else {
+        (0..n).map(f).collect()
+    }
+}
+
+/// Phase 1: `num_envs x num_steps` steps of the Gaussian actor, then every trained objective's
+/// value of every step's observation. Observations are normalised by running statistics
+/// (updated before each step); each trained objective's reward is scaled by the running std of
+/// its discounted return; a time-limit truncation adds the bootstrap `gamma V(final
+/// observation)` to the reward, since GAE stops at every episode end.
+///
+/// With `env_groups` 1 (the default) every env steps together and the statistics take all
+/// envs' observations each step. With G > 1 the envs run in G groups, each on its own worker
+/// thread with no barrier between the groups' steps (as EnvPool does): a group normalises and
+/// scales with the statistics of the rollout's start updated by its own envs only and samples
+/// from its own generator; at the rollout's end the shared statistics replay every step's
+/// observations and returns of all envs in lockstep order. The numbers depend on G, never on
+/// the thread count.
 fn collect_rollout(
     state: &mut TrainState,
     venv: &mut VecEnv,
@@ -779,50 +929,197 @@ fn collect_rollout(
     buf: &mut RolloutBuffer,
     rng: &mut rand::rngs::StdRng,
 ) -> Result<RolloutStats, TrainError> {
+    let groups = state.config.env_groups.max(1);
+    let n = buf.num_envs;
+    let mut log = state.action_log.take();
+    let logging = log.is_some();
+    let outs = if groups == 1 {
+        let mut rms = RolloutRms {
+            obs: std::mem::replace(&mut state.obs_rms, RunningMeanStd::new(0)),
+            ret: std::mem::take(&mut state.ret_rms),
+        };
+        let out = roll_group(state, &mut rms, cur, buf, rng, venv, 0, false, logging);
+        (state.obs_rms, state.ret_rms) = (rms.obs, rms.ret);
+        vec![out?]
+    } else {
+        let per = n / groups;
+        let seeds: Vec<u64> = (0..groups).map(|_| rng.random()).collect();
+        let shared = &*state;
+        let jobs: Vec<_> = venv
+            .groups(groups)?
+            .into_iter()
+            .zip(seeds)
+            .map(|(g, seed)| {
+                let part = cur.part(g.first, per);
+                let local = RolloutBuffer::new(shared, per, buf.num_steps);
+                let rms = RolloutRms { obs: shared.obs_rms.clone(), ret: shared.ret_rms.clone() };
+                std::sync::Mutex::new(Some((g, part, local, rms, rand::rngs::StdRng::seed_from_u64(seed))))
+            })
+            .collect();
+        let results = par_map(groups, 1, |j| {
+            let (mut g, mut part, mut local, mut rms, mut grng) = jobs[j].lock().unwrap().take().unwrap();
+            let first = g.first;
+            roll_group(shared, &mut rms, &mut part, &mut local, &mut grng, &mut g, first, true, logging)
+                .map(|out| (first, part, local, out))
+        });
+        let mut outs = Vec::with_capacity(groups);
+        for r in results {
+            let (first, part, local, out) = r?;
+            cur.join(first, &part);
+            buf.scatter(&local, first);
+            outs.push(out);
+        }
+        replay_statistics(state, &outs, buf.num_steps, per);
+        if logging {
+            let a = state.act_dim();
+            for t in 0..buf.num_steps {
+                for out in &outs {
+                    outs_rows(&mut log, &out.actions[t * per * a..(t + 1) * per * a]);
+                }
+            }
+        }
+        outs
+    };
+    if groups == 1 && logging {
+        outs_rows(&mut log, &outs[0].actions);
+    }
+    state.action_log = log;
+    finish_values(state, buf, &outs);
+    let mut finished: Vec<(usize, usize, u32, Vec<f64>)> = outs.iter().flat_map(|o| o.finished.clone()).collect();
+    finished.sort_by_key(|f| (f.0, f.1));
+    Ok(RolloutStats {
+        finished: finished.into_iter().map(|(_, _, l, s)| (l, s)).collect(),
+        env_s: outs.iter().map(|o| o.env_s).sum::<f64>() / outs.len() as f64,
+    })
+}
+
+fn outs_rows(log: &mut Option<Vec<f64>>, rows: &[f64]) {
+    if let Some(log) = log.as_mut() {
+        log.extend_from_slice(rows);
+    }
+}
+
+/// Env groups: the shared statistics take every step's observations, then every step's
+/// returns, of all envs in lockstep order (group order is env order).
+fn replay_statistics(state: &mut TrainState, outs: &[GroupOut], steps: usize, per: usize) {
+    let d = state.obs_dim();
+    let k_obj = state.ret_rms.len();
+    let mut rows = Vec::with_capacity(outs.len() * per * d);
+    for t in 0..steps {
+        rows.clear();
+        for out in outs {
+            rows.extend_from_slice(&out.obs_history[t * per * d..(t + 1) * per * d]);
+        }
+        state.obs_rms.update(&rows);
+    }
+    let mut rets = Vec::with_capacity(outs.len() * per);
+    for t in 0..steps {
+        for k in 0..k_obj {
+            rets.clear();
+            for out in outs {
+                rets.extend_from_slice(&out.ret_history[(t * k_obj + k) * per..(t * k_obj + k + 1) * per]);
+            }
+            state.ret_rms[k].update(&rets);
+        }
+    }
+}
+
+/// After the rollout: the critics' values of every step's observation, one step's `num_envs`
+/// columns at a time exactly as a pass inside the loop would make them (so the numbers do not
+/// depend on when), the steps spread over the worker threads; then the bootstraps that need
+/// them (time-limit truncations, held rates).
+fn finish_values(state: &TrainState, buf: &mut RolloutBuffer, outs: &[GroupOut]) {
+    let (n, d) = (buf.num_envs, state.obs_dim());
+    let critics: Vec<&Mlp> = state.critics.iter().collect();
+    let stacked = crate::algo::nn::stack(&critics);
+    let obs = buf.obs.as_slice();
+    let per_step = par_map(buf.num_steps, 8, |t| {
+        let x = DMatrix::from_column_slice(d, n, &obs[t * n * d..(t + 1) * n * d]);
+        crate::algo::nn::forward_many(&critics, stacked.as_ref(), &x)
+            .into_iter()
+            .map(|c| c.output.as_slice().to_vec())
+            .collect::<Vec<Vec<f32>>>()
+    });
+    for (t, vs) in per_step.iter().enumerate() {
+        for (k, v) in vs.iter().enumerate() {
+            buf.val[k][t * n..(t + 1) * n].copy_from_slice(v);
+        }
+    }
+    let gamma = state.config.gamma as f32;
+    // Time-limit truncation: every objective bootstraps from the value of the episode's final
+    // observation (one pass per step, over that step's truncated envs).
+    let mut truncations: Vec<&(usize, Vec<usize>, Vec<f32>)> = outs.iter().flat_map(|o| &o.truncations).collect();
+    truncations.sort_by_key(|tr| tr.0);
+    for (t, envs, fin) in truncations {
+        let xf = DMatrix::from_column_slice(d, envs.len(), fin);
+        for (k, critic) in state.critics.iter().enumerate() {
+            let v = critic.forward(&xf).output;
+            for (q, &i) in envs.iter().enumerate() {
+                buf.rew[k][t * n + i] += gamma * v[(0, q)];
+            }
+        }
+    }
+    // A termination does not end a rate objective (with `rates_continue_at_termination`): its
+    // last rate is held, r + gamma V(s_t), whose fixed point is r / (1 - gamma). The critic at
+    // the (never trained on) terminal observation is not used: it extrapolates.
+    let kind = state.config.kind().expect("validated");
+    for (k, &o) in state.objectives.iter().enumerate() {
+        let rate = state.config.rates_continue_at_termination
+            && kind.objectives()[o].metric == mow_core::objectives::EpisodeMetric::MeanPerStep;
+        if rate {
+            for &(t, i) in outs.iter().flat_map(|o| &o.terminations) {
+                buf.rew[k][t * n + i] += gamma * buf.val[k][t * n + i];
+            }
+        }
+    }
+}
+
+/// The loop of one group of envs (all of them when `env_groups` is 1) for `buf.num_steps`
+/// steps; `buf` and `cur` are the group's, `first` its first env's index in the vector env.
+#[allow(clippy::too_many_arguments)]
+fn roll_group(
+    state: &TrainState,
+    rms: &mut RolloutRms,
+    cur: &mut EnvCursor,
+    buf: &mut RolloutBuffer,
+    rng: &mut rand::rngs::StdRng,
+    env: &mut impl Stepper,
+    first: usize,
+    keep_history: bool,
+    logging: bool,
+) -> Result<GroupOut, TrainError> {
     let cfg = &state.config;
-    let kind = cfg.kind()?;
-    let (n, obs_dim, act_dim) = (buf.num_envs, state.obs_dim(), state.act_dim());
+    let (n, obs_dim, act_dim) = (buf.num_envs, buf.obs.nrows(), state.act_dim());
     let (gamma, k_obj) = (cfg.gamma, state.objectives.len());
-    let n_env_obj = kind.objectives().len();
-    // Which trained objectives are rates that a termination does not end.
-    let is_rate: Vec<bool> = state
-        .objectives
-        .iter()
-        .map(|&o| {
-            cfg.rates_continue_at_termination
-                && kind.objectives()[o].metric == mow_core::objectives::EpisodeMetric::MeanPerStep
-        })
-        .collect();
-    let any_rate = is_rate.iter().any(|&r| r);
+    let n_env_obj = cfg.kind()?.objectives().len();
     let std: Vec<f32> = state.log_std.iter().map(|l| l.exp()).collect();
     let log_std_sum: f32 = state.log_std.iter().sum();
     let mut norm_obs = vec![0.0f32; n * obs_dim];
     let mut env_actions = vec![0.0f64; n * act_dim];
-    let mut stats = RolloutStats { finished: Vec::new(), env_s: 0.0 };
+    let mut out = GroupOut::default();
+    let mut rets = vec![0.0f64; n];
 
-    // The critics do not change during the rollout: their first layers are stacked once.
-    let critics: Vec<&Mlp> = state.critics.iter().collect();
-    let stacked_critics = crate::algo::nn::stack(&critics);
     for t in 0..buf.num_steps {
         for i in 0..n {
             buf.start[t * n + i] = cur.ep_start[i];
         }
-        state.obs_rms.update(&cur.raw_obs);
+        if keep_history {
+            out.obs_history.extend_from_slice(&cur.raw_obs);
+        }
+        rms.obs.update(&cur.raw_obs);
         for i in 0..n {
-            state.normalise_obs(
+            normalise_with(
+                &rms.obs,
+                cfg.obs_clip,
                 &cur.raw_obs[i * obs_dim..(i + 1) * obs_dim],
                 &mut norm_obs[i * obs_dim..(i + 1) * obs_dim],
             );
         }
         let x = DMatrix::from_column_slice(obs_dim, n, &norm_obs);
         let mean = state.actor.forward(&x).output;
-        let values: Vec<DMatrix<f32>> = crate::algo::nn::forward_many(&critics, stacked_critics.as_ref(), &x)
-            .into_iter()
-            .map(|c| c.output)
-            .collect();
+        buf.obs.columns_mut(t * n, n).copy_from(&x);
         for i in 0..n {
             let col = t * n + i;
-            buf.obs.column_mut(col).copy_from(&x.column(i));
             let mut logp = 0.0f32;
             for j in 0..act_dim {
                 let eps: f32 = rng.sample(StandardNormal);
@@ -832,18 +1129,16 @@ fn collect_rollout(
                 env_actions[i * act_dim + j] = a.clamp(state.action_low[j], state.action_high[j]) as f64;
             }
             buf.logp[col] = logp - log_std_sum - 0.5 * act_dim as f32 * LOG_2PI;
-            for (k, v) in values.iter().enumerate() {
-                buf.val[k][col] = v[(0, i)];
-            }
         }
-        if let Some(log) = state.action_log.as_mut() {
-            log.extend_from_slice(&env_actions);
+        if logging {
+            out.actions.extend_from_slice(&env_actions);
         }
         let te = Instant::now();
-        let steps = venv.step(&env_actions)?.to_vec();
-        stats.env_s += te.elapsed().as_secs_f64();
-        cur.raw_obs.copy_from_slice(venv.obs());
-        let mut truncated_envs = Vec::new();
+        env.step_all(&env_actions)?;
+        let steps = env.steps();
+        out.env_s += te.elapsed().as_secs_f64();
+        cur.raw_obs.copy_from_slice(env.current_obs());
+        let mut truncated = Vec::new();
         for (i, s) in steps.iter().enumerate() {
             for (e, v) in cur.ep_sums[i].iter_mut().zip(&s.vector) {
                 *e += v;
@@ -853,51 +1148,40 @@ fn collect_rollout(
                 cur.disc_return[i][k] = cur.disc_return[i][k] * gamma * (1.0 - s.terminated as u8 as f64) + r;
             }
             if s.truncated && !s.terminated {
-                truncated_envs.push(i);
+                truncated.push(i);
+            }
+            if s.terminated {
+                out.terminations.push((t, first + i));
             }
             if s.done() {
-                stats.finished.push((s.episode_len, std::mem::replace(&mut cur.ep_sums[i], vec![0.0; n_env_obj])));
+                let sums = std::mem::replace(&mut cur.ep_sums[i], vec![0.0; n_env_obj]);
+                out.finished.push((t, first + i, s.episode_len, sums));
             }
         }
         // Reward scaling: each objective's reward over the running std of its discounted return.
         for k in 0..k_obj {
-            let rets: Vec<f64> = cur.disc_return.iter().map(|r| r[k]).collect();
-            state.ret_rms[k].update(&rets);
-            let sd = state.ret_rms[k].std(1e-8)[0];
+            rets.iter_mut().zip(&cur.disc_return).for_each(|(r, d)| *r = d[k]);
+            if keep_history {
+                out.ret_history.extend_from_slice(&rets);
+            }
+            rms.ret[k].update(&rets);
+            let sd = rms.ret[k].std(1e-8)[0];
             for (i, s) in steps.iter().enumerate() {
                 let r = s.vector[state.objectives[k]] / sd;
                 buf.rew[k][t * n + i] = (r as f32).clamp(-cfg.reward_clip, cfg.reward_clip);
             }
         }
-        // Time-limit truncation: every objective bootstraps from the value of the episode's
-        // final observation.
-        if !truncated_envs.is_empty() {
-            let mut fin = vec![0.0f32; truncated_envs.len() * obs_dim];
-            for (q, &i) in truncated_envs.iter().enumerate() {
-                state.normalise_obs(
-                    &venv.final_obs()[i * obs_dim..(i + 1) * obs_dim],
+        if !truncated.is_empty() {
+            let mut fin = vec![0.0f32; truncated.len() * obs_dim];
+            for (q, &i) in truncated.iter().enumerate() {
+                normalise_with(
+                    &rms.obs,
+                    cfg.obs_clip,
+                    &env.last_obs()[i * obs_dim..(i + 1) * obs_dim],
                     &mut fin[q * obs_dim..(q + 1) * obs_dim],
                 );
             }
-            let xf = DMatrix::from_column_slice(obs_dim, truncated_envs.len(), &fin);
-            for (k, critic) in state.critics.iter().enumerate() {
-                let v = critic.forward(&xf).output;
-                for (q, &i) in truncated_envs.iter().enumerate() {
-                    buf.rew[k][t * n + i] += gamma as f32 * v[(0, q)];
-                }
-            }
-        }
-        // A termination does not end a rate objective (with `rates_continue_at_termination`):
-        // its last rate is held, r + gamma V(s_t), whose fixed point is r / (1 - gamma). The
-        // critic at the (never trained on) terminal observation is not used: it extrapolates.
-        if any_rate {
-            for (i, s) in steps.iter().enumerate() {
-                if s.terminated {
-                    for k in (0..k_obj).filter(|&k| is_rate[k]) {
-                        buf.rew[k][t * n + i] += gamma as f32 * buf.val[k][t * n + i];
-                    }
-                }
-            }
+            out.truncations.push((t, truncated.iter().map(|i| first + i).collect(), fin));
         }
         for (i, s) in steps.iter().enumerate() {
             buf.done[t * n + i] = s.done();
@@ -907,7 +1191,7 @@ fn collect_rollout(
             cur.ep_start[i] = s.done();
         }
     }
-    Ok(stats)
+    Ok(out)
 }
 
 /// Phase 2: GAE advantages and returns of every trained objective, bootstrapped at the

@@ -183,7 +183,81 @@ impl VecEnv {
         }
         Ok(&self.steps)
     }
+
+    /// The envs cut into `groups` contiguous groups of `num_envs / groups` (which must divide),
+    /// each stepped on the calling thread by [`EnvGroup::step`], so that groups can run on
+    /// different threads with no barrier between their steps. Errors when [`VecEnv::reset`] has
+    /// not run.
+    pub fn groups(&mut self, groups: usize) -> Result<Vec<EnvGroup<'_>>, EnvError> {
+        if !self.was_reset {
+            return Err(EnvError::NotReset);
+        }
+        let n = self.envs.len();
+        let per = n / groups.clamp(1, n);
+        let (d, a) = (self.obs_dim, self.act_dim());
+        let mut out = Vec::new();
+        let (mut envs, mut obs, mut fin, mut steps) =
+            (&mut self.envs[..], &mut self.obs[..], &mut self.final_obs[..], &mut self.steps[..]);
+        let mut first = 0;
+        while !envs.is_empty() {
+            let k = per.min(envs.len());
+            let (e, er) = envs.split_at_mut(k);
+            let (o, or) = obs.split_at_mut(k * d);
+            let (f, fr) = fin.split_at_mut(k * d);
+            let (s, sr) = steps.split_at_mut(k);
+            out.push(EnvGroup { first, envs: e, obs: o, final_obs: f, steps: s, obs_dim: d, act_dim: a });
+            (envs, obs, fin, steps) = (er, or, fr, sr);
+            first += k;
+        }
+        Ok(out)
+    }
 }
+
+/// A contiguous run of a [`VecEnv`]'s envs (from [`VecEnv::groups`]), stepped on the thread
+/// that holds it. The same automatic resets as [`VecEnv::step`].
+pub struct EnvGroup<'a> {
+    /// Index in the vector env of this group's first env.
+    pub first: usize,
+    envs: &'a mut [Env],
+    obs: &'a mut [f64],
+    final_obs: &'a mut [f64],
+    steps: &'a mut [EnvStep],
+    obs_dim: usize,
+    act_dim: usize,
+}
+
+impl EnvGroup<'_> {
+    pub fn num_envs(&self) -> usize {
+        self.envs.len()
+    }
+    /// The group's current observations, `num_envs x obs_dim` row-major.
+    pub fn obs(&self) -> &[f64] {
+        self.obs
+    }
+    /// As [`VecEnv::last_steps`], for this group's envs.
+    pub fn last_steps(&self) -> &[EnvStep] {
+        self.steps
+    }
+    /// As [`VecEnv::final_obs`], for this group's envs.
+    pub fn final_obs(&self) -> &[f64] {
+        self.final_obs
+    }
+
+    /// Steps the group's envs one after the other with their rows of `actions`
+    /// (`num_envs x act_dim`), validated first as [`VecEnv::step`] does.
+    pub fn step(&mut self, actions: &[f64]) -> Result<&[EnvStep], EnvError> {
+        let (n, a) = (self.envs.len(), self.act_dim);
+        if actions.len() != n * a {
+            return Err(EnvError::ActionLength { expected: n * a, got: actions.len() });
+        }
+        if let Some((index, &value)) = actions.iter().enumerate().find(|(_, x)| !x.is_finite()) {
+            return Err(EnvError::NonFiniteAction { index, value });
+        }
+        step_chunk(self.envs, self.obs, self.final_obs, self.steps, actions, self.obs_dim, a)?;
+        Ok(self.steps)
+    }
+}
+
 fn step_chunk(
     envs: &mut [Env],
     obs: &mut [f64],
