@@ -294,6 +294,8 @@ pub struct TrainBench {
     pub env: String,
     pub threads: usize,
     pub num_envs: usize,
+    /// `--env-groups` of the training run.
+    pub env_groups: usize,
     pub updates: usize,
     pub env_steps: u64,
     /// Env steps per second of training (rollout + update), median over the measured updates.
@@ -358,6 +360,7 @@ pub fn bench_train(
         algo: config.algo.clone(),
         threads,
         num_envs: config.num_envs,
+        env_groups: config.env_groups,
         updates: measured.len(),
         env_steps: state.global_step,
         train_steps_per_s: train_sps,
