@@ -112,14 +112,20 @@ impl Mlp {
                 _ if o == 1 => row_times(&self.params[wo..wo + i], cur),
                 _ => self.w(wo, i, o) * cur,
             };
+            // Bias and activation in one pass over the columns (each element: + b, then the
+            // activation, as two passes would give).
             let b = &self.params[bo..bo + o];
-            for mut col in y.column_iter_mut() {
-                for (v, bb) in col.iter_mut().zip(b) {
-                    *v += bb;
+            let cols = y.as_mut_slice().chunks_exact_mut(o);
+            match (l != last, act) {
+                (false, _) => cols.for_each(|c| c.iter_mut().zip(b).for_each(|(v, bb)| *v += bb)),
+                (true, Activation::Relu) => {
+                    cols.for_each(|c| c.iter_mut().zip(b).for_each(|(v, bb)| *v = Activation::Relu.apply(*v + bb)))
+                }
+                (true, Activation::Tanh) => {
+                    cols.for_each(|c| c.iter_mut().zip(b).for_each(|(v, bb)| *v = Activation::Tanh.apply(*v + bb)))
                 }
             }
             if l != last {
-                y.apply(|v| *v = act.apply(*v));
                 hidden.push(y);
             } else {
                 return Cache { hidden, output: y };
@@ -172,30 +178,24 @@ impl Mlp {
                 gw.gemm(1.0, &d, &xt, 1.0);
             }
             // Bias: row sums of d, read column by column (d is column-major).
-            let mut sums = vec![0.0f32; o];
-            for col in d.column_iter() {
-                for (s, v) in sums.iter_mut().zip(col.iter()) {
-                    *s += v;
-                }
-            }
-            for (g, s) in grad[bo..bo + o].iter_mut().zip(&sums) {
-                *g += s;
-            }
+            add_row_sums(&d, &mut grad[bo..bo + o]);
             if l > 0 {
                 let mut dx = if o == 1 {
                     let w = &self.params[wo..wo + i];
-                    DMatrix::from_fn(i, d.ncols(), |k, q| d[(0, q)] * w[k])
+                    let mut dx = DMatrix::<f32>::zeros(i, d.ncols());
+                    for (col, &dq) in dx.as_mut_slice().chunks_exact_mut(i).zip(d.as_slice()) {
+                        col.iter_mut().zip(w).for_each(|(v, wk)| *v = dq * wk);
+                    }
+                    dx
                 } else {
                     self.w(wo, i, o).transpose() * &d
                 };
                 // x is the previous layer's post-activation output.
+                let pairs = dx.as_mut_slice().iter_mut().zip(x.as_slice());
                 match act {
-                    Activation::Relu => dx.zip_apply(x, |g, xv| {
-                        if xv <= 0.0 {
-                            *g = 0.0
-                        }
-                    }),
-                    Activation::Tanh => dx.zip_apply(x, |g, xv| *g *= 1.0 - xv * xv),
+                    // A select, not a branch, so that the loop vectorises.
+                    Activation::Relu => pairs.for_each(|(g, &xv)| *g = if xv <= 0.0 { 0.0 } else { *g }),
+                    Activation::Tanh => pairs.for_each(|(g, &xv)| *g *= 1.0 - xv * xv),
                 }
                 d = dx;
             }
@@ -289,15 +289,7 @@ pub fn backward_many(
         d_all.rows_mut(j * o, o).copy_from(&d0);
         // Layer 0's bias: row sums of d0, column by column, as in `backward`.
         let bo = wo + i * o;
-        let mut sums = vec![0.0f32; o];
-        for col in d0.column_iter() {
-            for (s, v) in sums.iter_mut().zip(col.iter()) {
-                *s += v;
-            }
-        }
-        for (g, s) in grads[j][bo..bo + o].iter_mut().zip(&sums) {
-            *g += s;
-        }
+        add_row_sums(&d0, &mut grads[j][bo..bo + o]);
     }
     let xt = DMatrixView::from_slice_with_strides(x.as_slice(), b, i, i, 1);
     let mut gw = DMatrix::<f32>::zeros(k * o, i);
@@ -310,6 +302,16 @@ pub fn backward_many(
             }
         }
     }
+}
+
+/// `g += ` the row sums of `d` (o x B), each sum from 0 over the columns in order.
+fn add_row_sums(d: &DMatrix<f32>, g: &mut [f32]) {
+    let o = d.nrows();
+    let mut sums = vec![0.0f32; o];
+    for col in d.as_slice().chunks_exact(o) {
+        sums.iter_mut().zip(col).for_each(|(s, v)| *s += v);
+    }
+    g.iter_mut().zip(&sums).for_each(|(g, s)| *g += s);
 }
 
 /// `w (1 x in) * x (in x B)` for a single-output layer: each column's dot product summed in
