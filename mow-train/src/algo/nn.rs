@@ -261,8 +261,16 @@ pub fn forward_many(nets: &[&Mlp], stacked: Option<&Stacked>, x: &DMatrix<f32>) 
         return nets.iter().map(|n| n.forward(x)).collect();
     };
     let z = &st.w_all * x;
-    let o = st.o;
-    nets.iter().enumerate().map(|(j, net)| net.forward_with_first(x, Some(z.rows(j * o, o).into_owned()))).collect()
+    let (o, rows) = (st.o, st.w_all.nrows());
+    nets.iter()
+        .enumerate()
+        .map(|(j, net)| {
+            // Network j's rows of the stacked product, copied column by column.
+            let mut first = Vec::with_capacity(o * x.ncols());
+            z.as_slice().chunks_exact(rows).for_each(|col| first.extend_from_slice(&col[j * o..(j + 1) * o]));
+            net.forward_with_first(x, Some(DMatrix::from_vec(o, x.ncols(), first)))
+        })
+        .collect()
 }
 
 /// [`Mlp::backward`] of several networks on the same batch (the caches of [`forward_many`]),
@@ -286,7 +294,9 @@ pub fn backward_many(
     let mut d_all = DMatrix::<f32>::zeros(k * o, b);
     for (j, ((net, c), d)) in nets.iter().zip(caches).zip(d_outs).enumerate() {
         let d0 = net.backward_down_to(x, c, d, grads[j], 1);
-        d_all.rows_mut(j * o, o).copy_from(&d0);
+        for (dst, src) in d_all.as_mut_slice().chunks_exact_mut(k * o).zip(d0.as_slice().chunks_exact(o)) {
+            dst[j * o..(j + 1) * o].copy_from_slice(src);
+        }
         // Layer 0's bias: row sums of d0, column by column, as in `backward`.
         let bo = wo + i * o;
         add_row_sums(&d0, &mut grads[j][bo..bo + o]);
