@@ -1560,10 +1560,11 @@ fn shard_grad(
         return out;
     }
     let n = chunk.len();
-    let mut x = DMatrix::<f32>::zeros(obs_dim, n);
-    for (q, &c) in chunk.iter().enumerate() {
-        x.column_mut(q).copy_from(&data.obs.column(c));
+    let mut cols = Vec::with_capacity(obs_dim * n);
+    for &c in chunk {
+        cols.extend_from_slice(&data.obs.as_slice()[c * obs_dim..(c + 1) * obs_dim]);
     }
+    let x = DMatrix::from_vec(obs_dim, n, cols);
     // The actor and the critics read the same batch: their first layers share one product
     // (crate::algo::nn::forward_many; the numbers are those of separate passes).
     let nets: Vec<&Mlp> = std::iter::once(&state.actor).chain(&state.critics).collect();
