@@ -466,6 +466,40 @@ pub fn markdown(e: &EnvResults) -> String {
                 s += "\n";
             }
         }
+        // One number per method: do the pairs W couples most (mean mass over seeds) move
+        // together along the front? Spearman over the pairs with a front correlation.
+        let pairs: Vec<(usize, usize)> =
+            (0..objs.len()).flat_map(|i| (i + 1..objs.len()).map(move |j| (i, j))).collect();
+        let rho: Vec<Option<f64>> = pairs
+            .iter()
+            .map(|&(i, j)| {
+                spearman(
+                    &sweep.iter().map(|p| p[i]).collect::<Vec<_>>(),
+                    &sweep.iter().map(|p| p[j]).collect::<Vec<_>>(),
+                )
+            })
+            .collect();
+        for m in &with_w {
+            let (mass, fr): (Vec<f64>, Vec<f64>) = pairs
+                .iter()
+                .zip(&rho)
+                .filter_map(|(&(i, j), r)| {
+                    let n = m.final_w.len() as f64;
+                    let w = m.final_w.iter().map(|w| w.as_ref().map_or(0.0, |w| w[i][j] + w[j][i])).sum::<f64>() / n;
+                    r.map(|r| (w, r))
+                })
+                .unzip();
+            if mass.is_empty() {
+                continue;
+            }
+            let agree = spearman(&mass, &fr);
+            s += &format!(
+                "\n{}: rank correlation, over the {} pairs, of the mean W_ij + W_ji with the front's rank correlation: {}.\n",
+                m.label,
+                mass.len(),
+                agree.map_or("- (too few pairs or no spread)".into(), |r| format!("{r:+.2}"))
+            );
+        }
     }
     s
 }
@@ -549,5 +583,44 @@ mod tests {
         assert_eq!(spearman(&[1.0, 2.0, 3.0], &[10.0, 20.0, 30.0]), Some(1.0));
         assert_eq!(spearman(&[1.0, 2.0, 3.0], &[3.0, 2.0, 1.0]), Some(-1.0));
         assert_eq!(spearman(&[1.0, 1.0, 1.0], &[3.0, 2.0, 1.0]), None);
+    }
+
+    fn method(label: &str, algo: &str, per_seed: Vec<Vec<f64>>, w: Option<Vec<Vec<f64>>>) -> Method {
+        Method {
+            label: label.into(),
+            algo: algo.into(),
+            objective: None,
+            weights: None,
+            steps: 1,
+            seeds: (1..=per_seed.len() as u64).collect(),
+            final_w: per_seed.iter().map(|_| w.clone()).collect(),
+            per_seed,
+        }
+    }
+
+    #[test]
+    fn the_w_table_sets_each_pairs_mass_beside_the_fronts_rank_correlation() {
+        // Three linear policies on Standup's three objectives. Along them more Standup costs
+        // more QCtrl (rank correlation -1), costs less QIm (+1), and QCtrl and QIm trade (-1).
+        let lin = |l: &str, p: [f64; 3]| method(l, "ppo-linear", vec![p.to_vec()], None);
+        // W couples Standup-QCtrl most (0.5), QCtrl-QIm less (0.2), Standup-QIm not at all.
+        let w = vec![vec![0.7, 0.3, 0.0], vec![0.2, 0.7, 0.1], vec![0.0, 0.1, 0.9]];
+        let e = EnvResults {
+            env: EnvKind::HumanoidStandup,
+            reference: vec![0.0, -1.0, -1.0],
+            methods: vec![
+                lin("a", [1.0, -0.1, -0.3]),
+                lin("b", [2.0, -0.2, -0.2]),
+                lin("c", [3.0, -0.3, -0.1]),
+                method("ppo-mw", "ppo-mw", vec![vec![2.0, -0.2, -0.2]], Some(w)),
+            ],
+        };
+        let md = markdown(&e);
+        assert!(md.contains("| Standup-QCtrl | -1.00 | 0.50 |"), "{md}");
+        assert!(md.contains("| Standup-QIm | +1.00 | 0.00 |"), "{md}");
+        assert!(md.contains("| QCtrl-QIm | -1.00 | 0.20 |"), "{md}");
+        // Masses (0.5, 0.0, 0.2) against correlations (-1, +1, -1): ranks (2, 0, 1) and
+        // (0.5, 2, 0.5), so Spearman = -0.866.
+        assert!(md.contains("ppo-mw: rank correlation, over the 3 pairs, of the mean W_ij + W_ji with the front's rank correlation: -0.87."), "{md}");
     }
 }
