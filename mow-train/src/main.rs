@@ -91,10 +91,11 @@ struct TrainArgs {
     /// ppo-mw: stop once Delta_r has stayed below --aols-eps for this many updates (0: never).
     #[arg(long, default_value_t = 0)]
     stop_after_converged: u64,
-    /// ppo-mw / ppo-ccs: interleaved (every minibatch mixes the rows' sequences) or
-    /// sequential (row after row, Algorithm 2 as written). Default interleaved (--preset
-    /// paper: sequential).
-    #[arg(long, value_parser = ["interleaved", "sequential"])]
+    /// ppo-mw / ppo-ccs: interleaved (every minibatch mixes the rows' sequences), sequential
+    /// (row after row, Algorithm 2 as written) or mean (every sample carries the mean of the
+    /// rows' standardised advantages, weighted by --row-weights). Default interleaved
+    /// (--preset paper: sequential).
+    #[arg(long, value_parser = ["interleaved", "sequential", "mean"])]
     row_schedule: Option<String>,
     /// Hold the rate objectives (reported per step: lvel, qctrl, qim) through a termination
     /// (r + gamma V(s_t)) instead of ending them there, so that a fall does not end the costs.

@@ -115,8 +115,11 @@ pub struct PpoConfig {
     /// minibatch mixes the rows' sequences, each sample carrying its own row's advantage
     /// A^i = sum_j w_ij A^j (standardised per row), so the actor takes as many steps as PPO
     /// and no row has the last word. `sequential`: Algorithm 2 as written, row 1's sequence
-    /// first, then row 2's, and so on. Configs written before this field existed read as
-    /// `sequential`.
+    /// first, then row 2's, and so on. `mean`: every sample of the whole batch carries the
+    /// mean over the I rows of their advantages (each standardised over the batch, weighted by
+    /// `row_weights` when given): the expectation of what the interleaved schedule's sample
+    /// carries, without the noise of drawing one row per sample. Configs written before this
+    /// field existed read as `sequential`.
     #[serde(default = "default_row_schedule_literal")]
     pub row_schedule: String,
     /// Objectives reported as a mean per step (LVel, QCtrl, QIm) as rates: when true, a
@@ -304,8 +307,8 @@ impl PpoConfig {
         if !beta_ok || !eps_ok || self.max_values == 0 {
             return bad("--w-beta must lie in (0, 1], --aols-eps must be >= 0 and --max-values positive".into());
         }
-        if self.row_schedule != "interleaved" && self.row_schedule != "sequential" {
-            return bad(format!("--row-schedule {} is not interleaved or sequential", self.row_schedule));
+        if !matches!(self.row_schedule.as_str(), "interleaved" | "sequential" | "mean") {
+            return bad(format!("--row-schedule {} is not interleaved, sequential or mean", self.row_schedule));
         }
         if self.value_units != "original" && self.value_units != "normalised" {
             return bad(format!("--value-units {} is not original or normalised", self.value_units));
@@ -1269,6 +1272,9 @@ fn actor_rows(state: &TrainState, adv: &[Vec<f32>], unit: &[f64]) -> Vec<Vec<(us
     if state.aols.is_none() {
         return vec![(0..batch).map(|c| (c, (0..k).map(|j| state.adv_weights[j] * adv[j][c]).sum())).collect()];
     }
+    if cfg.row_schedule == "mean" {
+        return vec![mean_row(state, adv, unit)];
+    }
     let mut rows = Vec::with_capacity(k);
     for i in 0..k {
         let cols = if cfg.whole_batch_rows { 0..batch } else { i * batch / k..(i + 1) * batch / k };
@@ -1288,6 +1294,31 @@ fn actor_rows(state: &TrainState, adv: &[Vec<f32>], unit: &[f64]) -> Vec<Vec<(us
         rows.push(row);
     }
     if cfg.row_schedule == "interleaved" { vec![rows.concat()] } else { rows }
+}
+
+/// `--row-schedule mean`: one row over the whole batch whose sample c carries
+/// `sum_i p_i Y_i(c)`, with `Y_i = sum_j w_ij unit_j A^j` standardised over the batch (with
+/// `norm_adv`) and `p` the row preference normalised to sum 1 (uniform: `1/I`).
+fn mean_row(state: &TrainState, adv: &[Vec<f32>], unit: &[f64]) -> Vec<(usize, f32)> {
+    let cfg = &state.config;
+    let (k, batch) = (adv.len(), cfg.batch_size());
+    let pref: Vec<f64> = match &cfg.row_weights {
+        Some(p) => p.iter().map(|x| x / p.iter().sum::<f64>()).collect(),
+        None => vec![1.0 / k as f64; k],
+    };
+    let mut out = vec![0.0f32; batch];
+    for i in 0..k {
+        let wi: Vec<f32> = (0..k).map(|j| (state.w[i * k + j] * unit[j]) as f32).collect();
+        let mut y: Vec<f32> = (0..batch).map(|c| (0..k).map(|j| wi[j] * adv[j][c]).sum()).collect();
+        if cfg.norm_adv {
+            let (m, sd) = (y.iter().sum::<f32>() / batch as f32, variance(&y).sqrt());
+            y.iter_mut().for_each(|a| *a = (*a - m) / (sd + 1e-8));
+        }
+        for (o, a) in out.iter_mut().zip(&y) {
+            *o += pref[i] as f32 * a;
+        }
+    }
+    out.into_iter().enumerate().collect()
 }
 
 /// Sums over the minibatches of one update, for its metrics.
@@ -1808,6 +1839,39 @@ mod tests {
             (same.w_beta, same.row_schedule, same.value_units) = (1.0, "sequential".into(), "normalised".into());
             assert_eq!(same, p, "{env:?}");
         }
+    }
+
+    #[test]
+    fn the_mean_row_schedule_gives_every_sample_the_weighted_mean_of_the_standardised_rows() {
+        let mut cfg = PpoConfig::defaults(EnvKind::HumanoidStandup);
+        cfg.algo = "ppo-mw".into();
+        cfg.row_schedule = "mean".into();
+        (cfg.num_envs, cfg.num_steps, cfg.num_minibatches) = (2, 2, 1);
+        let mut state = TrainState::new(cfg).unwrap();
+        // Standardised over the batch (population std): A0' = (-1.5, -0.5, 0.5, 1.5) / sqrt(1.25)
+        // and A1' = -A0' cancel in a uniform mean; A2' = (-2, -2, -2, 6) / sqrt(12).
+        let adv = vec![vec![1.0, 2.0, 3.0, 4.0], vec![4.0, 3.0, 2.0, 1.0], vec![0.0, 0.0, 0.0, 8.0]];
+        let unit = [1.0; 3];
+        let got = |state: &TrainState| -> Vec<f32> {
+            let rows = actor_rows(state, &adv, &unit);
+            assert_eq!(rows.len(), 1);
+            assert_eq!(rows[0].iter().map(|r| r.0).collect::<Vec<_>>(), vec![0, 1, 2, 3]);
+            rows[0].iter().map(|r| r.1).collect()
+        };
+        let close = |a: &[f32], b: &[f32]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-5);
+        let a2 =
+            |scale: f32| -> Vec<f32> { [-2.0f32, -2.0, -2.0, 6.0].iter().map(|x| x / 12f32.sqrt() * scale).collect() };
+        // W = I, uniform rows: (0 + 0 + A2') / 3.
+        state.w = vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0];
+        assert!(close(&got(&state), &a2(1.0 / 3.0)), "{:?}", got(&state));
+        // A preference (1, 1, 2) over the rows: A2' / 2.
+        state.config.row_weights = Some(vec![1.0, 1.0, 2.0]);
+        assert!(close(&got(&state), &a2(0.5)), "{:?}", got(&state));
+        // Row 2 of W reads objective 0: (A0' + A1' + A0') / 3 = A0' / 3.
+        state.config.row_weights = None;
+        state.w = vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 1.0, 0.0, 0.0];
+        let a0: Vec<f32> = [-1.5f32, -0.5, 0.5, 1.5].iter().map(|x| x / 1.25f32.sqrt() / 3.0).collect();
+        assert!(close(&got(&state), &a0), "{:?} vs {a0:?}", got(&state));
     }
 
     #[test]
