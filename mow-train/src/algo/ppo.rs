@@ -1307,7 +1307,7 @@ fn mean_row(state: &TrainState, adv: &[Vec<f32>], unit: &[f64]) -> Vec<(usize, f
         None => vec![1.0 / k as f64; k],
     };
     let mut out = vec![0.0f32; batch];
-    for i in 0..k {
+    for (i, &p) in pref.iter().enumerate() {
         let wi: Vec<f32> = (0..k).map(|j| (state.w[i * k + j] * unit[j]) as f32).collect();
         let mut y: Vec<f32> = (0..batch).map(|c| (0..k).map(|j| wi[j] * adv[j][c]).sum()).collect();
         if cfg.norm_adv {
@@ -1315,7 +1315,7 @@ fn mean_row(state: &TrainState, adv: &[Vec<f32>], unit: &[f64]) -> Vec<(usize, f
             y.iter_mut().for_each(|a| *a = (*a - m) / (sd + 1e-8));
         }
         for (o, a) in out.iter_mut().zip(&y) {
-            *o += pref[i] as f32 * a;
+            *o += p as f32 * a;
         }
     }
     out.into_iter().enumerate().collect()
