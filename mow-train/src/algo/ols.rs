@@ -480,16 +480,25 @@ impl Aols {
     fn recompute(&mut self) -> Result<(), OlsError> {
         let visited: Vec<Visited> =
             self.visited.iter().map(|w| Visited { w: w.clone(), u: scalarised_max(&self.values, w).0 }).collect();
+        let corners: Vec<Vec<f64>> =
+            corner_weights(&self.values)?.into_iter().filter(|w| !self.is_visited(w)).collect();
+        // One LP per corner, independent of each other: spread over the worker threads when
+        // the caller is one of them (training), collected in corner order, so the numbers do
+        // not depend on the thread count.
+        let bound = |w: &Vec<f64>| if self.exact { Ok(None) } else { optimistic_value(w, &visited, self.eps) };
+        let bounds: Vec<Result<Option<f64>, OlsError>> = if rayon::current_thread_index().is_some() {
+            use rayon::prelude::*;
+            corners.par_iter().map(bound).collect()
+        } else {
+            corners.iter().map(bound).collect()
+        };
         let mut queue = Vec::new();
-        for w in corner_weights(&self.values)? {
-            if self.is_visited(&w) {
-                continue;
-            }
+        for (w, o) in corners.into_iter().zip(bounds) {
             let (delta, optimistic) = if self.exact {
                 (f64::INFINITY, None)
             } else {
                 let value = scalarised_max(&self.values, &w).0;
-                let o = match optimistic_value(&w, &visited, self.eps) {
+                let o = match o {
                     Ok(o) => o,
                     Err(OlsError::Solver(_)) => {
                         self.lp_failures += 1;
@@ -617,6 +626,36 @@ mod tests {
         // Only e1 visited: the bound in direction (0.5, 0.5) is unbounded.
         assert_eq!(optimistic_value(&[0.5, 0.5], &vis[..1], 0.0).unwrap(), None);
         assert_eq!(optimistic_value(&[1.0, 0.0], &vis[..1], 0.0).unwrap(), Some(1.0));
+    }
+
+    /// The corners' bounds are solved on the worker threads inside a pool: the same Q, bit for
+    /// bit, as on one thread, over a walk of 3-objective policies.
+    #[test]
+    fn aols_gives_the_same_queue_on_one_thread_and_in_a_pool() {
+        let walk = || {
+            let mut a = Aols::new(3, 1e-3, 32, false);
+            let mut queues = Vec::new();
+            for t in 0..12 {
+                let x = t as f64;
+                let v = vec![(x * 0.7).sin() * 10.0 + x, (x * 1.3).cos() * 5.0 - x * 0.5, -(x * 0.4).sin().abs()];
+                let rows: Vec<Vec<f64>> = (0..3)
+                    .map(|i| {
+                        let mut r = vec![0.1 + 0.05 * ((x + i as f64) * 0.9).sin().abs(); 3];
+                        r[i] += 0.8;
+                        let s: f64 = r.iter().sum();
+                        r.iter().map(|y| y / s).collect()
+                    })
+                    .collect();
+                a.add_policy(v, &rows).unwrap();
+                queues.push(a.queue.clone());
+            }
+            queues
+        };
+        let serial = walk();
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+        let pooled = pool.install(walk);
+        assert!(serial.iter().map(|q| q.len()).sum::<usize>() > 12, "the walk should keep corners in Q");
+        assert_eq!(serial, pooled);
     }
 
     #[test]
