@@ -640,7 +640,7 @@ mod tests {
                 let v = vec![(x * 0.7).sin() * 10.0 + x, (x * 1.3).cos() * 5.0 - x * 0.5, -(x * 0.4).sin().abs()];
                 let rows: Vec<Vec<f64>> = (0..3)
                     .map(|i| {
-                        let mut r = vec![0.1 + 0.05 * ((x + i as f64) * 0.9).sin().abs(); 3];
+                        let mut r = [0.1 + 0.05 * ((x + i as f64) * 0.9).sin().abs(); 3];
                         r[i] += 0.8;
                         let s: f64 = r.iter().sum();
                         r.iter().map(|y| y / s).collect()
