@@ -270,8 +270,10 @@ fn pareto_prints_the_documented_json_and_refuses_malformed_input_with_one_line()
 fn matrix_cell(dir: &std::path::Path, label: &str, seed: u64, algo: &str, weights: Option<&[f64]>, means: [f64; 5]) {
     let d = dir.join("humanoid").join(label);
     std::fs::create_dir_all(&d).unwrap();
-    let cfg = serde_json::json!({"env": "humanoid", "algo": algo, "objective": "mer", "total_steps": 1000000,
-        "seed": seed, "threads": seed, "weights": weights});
+    // A whole config, as `train` writes it.
+    let mut c = mow_train::algo::ppo::PpoConfig::defaults(mow_train::env::EnvKind::Humanoid);
+    (c.algo, c.seed, c.threads, c.weights) = (algo.into(), seed, seed as usize, weights.map(|w| w.to_vec()));
+    let cfg = serde_json::to_value(&c).unwrap();
     std::fs::write(d.join(format!("config_seed{seed}.json")), cfg.to_string()).unwrap();
     let names = ["mel", "mer", "lvel", "qctrl", "qim"];
     let objectives: serde_json::Map<String, serde_json::Value> =
@@ -357,9 +359,17 @@ fn summary_writes_the_documented_shape_with_hand_computed_fronts_and_dominance()
     assert!(text.contains("| linear-c | 1 |") && text.contains("W_ij + W_ji"), "{text}");
     assert!(text.contains("| MEL-MER |") && text.contains(" 0.20, 0.20 |"), "{text}");
     assert!(figs.join("front_humanoid_mer_qctrl.png").is_file());
-    // A method whose seeds were trained with different configurations is refused.
+    // A seed whose config was written before a field existed (here env_groups, whose default
+    // for such configs is 1) is the same configuration.
     let c2 = m.join("humanoid/ppo-mer/config_seed2.json");
     let mut cfg: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&c2).unwrap()).unwrap();
+    if let Some(o) = cfg.as_object_mut() {
+        o.remove("env_groups");
+    }
+    std::fs::write(&c2, cfg.to_string()).unwrap();
+    let (code, _, err) = run(bin().args(["summary", "--results"]).arg(&m).arg("--out").arg(&out));
+    assert_eq!(code, 0, "{err}");
+    // A method whose seeds were trained with different configurations is refused.
     cfg["total_steps"] = serde_json::json!(300000);
     std::fs::write(&c2, cfg.to_string()).unwrap();
     let (code, _, err) = run(bin().args(["summary", "--results"]).arg(&m).arg("--out").arg(&out));

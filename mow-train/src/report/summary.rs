@@ -136,6 +136,11 @@ fn method_of(label: String, env: EnvKind, files: Vec<SeedFiles>) -> Result<Optio
         if cfg["seed"].as_u64() != Some(s) {
             return Err(bad(&cfg_path, format!("seed {} in the file of seed {s}", cfg["seed"])));
         }
+        // Read through PpoConfig, so that a field a later build added (with its documented
+        // default for configs without it) does not make two seeds of one configuration differ.
+        if let Ok(c) = serde_json::from_value::<crate::algo::ppo::PpoConfig>(cfg.clone()) {
+            cfg = serde_json::to_value(c).expect("a config serialises");
+        }
         for k in PER_SEED_KEYS {
             cfg.as_object_mut().map(|o| o.remove(k));
         }
