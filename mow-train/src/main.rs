@@ -93,8 +93,8 @@ struct TrainArgs {
     stop_after_converged: u64,
     /// ppo-mw / ppo-ccs: interleaved (every minibatch mixes the rows' sequences), sequential
     /// (row after row, Algorithm 2 as written) or mean (every sample carries the mean of the
-    /// rows' standardised advantages, weighted by --row-weights). Default interleaved
-    /// (--preset paper: sequential).
+    /// rows' standardised advantages, weighted by --row-weights). Default mean (--preset
+    /// paper: sequential).
     #[arg(long, value_parser = ["interleaved", "sequential", "mean"])]
     row_schedule: Option<String>,
     /// Hold the rate objectives (reported per step: lvel, qctrl, qim) through a termination

@@ -463,7 +463,7 @@ fn the_defaults_and_the_paper_preset_write_their_values_and_flags_win_over_both(
     };
     let d = cfg_of("default", &[]);
     assert_eq!((d["init_log_std"].as_f64(), d["w_beta"].as_f64()), (Some(-0.5), Some(0.2)));
-    assert_eq!((d["row_schedule"].as_str(), d["value_units"].as_str()), (Some("interleaved"), Some("original")));
+    assert_eq!((d["row_schedule"].as_str(), d["value_units"].as_str()), (Some("mean"), Some("original")));
     let p = cfg_of("paper", &["--preset", "paper"]);
     assert_eq!((p["init_log_std"].as_f64(), p["w_beta"].as_f64()), (Some(0.0), Some(1.0)));
     assert_eq!((p["row_schedule"].as_str(), p["value_units"].as_str()), (Some("sequential"), Some("normalised")));

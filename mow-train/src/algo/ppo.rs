@@ -111,15 +111,15 @@ pub struct PpoConfig {
     /// `ppo-mw`: stop once Delta_r stays below `aols_eps` for this many updates (0: never).
     #[serde(default)]
     pub stop_after_converged: usize,
-    /// `ppo-mw`/`ppo-ccs`: how the I rows train the actor. `interleaved` (default): every
-    /// minibatch mixes the rows' sequences, each sample carrying its own row's advantage
-    /// A^i = sum_j w_ij A^j (standardised per row), so the actor takes as many steps as PPO
-    /// and no row has the last word. `sequential`: Algorithm 2 as written, row 1's sequence
-    /// first, then row 2's, and so on. `mean`: every sample of the whole batch carries the
-    /// mean over the I rows of their advantages (each standardised over the batch, weighted by
-    /// `row_weights` when given): the expectation of what the interleaved schedule's sample
-    /// carries, without the noise of drawing one row per sample. Configs written before this
-    /// field existed read as `sequential`.
+    /// `ppo-mw`/`ppo-ccs`: how the I rows train the actor. `mean` (the default): every sample
+    /// of the whole batch carries the mean over the I rows of their advantages
+    /// A^i = sum_j w_ij A^j (each standardised over the batch, weighted by `row_weights` when
+    /// given): the expectation of what an interleaved sample carries, without the noise of
+    /// drawing one row per sample. `interleaved` (the default before `mean` was measured):
+    /// every minibatch mixes the rows' sequences, each sample carrying its own row's
+    /// advantage (standardised per row), so the actor takes as many steps as PPO and no row
+    /// has the last word. `sequential`: Algorithm 2 as written, row 1's sequence first, then
+    /// row 2's, and so on. Configs written before this field existed read as `sequential`.
     #[serde(default = "default_row_schedule_literal")]
     pub row_schedule: String,
     /// Objectives reported as a mean per step (LVel, QCtrl, QIm) as rates: when true, a
@@ -176,10 +176,16 @@ impl PpoConfig {
     /// (`init_log_std` -0.5, std 0.61 instead of 1 for actions bounded by +-0.4). On
     /// HumanoidStandup those two values were measured worse (2 envs x 512 steps is a batch of
     /// 1,024), so it keeps the paper's; mo-humanoid keeps them too (only they were measured).
+    ///
+    /// On every env, PPO_MW's and PPO_CCS's rows train the actor with `row_schedule` `mean`
+    /// (every sample carries the mean of the rows' standardised advantages), measured better
+    /// than the interleaved rows of the base on both envs, three seeds each (docs/RESULTS.md,
+    /// "The Pareto yardstick").
     pub fn defaults(env: EnvKind) -> PpoConfig {
+        let base = PpoConfig { row_schedule: "mean".into(), ..PpoConfig::base(env) };
         match env {
-            EnvKind::Humanoid => PpoConfig { num_steps: 512, init_log_std: -0.5, ..PpoConfig::base(env) },
-            EnvKind::HumanoidStandup | EnvKind::MoHumanoid => PpoConfig::base(env),
+            EnvKind::Humanoid => PpoConfig { num_steps: 512, init_log_std: -0.5, ..base },
+            EnvKind::HumanoidStandup | EnvKind::MoHumanoid => base,
         }
     }
 
@@ -1819,7 +1825,7 @@ mod tests {
         assert!(!old.rates_continue_at_termination);
         assert_eq!(old.value_units, "normalised");
         let new = PpoConfig::defaults(EnvKind::Humanoid);
-        assert_eq!(new.row_schedule, "interleaved");
+        assert_eq!(new.row_schedule, "mean");
         assert_eq!(new.value_units, "original");
     }
 
@@ -1829,7 +1835,7 @@ mod tests {
             let (d, p) = (PpoConfig::defaults(env), PpoConfig::paper(env));
             assert_eq!((p.num_steps, p.init_log_std), (2048, 0.0), "{env:?}");
             assert_eq!((p.w_beta, p.row_schedule.as_str(), p.value_units.as_str()), (1.0, "sequential", "normalised"));
-            assert_eq!((d.w_beta, d.row_schedule.as_str(), d.value_units.as_str()), (0.2, "interleaved", "original"));
+            assert_eq!((d.w_beta, d.row_schedule.as_str(), d.value_units.as_str()), (0.2, "mean", "original"));
             assert_eq!(p.num_envs, if env == EnvKind::HumanoidStandup { 2 } else { 8 });
             let tuned = env == EnvKind::Humanoid;
             assert_eq!((d.num_steps, d.init_log_std), if tuned { (512, -0.5) } else { (2048, 0.0) }, "{env:?}");
