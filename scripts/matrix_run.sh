@@ -39,13 +39,14 @@ import json, sys
 cfg = json.load(open(sys.argv[1])); seed = int(sys.argv[2]); args = sys.argv[3:]
 keys = {"--steps": "total_steps", "--num-steps": "num_steps", "--init-log-std": "init_log_std",
         "--algo": "algo", "--objective": "objective", "--w-beta": "w_beta", "--weights": "weights",
-        "--env-groups": "env_groups", "--row-schedule": "row_schedule", "--row-weights": "row_weights"}
+        "--env-groups": "env_groups", "--row-schedule": "row_schedule", "--row-weights": "row_weights",
+        "--marginal-rule": "marginal_rule"}
 bad = [] if cfg.get("seed") == seed else [("seed", seed, cfg.get("seed"))]
 for flag, value in zip(args, args[1:]):
     if flag in keys:
         have = cfg.get(keys[flag])
         want = [float(x) for x in value.split(",")] if flag in ("--weights", "--row-weights") else value
-        if flag not in ("--algo", "--objective", "--weights", "--row-weights", "--row-schedule"):
+        if flag not in ("--algo", "--objective", "--weights", "--row-weights", "--row-schedule", "--marginal-rule"):
             want, have = float(want), float(have)
         if want != have:
             bad.append((flag, want, have))

@@ -97,6 +97,10 @@ struct TrainArgs {
     /// paper: sequential).
     #[arg(long, value_parser = ["interleaved", "sequential", "mean"])]
     row_schedule: Option<String>,
+    /// ppo-mw: each row's marginal weight is the candidate of its cell with the largest Delta
+    /// (delta, the paper's) or with the largest own weight w_i (own-weight, PPO_CCS's rule).
+    #[arg(long, default_value = "delta", value_parser = ["delta", "own-weight"])]
+    marginal_rule: String,
     /// Hold the rate objectives (reported per step: lvel, qctrl, qim) through a termination
     /// (r + gamma V(s_t)) instead of ending them there, so that a fall does not end the costs.
     #[arg(long)]
@@ -258,6 +262,7 @@ impl TrainArgs {
         c.whole_batch_rows = self.whole_batch_rows;
         c.row_weights = self.row_weights.as_ref().map(|w| w.0.clone());
         c.stop_after_converged = self.stop_after_converged as usize;
+        c.marginal_rule = self.marginal_rule.clone();
         if let Some(r) = &self.row_schedule {
             c.row_schedule = r.clone();
         }

@@ -425,6 +425,11 @@ pub struct Aols {
     /// bound failed is left out of Q for that update; a failed pruning keeps S unpruned.
     #[serde(default)]
     pub lp_failures: u64,
+    /// Pick each cell's marginal weight by the largest own weight `w_i` (PPO_CCS's rule) even
+    /// when the queue is AOLS's (`--marginal-rule own-weight`); false (and in states written
+    /// before the field): PPO_MW's largest Delta.
+    #[serde(default)]
+    pub own_weight_rule: bool,
 }
 
 impl Aols {
@@ -446,6 +451,7 @@ impl Aols {
             visited: Vec::new(),
             queue,
             lp_failures: 0,
+            own_weight_rule: exact,
         }
     }
 
@@ -517,11 +523,11 @@ impl Aols {
     }
 
     /// Objective `i`'s marginal weight: the candidate with the largest Delta inside its cell
-    /// `D_i = {w : w_i >= w_j for all j}` (PPO_MW), or with the largest `w_i` there (PPO_CCS);
-    /// `None` if Q has no candidate in the cell.
+    /// `D_i = {w : w_i >= w_j for all j}` (PPO_MW), or with the largest `w_i` there (PPO_CCS,
+    /// and PPO_MW with `own_weight_rule`); `None` if Q has no candidate in the cell.
     pub fn marginal_weight(&self, i: usize) -> Option<Vec<f64>> {
         let in_cell = |w: &[f64]| w.iter().all(|&x| w[i] >= x - 1e-12);
-        let score = |c: &Candidate| if self.exact { c.w[i] } else { c.delta };
+        let score = |c: &Candidate| if self.exact || self.own_weight_rule { c.w[i] } else { c.delta };
         self.queue
             .iter()
             .filter(|c| in_cell(&c.w))
@@ -656,6 +662,26 @@ mod tests {
         let pooled = pool.install(walk);
         assert!(serial.iter().map(|q| q.len()).sum::<usize>() > 12, "the walk should keep corners in Q");
         assert_eq!(serial, pooled);
+    }
+
+    #[test]
+    fn the_own_weight_rule_picks_the_largest_own_weight_in_the_cell() {
+        let mut a = Aols::new(2, 0.0, 32, false);
+        a.queue = vec![
+            Candidate { w: vec![0.6, 0.4], delta: 5.0, optimistic: Some(6.0) },
+            Candidate { w: vec![0.9, 0.1], delta: 1.0, optimistic: Some(2.0) },
+            Candidate { w: vec![0.2, 0.8], delta: 3.0, optimistic: Some(4.0) },
+        ];
+        // PPO_MW's rule: the largest Delta in each cell.
+        assert_eq!(a.marginal_weight(0), Some(vec![0.6, 0.4]));
+        assert_eq!(a.marginal_weight(1), Some(vec![0.2, 0.8]));
+        a.own_weight_rule = true;
+        assert_eq!(a.marginal_weight(0), Some(vec![0.9, 0.1]));
+        assert_eq!(a.marginal_weight(1), Some(vec![0.2, 0.8]));
+        // States written before the field read as PPO_MW's rule.
+        let mut v = serde_json::to_value(&a).unwrap();
+        v.as_object_mut().unwrap().remove("own_weight_rule");
+        assert!(!serde_json::from_value::<Aols>(v).unwrap().own_weight_rule);
     }
 
     #[test]

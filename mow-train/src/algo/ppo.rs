@@ -122,6 +122,12 @@ pub struct PpoConfig {
     /// row 2's, and so on. Configs written before this field existed read as `sequential`.
     #[serde(default = "default_row_schedule_literal")]
     pub row_schedule: String,
+    /// `ppo-mw`: which candidate of a cell of Q becomes the row's marginal weight. `delta`
+    /// (the paper's, and the default): the largest maximal improvement Delta. `own-weight`:
+    /// the largest own weight w_i, PPO_CCS's rule on AOLS's queue (not in the paper; it keeps
+    /// W nearer the identity).
+    #[serde(default = "default_marginal_rule")]
+    pub marginal_rule: String,
     /// Objectives reported as a mean per step (LVel, QCtrl, QIm) as rates: when true, a
     /// termination does not end them; their last rate is held (r + gamma V(s_t)). When false
     /// (the default, and the paper-literal reading), a fall ends them like every objective, so
@@ -156,6 +162,10 @@ fn default_value_units_literal() -> String {
 
 fn default_row_schedule_literal() -> String {
     "sequential".into()
+}
+
+fn default_marginal_rule() -> String {
+    "delta".into()
 }
 
 fn default_aols_eps() -> f64 {
@@ -247,6 +257,7 @@ impl PpoConfig {
             row_weights: None,
             stop_after_converged: 0,
             row_schedule: "interleaved".into(),
+            marginal_rule: default_marginal_rule(),
             rates_continue_at_termination: false,
             value_units: "original".into(),
             env_groups: 1,
@@ -312,6 +323,9 @@ impl PpoConfig {
         let eps_ok = self.aols_eps.is_finite() && self.aols_eps >= 0.0;
         if !beta_ok || !eps_ok || self.max_values == 0 {
             return bad("--w-beta must lie in (0, 1], --aols-eps must be >= 0 and --max-values positive".into());
+        }
+        if !matches!(self.marginal_rule.as_str(), "delta" | "own-weight") {
+            return bad(format!("--marginal-rule {} is not delta or own-weight", self.marginal_rule));
         }
         if !matches!(self.row_schedule.as_str(), "interleaved" | "sequential" | "mean") {
             return bad(format!("--row-schedule {} is not interleaved, sequential or mean", self.row_schedule));
@@ -477,7 +491,11 @@ impl TrainState {
             }
         }
         let aols = match config.algo.as_str() {
-            "ppo-mw" => Some(crate::algo::ols::Aols::new(k, config.aols_eps, config.max_values, false)),
+            "ppo-mw" => {
+                let mut a = crate::algo::ols::Aols::new(k, config.aols_eps, config.max_values, false);
+                a.own_weight_rule = config.marginal_rule == "own-weight";
+                Some(a)
+            }
             "ppo-ccs" => Some(crate::algo::ols::Aols::new(k, 0.0, config.max_values, true)),
             _ => None,
         };
@@ -1878,6 +1896,18 @@ mod tests {
         state.w = vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 1.0, 0.0, 0.0];
         let a0: Vec<f32> = [-1.5f32, -0.5, 0.5, 1.5].iter().map(|x| x / 1.25f32.sqrt() / 3.0).collect();
         assert!(close(&got(&state), &a0), "{:?} vs {a0:?}", got(&state));
+    }
+
+    #[test]
+    fn the_marginal_rule_reaches_the_aols_state_and_is_validated() {
+        for (rule, own) in [("delta", false), ("own-weight", true)] {
+            let mut cfg = PpoConfig::defaults(EnvKind::HumanoidStandup);
+            (cfg.algo, cfg.marginal_rule) = ("ppo-mw".into(), rule.into());
+            assert_eq!(TrainState::new(cfg).unwrap().aols.unwrap().own_weight_rule, own, "{rule}");
+        }
+        let mut cfg = PpoConfig::defaults(EnvKind::HumanoidStandup);
+        (cfg.algo, cfg.marginal_rule) = ("ppo-mw".into(), "largest".into());
+        assert!(TrainState::new(cfg).is_err());
     }
 
     #[test]
