@@ -533,11 +533,7 @@ impl TrainState {
     }
 
     fn normalise_obs(&self, raw: &[f64], out: &mut [f32]) {
-        let clip = self.config.obs_clip as f64;
-        for (j, (o, &x)) in out.iter_mut().zip(raw).enumerate() {
-            let z = (x - self.obs_rms.mean[j]) / (self.obs_rms.var[j] + 1e-8).sqrt();
-            *o = z.clamp(-clip, clip) as f32;
-        }
+        normalise_with(&self.obs_rms, self.config.obs_clip, raw, out);
     }
 
     /// The frozen policy of this state, as it would be exported.
@@ -868,35 +864,26 @@ trait Stepper {
     fn last_obs(&self) -> &[f64];
 }
 
-impl Stepper for VecEnv {
-    fn step_all(&mut self, actions: &[f64]) -> Result<(), EnvError> {
-        self.step(actions).map(|_| ())
-    }
-    fn steps(&self) -> &[EnvStep] {
-        self.last_steps()
-    }
-    fn current_obs(&self) -> &[f64] {
-        self.obs()
-    }
-    fn last_obs(&self) -> &[f64] {
-        self.final_obs()
-    }
+/// Both steppers have the same four methods under other names.
+macro_rules! impl_stepper {
+    ($($t:ty),*) => {$(
+        impl Stepper for $t {
+            fn step_all(&mut self, actions: &[f64]) -> Result<(), EnvError> {
+                self.step(actions).map(|_| ())
+            }
+            fn steps(&self) -> &[EnvStep] {
+                self.last_steps()
+            }
+            fn current_obs(&self) -> &[f64] {
+                self.obs()
+            }
+            fn last_obs(&self) -> &[f64] {
+                self.final_obs()
+            }
+        }
+    )*};
 }
-
-impl Stepper for EnvGroup<'_> {
-    fn step_all(&mut self, actions: &[f64]) -> Result<(), EnvError> {
-        self.step(actions).map(|_| ())
-    }
-    fn steps(&self) -> &[EnvStep] {
-        self.last_steps()
-    }
-    fn current_obs(&self) -> &[f64] {
-        self.obs()
-    }
-    fn last_obs(&self) -> &[f64] {
-        self.final_obs()
-    }
-}
+impl_stepper!(VecEnv, EnvGroup<'_>);
 
 /// What one group's loop hands back besides its buffer. Env indices are the vector env's.
 #[derive(Default)]
