@@ -40,7 +40,7 @@ cfg = json.load(open(sys.argv[1])); seed = int(sys.argv[2]); args = sys.argv[3:]
 keys = {"--steps": "total_steps", "--num-steps": "num_steps", "--init-log-std": "init_log_std",
         "--algo": "algo", "--objective": "objective", "--w-beta": "w_beta", "--weights": "weights",
         "--env-groups": "env_groups", "--row-schedule": "row_schedule", "--row-weights": "row_weights",
-        "--marginal-rule": "marginal_rule"}
+        "--marginal-rule": "marginal_rule", "--marginal-floor": "marginal_floor"}
 bad = [] if cfg.get("seed") == seed else [("seed", seed, cfg.get("seed"))]
 for flag, value in zip(args, args[1:]):
     if flag in keys:

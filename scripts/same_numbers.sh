@@ -54,11 +54,13 @@ if a[:-1] != b[:-1]:
     sys.exit(f"metrics differ from update {n + 1}")
 ca, cb = json.loads(a[-1]), json.loads(b[-1])
 new = sorted(set(ca) ^ set(cb))
-# A config field only one build knows (a new flag at its default) is reported, not compared.
-fa, fb = ca.get("config", {}), cb.get("config", {})
-new += sorted(f"config.{k}" for k in set(fa) ^ set(fb))
-for k in set(fa) ^ set(fb):
-    fa.pop(k, None); fb.pop(k, None)
+# A field of the config or the AOLS state only one build knows (a new flag at its default) is
+# reported, not compared.
+for part in ("config", "aols"):
+    fa, fb = ca.get(part) or {}, cb.get(part) or {}
+    new += sorted(f"{part}.{k}" for k in set(fa) ^ set(fb))
+    for k in set(fa) ^ set(fb):
+        fa.pop(k, None); fb.pop(k, None)
 diff = [k for k in set(ca) & set(cb) if ca[k] != cb[k]]
 if diff:
     sys.exit(f"checkpoint differs in {sorted(diff)}")

@@ -101,6 +101,10 @@ struct TrainArgs {
     /// (delta, the paper's) or with the largest own weight w_i (own-weight, PPO_CCS's rule).
     #[arg(long, default_value = "delta", value_parser = ["delta", "own-weight"])]
     marginal_rule: String,
+    /// ppo-mw with --marginal-rule delta: only candidates whose own weight w_i is at least this
+    /// floor in [0, 1] compete on Delta (none: the largest w_i). 0 is the paper's rule.
+    #[arg(long, default_value_t = 0.0)]
+    marginal_floor: f64,
     /// Hold the rate objectives (reported per step: lvel, qctrl, qim) through a termination
     /// (r + gamma V(s_t)) instead of ending them there, so that a fall does not end the costs.
     #[arg(long)]
@@ -263,6 +267,7 @@ impl TrainArgs {
         c.row_weights = self.row_weights.as_ref().map(|w| w.0.clone());
         c.stop_after_converged = self.stop_after_converged as usize;
         c.marginal_rule = self.marginal_rule.clone();
+        c.marginal_floor = self.marginal_floor;
         if let Some(r) = &self.row_schedule {
             c.row_schedule = r.clone();
         }

@@ -282,6 +282,8 @@ fn invalid_training_flags_exit_2() {
         &["--activation", "gelu"],
         &["--actor-hidden", "64,0"],
         &["--steps", "0"],
+        &["--algo", "ppo-mw", "--marginal-floor", "1.5"],
+        &["--algo", "ppo-ccs", "--marginal-floor", "0.5"],
     ] {
         let mut c = tiny(&out, 1);
         c.args(extra);

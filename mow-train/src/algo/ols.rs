@@ -430,6 +430,13 @@ pub struct Aols {
     /// before the field): PPO_MW's largest Delta.
     #[serde(default)]
     pub own_weight_rule: bool,
+    /// With PPO_MW's Delta rule: only candidates whose own weight `w_i` is at least this floor
+    /// compete on Delta; when none in the cell reaches it, the largest `w_i` is taken
+    /// (`--marginal-floor`). 0 (the default, and in states written before the field) is the
+    /// paper's rule, as every candidate of cell `D_i` has `w_i >= 1/I`; 1 is the own-weight
+    /// rule once the extreme weights are visited.
+    #[serde(default)]
+    pub own_weight_floor: f64,
 }
 
 impl Aols {
@@ -452,6 +459,7 @@ impl Aols {
             queue,
             lp_failures: 0,
             own_weight_rule: exact,
+            own_weight_floor: 0.0,
         }
     }
 
@@ -524,18 +532,27 @@ impl Aols {
 
     /// Objective `i`'s marginal weight: the candidate with the largest Delta inside its cell
     /// `D_i = {w : w_i >= w_j for all j}` (PPO_MW), or with the largest `w_i` there (PPO_CCS,
-    /// and PPO_MW with `own_weight_rule`); `None` if Q has no candidate in the cell.
+    /// and PPO_MW with `own_weight_rule`); with `own_weight_floor` the largest Delta among the
+    /// cell's candidates with `w_i >= floor`, else the largest `w_i`. `None` if Q has no
+    /// candidate in the cell. Ties go to the earlier candidate of Q.
     pub fn marginal_weight(&self, i: usize) -> Option<Vec<f64>> {
         let in_cell = |w: &[f64]| w.iter().all(|&x| w[i] >= x - 1e-12);
-        let score = |c: &Candidate| if self.exact || self.own_weight_rule { c.w[i] } else { c.delta };
-        self.queue
-            .iter()
-            .filter(|c| in_cell(&c.w))
-            .fold(None::<&Candidate>, |best, c| match best {
-                Some(b) if score(b) >= score(c) => Some(b),
-                _ => Some(c),
-            })
-            .map(|c| c.w.clone())
+        let first_max = |score: &dyn Fn(&Candidate) -> f64, floor: f64| {
+            self.queue.iter().filter(|c| in_cell(&c.w) && c.w[i] >= floor - 1e-12).fold(
+                None::<&Candidate>,
+                |best, c| match best {
+                    Some(b) if score(b) >= score(c) => Some(b),
+                    _ => Some(c),
+                },
+            )
+        };
+        let own = |c: &Candidate| c.w[i];
+        let best = if self.exact || self.own_weight_rule {
+            first_max(&own, f64::NEG_INFINITY)
+        } else {
+            first_max(&|c: &Candidate| c.delta, self.own_weight_floor).or_else(|| first_max(&own, f64::NEG_INFINITY))
+        };
+        best.map(|c| c.w.clone())
     }
 
     /// `Delta_r = max_c Delta(c) / |V_US(c)|` over Q (0 when Q is empty; infinite while some
@@ -682,6 +699,35 @@ mod tests {
         let mut v = serde_json::to_value(&a).unwrap();
         v.as_object_mut().unwrap().remove("own_weight_rule");
         assert!(!serde_json::from_value::<Aols>(v).unwrap().own_weight_rule);
+    }
+
+    #[test]
+    fn the_own_weight_floor_lets_only_candidates_above_it_compete_on_delta() {
+        let mut a = Aols::new(3, 0.0, 32, false);
+        a.queue = vec![
+            Candidate { w: vec![0.5, 0.3, 0.2], delta: 9.0, optimistic: Some(10.0) },
+            Candidate { w: vec![0.8, 0.1, 0.1], delta: 2.0, optimistic: Some(3.0) },
+            Candidate { w: vec![0.95, 0.05, 0.0], delta: 1.0, optimistic: Some(2.0) },
+            Candidate { w: vec![0.7, 0.3, 0.0], delta: 4.0, optimistic: Some(5.0) },
+            Candidate { w: vec![0.1, 0.2, 0.7], delta: 3.0, optimistic: Some(4.0) },
+        ];
+        // Floor 0 is the paper's rule: the largest Delta of the cell, whatever its w_0.
+        assert_eq!(a.marginal_weight(0), Some(vec![0.5, 0.3, 0.2]));
+        // Floor 0.6: 0.5 is out; of 0.8 (Delta 2), 0.95 (1) and 0.7 (4) the largest Delta.
+        a.own_weight_floor = 0.6;
+        assert_eq!(a.marginal_weight(0), Some(vec![0.7, 0.3, 0.0]));
+        a.own_weight_floor = 0.75;
+        assert_eq!(a.marginal_weight(0), Some(vec![0.8, 0.1, 0.1]));
+        // Nobody of cell 0 reaches 0.99: the largest own weight; cell 2's only candidate
+        // (w_2 = 0.7) is below the floor too and is still taken; cell 1 is empty.
+        a.own_weight_floor = 0.99;
+        assert_eq!(a.marginal_weight(0), Some(vec![0.95, 0.05, 0.0]));
+        assert_eq!(a.marginal_weight(2), Some(vec![0.1, 0.2, 0.7]));
+        assert_eq!(a.marginal_weight(1), None);
+        // States written before the field read as the paper's rule.
+        let mut v = serde_json::to_value(&a).unwrap();
+        v.as_object_mut().unwrap().remove("own_weight_floor");
+        assert_eq!(serde_json::from_value::<Aols>(v).unwrap().own_weight_floor, 0.0);
     }
 
     #[test]

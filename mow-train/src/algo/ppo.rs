@@ -128,6 +128,11 @@ pub struct PpoConfig {
     /// W nearer the identity).
     #[serde(default = "default_marginal_rule")]
     pub marginal_rule: String,
+    /// `ppo-mw` with the `delta` rule: only candidates whose own weight w_i is at least this
+    /// floor compete on Delta (none in the cell: the largest w_i). 0 (the default) is the
+    /// paper's rule; 1 is `own-weight` in effect. Between the two rules; not in the paper.
+    #[serde(default)]
+    pub marginal_floor: f64,
     /// Objectives reported as a mean per step (LVel, QCtrl, QIm) as rates: when true, a
     /// termination does not end them; their last rate is held (r + gamma V(s_t)). When false
     /// (the default, and the paper-literal reading), a fall ends them like every objective, so
@@ -258,6 +263,7 @@ impl PpoConfig {
             stop_after_converged: 0,
             row_schedule: "interleaved".into(),
             marginal_rule: default_marginal_rule(),
+            marginal_floor: 0.0,
             rates_continue_at_termination: false,
             value_units: "original".into(),
             env_groups: 1,
@@ -326,6 +332,17 @@ impl PpoConfig {
         }
         if !matches!(self.marginal_rule.as_str(), "delta" | "own-weight") {
             return bad(format!("--marginal-rule {} is not delta or own-weight", self.marginal_rule));
+        }
+        let floor_ok = self.marginal_floor == 0.0
+            || (self.marginal_floor > 0.0
+                && self.marginal_floor <= 1.0
+                && self.algo == "ppo-mw"
+                && self.marginal_rule == "delta");
+        if !floor_ok {
+            return bad(format!(
+                "--marginal-floor {} must lie in [0, 1] and is for --algo ppo-mw with --marginal-rule delta",
+                self.marginal_floor
+            ));
         }
         if !matches!(self.row_schedule.as_str(), "interleaved" | "sequential" | "mean") {
             return bad(format!("--row-schedule {} is not interleaved, sequential or mean", self.row_schedule));
@@ -494,6 +511,7 @@ impl TrainState {
             "ppo-mw" => {
                 let mut a = crate::algo::ols::Aols::new(k, config.aols_eps, config.max_values, false);
                 a.own_weight_rule = config.marginal_rule == "own-weight";
+                a.own_weight_floor = config.marginal_floor;
                 Some(a)
             }
             "ppo-ccs" => Some(crate::algo::ols::Aols::new(k, 0.0, config.max_values, true)),
@@ -1895,6 +1913,21 @@ mod tests {
         let mut cfg = PpoConfig::defaults(EnvKind::HumanoidStandup);
         (cfg.algo, cfg.marginal_rule) = ("ppo-mw".into(), "largest".into());
         assert!(TrainState::new(cfg).is_err());
+        // The floor reaches the state; outside [0, 1], with own-weight or off PPO_MW it is refused.
+        let mut cfg = PpoConfig::defaults(EnvKind::HumanoidStandup);
+        (cfg.algo, cfg.marginal_floor) = ("ppo-mw".into(), 0.8);
+        assert_eq!(TrainState::new(cfg).unwrap().aols.unwrap().own_weight_floor, 0.8);
+        for (algo, rule, floor) in [
+            ("ppo-mw", "delta", 1.5),
+            ("ppo-mw", "delta", -0.1),
+            ("ppo-mw", "delta", f64::NAN),
+            ("ppo-mw", "own-weight", 0.5),
+            ("ppo-ccs", "delta", 0.5),
+        ] {
+            let mut cfg = PpoConfig::defaults(EnvKind::HumanoidStandup);
+            (cfg.algo, cfg.marginal_rule, cfg.marginal_floor) = (algo.into(), rule.into(), floor);
+            assert!(TrainState::new(cfg).is_err(), "{algo} {rule} {floor}");
+        }
     }
 
     #[test]
