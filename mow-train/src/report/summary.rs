@@ -417,6 +417,7 @@ pub fn markdown(e: &EnvResults) -> String {
             if dom.is_empty() { "-".to_string() } else { dom.join(", ") }
         );
     }
+    s += &paper_table(e);
     let front = e.front();
     let fm: Vec<Vec<f64>> = front.iter().map(|m| m.mean()).collect();
     s += &format!(
@@ -507,6 +508,77 @@ pub fn markdown(e: &EnvResults) -> String {
         }
     }
     s
+}
+
+/// The paper's methods, in its table's order, by their labels in the matrix's job file: PPO on
+/// one objective, then PPO_CCS and PPO_MW (the current defaults).
+fn paper_labels(env: EnvKind) -> &'static [(&'static str, &'static str)] {
+    match env {
+        EnvKind::Humanoid => &[
+            ("ppo-mer", "PPO (MER)"),
+            ("ppo-mel", "PPO (MEL, alive bonus)"),
+            ("ppo-lvel", "PPO (LVel, velocity)"),
+            ("ppo-ccs", "PPO_CCS"),
+            ("ppo-mw", "PPO_MW"),
+        ],
+        EnvKind::HumanoidStandup => &[
+            ("ppo-standup", "PPO (Standup)"),
+            ("ppo-qctrl", "PPO (QCtrl)"),
+            ("ppo-ccs", "PPO_CCS"),
+            ("ppo-mw", "PPO_MW"),
+        ],
+        _ => &[],
+    }
+}
+
+/// The paper's Table I (Humanoid) or II (HumanoidStandup) in its shape: one row per objective,
+/// one column per method of the paper present in the results (mean +- std over seeds), the best
+/// of each row among these columns in bold; then each column's seeds, HV and the methods of the
+/// whole matrix whose mean dominates it. Empty when none of the paper's methods is present.
+fn paper_table(e: &EnvResults) -> String {
+    let cols: Vec<(&Method, &str)> = paper_labels(e.env)
+        .iter()
+        .filter_map(|(label, name)| e.methods.iter().find(|m| m.label == *label).map(|m| (m, *name)))
+        .collect();
+    if cols.is_empty() {
+        return String::new();
+    }
+    let objs = e.env.objectives();
+    let table = if e.env == EnvKind::Humanoid { "Table I" } else { "Table II" };
+    let mut s = format!(
+        "\n{table} in the paper's shape ({}): mean +- std over seeds, the best of each row among these columns in bold.\n\n| objective |",
+        e.env.name()
+    );
+    for (_, name) in &cols {
+        s += &format!(" {name} |");
+    }
+    s += "\n|---|";
+    s += &"---|".repeat(cols.len());
+    s += "\n";
+    for (k, o) in objs.iter().enumerate() {
+        let best = cols.iter().map(|(m, _)| m.mean()[k]).fold(f64::NEG_INFINITY, f64::max);
+        s += &format!("| {} |", o.label);
+        for (m, _) in &cols {
+            let (mean, sd) = (m.mean()[k], m.std()[k]);
+            let c = format!("{} +- {}", fmt_num(mean), fmt_num(sd));
+            s += &if mean == best { format!(" **{c}** |") } else { format!(" {c} |") };
+        }
+        s += "\n";
+    }
+    s += "| seeds |";
+    for (m, _) in &cols {
+        s += &format!(" {} |", m.seeds.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(", "));
+    }
+    s += "\n| HV |";
+    for (m, _) in &cols {
+        s += &format!(" {:.4e} |", hypervolume(&m.per_seed, &e.reference));
+    }
+    s += "\n| dominated by |";
+    for (m, _) in &cols {
+        let dom = e.dominated_by(m);
+        s += &format!(" {} |", if dom.is_empty() { "-".to_string() } else { dom.join(", ") });
+    }
+    s + "\n"
 }
 
 /// The projections of docs/RESULTS.md: each pair's PNG with every method's seeds marked and the
@@ -627,5 +699,33 @@ mod tests {
         // Masses (0.5, 0.0, 0.2) against correlations (-1, +1, -1): ranks (2, 0, 1) and
         // (0.5, 2, 0.5), so Spearman = -0.866.
         assert!(md.contains("ppo-mw: rank correlation, over the 3 pairs, of the mean W_ij + W_ji with the front's rank correlation: -0.87."), "{md}");
+    }
+
+    #[test]
+    fn the_papers_table_has_one_row_per_objective_and_marks_each_rows_best() {
+        let e = EnvResults {
+            env: EnvKind::HumanoidStandup,
+            reference: vec![0.0, -1.0, -1.0],
+            methods: vec![
+                method("linear-x", "ppo-linear", vec![vec![9.0, -0.1, -0.1]], None),
+                method("ppo-mw", "ppo-mw", vec![vec![2.0, -0.2, -0.4], vec![4.0, -0.4, -0.2]], None),
+                method("ppo-standup", "ppo", vec![vec![5.0, -0.5, -0.5]], None),
+            ],
+        };
+        let md = markdown(&e);
+        // Columns in the paper's order, only the methods present; the linear cell is no column.
+        assert!(md.contains("| objective | PPO (Standup) | PPO_MW |\n|---|---|---|\n"), "{md}");
+        // PPO_MW's mean (3, -0.3, -0.3), sample std (1.41, 0.141, 0.141): best on both costs.
+        assert!(md.contains("| Standup | **5.000 +- 0.000** | 3.000 +- 1.414 |"), "{md}");
+        assert!(md.contains("| QCtrl | -0.500 +- 0.000 | **-0.300 +- 0.141** |"), "{md}");
+        assert!(md.contains("| seeds | 1 | 1, 2 |"), "{md}");
+        // HV of PPO_MW's two seeds: 2*0.8*0.6 + 4*0.6*0.8 - 2*0.6*0.6 = 0.96 + 1.92 - 0.72;
+        // PPO's 5*0.5*0.5.
+        assert!(md.contains("| HV | 1.2500e0 | 2.1600e0 |"), "{md}");
+        // Dominance is over the whole matrix: the linear cell dominates both.
+        assert!(md.contains("| dominated by | linear-x | linear-x |"), "{md}");
+        // No paper method present: no table.
+        let none = EnvResults { methods: vec![e.methods[0].clone()], ..e };
+        assert!(!markdown(&none).contains("in the paper's shape"));
     }
 }
