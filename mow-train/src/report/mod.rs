@@ -409,11 +409,16 @@ pub fn scatter(
                 _ => Cross::new(p, 5, c.stroke_width(2)).into_dyn(),
             })
             .collect();
-        chart
-            .draw_series(series)
-            .map_err(|e| draw_err(path, e))?
-            .label(label.clone())
-            .legend(move |(x, y)| Circle::new((x + 10, y), 5, c.filled()));
+        // The legend shows each group's own marker (colour and shape).
+        chart.draw_series(series).map_err(|e| draw_err(path, e))?.label(label.clone()).legend(
+            move |(x, y)| -> DynElement<'static, BitMapBackend, (i32, i32)> {
+                match shape {
+                    0 => Circle::new((x + 10, y), 5, c.filled()).into_dyn(),
+                    1 => TriangleMarker::new((x + 10, y), 6, c.filled()).into_dyn(),
+                    _ => Cross::new((x + 10, y), 5, c.stroke_width(2)).into_dyn(),
+                }
+            },
+        );
     }
     chart
         .configure_series_labels()

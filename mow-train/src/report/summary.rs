@@ -595,11 +595,20 @@ pub fn figures(envs: &[EnvResults], out: &Path) -> Result<Vec<PathBuf>, crate::r
         };
         for &(a, b) in pairs {
             let (i, j) = (idx(a), idx(b));
-            let groups: Vec<(String, Vec<(f64, f64)>)> = e
-                .methods
-                .iter()
-                .map(|m| (m.label.clone(), m.per_seed.iter().map(|p| (p[i], p[j])).collect()))
-                .collect();
+            // Every `ppo-linear` cell in one group (the table names them), each other method
+            // its own, so that the legend stays readable as the sweep grows.
+            let linear: Vec<&Method> = e.methods.iter().filter(|m| m.algo == "ppo-linear").collect();
+            let mut groups: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
+            if !linear.is_empty() {
+                let pts = linear.iter().flat_map(|m| m.per_seed.iter().map(|p| (p[i], p[j]))).collect();
+                groups.push((format!("ppo-linear ({} weight vectors)", linear.len()), pts));
+            }
+            groups.extend(
+                e.methods
+                    .iter()
+                    .filter(|m| m.algo != "ppo-linear")
+                    .map(|m| (m.label.clone(), m.per_seed.iter().map(|p| (p[i], p[j])).collect())),
+            );
             let mut front: Vec<(f64, f64)> = e.front().iter().map(|m| m.mean()).map(|p| (p[i], p[j])).collect();
             front.sort_by(|p, q| p.0.partial_cmp(&q.0).unwrap_or(std::cmp::Ordering::Equal));
             let path = out.join(format!("front_{}_{a}_{b}.png", e.env.name()));
