@@ -369,6 +369,21 @@ fn summary_writes_the_documented_shape_with_hand_computed_fronts_and_dominance()
     std::fs::write(&c2, cfg.to_string()).unwrap();
     let (code, _, err) = run(bin().args(["summary", "--results"]).arg(&m).arg("--out").arg(&out));
     assert_eq!(code, 0, "{err}");
+    // A field only PPO_MW and PPO_CCS read (the row schedule, whose default moved) does not
+    // split two seeds of single-objective PPO, but does split two seeds of PPO_MW.
+    cfg["row_schedule"] = serde_json::json!("interleaved");
+    std::fs::write(&c2, cfg.to_string()).unwrap();
+    let (code, _, err) = run(bin().args(["summary", "--results"]).arg(&m).arg("--out").arg(&out));
+    assert_eq!(code, 0, "{err}");
+    let mw2 = m.join("humanoid/ppo-mw/config_seed2.json");
+    let mw2_text = std::fs::read_to_string(&mw2).unwrap();
+    let mut mw: serde_json::Value = serde_json::from_str(&mw2_text).unwrap();
+    mw["row_schedule"] = serde_json::json!("interleaved");
+    std::fs::write(&mw2, mw.to_string()).unwrap();
+    let (code, _, err) = run(bin().args(["summary", "--results"]).arg(&m).arg("--out").arg(&out));
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("ppo-mw") && err.contains("another configuration"), "{err}");
+    std::fs::write(&mw2, mw2_text).unwrap();
     // A method whose seeds were trained with different configurations is refused.
     cfg["total_steps"] = serde_json::json!(300000);
     std::fs::write(&c2, cfg.to_string()).unwrap();
