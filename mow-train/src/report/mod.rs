@@ -420,9 +420,30 @@ pub fn scatter(
             },
         );
     }
+    // The legend goes into the corner of the plot that holds the fewest points (ties: upper
+    // right), so that it hides as little of the data as it can.
+    let in_corner = |right: bool, upper: bool| {
+        all.iter()
+            .filter(|&&(x, y)| {
+                let fx = (x - x0) / (x1 - x0).max(f64::MIN_POSITIVE);
+                let fy = (y - y0) / (y1 - y0).max(f64::MIN_POSITIVE);
+                (if right { fx >= 0.55 } else { fx <= 0.45 }) && (if upper { fy >= 0.5 } else { fy <= 0.5 })
+            })
+            .count()
+    };
+    let corners = [
+        (in_corner(true, true), SeriesLabelPosition::UpperRight),
+        (in_corner(false, true), SeriesLabelPosition::UpperLeft),
+        (in_corner(false, false), SeriesLabelPosition::LowerLeft),
+        (in_corner(true, false), SeriesLabelPosition::LowerRight),
+    ];
+    let position = corners.into_iter().fold(None, |best: Option<(usize, SeriesLabelPosition)>, c| match best {
+        Some(b) if b.0 <= c.0 => Some(b),
+        _ => Some(c),
+    });
     chart
         .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
+        .position(position.map_or(SeriesLabelPosition::UpperRight, |p| p.1))
         .background_style(WHITE.mix(0.8))
         .border_style(BLACK)
         .label_font(("sans-serif", 13))
