@@ -89,8 +89,8 @@ fn read_json(path: &Path) -> Result<serde_json::Value, SummaryError> {
 /// The configuration keys that may differ between the seeds of one method.
 const PER_SEED_KEYS: [&str; 2] = ["seed", "threads"];
 /// Configuration fields that only PPO_MW and PPO_CCS read (ppo.rs: the W step, AOLS, the
-/// actor's rows); the last, `value_units`, is read by PPO-linear's export too.
-const W_ONLY_KEYS: [&str; 10] = [
+/// actor's rows).
+const W_ONLY_KEYS: [&str; 9] = [
     "row_schedule",
     "marginal_rule",
     "marginal_floor",
@@ -100,7 +100,6 @@ const W_ONLY_KEYS: [&str; 10] = [
     "whole_batch_rows",
     "row_weights",
     "stop_after_converged",
-    "value_units",
 ];
 
 /// One seed's files: its configuration, its evaluation and its metrics.
@@ -163,8 +162,9 @@ fn method_of(label: String, env: EnvKind, files: Vec<SeedFiles>) -> Result<Optio
         // moved between two seeds of PPO does not split them.
         let algo = cfg["algo"].as_str().unwrap_or("ppo").to_string();
         if !matches!(algo.as_str(), "ppo-mw" | "ppo-ccs") {
-            let only_w = if algo == "ppo" { &W_ONLY_KEYS[..] } else { &W_ONLY_KEYS[..W_ONLY_KEYS.len() - 1] };
-            for k in only_w {
+            // `value_units` is read by PPO-linear's export too, by single-objective PPO never.
+            let units: &[&str] = if algo == "ppo" { &["value_units"] } else { &[] };
+            for k in W_ONLY_KEYS.iter().chain(units) {
                 cfg.as_object_mut().map(|o| o.remove(*k));
             }
         }
