@@ -15,7 +15,7 @@ use rand_distr::{Distribution, Normal};
 use mow_train::env::rollout::{EpisodeRecord, RolloutSummary};
 use mow_train::env::{Env, EnvError, EnvKind};
 
-use crate::core::ControlLoop;
+use crate::core::{ControlLoop, LoopStats};
 
 /// The firmware build's compile-time sizes (Humanoid and HumanoidStandup both).
 pub const OBS: usize = 348;
@@ -86,6 +86,104 @@ impl Plant for MujocoPlant {
     }
     fn period_s(&self) -> f64 {
         self.env.dt()
+    }
+}
+
+/// Why a run stopped: the plant failed, or the controller on the target did.
+#[derive(Debug)]
+pub enum RunError {
+    Env(EnvError),
+    /// The firmware on the emulated core (link, boot, protocol), with its exit code class.
+    Target(crate::target::TargetError),
+}
+
+impl std::fmt::Display for RunError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RunError::Env(e) => write!(f, "{e}"),
+            RunError::Target(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+impl std::error::Error for RunError {}
+
+impl From<EnvError> for RunError {
+    fn from(e: EnvError) -> Self {
+        RunError::Env(e)
+    }
+}
+
+impl From<crate::target::TargetError> for RunError {
+    fn from(e: crate::target::TargetError) -> Self {
+        RunError::Target(e)
+    }
+}
+
+/// What one tick cost the controller.
+#[derive(Clone, Copy, Debug)]
+pub struct TickCost {
+    /// Compute time: measured on the host's clock, or estimated from `instructions` at the
+    /// target chip's clock.
+    pub ns: u64,
+    /// Instructions the tick retired, counted by the emulator (targets only).
+    pub instructions: Option<u64>,
+}
+
+/// The firmware side of the closed loop: [`ControlLoop`] in this process, or the firmware on an
+/// emulated core (`crate::target::QemuFirmware`), or both in lockstep (`crate::target::Parity`).
+pub trait Controller {
+    fn num_objectives(&self) -> usize;
+    fn objective_names(&self) -> Vec<String>;
+    fn policy_count(&self) -> usize;
+    fn selected(&self) -> usize;
+    /// Switches policy by preference: the index, or the firmware's refusal as text.
+    fn select(&mut self, preference: &[f32]) -> Result<Result<usize, String>, RunError>;
+    /// A new episode.
+    fn reset(&mut self) -> Result<(), RunError>;
+    /// One control tick: the sensor frame in, the commands out, `Y` into `y` (one per objective).
+    fn tick(&mut self, sensors: &[f32; OBS], actuators: &mut [f32; ACT], y: &mut [f32]) -> Result<TickCost, RunError>;
+    /// The loop's counters so far.
+    fn stats(&mut self) -> Result<LoopStats<ACT, OBJ>, RunError>;
+    /// True when `TickCost::ns` is the host's wall clock (an injected compute delay is then
+    /// spent for real; else it is added to the estimate).
+    fn wall_clock(&self) -> bool;
+}
+
+impl Controller for HumanoidLoop<'_> {
+    fn num_objectives(&self) -> usize {
+        ControlLoop::num_objectives(self)
+    }
+    fn objective_names(&self) -> Vec<String> {
+        self.policy().objectives().iter().map(|o| o.name.to_string()).collect()
+    }
+    fn policy_count(&self) -> usize {
+        self.policy().policy_count()
+    }
+    fn selected(&self) -> usize {
+        self.policy().selected()
+    }
+    fn select(&mut self, preference: &[f32]) -> Result<Result<usize, String>, RunError> {
+        Ok(ControlLoop::select(self, preference).map_err(|e| e.to_string()))
+    }
+    fn reset(&mut self) -> Result<(), RunError> {
+        ControlLoop::reset(self);
+        Ok(())
+    }
+    fn tick(&mut self, sensors: &[f32; OBS], actuators: &mut [f32; ACT], y: &mut [f32]) -> Result<TickCost, RunError> {
+        let t0 = Instant::now();
+        let out = ControlLoop::tick(self, sensors, actuators);
+        let ns = t0.elapsed().as_nanos() as u64;
+        for (d, s) in y.iter_mut().zip(out) {
+            *d = *s;
+        }
+        Ok(TickCost { ns, instructions: None })
+    }
+    fn stats(&mut self) -> Result<LoopStats<ACT, OBJ>, RunError> {
+        Ok(self.stats)
+    }
+    fn wall_clock(&self) -> bool {
+        true
     }
 }
 
@@ -186,6 +284,14 @@ pub struct RunReport {
     /// The policy running when the run started.
     pub first_policy: usize,
     pub switches: Vec<Switch>,
+    /// Where `timing` comes from: the host's clock, or the target's instruction counts.
+    pub timing_source: String,
+    /// Instructions per tick (min, median, max), when the controller counted them.
+    pub instructions_per_tick: Option<(u64, u64, u64)>,
+    /// Filled by `firmware-sim run --target`: the controller build and its bit-for-bit check
+    /// against this host's `ControlLoop` on the same frames.
+    pub target: Option<serde_json::Value>,
+    pub parity: Option<serde_json::Value>,
 }
 
 impl RunReport {
@@ -206,6 +312,13 @@ impl RunReport {
         v["policy_count"] = serde_json::json!(self.policy_count);
         v["policy"] = serde_json::json!(self.first_policy);
         v["policy_switches"] = serde_json::json!(self.switches);
+        v["timing"]["source"] = serde_json::json!(self.timing_source);
+        if let Some(t) = &self.target {
+            v["target"] = t.clone();
+        }
+        if let Some(p) = &self.parity {
+            v["parity"] = p.clone();
+        }
         v
     }
 
@@ -213,8 +326,8 @@ impl RunReport {
         let t = &self.timing;
         let mut s = self.summary.to_table();
         s += &format!(
-            "timing per tick (firmware side): p50 {} ns, p99 {} ns, max {} ns; budget {} ns; {} deadline misses ({})\n",
-            t.p50_ns, t.p99_ns, t.max_ns, t.budget_ns, t.deadline_misses, t.miss_reaction
+            "timing per tick (firmware side, {}): p50 {} ns, p99 {} ns, max {} ns; budget {} ns; {} deadline misses ({})\n",
+            self.timing_source, t.p50_ns, t.p99_ns, t.max_ns, t.budget_ns, t.deadline_misses, t.miss_reaction
         );
         s += "objective monitor Y = W V (critic units): ";
         s += &self
@@ -265,17 +378,19 @@ fn spin_for(us: u64) {
 /// Runs `cfg.episodes` episodes of the booted firmware against `plant`; episode `e` is reset
 /// with seed `cfg.seed + e` (as `mow-train eval`).
 pub fn run(
-    fw: &mut HumanoidLoop<'_>,
+    fw: &mut impl Controller,
     plant: &mut impl Plant,
     kind: EnvKind,
     cfg: &RunConfig,
-) -> Result<RunReport, EnvError> {
+) -> Result<RunReport, RunError> {
     let budget_ns = (plant.period_s() * 1e9) as u64;
     let f = &cfg.faults;
     let mut rng = rand::rngs::StdRng::seed_from_u64(cfg.seed ^ 0xf1a7);
     let noise = Normal::new(0.0f32, f.sensor_noise.max(0.0)).expect("a non-negative std");
     let k = fw.num_objectives();
-    let names: Vec<String> = fw.policy().objectives().iter().map(|o| o.name.to_string()).collect();
+    let names = fw.objective_names();
+    let mut counts = Vec::new();
+    let mut y = [0.0f32; OBJ];
     let mut times = Vec::new();
     let mut misses = 0u64;
     let mut episodes = Vec::new();
@@ -284,12 +399,12 @@ pub fn run(
     let mut reward = Vec::new();
     let start = Instant::now();
     let mut total_ticks = 0u64;
-    let first_policy = fw.policy().selected();
+    let first_policy = fw.selected();
     let mut switches = Vec::new();
     let mut pending_switches = cfg.switches.iter().peekable();
     for e in 0..cfg.episodes {
         plant.reset(cfg.seed + e as u64, &mut sensors)?;
-        fw.reset();
+        fw.reset()?;
         let mut command = [0.0f32; ACT];
         let mut pending = [0.0f32; ACT];
         let mut sums = vec![0.0f64; kind.objectives().len()];
@@ -310,24 +425,32 @@ pub fn run(
             // Policy switches due at this tick, between two control periods.
             while let Some((_, pref)) = pending_switches.next_if(|(t, _)| *t <= total_ticks) {
                 let t = Instant::now();
-                let r = fw.select(pref);
+                let r = fw.select(pref)?;
                 switches.push(Switch {
                     tick: total_ticks,
                     preference: pref.clone(),
-                    policy: r.ok(),
-                    error: r.err().map(|e| e.to_string()),
+                    policy: r.as_ref().ok().copied(),
+                    error: r.err(),
                     ns: t.elapsed().as_nanos() as u64,
                 });
             }
-            // The firmware side, timed.
-            let t0 = Instant::now();
+            // The firmware side, timed (or counted, on a target).
             let mut fresh = [0.0f32; ACT];
-            let y = fw.tick(&frame, &mut fresh);
-            if (total_ticks + 1).is_multiple_of(f.compute_delay_every.max(1)) {
-                spin_for(f.compute_delay_us);
+            let cost = fw.tick(&frame, &mut fresh, &mut y[..k])?;
+            let mut ns = cost.ns;
+            if let Some(n) = cost.instructions {
+                counts.push(n);
             }
-            let ns = t0.elapsed().as_nanos() as u64;
-            for (i, &yi) in y.iter().enumerate() {
+            if (total_ticks + 1).is_multiple_of(f.compute_delay_every.max(1)) && f.compute_delay_us > 0 {
+                if fw.wall_clock() {
+                    let t0 = Instant::now();
+                    spin_for(f.compute_delay_us);
+                    ns += t0.elapsed().as_nanos() as u64;
+                } else {
+                    ns += f.compute_delay_us * 1000;
+                }
+            }
+            for (i, &yi) in y[..k].iter().enumerate() {
                 let tt = len as f64;
                 let tr = &mut trend[i];
                 *tr = (tr.0 + 1.0, tr.1 + tt, tr.2 + yi as f64, tr.3 + tt * tt, tr.4 + tt * yi as f64);
@@ -367,7 +490,8 @@ pub fn run(
         episodes.push(EpisodeRecord { length: len, sums });
     }
     times.sort_unstable();
-    let stats = fw.stats;
+    counts.sort_unstable();
+    let stats = fw.stats()?;
     let monitor = (0..k)
         .map(|i| {
             let (n, st, sy, stt, sty) = trend[i];
@@ -399,8 +523,18 @@ pub fn run(
         held_actions: stats.held_actions,
         ticks: total_ticks,
         faults: cfg.faults.clone(),
-        policy_count: fw.policy().policy_count(),
+        policy_count: fw.policy_count(),
         first_policy,
         switches,
+        timing_source: if fw.wall_clock() {
+            "host wall clock".to_string()
+        } else {
+            "estimate from the emulator's instruction counts".to_string()
+        },
+        instructions_per_tick: (!counts.is_empty()).then(|| {
+            (counts[0], percentile(&counts, 0.5), counts[counts.len() - 1])
+        }),
+        target: None,
+        parity: None,
     })
 }

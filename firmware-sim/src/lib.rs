@@ -4,14 +4,19 @@
 //!
 //! - [`core`]: the control-loop core (`no_std`, no heap; builds with `--no-default-features`, as
 //!   a controller build would compile it).
+//! - [`pil`]: the processor-in-the-loop link's byte protocol and the firmware's side of it
+//!   (`no_std`), which the controller builds in `controller-firmware/` run on a real core.
 //! - `host` (feature `host`, default): the plant, the clock, the I/O with injected faults, the
 //!   report and the `firmware-sim` binary.
 #![cfg_attr(not(feature = "host"), no_std)]
 #![forbid(unsafe_code)]
 
 pub mod core;
+pub mod pil;
 #[cfg(feature = "host")]
 pub mod host;
+#[cfg(feature = "host")]
+pub mod target;
 
 /// The control period of both humanoid envs: `opt.timestep * frame_skip` = 0.003 s x 5.
 pub const CONTROL_PERIOD_S: f64 = 0.015;

@@ -1,12 +1,15 @@
 //! `firmware-sim run --blob FILE --env humanoid [...]`: the blob in a fixed-timestep closed
 //! loop against the MuJoCo plant. Exit codes: 0 done, 1 the run failed, 2 bad input (a blob that
-//! is corrupt, truncated, of another version or of other dimensions; a bad flag).
+//! is corrupt, truncated, of another version or of other dimensions, or does not fit the
+//! target chip; a bad flag), 3 a missing system dependency (`--target`: the cross toolchain or
+//! QEMU; `scripts/setup-cross.sh` installs them).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
-use firmware_sim::host::{Faults, HumanoidLoop, MujocoPlant, RunConfig, run};
+use firmware_sim::host::{Controller, Faults, HumanoidLoop, MujocoPlant, Plant, RunConfig, RunError, run};
+use firmware_sim::target::{self, Parity, QemuFirmware, Target};
 use mow_train::env::EnvKind;
 
 #[derive(Parser)]
@@ -112,6 +115,13 @@ enum Command {
         /// by a preference as --preference; repeatable.
         #[arg(long, value_parser = parse_switch)]
         preference_at: Vec<(u64, Vec<f32>)>,
+        /// Processor in the loop: build the controller firmware for this blob and run the policy
+        /// inside it on an emulated core (QEMU), closed-loop against this host's plant; the
+        /// host's own ControlLoop runs beside it on the same frames and every command is
+        /// compared bit for bit (report keys `target`, `parity`). Needs the cross toolchain
+        /// (`bash scripts/setup-cross.sh`; exit 3 without it).
+        #[arg(long, value_enum)]
+        target: Option<Target>,
     },
 }
 
@@ -134,6 +144,7 @@ fn main() -> ExitCode {
         public_key,
         preference,
         mut preference_at,
+        target,
     } = Cli::parse().command;
     let bytes = match std::fs::read(&blob) {
         Ok(b) => b,
@@ -155,6 +166,27 @@ fn main() -> ExitCode {
             }
         },
     };
+    // On a target, the firmware boots first: its refusal of a blob is the one reported.
+    let mut on_target = None;
+    if let Some(t) = target {
+        let elf = match target::build(t, &blob) {
+            Ok(elf) => elf,
+            Err(e) => {
+                eprintln!("error: {} for --target {}: {e}", blob.display(), t.spec().name);
+                return ExitCode::from(e.exit_code());
+            }
+        };
+        let names = mow_policy::Policy::<348, 17, 64, 8>::from_blob(&bytes)
+            .map(|p| p.objectives().iter().map(|o| o.name.to_string()).collect())
+            .unwrap_or_default();
+        match QemuFirmware::start(t, &elf, names) {
+            Ok(fw) => on_target = Some((t, elf, fw)),
+            Err(e) => {
+                eprintln!("error: {} on --target {}: {e}", blob.display(), t.spec().name);
+                return ExitCode::from(e.exit_code());
+            }
+        }
+    }
     let booted = match &key {
         Some(k) => HumanoidLoop::boot_signed(&bytes, k),
         None => HumanoidLoop::boot(&bytes),
@@ -206,14 +238,40 @@ fn main() -> ExitCode {
         compute_delay_every,
     };
     let cfg = RunConfig { episodes: episodes as usize, seed, ticks, realtime, faults, switches: preference_at };
-    match run(&mut fw, &mut plant, env, &cfg) {
+    let result = match on_target {
+        None => run(&mut fw, &mut plant, env, &cfg),
+        Some((t, elf, qemu)) => {
+            let mut pair = Parity::new(qemu, fw);
+            if let Some(w) = &preference {
+                // The host side already runs the preferred policy; the target follows.
+                if let Err(e) = pair.target.select(&w.0).map_err(|e| e.to_string()).and_then(|r| r) {
+                    eprintln!("error: --preference refused on the target: {e}");
+                    return ExitCode::from(2);
+                }
+            }
+            run(&mut pair, &mut plant, env, &cfg).and_then(|mut report| {
+                let t = target::report(t, &elf, bytes.len() as u64, &pair.target, report.instructions_per_tick, plant.period_s())?;
+                report.target = Some(t);
+                report.parity = Some(pair.to_json());
+                Ok(report)
+            })
+        }
+    };
+    match result {
         Ok(report) => {
             if json {
                 println!("{}", report.to_json());
             } else {
                 print!("{}", report.to_table());
+                if let (Some(t), Some(p)) = (&report.target, &report.parity) {
+                    print!("{}", target::table(t, p));
+                }
             }
             ExitCode::SUCCESS
+        }
+        Err(RunError::Target(e)) => {
+            eprintln!("error: {e}");
+            ExitCode::from(e.exit_code())
         }
         Err(e) => {
             eprintln!("error: {e}");

@@ -1,0 +1,5 @@
+include!("../blob_input.rs");
+
+fn main() {
+    embed_blob("STM32F405", 1024 * 1024);
+}

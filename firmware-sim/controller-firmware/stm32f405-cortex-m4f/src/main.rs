@@ -1,0 +1,126 @@
+//! mow controller firmware for the STM32F405 (Cortex-M4F, hard float), as QEMU's
+//! `netduinoplus2` board emulates it.
+//!
+//! Boots the policy blob embedded at build time (`MOW_FIRMWARE_BLOB`, in flash through
+//! `include_bytes!`) into `firmware_sim::core::ControlLoop` in static RAM, then serves the
+//! processor-in-the-loop protocol (`firmware_sim::pil`) on USART1: each tick the host sends the
+//! sensor frame, the firmware runs `tick` and answers with the actuator commands, the monitor
+//! `Y = W V` and the SysTick count of the tick.
+//!
+//! - USART1 (0x4001_1000; QEMU's first `-serial`): polled, 8N1, no interrupts.
+//! - SysTick on the core clock (168 MHz), free-running down from 2^24 - 1: the tick's count.
+//!   Under `qemu -icount shift=4` every instruction advances virtual time by 16 ns, so
+//!   instructions = counts x 10^9 / (168 MHz x 16), exact after rounding (docs/FIRMWARE.md).
+//! - Stack painting: the free RAM between the end of .bss and the stack pointer is filled with
+//!   a pattern at reset; the deepest word overwritten is the stack's high-water mark.
+#![no_std]
+#![no_main]
+
+use core::mem::MaybeUninit;
+use core::ptr::{addr_of, addr_of_mut, read_volatile, write_volatile};
+
+use cortex_m::peripheral::syst::SystClkSource;
+use cortex_m_rt::entry;
+use firmware_sim::core::ControlLoop;
+use firmware_sim::pil::{self, Board};
+use mow_policy::BlobError;
+
+/// The build's compile-time sizes: Humanoid-v5 and HumanoidStandup-v5, hidden width up to 64,
+/// up to 8 objectives (as the host's `firmware_sim::host::HumanoidLoop`).
+type Loop = ControlLoop<'static, 348, 17, 64, 8>;
+
+static BLOB: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/policy.blob"));
+
+/// The booted loop (or why the blob was refused), written in place by `boot`.
+static mut FW: MaybeUninit<Result<Loop, BlobError>> = MaybeUninit::uninit();
+static mut SENSORS: [f32; 348] = [0.0; 348];
+
+const PAINT: u32 = 0x6d6f_7753; // "Swom"
+
+unsafe extern "C" {
+    static __sheap: u32;
+    static _stack_start: u32;
+}
+
+include!("../../semihosting_link.rs");
+
+/// The ARM semihosting trap: `bkpt 0xAB` with the operation in r0 and its argument block in r1.
+fn semihost(op: u32, args: &[u32]) -> i32 {
+    let r: i32;
+    // SAFETY: QEMU's semihosting reads `args` (valid for the call) and writes r0.
+    unsafe { core::arch::asm!("bkpt 0xAB", inout("r0") op as i32 => r, in("r1") args.as_ptr(), options(nostack)) };
+    r
+}
+
+struct Stm32f405;
+
+fn stack_bounds() -> (usize, usize) {
+    // Linker symbols of cortex-m-rt's link.x; only their addresses are used.
+    (addr_of!(__sheap) as usize, addr_of!(_stack_start) as usize)
+}
+
+/// Fills the unused stack below the current frame with `PAINT`.
+#[inline(never)]
+fn paint_stack() {
+    let (bottom, _) = stack_bounds();
+    let sp = cortex_m::register::msp::read() as usize;
+    let mut p = (bottom + 3) & !3;
+    // Leave this function's own frame (and a margin) alone.
+    while p + 256 < sp {
+        // SAFETY: [bottom, sp - 256) is RAM no one uses yet.
+        unsafe { write_volatile(p as *mut u32, PAINT) };
+        p += 4;
+    }
+}
+
+impl Board for Stm32f405 {
+    fn counter(&mut self) -> u32 {
+        // SysTick counts down; the reply's wrapping difference must grow with time.
+        0x00ff_ffff - cortex_m::peripheral::SYST::get_current()
+    }
+    fn stack(&self) -> (u32, u32) {
+        let (bottom, top) = stack_bounds();
+        let mut p = (bottom + 3) & !3;
+        // SAFETY: reads of RAM inside the stack region.
+        while p < top && unsafe { read_volatile(p as *const u32) } == PAINT {
+            p += 4;
+        }
+        ((top - bottom) as u32, (top - p) as u32)
+    }
+}
+
+#[entry]
+fn main() -> ! {
+    paint_stack();
+    let mut core = cortex_m::Peripherals::take().unwrap_or_else(|| loop {});
+    core.SYST.set_clock_source(SystClkSource::Core);
+    core.SYST.set_reload(0x00ff_ffff);
+    core.SYST.clear_current();
+    core.SYST.enable_counter();
+    let mut board = Stm32f405;
+    let mut link = Semihosting::open();
+    let c0 = board.counter();
+    // SAFETY: `main` runs once; FW and SENSORS are used by nothing else.
+    let (fw, sensors) = unsafe {
+        let fw = (*addr_of_mut!(FW)).write(Loop::boot(BLOB));
+        (fw, &mut *addr_of_mut!(SENSORS))
+    };
+    let boot = board.counter().wrapping_sub(c0);
+    match fw {
+        Ok(fw) => pil::serve(&mut link, &mut board, fw, sensors, boot),
+        Err(e) => {
+            pil::refuse(&mut link, e);
+            loop {
+                cortex_m::asm::wfi();
+            }
+        }
+    }
+}
+
+#[panic_handler]
+fn panic(info: &core::panic::PanicInfo) -> ! {
+    pil::report_panic(&mut Semihosting::open(), info);
+    loop {
+        cortex_m::asm::wfi();
+    }
+}
