@@ -102,7 +102,9 @@ fn main() -> ! {
     let c0 = board.counter();
     // SAFETY: `main` runs once; FW and SENSORS are used by nothing else.
     let (fw, sensors) = unsafe {
-        let fw = (*addr_of_mut!(FW)).write(Loop::boot(BLOB));
+        // black_box: the compiler must not evaluate the boot of a blob it can see at build
+        // time (a flashing tool may replace the blob's bytes in the image).
+        let fw = (*addr_of_mut!(FW)).write(Loop::boot(core::hint::black_box(BLOB)));
         (fw, &mut *addr_of_mut!(SENSORS))
     };
     let boot = board.counter().wrapping_sub(c0);

@@ -1,0 +1,161 @@
+//! The controller builds (`firmware-sim/controller-firmware/`) in QEMU, closed-loop against
+//! MuJoCo (`firmware_sim::target`): a trained policy's episode on each core equals the host's
+//! bit for bit; the firmware on the target refuses a corrupted blob (CRC) and a blob of other
+//! dimensions with its typed error; a blob too big for the chip's flash does not fit.
+//!
+//! They need the cross toolchain and QEMU (`bash scripts/setup-cross.sh`). Without them they
+//! say so and pass, unless `MOW_TARGET_TESTS=1` (CI's `.ci/run` installs the tools and sets it),
+//! when they fail.
+
+use std::path::{Path, PathBuf};
+
+use firmware_sim::host::{Controller, HumanoidLoop, MujocoPlant, RunConfig, run};
+use firmware_sim::target::{self, Parity, QemuFirmware, Target, TargetError};
+use mow_train::env::EnvKind;
+
+fn tools(t: Target) -> bool {
+    let missing = match (target::toolchain(), target::qemu(&t.spec())) {
+        (Ok(_), Ok(_)) => return true,
+        (Err(e), _) | (_, Err(e)) => e,
+    };
+    if std::env::var("MOW_TARGET_TESTS").as_deref() == Ok("1") {
+        panic!("MOW_TARGET_TESTS=1 but {missing}");
+    }
+    eprintln!("skipped ({} target): {missing}", t.spec().name);
+    false
+}
+
+fn project(path: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(path)
+}
+
+/// One episode (at most `ticks`) of `blob` on `t` and on the host; asserts they agree bit for bit.
+fn closed_loop_equals_host(t: Target, blob: &Path, ticks: u64) -> serde_json::Value {
+    let bytes = std::fs::read(blob).unwrap();
+    let elf = target::build(t, blob).unwrap();
+    let names = HumanoidLoop::boot(&bytes).unwrap().objective_names();
+    let cfg = RunConfig { episodes: 1, seed: 1000, ticks: Some(ticks), realtime: false, faults: Default::default(), switches: vec![] };
+
+    let mut host = HumanoidLoop::boot(&bytes).unwrap();
+    let alone = run(&mut host, &mut MujocoPlant::new(EnvKind::Humanoid).unwrap(), EnvKind::Humanoid, &cfg).unwrap();
+
+    let qemu = QemuFirmware::start(t, &elf, names).unwrap();
+    let mut pair = Parity::new(qemu, HumanoidLoop::boot(&bytes).unwrap());
+    let on_target = run(&mut pair, &mut MujocoPlant::new(EnvKind::Humanoid).unwrap(), EnvKind::Humanoid, &cfg).unwrap();
+    assert!(pair.first_mismatch.is_none(), "{:?}", pair.first_mismatch);
+    assert!(pair.ticks > 20, "{} ticks", pair.ticks);
+    assert_eq!(pair.ticks, on_target.ticks);
+    // The plant saw the same commands: the episode's every objective sum, bit for bit.
+    assert_eq!(alone.summary.episodes.len(), 1);
+    let (a, b) = (&alone.summary.episodes[0], &on_target.summary.episodes[0]);
+    assert_eq!(a.length, b.length);
+    for (x, y) in a.sums.iter().zip(&b.sums) {
+        assert_eq!(x.to_bits(), y.to_bits(), "{x} vs {y}");
+    }
+    // The target's own counters agree with the host's loop.
+    assert_eq!(on_target.saturation, alone.saturation);
+    let (min, median, max) = on_target.instructions_per_tick.unwrap();
+    assert!(0 < min && min <= median && median <= max, "{min} {median} {max}");
+    let report = target::report(t, &elf, bytes.len() as u64, &pair.target, on_target.instructions_per_tick, 0.015).unwrap();
+    let (stack, peak) = pair.target.stack;
+    assert!(0 < peak && peak < stack, "stack peak {peak} of {stack}");
+    assert!(report["flash_bytes"].as_u64().unwrap() > bytes.len() as u64);
+    assert!(report["flash_bytes"].as_u64().unwrap() < report["flash_capacity_bytes"].as_u64().unwrap());
+    assert!(report["ram_static_bytes"].as_u64().unwrap() > 9000, "{report}");
+    report
+}
+
+#[test]
+fn rv32imac_runs_the_shipped_int8_policy_bit_for_bit_as_the_host() {
+    if !tools(Target::Rv32imac) {
+        return;
+    }
+    let r = closed_loop_equals_host(Target::Rv32imac, &project("demo/humanoid_ppo_mer_int8.blob"), 300);
+    assert_eq!(r["clock_hz"], 160_000_000);
+}
+
+#[test]
+fn cortex_m4f_runs_a_trained_f32_ppo_mw_policy_bit_for_bit_as_the_host() {
+    if !tools(Target::CortexM4f) {
+        return;
+    }
+    let blob = project("demo/humanoid_ppo_mw_f32.blob");
+    let r = closed_loop_equals_host(Target::CortexM4f, &blob, 300);
+    // Five critics and the monitor are on board.
+    let view = mow_policy::Policy::<348, 17, 64, 8>::from_blob(Box::leak(std::fs::read(&blob).unwrap().into_boxed_slice())).unwrap();
+    assert_eq!(view.num_objectives(), 5);
+    assert_eq!(r["clock_hz"], 168_000_000);
+}
+
+fn refused(t: Target, bytes: &[u8], name: &str) -> TargetError {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join(name);
+    std::fs::write(&p, bytes).unwrap();
+    let elf = target::build(t, &p).unwrap();
+    match QemuFirmware::start(t, &elf, vec![]) {
+        Ok(_) => panic!("{name}: the firmware booted"),
+        Err(e) => e,
+    }
+}
+
+#[test]
+fn the_target_refuses_a_flipped_weight_bit_and_a_blob_of_other_dimensions() {
+    if !tools(Target::Rv32imac) {
+        return;
+    }
+    let mut bytes = std::fs::read(project("demo/humanoid_ppo_mer_int8.blob")).unwrap();
+    let mid = bytes.len() / 2; // inside the actor's or a critic's weights
+    bytes[mid] ^= 0x10;
+    match refused(Target::Rv32imac, &bytes, "flipped.blob") {
+        TargetError::Refused { error, message } => {
+            assert_eq!(error, "CrcMismatch", "{message}");
+            assert!(message.contains("CRC-32"), "{message}");
+        }
+        e => panic!("{e}"),
+    }
+    // A 300-sensor policy on the 348-sensor firmware.
+    let mut snap = mow_train::deploy::policy::PolicySnapshot::random(EnvKind::Humanoid, 7);
+    let mut rng = <rand::rngs::StdRng as rand::SeedableRng>::seed_from_u64(7);
+    snap.obs_mean.truncate(300);
+    snap.obs_inv_std.truncate(300);
+    snap.actor = mow_train::deploy::policy::MlpParams::random(&[300, 64, 64, 17], &mut rng);
+    snap.critics = (0..5).map(|_| mow_train::deploy::policy::MlpParams::random(&[300, 64, 1], &mut rng)).collect();
+    let other = snap.export("test").unwrap();
+    match refused(Target::Rv32imac, &other, "obs300.blob") {
+        TargetError::Refused { error, message } => {
+            assert_eq!(error, "Shape", "{message}");
+            assert!(message.contains("obs_dim") && message.contains("348") && message.contains("300"), "{message}");
+        }
+        e => panic!("{e}"),
+    }
+}
+
+#[test]
+fn a_blob_too_big_for_the_chips_flash_does_not_fit() {
+    if !tools(Target::CortexM4f) {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    // Fits the STM32F405's 1 MiB alone, not with the firmware's code: the linker says by how much.
+    let p = dir.path().join("big.blob");
+    std::fs::write(&p, vec![0x5au8; 1_040_000]).unwrap();
+    match target::build(Target::CortexM4f, &p) {
+        Err(e @ TargetError::DoesNotFit { .. }) => {
+            let TargetError::DoesNotFit { memory, over_by, blob_bytes } = &e else { unreachable!() };
+            assert!(memory.starts_with("FLASH"), "{e}");
+            assert!(*over_by > 0 && *over_by < 200_000, "{e}");
+            assert_eq!(*blob_bytes, 1_040_000);
+            assert_eq!(e.exit_code(), 2);
+        }
+        other => panic!("{other:?}"),
+    }
+    // Larger than the whole flash: refused before compiling.
+    std::fs::write(&p, vec![0x5au8; 1_100_000]).unwrap();
+    match target::build(Target::CortexM4f, &p) {
+        Err(TargetError::DoesNotFit { memory, over_by, .. }) => {
+            assert!(memory.starts_with("FLASH"), "{memory}");
+            assert_eq!(over_by, 1_100_000 - 1024 * 1024);
+        }
+        other => panic!("{other:?}"),
+    }
+}
