@@ -253,6 +253,7 @@ fn overflow(stderr: &str) -> Option<(String, u64)> {
 /// `cache_dir()/elf/<target>-<crc64 of the blob>.elf`, the file that runs.
 pub fn build(target: Target, blob: &Path) -> Result<PathBuf, TargetError> {
     let spec = target.spec();
+    qemu(&spec)?;
     let tc = toolchain()?;
     let bytes = std::fs::read(blob).map_err(|e| TargetError::Build(format!("cannot read {}: {e}", blob.display())))?;
     let blob = std::fs::canonicalize(blob).map_err(|e| TargetError::Build(format!("{}: {e}", blob.display())))?;

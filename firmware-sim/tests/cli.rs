@@ -200,3 +200,32 @@ fn preferences_select_and_switch_policies_of_a_set() {
         assert!(err.starts_with("error: ") && err.contains("preference"), "{err}");
     }
 }
+
+#[test]
+fn target_without_the_cross_toolchain_or_qemu_exits_3_naming_what_to_install() {
+    let blob = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../demo/humanoid_ppo_mer_int8.blob");
+    let out = Command::new(env!("CARGO_BIN_EXE_firmware-sim"))
+        .args(["run", "--episodes", "1", "--target", "cortex-m4f", "--blob"])
+        .arg(&blob)
+        .env("MOW_CROSS_CARGO", "/nonexistent/cargo")
+        .output()
+        .unwrap();
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert_eq!(out.status.code(), Some(3), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(err.contains("cargo-web") && err.contains("setup-cross.sh"), "{err}");
+    // The toolchain present but no QEMU on PATH (only the host rustc's folder, for rust-lld).
+    if firmware_sim::target::toolchain().is_ok() {
+        let rustc = Command::new("rustc").args(["--print", "sysroot"]).output().unwrap();
+        let bin = std::path::PathBuf::from(String::from_utf8(rustc.stdout).unwrap().trim()).join("bin");
+        let out = Command::new(env!("CARGO_BIN_EXE_firmware-sim"))
+            .args(["run", "--episodes", "1", "--target", "rv32imac", "--blob"])
+            .arg(&blob)
+            .env("PATH", &bin)
+            .output()
+            .unwrap();
+        let err = String::from_utf8(out.stderr).unwrap();
+        assert_eq!(out.status.code(), Some(3), "{err}");
+        assert!(err.contains("qemu-system-riscv32") && err.contains("qemu-system-misc"), "{err}");
+    }
+}
