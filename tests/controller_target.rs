@@ -34,7 +34,14 @@ fn closed_loop_equals_host(t: Target, blob: &Path, ticks: u64) -> serde_json::Va
     let bytes = std::fs::read(blob).unwrap();
     let elf = target::build(t, blob).unwrap();
     let names = HumanoidLoop::boot(&bytes).unwrap().objective_names();
-    let cfg = RunConfig { episodes: 1, seed: 1000, ticks: Some(ticks), realtime: false, faults: Default::default(), switches: vec![] };
+    let cfg = RunConfig {
+        episodes: 1,
+        seed: 1000,
+        ticks: Some(ticks),
+        realtime: false,
+        faults: Default::default(),
+        switches: vec![],
+    };
 
     let mut host = HumanoidLoop::boot(&bytes).unwrap();
     let alone = run(&mut host, &mut MujocoPlant::new(EnvKind::Humanoid).unwrap(), EnvKind::Humanoid, &cfg).unwrap();
@@ -56,7 +63,8 @@ fn closed_loop_equals_host(t: Target, blob: &Path, ticks: u64) -> serde_json::Va
     assert_eq!(on_target.saturation, alone.saturation);
     let (min, median, max) = on_target.instructions_per_tick.unwrap();
     assert!(0 < min && min <= median && median <= max, "{min} {median} {max}");
-    let report = target::report(t, &elf, bytes.len() as u64, &pair.target, on_target.instructions_per_tick, 0.015).unwrap();
+    let report =
+        target::report(t, &elf, bytes.len() as u64, &pair.target, on_target.instructions_per_tick, 0.015).unwrap();
     let (stack, peak) = pair.target.stack;
     assert!(0 < peak && peak < stack, "stack peak {peak} of {stack}");
     assert!(report["flash_bytes"].as_u64().unwrap() > bytes.len() as u64);

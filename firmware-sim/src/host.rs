@@ -531,9 +531,8 @@ pub fn run(
         } else {
             "estimate from the emulator's instruction counts".to_string()
         },
-        instructions_per_tick: (!counts.is_empty()).then(|| {
-            (counts[0], percentile(&counts, 0.5), counts[counts.len() - 1])
-        }),
+        instructions_per_tick: (!counts.is_empty())
+            .then(|| (counts[0], percentile(&counts, 0.5), counts[counts.len() - 1])),
         target: None,
         parity: None,
     })

@@ -12,9 +12,9 @@
 #![forbid(unsafe_code)]
 
 pub mod core;
-pub mod pil;
 #[cfg(feature = "host")]
 pub mod host;
+pub mod pil;
 #[cfg(feature = "host")]
 pub mod target;
 

@@ -250,7 +250,14 @@ fn main() -> ExitCode {
                 }
             }
             run(&mut pair, &mut plant, env, &cfg).and_then(|mut report| {
-                let t = target::report(t, &elf, bytes.len() as u64, &pair.target, report.instructions_per_tick, plant.period_s())?;
+                let t = target::report(
+                    t,
+                    &elf,
+                    bytes.len() as u64,
+                    &pair.target,
+                    report.instructions_per_tick,
+                    plant.period_s(),
+                )?;
                 report.target = Some(t);
                 report.parity = Some(pair.to_json());
                 Ok(report)

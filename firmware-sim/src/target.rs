@@ -214,17 +214,17 @@ pub fn toolchain() -> Result<Toolchain, TargetError> {
         .filter(|p| p.is_file())
         .or_else(|| on_path("rust-lld"))
         .or_else(|| on_path("ld.lld"))
-        .ok_or_else(|| missing("a linker for the controller targets (rust-lld of the Rust toolchain, or Debian package lld)"))?;
+        .ok_or_else(|| {
+            missing("a linker for the controller targets (rust-lld of the Rust toolchain, or Debian package lld)")
+        })?;
     Ok(Toolchain { cargo, rustc, lld })
 }
 
 /// QEMU for this target.
 pub fn qemu(spec: &Spec) -> Result<PathBuf, TargetError> {
-    on_path(spec.qemu).ok_or_else(|| {
-        TargetError::MissingTool {
-            what: format!("{} (Debian package {})", spec.qemu, spec.qemu_package),
-            install: SETUP.to_string(),
-        }
+    on_path(spec.qemu).ok_or_else(|| TargetError::MissingTool {
+        what: format!("{} (Debian package {})", spec.qemu, spec.qemu_package),
+        install: SETUP.to_string(),
     })
 }
 
@@ -237,12 +237,8 @@ fn overflow(stderr: &str) -> Option<(String, u64)> {
     for line in stderr.lines() {
         if let Some(i) = line.find("overflowed by ") {
             let n: u64 = line[i + 14..].split_whitespace().next()?.parse().ok()?;
-            let region = line
-                .split("region '")
-                .nth(1)
-                .and_then(|r| r.split('\'').next())
-                .unwrap_or("memory")
-                .to_string();
+            let region =
+                line.split("region '").nth(1).and_then(|r| r.split('\'').next()).unwrap_or("memory").to_string();
             return Some((region, n));
         }
     }
@@ -282,13 +278,18 @@ pub fn build(target: Target, blob: &Path) -> Result<PathBuf, TargetError> {
     if !out.status.success() {
         if let Some((memory, over_by)) = overflow(&stderr) {
             return Err(TargetError::DoesNotFit {
-                memory: format!("{memory} ({} bytes on {})", if memory.contains("RAM") { spec.ram.1 } else { spec.flash.1 }, spec.board),
+                memory: format!(
+                    "{memory} ({} bytes on {})",
+                    if memory.contains("RAM") { spec.ram.1 } else { spec.flash.1 },
+                    spec.board
+                ),
                 over_by,
                 blob_bytes: bytes.len() as u64,
             });
         }
         if let Some(line) = stderr.lines().find(|l| l.contains("does not fit")) {
-            let over_by = line.rsplit("over by ").next().and_then(|t| t.split_whitespace().next()).and_then(|n| n.parse().ok());
+            let over_by =
+                line.rsplit("over by ").next().and_then(|t| t.split_whitespace().next()).and_then(|n| n.parse().ok());
             if let Some(over_by) = over_by {
                 return Err(TargetError::DoesNotFit {
                     memory: format!("FLASH ({} bytes on {})", spec.flash.1, spec.board),
@@ -377,7 +378,8 @@ impl QemuFirmware {
             .arg(format!("shift={}", spec.icount_shift))
             .arg("-kernel")
             .arg(elf);
-        let command = format!("{} {}", qemu.display(), cmd.get_args().map(|a| a.to_string_lossy()).collect::<Vec<_>>().join(" "));
+        let command =
+            format!("{} {}", qemu.display(), cmd.get_args().map(|a| a.to_string_lossy()).collect::<Vec<_>>().join(" "));
         cmd.stdin(Stdio::piped()).stdout(Stdio::piped()).stderr(Stdio::piped());
         let mut child = cmd.spawn().map_err(|e| TargetError::Link(format!("cannot start {}: {e}", qemu.display())))?;
         let stdin = child.stdin.take().ok_or_else(|| TargetError::Link("no stdin".into()))?;
@@ -500,7 +502,9 @@ impl QemuFirmware {
         }
         let (obs, act) = (self.u16(what)? as usize, self.u16(what)? as usize);
         if obs != OBS || act != ACT {
-            return Err(TargetError::Link(format!("firmware built for {obs} sensors / {act} actuators, host has {OBS} / {ACT}")));
+            return Err(TargetError::Link(format!(
+                "firmware built for {obs} sensors / {act} actuators, host has {OBS} / {ACT}"
+            )));
         }
         self.objectives = self.u8(what)? as usize;
         self.policy_count = self.u8(what)? as usize;
@@ -690,7 +694,11 @@ impl<A: Controller, B: Controller> Controller for Parity<A, B> {
         let cost = self.target.tick(sensors, actuators, y)?;
         let (mut ha, mut hy) = ([0.0f32; ACT], [0.0f32; OBJ]);
         self.host.tick(sensors, &mut ha, &mut hy[..y.len().min(OBJ)])?;
-        let pairs = actuators.iter().zip(&ha).map(|(t, h)| ("actuator", *t, *h)).chain(y.iter().zip(&hy).map(|(t, h)| ("monitor", *t, *h)));
+        let pairs = actuators
+            .iter()
+            .zip(&ha)
+            .map(|(t, h)| ("actuator", *t, *h))
+            .chain(y.iter().zip(&hy).map(|(t, h)| ("monitor", *t, *h)));
         let mut differs = false;
         for (i, (output, t, h)) in pairs.enumerate() {
             if t.to_bits() != h.to_bits() {
@@ -774,7 +782,13 @@ pub fn table(t: &serde_json::Value, parity: &serde_json::Value) -> String {
     );
     s += &format!(
         "  flash {} of {} bytes (blob {}); static RAM {} of {} bytes, stack peak {} of {} bytes\n",
-        t["flash_bytes"], t["flash_capacity_bytes"], t["blob_bytes"], t["ram_static_bytes"], t["ram_capacity_bytes"], t["stack_peak_bytes"], t["stack_bytes"]
+        t["flash_bytes"],
+        t["flash_capacity_bytes"],
+        t["blob_bytes"],
+        t["ram_static_bytes"],
+        t["ram_capacity_bytes"],
+        t["stack_peak_bytes"],
+        t["stack_bytes"]
     );
     s += &format!(
         "  instructions per tick min {} median {} max {}; estimated {:.0} us per tick at {} MHz ({:.1}% of the {:.0} us period; an estimate from instruction counts)\n",
@@ -792,7 +806,13 @@ pub fn table(t: &serde_json::Value, parity: &serde_json::Value) -> String {
         let m = &parity["first_mismatch"];
         s += &format!(
             "  parity with the host's ControlLoop: DIFFERS on {} of {} ticks; first at tick {}, {} {} (target {} vs host {})\n",
-            parity["mismatched_ticks"], parity["ticks_compared"], m["tick"], m["output"].as_str().unwrap_or(""), m["index"], m["target"], m["host"]
+            parity["mismatched_ticks"],
+            parity["ticks_compared"],
+            m["tick"],
+            m["output"].as_str().unwrap_or(""),
+            m["index"],
+            m["target"],
+            m["host"]
         );
     }
     s
