@@ -16,7 +16,7 @@
 #![no_main]
 
 use core::mem::MaybeUninit;
-use core::ptr::{addr_of, addr_of_mut, read_volatile, write_volatile};
+use core::ptr::{addr_of, addr_of_mut};
 
 use firmware_sim::core::ControlLoop;
 use firmware_sim::pil::{self, Board};
@@ -32,14 +32,13 @@ static BLOB: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/policy.blob"));
 static mut FW: MaybeUninit<Result<Loop, BlobError>> = MaybeUninit::uninit();
 static mut SENSORS: [f32; 348] = [0.0; 348];
 
-const PAINT: u32 = 0x6d6f_7753; // "Swom"
-
 unsafe extern "C" {
     static __estack: u32;
     static _stack_start: u32;
 }
 
 include!("../../semihosting_link.rs");
+include!("../../stack_paint.rs");
 
 /// The RISC-V semihosting trap: `ebreak` between the two marker instructions (uncompressed,
 /// in one aligned block), operation in a0, argument block in a1.
@@ -77,19 +76,6 @@ fn sp() -> usize {
     sp
 }
 
-/// Fills the unused stack below the current frame with `PAINT`.
-#[inline(never)]
-fn paint_stack() {
-    let (bottom, _) = stack_bounds();
-    let sp = sp();
-    let mut p = (bottom + 3) & !3;
-    while p + 256 < sp {
-        // SAFETY: [bottom, sp - 256) is RAM no one uses yet.
-        unsafe { write_volatile(p as *mut u32, PAINT) };
-        p += 4;
-    }
-}
-
 impl Board for Rv32imac {
     fn counter(&mut self) -> u32 {
         let n: u32;
@@ -98,13 +84,7 @@ impl Board for Rv32imac {
         n
     }
     fn stack(&self) -> (u32, u32) {
-        let (bottom, top) = stack_bounds();
-        let mut p = (bottom + 3) & !3;
-        // SAFETY: reads of RAM inside the stack region.
-        while p < top && unsafe { read_volatile(p as *const u32) } == PAINT {
-            p += 4;
-        }
-        ((top - bottom) as u32, (top - p) as u32)
+        stack_usage()
     }
 }
 

@@ -17,7 +17,7 @@
 #![no_main]
 
 use core::mem::MaybeUninit;
-use core::ptr::{addr_of, addr_of_mut, read_volatile, write_volatile};
+use core::ptr::{addr_of, addr_of_mut};
 
 use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m_rt::entry;
@@ -35,14 +35,13 @@ static BLOB: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/policy.blob"));
 static mut FW: MaybeUninit<Result<Loop, BlobError>> = MaybeUninit::uninit();
 static mut SENSORS: [f32; 348] = [0.0; 348];
 
-const PAINT: u32 = 0x6d6f_7753; // "Swom"
-
 unsafe extern "C" {
     static __sheap: u32;
     static _stack_start: u32;
 }
 
 include!("../../semihosting_link.rs");
+include!("../../stack_paint.rs");
 
 /// The ARM semihosting trap: `bkpt 0xAB` with the operation in r0 and its argument block in r1.
 fn semihost(op: u32, args: &[u32]) -> i32 {
@@ -54,23 +53,13 @@ fn semihost(op: u32, args: &[u32]) -> i32 {
 
 struct Stm32f405;
 
+fn sp() -> usize {
+    cortex_m::register::msp::read() as usize
+}
+
 fn stack_bounds() -> (usize, usize) {
     // Linker symbols of cortex-m-rt's link.x; only their addresses are used.
     (addr_of!(__sheap) as usize, addr_of!(_stack_start) as usize)
-}
-
-/// Fills the unused stack below the current frame with `PAINT`.
-#[inline(never)]
-fn paint_stack() {
-    let (bottom, _) = stack_bounds();
-    let sp = cortex_m::register::msp::read() as usize;
-    let mut p = (bottom + 3) & !3;
-    // Leave this function's own frame (and a margin) alone.
-    while p + 256 < sp {
-        // SAFETY: [bottom, sp - 256) is RAM no one uses yet.
-        unsafe { write_volatile(p as *mut u32, PAINT) };
-        p += 4;
-    }
 }
 
 impl Board for Stm32f405 {
@@ -79,13 +68,7 @@ impl Board for Stm32f405 {
         0x00ff_ffff - cortex_m::peripheral::SYST::get_current()
     }
     fn stack(&self) -> (u32, u32) {
-        let (bottom, top) = stack_bounds();
-        let mut p = (bottom + 3) & !3;
-        // SAFETY: reads of RAM inside the stack region.
-        while p < top && unsafe { read_volatile(p as *const u32) } == PAINT {
-            p += 4;
-        }
-        ((top - bottom) as u32, (top - p) as u32)
+        stack_usage()
     }
 }
 
