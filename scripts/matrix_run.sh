@@ -40,7 +40,10 @@ cfg = json.load(open(sys.argv[1])); seed = int(sys.argv[2]); args = sys.argv[3:]
 keys = {"--steps": "total_steps", "--num-steps": "num_steps", "--init-log-std": "init_log_std",
         "--algo": "algo", "--objective": "objective", "--w-beta": "w_beta", "--weights": "weights",
         "--env-groups": "env_groups", "--row-schedule": "row_schedule", "--row-weights": "row_weights",
-        "--marginal-rule": "marginal_rule", "--marginal-floor": "marginal_floor"}
+        "--marginal-rule": "marginal_rule", "--marginal-floor": "marginal_floor",
+        "--aols-window": "aols_window"}
+# Fields a later build added, as configs written before them read (PpoConfig's serde defaults).
+cfg.setdefault("aols_window", 0)
 bad = [] if cfg.get("seed") == seed else [("seed", seed, cfg.get("seed"))]
 for flag, value in zip(args, args[1:]):
     if flag in keys:

@@ -3,6 +3,11 @@
 //! `cargo run --release -p mow-train --example aols_time -- RUN/checkpoint.json`.
 //! Late in a 1M-step Humanoid run the optimistic bounds dominate (one LP per corner with one
 //! constraint per visited weight; docs/RESULTS.md, "Training speed").
+//!
+//! `aols_time CHECKPOINT --sizes 250,500,1000 [--window 50]` instead times one AOLS step with
+//! the checkpoint's S and Q against the size of its history: for each size, the newest that
+//! many visited weights (older ones from `ols::synthetic_history` when the checkpoint has fewer),
+//! unbounded and with a window of `--window` updates (docs/RESULTS.md, "Bounded AOLS").
 use mow_train::algo::ols::{self, Aols, Visited};
 use std::time::Instant;
 
@@ -17,6 +22,14 @@ fn main() {
     });
     let ck: serde_json::Value = serde_json::from_str(&text).expect("checkpoint JSON");
     let aols: Aols = serde_json::from_value(ck["aols"].clone()).expect("a checkpoint of ppo-mw or ppo-ccs");
+    let args: Vec<String> = std::env::args().collect();
+    let flag = |name: &str| args.iter().position(|a| a == name).and_then(|i| args.get(i + 1)).cloned();
+    if let Some(sizes) = flag("--sizes") {
+        let sizes: Vec<usize> = sizes.split(',').map(|x| x.parse().expect("--sizes: integers")).collect();
+        let window: usize = flag("--window").map_or(50, |x| x.parse().expect("--window: an integer"));
+        by_history_size(&ck, &aols, &sizes, window);
+        return;
+    }
     println!("|S| {}, visited weights {}, Q {}", aols.values.len(), aols.visited.len(), aols.queue.len());
     let t = Instant::now();
     let corners = ols::corner_weights(&aols.values).expect("corners");
@@ -46,4 +59,55 @@ fn main() {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().expect("pool");
     let (t2, q2) = pool.install(step);
     println!("add_policy: {t1:.3} s on one thread, {t2:.3} s on two; the same Q: {}", q1 == q2);
+}
+
+/// One AOLS step (S's last vector again, W's rows as the weights trained on) on the checkpoint's
+/// S with the newest `n` visited weights, for each `n`, unbounded and bounded; median of 5.
+fn by_history_size(ck: &serde_json::Value, aols: &Aols, sizes: &[usize], window: usize) {
+    let k = aols.objectives;
+    let w: Vec<f64> = serde_json::from_value(ck["w"].clone()).expect("W");
+    let rows: Vec<Vec<f64>> = w.chunks(k).map(|r| r.to_vec()).collect();
+    let v = aols.values.last().expect("S is not empty").clone();
+    let most = sizes.iter().copied().max().unwrap_or(0);
+    // Older history than the checkpoint has: a synthetic walk of W's rows, put before it.
+    let missing = most.saturating_sub(aols.visited.len());
+    let (mut all, _) = ols::synthetic_history(k, missing.div_ceil(k), 0.2, 0, 1.0, 7);
+    all.extend(aols.visited.iter().cloned());
+    println!(
+        "|S| {}, checkpoint visited {}, window {window} updates ({} weights)",
+        aols.values.len(),
+        aols.visited.len(),
+        window * k
+    );
+    println!(
+        "| visited weights | of them synthetic | Q unbounded | unbounded s | Q bounded | bounded s | bounded LP rows |"
+    );
+    println!("|---:|---:|---:|---:|---:|---:|---:|");
+    for &n in sizes {
+        let mut base = aols.clone();
+        base.visited = all[all.len() - n.min(all.len())..].to_vec();
+        let time = |max_visited: usize| {
+            let mut ts = Vec::new();
+            let mut last = base.clone();
+            for _ in 0..5 {
+                let mut a = base.clone();
+                a.max_visited = max_visited;
+                let t = Instant::now();
+                a.add_policy(v.clone(), &rows).expect("AOLS step");
+                ts.push(t.elapsed().as_secs_f64());
+                last = a;
+            }
+            ts.sort_by(f64::total_cmp);
+            (ts[2], last)
+        };
+        let (tu, u) = time(0);
+        let (tb, b) = time(window * k);
+        println!(
+            "| {n} | {} | {} | {tu:.4} | {} | {tb:.4} | {} |",
+            n.saturating_sub(aols.visited.len()),
+            u.queue.len(),
+            b.queue.len(),
+            b.visited.len()
+        );
+    }
 }

@@ -246,6 +246,17 @@ impl TrainBench {
                 100.0 * self.env_share,
                 100.0 * self.aols_share
             ).unwrap();
+        if self.aols_history > 0 || self.aols_visited > 0 {
+            writeln!(
+                s,
+                "AOLS: {} past updates filled in, window {}, {} visited weights at the end, median step {:.4} s",
+                self.aols_history,
+                if self.aols_window == 0 { "unbounded".to_string() } else { format!("{} updates", self.aols_window) },
+                self.aols_visited,
+                self.aols_s_median
+            )
+            .unwrap();
+        }
         writeln!(
             s,
             "raw physics (uniform random actions), same threads, same run: {:.0} steps/s; training / raw = {:.2}",
@@ -316,17 +327,40 @@ pub struct TrainBench {
     pub raw_replay_steps_per_s: f64,
     /// `train_total_steps_per_s / raw_replay_steps_per_s`: the share of training that is physics.
     pub train_over_replay: f64,
+    /// `--aols-history`: past updates whose AOLS state (visited weights and S, from
+    /// `ols::synthetic_history`) filled PPO_MW's AOLS before the first update (0: none).
+    pub aols_history: usize,
+    /// The run's `aols_window` (updates; 0: unbounded) and the visited weights AOLS held after
+    /// the last update (the rows of each optimistic bound's LP).
+    pub aols_window: usize,
+    pub aols_visited: usize,
+    /// Median seconds of the AOLS step over the measured updates.
+    pub aols_s_median: f64,
 }
 
 /// Trains `updates` updates (the first is warm-up and not counted) with `config`, then runs
 /// the raw physics loop on the same cores for as many steps per thread.
+///
+/// With `aols_history` N > 0 (PPO_MW), AOLS first holds the state of N past updates: N x I
+/// visited weights on a walk of W's rows and 12 undominated value vectors in S
+/// (`ols::synthetic_history`), as a run N updates long would have them, so that the AOLS step
+/// is timed where it costs most, not in a run's first updates.
 pub fn bench_train(
     mut config: crate::algo::ppo::PpoConfig,
     updates: usize,
+    aols_history: usize,
 ) -> Result<TrainBench, crate::algo::ppo::TrainError> {
     let kind = config.kind()?;
     config.total_steps = (config.batch_size() * (updates + 1)) as u64;
     let mut state = crate::algo::ppo::TrainState::new(config.clone())?;
+    if aols_history > 0 {
+        let Some(aols) = state.aols.as_mut().filter(|a| !a.exact) else {
+            return Err(crate::algo::ppo::TrainError::Config("--aols-history is for --algo ppo-mw".into()));
+        };
+        let (visited, values) =
+            crate::algo::ols::synthetic_history(aols.objectives, aols_history, config.w_beta, 12, 100.0, config.seed);
+        (aols.visited, aols.values) = (visited, values);
+    }
     state.action_log = Some(Vec::with_capacity(config.total_steps as usize * 17));
     let mut rows: Vec<(f64, f64, f64, f64, f64)> = Vec::new();
     let mut episodes = 0u64;
@@ -342,6 +376,7 @@ pub fn bench_train(
     let rollout: f64 = measured.iter().map(|r| r.1).sum();
     let env: f64 = measured.iter().map(|r| r.2).sum();
     let aols: f64 = measured.iter().map(|r| r.4).sum();
+    let mut aols_each: Vec<f64> = measured.iter().map(|r| r.4).collect();
     let threads = config.threads.min(config.num_envs).max(1);
     let steps_per_thread = (config.batch_size() / threads) as u64;
     let raw = bench_env(kind, &[threads], steps_per_thread, 1, config.seed)?;
@@ -372,6 +407,10 @@ pub fn bench_train(
         train_total_steps_per_s: train_total,
         raw_replay_steps_per_s: replay_sps,
         train_over_replay: train_total / replay_sps,
+        aols_history,
+        aols_window: config.aols_window,
+        aols_visited: state.aols.as_ref().map_or(0, |a| a.visited.len()),
+        aols_s_median: median(&mut aols_each),
     })
 }
 

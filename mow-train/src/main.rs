@@ -119,6 +119,11 @@ struct TrainArgs {
     /// (faster; other numbers, which depend on G and never on --threads; docs/TRAINING.md).
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=1024))]
     env_groups: u64,
+    /// ppo-mw: AOLS keeps the visited weights of the last N updates (the newest N x I), so an
+    /// AOLS step's cost stops growing with the run; 0 keeps all (the paper's unbounded AOLS,
+    /// --preset paper's). Default 20 (docs/TRAINING.md, "Bounded AOLS").
+    #[arg(long, value_parser = clap::value_parser!(u64).range(0..=1_000_000))]
+    aols_window: Option<u64>,
     /// The objective to maximise (humanoid: mel, mer, lvel, qctrl, qim; humanoid-standup:
     /// standup, qctrl, qim; mo-humanoid: velocity, energy). Default: mer / standup / velocity.
     #[arg(long)]
@@ -276,6 +281,12 @@ impl TrainArgs {
             c.value_units = u.clone();
         }
         c.env_groups = self.env_groups as usize;
+        // Only PPO_MW solves optimistic bounds: every other algorithm records no window.
+        c.aols_window = match self.aols_window {
+            Some(n) => n as usize,
+            None if c.algo == "ppo-mw" => c.aols_window,
+            None => 0,
+        };
         c
     }
 }
@@ -415,6 +426,13 @@ enum Command {
         /// As train's --env-groups.
         #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=1024))]
         env_groups: u64,
+        /// ppo-mw: fill AOLS with the state of N past updates (N x I visited weights on a walk
+        /// of W's rows, and S) before timing, as a run N updates long would have it.
+        #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u64).range(0..=100_000))]
+        aols_history: u64,
+        /// As train's --aols-window (default: train's).
+        #[arg(long, value_parser = clap::value_parser!(u64).range(0..=1_000_000))]
+        aols_window: Option<u64>,
         #[arg(long)]
         json: bool,
     },
@@ -666,7 +684,19 @@ fn run(cli: Cli) -> Result<(), Failure> {
             }
             Ok(())
         }
-        Command::BenchTrain { env, algo, updates, threads, num_envs, num_steps, num_minibatches, env_groups, json } => {
+        Command::BenchTrain {
+            env,
+            algo,
+            updates,
+            threads,
+            num_envs,
+            num_steps,
+            num_minibatches,
+            env_groups,
+            aols_history,
+            aols_window,
+            json,
+        } => {
             let mut c = PpoConfig::defaults(env);
             c.algo = algo;
             if let Some(t) = threads {
@@ -678,8 +708,13 @@ fn run(cli: Cli) -> Result<(), Failure> {
             c.num_steps = num_steps as usize;
             c.num_minibatches = num_minibatches as usize;
             c.env_groups = env_groups as usize;
+            c.aols_window = match aols_window {
+                Some(n) => n as usize,
+                None if c.algo == "ppo-mw" => c.aols_window,
+                None => 0,
+            };
             c.validate()?;
-            let r = bench::bench_train(c, updates as usize)?;
+            let r = bench::bench_train(c, updates as usize, aols_history as usize)?;
             if json {
                 println!("{}", serde_json::json!(r));
             } else {
@@ -752,6 +787,11 @@ fn run(cli: Cli) -> Result<(), Failure> {
         }
         Command::Train(args) => {
             let config = args.config();
+            if config.algo != "ppo-mw" && config.aols_window != 0 {
+                return Err(Failure::Input(
+                    "--aols-window is for --algo ppo-mw (no other algorithm solves an optimistic bound)".into(),
+                ));
+            }
             config.validate()?;
             eprintln!(
                 "training {} on {} for {} steps, seed {} -> {}",

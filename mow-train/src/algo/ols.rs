@@ -437,6 +437,13 @@ pub struct Aols {
     /// rule once the extreme weights are visited.
     #[serde(default)]
     pub own_weight_floor: f64,
+    /// Most visited weights kept (the newest; 0, and in states written before the field: all
+    /// since the start, the paper's unbounded AOLS). Each optimistic bound is an LP with one
+    /// constraint per visited weight, so this bounds the cost of an AOLS step (`--aols-window`;
+    /// docs/TRAINING.md). What is kept is used exactly as before: a window, not an
+    /// approximation of the dropped constraints.
+    #[serde(default)]
+    pub max_visited: usize,
 }
 
 impl Aols {
@@ -460,6 +467,7 @@ impl Aols {
             lp_failures: 0,
             own_weight_rule: exact,
             own_weight_floor: 0.0,
+            max_visited: 0,
         }
     }
 
@@ -468,8 +476,9 @@ impl Aols {
     }
 
     /// Records the value vector `v` of the current policy, which was trained on `weights` (the
-    /// rows of W): adds those weights to the visited set, `v` to S (then prunes S to its
-    /// undominated vectors, dropping the oldest beyond `max_values`), and recomputes Q.
+    /// rows of W): adds those weights to the visited set (dropping the oldest beyond
+    /// `max_visited` when it is not 0), `v` to S (then prunes S to its undominated vectors,
+    /// dropping the oldest beyond `max_values`), and recomputes Q.
     pub fn add_policy(&mut self, v: Vec<f64>, weights: &[Vec<f64>]) -> Result<(), OlsError> {
         if v.len() != self.objectives || v.iter().any(|x| !x.is_finite()) {
             return Err(OlsError::NonFinite { what: "policy value vector" });
@@ -478,6 +487,10 @@ impl Aols {
             if !self.is_visited(w) {
                 self.visited.push(w.clone());
             }
+        }
+        if self.max_visited > 0 && self.visited.len() > self.max_visited {
+            let excess = self.visited.len() - self.max_visited;
+            self.visited.drain(..excess);
         }
         self.values.push(v);
         match undominated(&self.values) {
@@ -568,6 +581,49 @@ impl Aols {
     }
 }
 
+/// A synthetic AOLS history of `updates` past updates, for timing AOLS at a length no run has
+/// reached yet (`bench-train --aols-history`, the `aols_time` example): returns the visited
+/// weights in the order a run adds them (I per update, the rows of W) and a set S of value
+/// vectors. The rows follow PPO_MW's W step from the identity, `W_i <- (1 - beta) W_i + beta
+/// m_i`, with each marginal weight `m_i` drawn in its cell `D_i` (own weight largest), so that
+/// consecutive rows are as close as a run's are; S is `values` mutually undominated vectors on
+/// a concave front (a sphere's positive orthant, radius `scale`). Deterministic in `seed`.
+pub fn synthetic_history(
+    objectives: usize,
+    updates: usize,
+    beta: f64,
+    values: usize,
+    scale: f64,
+    seed: u64,
+) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
+    use rand::{Rng, SeedableRng};
+    let k = objectives.max(1);
+    let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+    let mut w: Vec<Vec<f64>> = (0..k).map(|i| (0..k).map(|j| if i == j { 1.0 } else { 0.0 }).collect()).collect();
+    let mut visited = Vec::with_capacity(updates * k);
+    for _ in 0..updates {
+        for (i, row) in w.iter_mut().enumerate() {
+            // A point of D_i: uniform on the simplex (normalised exponentials), then its
+            // largest entry swapped into place i.
+            let mut m: Vec<f64> = (0..k).map(|_| -(1.0 - rng.random::<f64>()).ln()).collect();
+            let s: f64 = m.iter().sum();
+            m.iter_mut().for_each(|x| *x /= s);
+            let top = (0..k).fold(0, |b, j| if m[j] > m[b] { j } else { b });
+            m.swap(i, top);
+            update_row(row, &m, beta);
+            visited.push(row.clone());
+        }
+    }
+    let s = (0..values)
+        .map(|_| {
+            let d: Vec<f64> = (0..k).map(|_| 0.05 + rng.random::<f64>()).collect();
+            let n = d.iter().map(|x| x * x).sum::<f64>().sqrt();
+            d.into_iter().map(|x| scale * x / n).collect()
+        })
+        .collect();
+    (visited, s)
+}
+
 /// `W_i <- (1 - beta) W_i + beta m_i`: a convex combination of points of the simplex, so W
 /// stays row-stochastic.
 pub fn update_row(row: &mut [f64], marginal: &[f64], beta: f64) {
@@ -651,34 +707,66 @@ mod tests {
         assert_eq!(optimistic_value(&[1.0, 0.0], &vis[..1], 0.0).unwrap(), Some(1.0));
     }
 
+    /// A walk of 3-objective policies (value vectors and the W rows they were trained on, the
+    /// rows drifting every step as W's do): every queue Q it leaves, and every visited set.
+    fn walk(steps: usize, max_visited: usize) -> (Vec<Vec<Candidate>>, Vec<Vec<Vec<f64>>>) {
+        let mut a = Aols::new(3, 1e-3, 32, false);
+        a.max_visited = max_visited;
+        let (mut queues, mut visited) = (Vec::new(), Vec::new());
+        for t in 0..steps {
+            let x = t as f64;
+            let v = vec![(x * 0.7).sin() * 10.0 + x, (x * 1.3).cos() * 5.0 - x * 0.5, -(x * 0.4).sin().abs()];
+            let rows: Vec<Vec<f64>> = (0..3)
+                .map(|i| {
+                    let mut r = [0.1 + 0.05 * ((x + i as f64) * 0.9).sin().abs(); 3];
+                    r[i] += 0.8;
+                    let s: f64 = r.iter().sum();
+                    r.iter().map(|y| y / s).collect()
+                })
+                .collect();
+            a.add_policy(v, &rows).unwrap();
+            queues.push(a.queue.clone());
+            visited.push(a.visited.clone());
+        }
+        (queues, visited)
+    }
+
     /// The corners' bounds are solved on the worker threads inside a pool: the same Q, bit for
     /// bit, as on one thread, over a walk of 3-objective policies.
     #[test]
     fn aols_gives_the_same_queue_on_one_thread_and_in_a_pool() {
-        let walk = || {
-            let mut a = Aols::new(3, 1e-3, 32, false);
-            let mut queues = Vec::new();
-            for t in 0..12 {
-                let x = t as f64;
-                let v = vec![(x * 0.7).sin() * 10.0 + x, (x * 1.3).cos() * 5.0 - x * 0.5, -(x * 0.4).sin().abs()];
-                let rows: Vec<Vec<f64>> = (0..3)
-                    .map(|i| {
-                        let mut r = [0.1 + 0.05 * ((x + i as f64) * 0.9).sin().abs(); 3];
-                        r[i] += 0.8;
-                        let s: f64 = r.iter().sum();
-                        r.iter().map(|y| y / s).collect()
-                    })
-                    .collect();
-                a.add_policy(v, &rows).unwrap();
-                queues.push(a.queue.clone());
-            }
-            queues
-        };
-        let serial = walk();
+        let serial = walk(12, 0).0;
         let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
-        let pooled = pool.install(walk);
+        let pooled = pool.install(|| walk(12, 0).0);
         assert!(serial.iter().map(|q| q.len()).sum::<usize>() > 12, "the walk should keep corners in Q");
         assert_eq!(serial, pooled);
+    }
+
+    /// `max_visited` bounds the LPs: every optimistic bound has one row per visited weight, and
+    /// with the window the count stops growing at the window while the unbounded one grows with
+    /// every step; the kept weights are the newest, in order. A window larger than the walk
+    /// leaves every queue equal, bit for bit, to the unbounded AOLS's.
+    #[test]
+    fn the_visited_window_bounds_the_lp_size_and_is_exact_when_larger_than_the_run() {
+        let steps = 30;
+        let (q_all, v_all) = walk(steps, 0);
+        let (q_big, _) = walk(steps, 10_000);
+        assert_eq!(q_all, q_big, "a window larger than the run changes nothing");
+        let (q_win, v_win) = walk(steps, 9);
+        let rows_all: Vec<usize> = v_all.iter().map(Vec::len).collect();
+        let rows_win: Vec<usize> = v_win.iter().map(Vec::len).collect();
+        assert!(rows_all[steps - 1] > 2 * rows_all[9], "unbounded grows: {rows_all:?}");
+        assert!(rows_win.iter().all(|&n| n <= 9), "{rows_win:?}");
+        assert!(rows_win[5..].iter().all(|&n| n == 9), "the window fills and stays full: {rows_win:?}");
+        for (w, a) in v_win.iter().zip(&v_all) {
+            assert_eq!(w[..], a[a.len() - w.len()..], "the newest weights are kept");
+        }
+        assert_eq!(q_win[..2], q_all[..2], "equal while the window is not full");
+        assert_ne!(q_win, q_all, "a full window gives other bounds");
+        // States written before the field read as unbounded.
+        let mut v = serde_json::to_value(Aols::new(2, 0.0, 8, false)).unwrap();
+        v.as_object_mut().unwrap().remove("max_visited");
+        assert_eq!(serde_json::from_value::<Aols>(v).unwrap().max_visited, 0);
     }
 
     #[test]

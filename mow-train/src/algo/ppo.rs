@@ -155,7 +155,18 @@ pub struct PpoConfig {
     /// on G, never on the thread count). Not in the paper; docs/TRAINING.md.
     #[serde(default = "default_env_groups")]
     pub env_groups: usize,
+    /// `ppo-mw`: AOLS keeps the visited weights of the last this many updates (at most
+    /// `aols_window x I` of them, the newest; docs/TRAINING.md, "Bounded AOLS"). Each optimistic
+    /// bound is an LP with one constraint per visited weight, so unbounded (0: `--preset paper`,
+    /// and configs written before this field) an AOLS step costs more with every update and a
+    /// run's cost grows with the square of its length. Not in the paper, whose loop stops on a
+    /// time-out instead. `ppo-ccs` has no bound to solve and keeps every visited weight.
+    #[serde(default)]
+    pub aols_window: usize,
 }
+
+/// [`PpoConfig::defaults`]' `aols_window`: measured in docs/RESULTS.md, "Bounded AOLS".
+pub const DEFAULT_AOLS_WINDOW: usize = 20;
 
 fn default_env_groups() -> usize {
     1
@@ -197,7 +208,7 @@ impl PpoConfig {
     /// than the interleaved rows of the base on both envs, three seeds each (docs/RESULTS.md,
     /// "The Pareto yardstick").
     pub fn defaults(env: EnvKind) -> PpoConfig {
-        let base = PpoConfig { row_schedule: "mean".into(), ..PpoConfig::base(env) };
+        let base = PpoConfig { row_schedule: "mean".into(), aols_window: DEFAULT_AOLS_WINDOW, ..PpoConfig::base(env) };
         match env {
             EnvKind::Humanoid => PpoConfig { num_steps: 512, init_log_std: -0.5, ..base },
             EnvKind::HumanoidStandup | EnvKind::MoHumanoid => base,
@@ -267,6 +278,7 @@ impl PpoConfig {
             rates_continue_at_termination: false,
             value_units: "original".into(),
             env_groups: 1,
+            aols_window: 0,
         }
     }
 
@@ -512,6 +524,7 @@ impl TrainState {
                 let mut a = crate::algo::ols::Aols::new(k, config.aols_eps, config.max_values, false);
                 a.own_weight_rule = config.marginal_rule == "own-weight";
                 a.own_weight_floor = config.marginal_floor;
+                a.max_visited = config.aols_window.saturating_mul(k);
                 Some(a)
             }
             "ppo-ccs" => Some(crate::algo::ols::Aols::new(k, 0.0, config.max_values, true)),
@@ -1859,6 +1872,7 @@ mod tests {
             assert_eq!((p.num_steps, p.init_log_std), (2048, 0.0), "{env:?}");
             assert_eq!((p.w_beta, p.row_schedule.as_str(), p.value_units.as_str()), (1.0, "sequential", "normalised"));
             assert_eq!((d.w_beta, d.row_schedule.as_str(), d.value_units.as_str()), (0.2, "mean", "original"));
+            assert_eq!((d.aols_window, p.aols_window), (DEFAULT_AOLS_WINDOW, 0), "bounded AOLS, the paper's unbounded");
             assert_eq!(p.num_envs, if env == EnvKind::HumanoidStandup { 2 } else { 8 });
             let tuned = env == EnvKind::Humanoid;
             assert_eq!((d.num_steps, d.init_log_std), if tuned { (512, -0.5) } else { (2048, 0.0) }, "{env:?}");
@@ -1866,6 +1880,7 @@ mod tests {
             let mut same = d.clone();
             (same.num_steps, same.init_log_std) = (p.num_steps, p.init_log_std);
             (same.w_beta, same.row_schedule, same.value_units) = (1.0, "sequential".into(), "normalised".into());
+            same.aols_window = 0;
             assert_eq!(same, p, "{env:?}");
         }
     }
@@ -1901,6 +1916,23 @@ mod tests {
         state.w = vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 1.0, 0.0, 0.0];
         let a0: Vec<f32> = [-1.5f32, -0.5, 0.5, 1.5].iter().map(|x| x / 1.25f32.sqrt() / 3.0).collect();
         assert!(close(&got(&state), &a0), "{:?} vs {a0:?}", got(&state));
+    }
+
+    #[test]
+    fn the_aols_window_reaches_ppo_mw_as_a_count_of_visited_weights_and_old_configs_are_unbounded() {
+        let mut cfg = PpoConfig::defaults(EnvKind::HumanoidStandup);
+        cfg.algo = "ppo-mw".into();
+        assert_eq!(TrainState::new(cfg.clone()).unwrap().aols.unwrap().max_visited, 3 * DEFAULT_AOLS_WINDOW);
+        cfg.aols_window = 0;
+        assert_eq!(TrainState::new(cfg.clone()).unwrap().aols.unwrap().max_visited, 0);
+        // PPO_CCS solves no bound: it keeps every visited weight (its corners are never revisited).
+        let mut ccs = PpoConfig::defaults(EnvKind::Humanoid);
+        ccs.algo = "ppo-ccs".into();
+        assert_eq!(TrainState::new(ccs).unwrap().aols.unwrap().max_visited, 0);
+        // A config.json written before the field resumes as it was trained: unbounded.
+        let mut v = serde_json::to_value(&cfg).unwrap();
+        v.as_object_mut().unwrap().remove("aols_window");
+        assert_eq!(serde_json::from_value::<PpoConfig>(v).unwrap().aols_window, 0);
     }
 
     #[test]
