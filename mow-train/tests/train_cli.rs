@@ -269,6 +269,25 @@ fn ppo_mw_moves_w_off_the_identity_within_a_few_updates() {
     }
 }
 
+/// A window longer than the run keeps every visited weight: the run is the unbounded one, bit
+/// for bit (every metric but the clocks, W and the value vectors included).
+#[test]
+fn an_aols_window_longer_than_the_run_gives_the_unbounded_numbers() {
+    let dir = tempfile::tempdir().unwrap();
+    let train = |name: &str, window: &str| {
+        let out = dir.path().join(name);
+        let mut c = tiny_steps(&out, 3, 1024);
+        c.args(["--algo", "ppo-mw", "--aols-window", window]);
+        let (code, _, err) = run(&mut c);
+        assert_eq!(code, 0, "{err}");
+        metrics(&out).into_iter().map(untimed).collect::<Vec<_>>()
+    };
+    let (unbounded, long) = (train("unbounded", "0"), train("long", "1000"));
+    assert_eq!(unbounded.len(), 4);
+    assert!(unbounded[3]["queue"].as_u64().unwrap() > 0, "AOLS kept corners: {}", unbounded[3]);
+    assert_eq!(unbounded, long);
+}
+
 #[test]
 fn invalid_training_flags_exit_2() {
     let dir = tempfile::tempdir().unwrap();
@@ -284,6 +303,8 @@ fn invalid_training_flags_exit_2() {
         &["--steps", "0"],
         &["--algo", "ppo-mw", "--marginal-floor", "1.5"],
         &["--algo", "ppo-ccs", "--marginal-floor", "0.5"],
+        &["--algo", "ppo-ccs", "--aols-window", "5"],
+        &["--algo", "ppo-mw", "--aols-window", "-1"],
     ] {
         let mut c = tiny(&out, 1);
         c.args(extra);
@@ -473,6 +494,9 @@ fn the_defaults_and_the_paper_preset_write_their_values_and_flags_win_over_both(
     assert_eq!(p["num_steps"], d["num_steps"]);
     let q = cfg_of("paper-beta", &["--preset", "paper", "--w-beta", "0.5", "--init-log-std", "-1"]);
     assert_eq!((q["w_beta"].as_f64(), q["init_log_std"].as_f64()), (Some(0.5), Some(-1.0)));
+    // Bounded AOLS by default, the paper's unbounded AOLS in its preset, the flag over both.
+    assert_eq!((d["aols_window"].as_u64(), p["aols_window"].as_u64()), (Some(20), Some(0)));
+    assert_eq!(cfg_of("paper-window", &["--preset", "paper", "--aols-window", "7"])["aols_window"].as_u64(), Some(7));
     let mut c = tiny(&dir.path().join("bad"), 1);
     c.args(["--preset", "fast"]);
     assert_eq!(run(&mut c).0, 2);
