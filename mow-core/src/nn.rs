@@ -118,7 +118,10 @@ pub fn dense<W: F32Source + ?Sized, B: F32Source + ?Sized>(
 ) {
     let rows = y.len();
     let mut r0 = 0;
-    while r0 + 32 <= rows {
+    // 32 accumulators need 32 vector lanes' worth of registers: x86-64 and AArch64 have them;
+    // a Cortex-M4F's FPU has 32 single registers in all, so there 32 accumulators spill to the
+    // stack on every multiply-add and the 8-output blocks below are faster (same bits).
+    while WIDE_BLOCKS && r0 + 32 <= rows {
         // Four separate 8-lane accumulators stay in vector registers.
         let (mut a0, mut a1, mut a2, mut a3) = ([0.0f32; 8], [0.0f32; 8], [0.0f32; 8], [0.0f32; 8]);
         for (i, &xi) in x.iter().enumerate() {
@@ -146,6 +149,9 @@ pub fn dense<W: F32Source + ?Sized, B: F32Source + ?Sized>(
     while r0 + 8 <= rows {
         let mut acc = [0.0f32; 8];
         for (i, &xi) in x.iter().enumerate() {
+            if xi == 0.0 {
+                continue; // as above: the same bits
+            }
             madd8(&mut acc, wt.at_n(i * rows + r0), xi);
         }
         for (k, a) in acc.iter().enumerate() {
@@ -162,6 +168,10 @@ pub fn dense<W: F32Source + ?Sized, B: F32Source + ?Sized>(
         r0 += 1;
     }
 }
+
+/// Whether [`dense`] uses its 32-output blocks (everywhere but 32-bit Arm and RISC-V, whose
+/// register files hold 8 accumulators but not 32).
+const WIDE_BLOCKS: bool = !cfg!(any(target_arch = "arm", target_arch = "riscv32"));
 
 /// `a[k] += w[k] * x` for eight lanes (a multiply, then an add: no FMA).
 #[inline(always)]

@@ -14,6 +14,7 @@
 //! Besides the figures: [`pareto`] (Pareto dominance, exact hypervolume, expected utility) and
 //! [`summary`] (the experiment matrix judged with them: `mow-train summary`).
 
+pub mod interval;
 pub mod pareto;
 pub mod summary;
 

@@ -10,7 +10,13 @@
 //! Output (`summary.json`, a contract; objective order of the env):
 //! `{ENV: {"objectives", "reference", "methods": {LABEL: {"algo", "objective", "weights",
 //! "steps", "seeds", "per_seed", "mean", "std"}}, "front": {"members", "hypervolume"},
-//! "hypervolume": {LABEL: f64}, "dominated_by": {LABEL: [LABEL...]}}}`.
+//! "hypervolume": {LABEL: f64}, "dominated_by": {LABEL: [LABEL...]}}}`, and the interval
+//! estimates (`report::interval`): per method `iqm` (per objective), `ci95` ({objective:
+//! [low, high]}, the IQM's 95% bootstrap interval), `per_seed_hv` (each seed's box above the
+//! reference), `hv_iqm`, `hv_ci95`, `dominated_with_confidence` (labels); per env
+//! `probability_of_improvement` ({"A vs B": {objective or "hv": P(A > B)}}, for the pairs of
+//! [`EnvResults::improvement_pairs`]), `probability_of_improvement_ci95` (the same shape, each
+//! value's [low, high]) and `bootstrap` (`resamples`, `seed`).
 //! - `per_seed`: each seed's evaluated mean per objective; `mean` their mean; `std` the sample
 //!   standard deviation over seeds (0 for one seed).
 //! - `front`: the `ppo-linear` methods whose mean vectors no other `ppo-linear` mean dominates,
@@ -24,6 +30,7 @@
 use std::path::{Path, PathBuf};
 
 use crate::env::EnvKind;
+use crate::report::interval::{self, Bootstrap};
 use crate::report::pareto::{dominates, hypervolume, undominated};
 
 #[derive(Debug, thiserror::Error)]
@@ -285,7 +292,121 @@ fn load_sweep(dir: &Path, refs: &serde_json::Value, ref_path: &Path) -> Result<V
     Ok(vec![EnvResults { env, reference, methods }])
 }
 
+/// The fewest seeds a method needs to be compared "with 95% confidence" (fewer give intervals
+/// of no width: a seed's own numbers).
+pub const MIN_SEEDS_FOR_CONFIDENCE: usize = 3;
+
+/// One method's interval estimates (module doc of `report::interval`).
+#[derive(Debug, Clone)]
+pub struct MethodIntervals {
+    pub iqm: Vec<f64>,
+    /// Per objective, the IQM's 95% interval.
+    pub ci95: Vec<[f64; 2]>,
+    /// Per seed, the box of its vector above the reference.
+    pub per_seed_hv: Vec<f64>,
+    pub hv_iqm: f64,
+    pub hv_ci95: [f64; 2],
+    /// The methods (with at least [`MIN_SEEDS_FOR_CONFIDENCE`] seeds, as this one) that
+    /// dominate it with 95% confidence: every objective's interval of their IQM minus its IQM
+    /// at or above 0, one above.
+    pub dominated_with_confidence: Vec<String>,
+}
+
+/// A comparison of two methods: per objective and on per-seed HV, `P(A > B)` and its interval.
+#[derive(Debug, Clone)]
+pub struct Improvement {
+    pub a: String,
+    pub b: String,
+    /// Per objective, then the per-seed HV last.
+    pub probability: Vec<f64>,
+    pub ci95: Vec<[f64; 2]>,
+}
+
+/// Every interval estimate of one env.
+#[derive(Debug, Clone)]
+pub struct Intervals {
+    pub bootstrap: Bootstrap,
+    pub methods: Vec<MethodIntervals>,
+    pub improvements: Vec<Improvement>,
+}
+
 impl EnvResults {
+    /// The pairs compared by probability of improvement: each PPO_MW method (`ppo-mw`, today's
+    /// unbounded cells, and `ppo-mw-bounded`) against PPO_CCS and against the env's
+    /// single-objective PPO (the paper's first column), and PPO_CCS against that PPO; those
+    /// present.
+    pub fn improvement_pairs(&self) -> Vec<(String, String)> {
+        let has = |l: &str| self.methods.iter().any(|m| m.label == l);
+        let single = paper_labels(self.env).first().map(|(l, _)| *l).unwrap_or("ppo");
+        let mut pairs = Vec::new();
+        for a in ["ppo-mw", "ppo-mw-bounded"] {
+            for b in ["ppo-ccs", single] {
+                if has(a) && has(b) {
+                    pairs.push((a.to_string(), b.to_string()));
+                }
+            }
+        }
+        if has("ppo-ccs") && has(single) {
+            pairs.push(("ppo-ccs".into(), single.into()));
+        }
+        pairs
+    }
+
+    /// Every method's IQM, intervals and per-seed HV, dominance with confidence, and the
+    /// probabilities of improvement of [`EnvResults::improvement_pairs`].
+    pub fn intervals(&self, b: &Bootstrap) -> Intervals {
+        let hv_of = |m: &Method| -> Vec<f64> {
+            m.per_seed.iter().map(|p| interval::box_volume(p, &self.reference)).collect()
+        };
+        let enough = |m: &Method| m.per_seed.len() >= MIN_SEEDS_FOR_CONFIDENCE;
+        let methods = self
+            .methods
+            .iter()
+            .map(|m| {
+                let k = m.per_seed[0].len();
+                let per_seed_hv = hv_of(m);
+                let dominated_with_confidence = if enough(m) {
+                    self.methods
+                        .iter()
+                        .filter(|o| o.label != m.label && enough(o))
+                        .filter(|o| {
+                            let d = b.iqm_difference_ci95(&format!("{} vs {}", o.label, m.label), &m.per_seed, &o.per_seed);
+                            interval::dominates_with_confidence(&d)
+                        })
+                        .map(|o| o.label.clone())
+                        .collect()
+                } else {
+                    Vec::new()
+                };
+                MethodIntervals {
+                    iqm: (0..k).map(|j| interval::iqm(&m.per_seed.iter().map(|p| p[j]).collect::<Vec<_>>())).collect(),
+                    ci95: b.iqm_ci95(&m.label, &m.per_seed),
+                    hv_iqm: interval::iqm(&per_seed_hv),
+                    hv_ci95: b.ci95(&format!("{} hv", m.label), &per_seed_hv, interval::iqm),
+                    per_seed_hv,
+                    dominated_with_confidence,
+                }
+            })
+            .collect();
+        let find = |l: &str| self.methods.iter().find(|m| m.label == l).expect("a pair of present methods");
+        let improvements = self
+            .improvement_pairs()
+            .into_iter()
+            .map(|(a, bl)| {
+                let (ma, mb) = (find(&a), find(&bl));
+                let k = ma.per_seed[0].len();
+                let col = |m: &Method, j: usize| m.per_seed.iter().map(|p| p[j]).collect::<Vec<_>>();
+                let mut xs: Vec<(Vec<f64>, Vec<f64>)> = (0..k).map(|j| (col(ma, j), col(mb, j))).collect();
+                xs.push((hv_of(ma), hv_of(mb)));
+                let probability = xs.iter().map(|(x, y)| interval::probability_of_improvement(x, y)).collect();
+                let ci95 =
+                    xs.iter().enumerate().map(|(j, (x, y))| b.poi_ci95(&format!("{a} vs {bl} {j}"), x, y)).collect();
+                Improvement { a, b: bl, probability, ci95 }
+            })
+            .collect();
+        Intervals { bootstrap: *b, methods, improvements }
+    }
+
     /// Labels of the `ppo-linear` methods whose mean no other `ppo-linear` mean dominates.
     pub fn front(&self) -> Vec<&Method> {
         let lin: Vec<&Method> = self.methods.iter().filter(|m| m.algo == "ppo-linear").collect();
@@ -306,19 +427,37 @@ impl EnvResults {
     /// The summary.json entry of this env (module doc).
     pub fn to_json(&self) -> serde_json::Value {
         let names: Vec<&str> = self.env.objectives().iter().map(|o| o.name).collect();
+        let iv = self.intervals(&Bootstrap::default());
+        let by_objective = |xs: &[[f64; 2]]| -> serde_json::Map<String, serde_json::Value> {
+            names.iter().zip(xs).map(|(n, c)| (n.to_string(), serde_json::json!(c))).collect()
+        };
         let mut methods = serde_json::Map::new();
         let mut hv = serde_json::Map::new();
         let mut dom = serde_json::Map::new();
-        for m in &self.methods {
+        for (m, i) in self.methods.iter().zip(&iv.methods) {
             methods.insert(
                 m.label.clone(),
                 serde_json::json!({
                     "algo": m.algo, "objective": m.objective, "weights": m.weights, "steps": m.steps,
                     "seeds": m.seeds, "per_seed": m.per_seed, "mean": m.mean(), "std": m.std(),
+                    "iqm": i.iqm, "ci95": by_objective(&i.ci95), "per_seed_hv": i.per_seed_hv,
+                    "hv_iqm": i.hv_iqm, "hv_ci95": i.hv_ci95,
+                    "dominated_with_confidence": i.dominated_with_confidence,
                 }),
             );
             hv.insert(m.label.clone(), serde_json::json!(hypervolume(&m.per_seed, &self.reference)));
             dom.insert(m.label.clone(), serde_json::json!(self.dominated_by(m)));
+        }
+        let (mut poi, mut poi_ci) = (serde_json::Map::new(), serde_json::Map::new());
+        for imp in &iv.improvements {
+            let keys = names.iter().map(|n| n.to_string()).chain(["hv".to_string()]);
+            let (mut p, mut c) = (serde_json::Map::new(), serde_json::Map::new());
+            for ((key, x), ci) in keys.zip(&imp.probability).zip(&imp.ci95) {
+                p.insert(key.clone(), serde_json::json!(x));
+                c.insert(key, serde_json::json!(ci));
+            }
+            poi.insert(format!("{} vs {}", imp.a, imp.b), serde_json::Value::Object(p));
+            poi_ci.insert(format!("{} vs {}", imp.a, imp.b), serde_json::Value::Object(c));
         }
         let front = self.front();
         let front_means: Vec<Vec<f64>> = front.iter().map(|m| m.mean()).collect();
@@ -332,6 +471,9 @@ impl EnvResults {
             },
             "hypervolume": hv,
             "dominated_by": dom,
+            "probability_of_improvement": poi,
+            "probability_of_improvement_ci95": poi_ci,
+            "bootstrap": iv.bootstrap,
         })
     }
 
@@ -445,7 +587,9 @@ pub fn markdown(e: &EnvResults) -> String {
             if dom.is_empty() { "-".to_string() } else { dom.join(", ") }
         );
     }
-    s += &paper_table(e);
+    let iv = e.intervals(&Bootstrap::default());
+    s += &interval_tables(e, &iv);
+    s += &paper_table(e, &iv);
     let front = e.front();
     let fm: Vec<Vec<f64>> = front.iter().map(|m| m.mean()).collect();
     s += &format!(
@@ -563,7 +707,7 @@ fn paper_labels(env: EnvKind) -> &'static [(&'static str, &'static str)] {
 /// one column per method of the paper present in the results (mean +- std over seeds), the best
 /// of each row among these columns in bold; then each column's seeds, HV and the methods of the
 /// whole matrix whose mean dominates it. Empty when none of the paper's methods is present.
-fn paper_table(e: &EnvResults) -> String {
+fn paper_table(e: &EnvResults, iv: &Intervals) -> String {
     let cols: Vec<(&Method, &str)> = paper_labels(e.env)
         .iter()
         .filter_map(|(label, name)| e.methods.iter().find(|m| m.label == *label).map(|m| (m, *name)))
@@ -606,7 +750,93 @@ fn paper_table(e: &EnvResults) -> String {
         let dom = e.dominated_by(m);
         s += &format!(" {} |", if dom.is_empty() { "-".to_string() } else { dom.join(", ") });
     }
+    let of = |m: &Method| &iv.methods[e.methods.iter().position(|x| x.label == m.label).expect("a method of e")];
+    for (k, o) in objs.iter().enumerate() {
+        s += &format!("\n| {} IQM [95% CI] |", o.label);
+        for (m, _) in &cols {
+            let i = of(m);
+            s += &format!(" {} |", fmt_ci(i.iqm[k], i.ci95[k]));
+        }
+    }
+    s += "\n| per-seed HV IQM [95% CI] |";
+    for (m, _) in &cols {
+        let i = of(m);
+        s += &format!(" {:.3e} [{:.3e}, {:.3e}] |", i.hv_iqm, i.hv_ci95[0], i.hv_ci95[1]);
+    }
+    s += "\n| dominated with 95% confidence |";
+    for (m, _) in &cols {
+        let i = of(m);
+        s += &format!(" {} |", confident(m, i));
+    }
     s + "\n"
+}
+
+fn fmt_ci(x: f64, ci: [f64; 2]) -> String {
+    format!("{} [{}, {}]", fmt_num(x), fmt_num(ci[0]), fmt_num(ci[1]))
+}
+
+/// The "dominated with 95% confidence" cell: the labels, `-`, or why there is no test.
+fn confident(m: &Method, i: &MethodIntervals) -> String {
+    if m.per_seed.len() < MIN_SEEDS_FOR_CONFIDENCE {
+        format!("(< {MIN_SEEDS_FOR_CONFIDENCE} seeds)")
+    } else if i.dominated_with_confidence.is_empty() {
+        "-".into()
+    } else {
+        i.dominated_with_confidence.join(", ")
+    }
+}
+
+/// The interval tables: per method (with at least 2 seeds) each objective's IQM with its 95%
+/// bootstrap interval, the per-seed HV's, and dominance with confidence; then the probabilities
+/// of improvement of the paper's comparisons.
+fn interval_tables(e: &EnvResults, iv: &Intervals) -> String {
+    let objs = e.env.objectives();
+    let mut s = format!(
+        "\nInterval estimates ({}): interquartile mean over seeds with its 95% percentile-bootstrap interval ({} resamples of the seeds, seed {}); per-seed HV is the box of each seed's vector above the reference. Methods with one seed are left out; \"dominated with 95% confidence\" compares methods with at least {MIN_SEEDS_FOR_CONFIDENCE} seeds.\n\n| method | seeds | ",
+        e.env.name(),
+        iv.bootstrap.resamples,
+        iv.bootstrap.seed
+    );
+    s += &objs.iter().map(|o| o.label).collect::<Vec<_>>().join(" | ");
+    s += " | per-seed HV | dominated with 95% confidence |\n|---|---|";
+    s += &"---|".repeat(objs.len() + 2);
+    s += "\n";
+    for (m, i) in e.methods.iter().zip(&iv.methods) {
+        if m.per_seed.len() < 2 {
+            continue;
+        }
+        let cells: Vec<String> = (0..objs.len()).map(|k| fmt_ci(i.iqm[k], i.ci95[k])).collect();
+        s += &format!(
+            "| {} | {} | {} | {:.3e} [{:.3e}, {:.3e}] | {} |\n",
+            m.label,
+            m.seeds.len(),
+            cells.join(" | "),
+            i.hv_iqm,
+            i.hv_ci95[0],
+            i.hv_ci95[1],
+            confident(m, i)
+        );
+    }
+    if !iv.improvements.is_empty() {
+        s += &format!(
+            "\nProbability of improvement ({}): P(a seed of A beats a seed of B), ties one half, with its 95% bootstrap interval; 0.5 is a coin toss.\n\n| A vs B | ",
+            e.env.name()
+        );
+        s += &objs.iter().map(|o| o.label).collect::<Vec<_>>().join(" | ");
+        s += " | per-seed HV |\n|---|";
+        s += &"---|".repeat(objs.len() + 1);
+        s += "\n";
+        for imp in &iv.improvements {
+            let cells: Vec<String> = imp
+                .probability
+                .iter()
+                .zip(&imp.ci95)
+                .map(|(p, c)| format!("{p:.2} [{:.2}, {:.2}]", c[0], c[1]))
+                .collect();
+            s += &format!("| {} vs {} | {} |\n", imp.a, imp.b, cells.join(" | "));
+        }
+    }
+    s
 }
 
 /// The projections of docs/RESULTS.md: each pair's PNG with every method's seeds marked and the
@@ -736,6 +966,49 @@ mod tests {
         // Masses (0.5, 0.0, 0.2) against correlations (-1, +1, -1): ranks (2, 0, 1) and
         // (0.5, 2, 0.5), so Spearman = -0.866.
         assert!(md.contains("ppo-mw: rank correlation, over the 3 pairs, of the mean W_ij + W_ji with the front's rank correlation: -0.87."), "{md}");
+    }
+
+    #[test]
+    fn summary_json_carries_the_interval_estimates_under_their_keys() {
+        // Standup's three objectives, reference (0, -1, -1). PPO_CCS beats PPO_MW by 10 on
+        // Standup in every one of 5 seeds and equals it on the costs: it dominates it with 95%
+        // confidence, and every one of its seeds beats every one of PPO_MW's on Standup.
+        let mw: Vec<Vec<f64>> = (0..5).map(|s| vec![10.0 + s as f64, -0.5, -0.5]).collect();
+        let ccs: Vec<Vec<f64>> = mw.iter().map(|p| vec![p[0] + 10.0, p[1], p[2]]).collect();
+        let e = EnvResults {
+            env: EnvKind::HumanoidStandup,
+            reference: vec![0.0, -1.0, -1.0],
+            methods: vec![
+                method("ppo-mw", "ppo-mw", mw.clone(), None),
+                method("ppo-ccs", "ppo-ccs", ccs, None),
+                method("ppo-standup", "ppo", vec![vec![30.0, -0.9, -0.9]], None),
+            ],
+        };
+        let j = e.to_json();
+        let m = &j["methods"]["ppo-mw"];
+        // IQM of 10..14: the middle three, 12; per-seed HV: s * 0.5 * 0.5.
+        assert_eq!(m["iqm"][0], 12.0);
+        let ci = m["ci95"]["standup"].as_array().unwrap();
+        assert!(ci[0].as_f64().unwrap() >= 10.0 && ci[1].as_f64().unwrap() <= 14.0, "{ci:?}");
+        assert_eq!(m["per_seed_hv"], serde_json::json!([2.5, 2.75, 3.0, 3.25, 3.5]));
+        assert_eq!(m["hv_iqm"], 3.0);
+        assert_eq!(m["dominated_with_confidence"], serde_json::json!(["ppo-ccs"]));
+        // PPO_CCS is dominated by nobody; one seed of PPO is too few to be tested.
+        assert_eq!(j["methods"]["ppo-ccs"]["dominated_with_confidence"], serde_json::json!([]));
+        assert_eq!(j["methods"]["ppo-standup"]["dominated_with_confidence"], serde_json::json!([]));
+        let poi = &j["probability_of_improvement"];
+        assert_eq!(poi["ppo-mw vs ppo-ccs"]["standup"], 0.0);
+        assert_eq!(poi["ppo-mw vs ppo-ccs"]["qctrl"], 0.5, "ties count one half");
+        // HV: PPO_MW's boxes (2.5..3.5) against PPO's 30 * 0.1 * 0.1 = 0.3: all above.
+        assert_eq!(poi["ppo-mw vs ppo-standup"]["hv"], 1.0);
+        assert_eq!(poi["ppo-ccs vs ppo-standup"]["standup"], 0.0);
+        assert!(poi.get("ppo-ccs vs ppo-mw").is_none(), "only the paper's comparisons");
+        assert_eq!(j["bootstrap"], serde_json::json!({"resamples": 5000, "seed": 0}));
+        // Seeded: a second summary gives the same numbers.
+        assert_eq!(e.to_json(), j);
+        let md = markdown(&e);
+        assert!(md.contains("| ppo-mw vs ppo-ccs | 0.00 [0.00, 0.00] | 0.50 [0.50, 0.50] |"), "{md}");
+        assert!(md.contains("| dominated with 95% confidence | (< 3 seeds) | - | ppo-ccs |"), "{md}");
     }
 
     #[test]
