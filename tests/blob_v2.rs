@@ -2,6 +2,7 @@
 //! reference, int8 against f32 on real observations, and a set of policies chosen by
 //! preference, in `mow-policy` and in firmware-sim's closed loop.
 
+use firmware_sim::core::MonitorSchedule;
 use firmware_sim::host::{Faults, HumanoidLoop, MujocoPlant, RunConfig, RunReport, run};
 use mow_policy::{EvalError, Policy};
 use mow_tests::Recording;
@@ -197,8 +198,15 @@ fn closed_loop(bytes: &[u8], preference: Option<&[f32]>, switches: Vec<(u64, Vec
     }
     let mut plant =
         Recording { plant: MujocoPlant::new(EnvKind::Humanoid).unwrap(), commands: vec![], sensors: vec![] };
-    let cfg =
-        RunConfig { episodes: 1, seed: 1000, ticks: Some(40), realtime: false, faults: Faults::default(), switches };
+    let cfg = RunConfig {
+        episodes: 1,
+        seed: 1000,
+        ticks: Some(40),
+        realtime: false,
+        faults: Faults::default(),
+        switches,
+        monitor: MonitorSchedule::EveryTick,
+    };
     let r = run(&mut fw, &mut plant, EnvKind::Humanoid, &cfg).unwrap();
     (r, plant)
 }
@@ -253,6 +261,7 @@ fn the_shipped_demo_policy_walks() {
         realtime: false,
         faults: Faults::default(),
         switches: vec![],
+        monitor: MonitorSchedule::EveryTick,
     };
     let r = run(&mut fw, &mut plant, EnvKind::Humanoid, &cfg).unwrap();
     let j = r.summary.to_json();

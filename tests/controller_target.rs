@@ -9,6 +9,7 @@
 
 use std::path::{Path, PathBuf};
 
+use firmware_sim::core::MonitorSchedule;
 use firmware_sim::host::{Controller, HumanoidLoop, MujocoPlant, RunConfig, run};
 use firmware_sim::target::{self, Parity, QemuFirmware, Target, TargetError};
 use mow_train::env::EnvKind;
@@ -31,6 +32,12 @@ fn project(path: &str) -> PathBuf {
 
 /// One episode (at most `ticks`) of `blob` on `t` and on the host; asserts they agree bit for bit.
 fn closed_loop_equals_host(t: Target, blob: &Path, ticks: u64) -> serde_json::Value {
+    closed_loop_with(t, blob, ticks, MonitorSchedule::EveryTick).0
+}
+
+/// [`closed_loop_equals_host`] with the monitor on `monitor`; also returns the median
+/// instructions per tick.
+fn closed_loop_with(t: Target, blob: &Path, ticks: u64, monitor: MonitorSchedule) -> (serde_json::Value, u64) {
     let bytes = std::fs::read(blob).unwrap();
     let elf = target::build(t, blob).unwrap();
     let names = HumanoidLoop::boot(&bytes).unwrap().objective_names();
@@ -41,6 +48,7 @@ fn closed_loop_equals_host(t: Target, blob: &Path, ticks: u64) -> serde_json::Va
         realtime: false,
         faults: Default::default(),
         switches: vec![],
+        monitor,
     };
 
     let mut host = HumanoidLoop::boot(&bytes).unwrap();
@@ -70,7 +78,7 @@ fn closed_loop_equals_host(t: Target, blob: &Path, ticks: u64) -> serde_json::Va
     assert!(report["flash_bytes"].as_u64().unwrap() > bytes.len() as u64);
     assert!(report["flash_bytes"].as_u64().unwrap() < report["flash_capacity_bytes"].as_u64().unwrap());
     assert!(report["ram_static_bytes"].as_u64().unwrap() > 9000, "{report}");
-    report
+    (report, median)
 }
 
 #[test]
@@ -83,25 +91,21 @@ fn rv32imac_runs_the_shipped_int8_policy_bit_for_bit_as_the_host() {
 }
 
 #[test]
-fn cortex_m4f_runs_the_shipped_policy_and_an_f32_five_critic_blob_bit_for_bit_as_the_host() {
+fn cortex_m4f_runs_the_shipped_policy_and_a_trained_ppo_mw_f32_blob_bit_for_bit_as_the_host() {
     if !tools(Target::CortexM4f) {
         return;
     }
     let r = closed_loop_equals_host(Target::CortexM4f, &project("demo/humanoid_ppo_mer_int8.blob"), 300);
     assert_eq!(r["clock_hz"], 168_000_000);
-    // The f32 path on the FPU: PPO_MW's shape (actor, five critics, W; the monitor every tick),
-    // random weights with a non-identity W.
-    let mut snap = mow_train::deploy::policy::PolicySnapshot::random(EnvKind::Humanoid, 11);
-    for i in 0..5 {
-        for j in 0..5 {
-            snap.w[i * 5 + j] = if i == j { 0.6 } else { 0.1 };
-        }
-    }
-    let dir = tempfile::tempdir().unwrap();
-    let p = dir.path().join("f32.blob");
-    std::fs::write(&p, snap.export("test").unwrap()).unwrap();
-    let r = closed_loop_equals_host(Target::CortexM4f, &p, 200);
+    // The f32 path on the FPU: a trained PPO_MW blob (actor, five critics, a learned W; the
+    // matrix's Humanoid seed 4, demo/README.md), the monitor every tick and then round robin:
+    // bit for bit as the host both times, and round robin (the actor and one critic a tick)
+    // needs well under half the instructions.
+    let mw = project("demo/humanoid_ppo_mw_f32.blob");
+    let (r, every) = closed_loop_with(Target::CortexM4f, &mw, 150, MonitorSchedule::EveryTick);
     assert!(r["flash_bytes"].as_u64().unwrap() > 560_000, "{r}");
+    let (_, rr) = closed_loop_with(Target::CortexM4f, &mw, 150, MonitorSchedule::RoundRobin);
+    assert!(rr * 2 < every, "round robin {rr} vs every tick {every} instructions per tick");
 }
 
 fn refused(t: Target, bytes: &[u8], name: &str) -> TargetError {

@@ -1,6 +1,7 @@
 //! Host-side closed-loop tests of the firmware: equivalence with `mow-train eval`, and
 //! deterministic fault scenarios whose reports move in the documented direction.
 
+use firmware_sim::core::MonitorSchedule;
 use firmware_sim::host::{ACT, Faults, HumanoidLoop, MujocoPlant, RunConfig, RunReport, run};
 use mow_tests::Recording;
 use mow_train::deploy::eval::eval_blob;
@@ -19,7 +20,15 @@ fn go(bytes: &[u8], episodes: usize, ticks: Option<u64>, faults: Faults) -> RunR
         &mut fw,
         &mut plant,
         EnvKind::Humanoid,
-        &RunConfig { episodes, seed: 1000, ticks, realtime: false, faults, switches: Vec::new() },
+        &RunConfig {
+            episodes,
+            seed: 1000,
+            ticks,
+            realtime: false,
+            faults,
+            switches: Vec::new(),
+            monitor: MonitorSchedule::EveryTick,
+        },
     )
     .unwrap()
 }
@@ -107,7 +116,15 @@ fn blobs_the_build_cannot_run_are_refused_at_boot() {
 fn commands(bytes: &[u8], ticks: u64, faults: Faults) -> (RunReport, Vec<[f32; ACT]>) {
     let mut fw = HumanoidLoop::boot(bytes).unwrap();
     let mut plant = Recording::new(EnvKind::Humanoid);
-    let cfg = RunConfig { episodes: 1, seed: 1000, ticks: Some(ticks), realtime: false, faults, switches: Vec::new() };
+    let cfg = RunConfig {
+        episodes: 1,
+        seed: 1000,
+        ticks: Some(ticks),
+        realtime: false,
+        faults,
+        switches: Vec::new(),
+        monitor: MonitorSchedule::EveryTick,
+    };
     let r = run(&mut fw, &mut plant, EnvKind::Humanoid, &cfg).unwrap();
     (r, plant.commands)
 }
@@ -133,4 +150,53 @@ fn a_missed_deadline_holds_the_previous_command() {
     }
     // Tick 1 of the nominal run applied a fresh command, different from the held one.
     assert_ne!(nominal[1], held[1]);
+}
+
+/// The round-robin monitor: the same commands as every-tick; on the first tick every critic
+/// runs (the same Y), then tick t refreshes critic t mod I only, and Y is W times each critic's
+/// latest value, computed here from the policy's own critics on the recorded frames.
+#[test]
+fn the_round_robin_monitor_refreshes_one_critic_per_tick_and_changes_no_command() {
+    let b = PolicySnapshot::random(EnvKind::Humanoid, 5).export("test").unwrap();
+    let mut every = HumanoidLoop::boot(&b).unwrap();
+    let mut rr = HumanoidLoop::boot(&b).unwrap();
+    rr.set_monitor(MonitorSchedule::RoundRobin);
+    assert_eq!(rr.monitor_schedule(), MonitorSchedule::RoundRobin);
+    let mut policy = mow_policy::Policy::<348, 17, 64, 8>::from_blob(&b).unwrap();
+    let k = policy.num_objectives();
+    assert_eq!(k, 5);
+    let mut rng = rand::rngs::StdRng::seed_from_u64(9);
+    let mut latest = vec![0.0f32; k];
+    for t in 0..12u64 {
+        let frame: [f32; 348] = std::array::from_fn(|_| rand::Rng::random_range(&mut rng, -1.0f32..1.0));
+        let (mut a1, mut a2) = ([0.0f32; ACT], [0.0f32; ACT]);
+        let y_every = every.tick(&frame, &mut a1).to_vec();
+        let y_rr = rr.tick(&frame, &mut a2).to_vec();
+        assert_eq!(a1, a2, "tick {t}: the monitor changes no command");
+        let mut v = vec![0.0f32; k];
+        policy.values(&frame, &mut v).unwrap();
+        if t == 0 {
+            latest.copy_from_slice(&v);
+            assert_eq!(y_rr, y_every, "the first tick runs every critic");
+        } else {
+            let j = (t % k as u64) as usize;
+            latest[j] = v[j];
+        }
+        let mut want = vec![0.0f32; k];
+        policy.mix(&latest, &mut want).unwrap();
+        assert_eq!(y_rr, want, "tick {t}");
+        if t >= 1 {
+            assert_ne!(y_rr, y_every, "tick {t}: stale critics give another Y");
+        }
+    }
+    // A policy switch or a new schedule runs every critic again on the next tick.
+    rr.set_monitor(MonitorSchedule::RoundRobin);
+    let frame = [0.25f32; 348];
+    let (mut a1, mut a2) = ([0.0f32; ACT], [0.0f32; ACT]);
+    assert_eq!(rr.tick(&frame, &mut a2).to_vec(), every.tick(&frame, &mut a1).to_vec());
+    // Typed errors of the two new verbs.
+    assert_eq!(policy.value(5, &frame), Err(mow_policy::EvalError::NoSuchObjective { index: 5, count: 5 }));
+    let mut y = [0.0f32; 5];
+    assert!(policy.mix(&[0.0; 4], &mut y).is_err());
+    assert_eq!(policy.mix(&[f32::NAN, 0.0, 0.0, 0.0, 0.0], &mut y), Err(mow_policy::EvalError::NonFiniteOutput));
 }

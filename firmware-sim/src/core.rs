@@ -7,6 +7,12 @@
 //! objective monitor `Y = W V`. If the policy refuses (it cannot, once the inputs are
 //! sanitised, but the firmware does not rely on that), the last action is held.
 //!
+//! The monitor runs on one of two schedules ([`MonitorSchedule`]): every critic every tick (the
+//! default), or one critic per tick in turn, `Y = W V` from each critic's latest value, so that
+//! a tick costs the actor and one critic (on a controller core the critics are most of the
+//! work: five Humanoid critics hold four times the actor's multiply-adds). Actions never depend
+//! on the monitor.
+//!
 //! Contract: [`ControlLoop::boot`] refuses a blob that is corrupt, of another version or of
 //! other dimensions than the build's compile-time sizes; after a successful boot, [`ControlLoop::tick`]
 //! never panics and never allocates.
@@ -28,6 +34,35 @@ pub struct LoopStats<const ACT: usize, const OBJ: usize> {
     pub monitor_min: [f32; OBJ],
 }
 
+/// When the on-board monitor runs its critics.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MonitorSchedule {
+    /// Every critic on every tick: `Y` of this tick's state.
+    EveryTick,
+    /// Critic `t mod I` on tick `t` (every critic on the first tick after boot or a change of
+    /// schedule): each `V_j` is at most `I - 1` ticks old, and a tick costs one critic.
+    RoundRobin,
+}
+
+impl MonitorSchedule {
+    /// `every-tick` or `round-robin` (the CLI's and the PIL protocol's names).
+    pub fn name(self) -> &'static str {
+        match self {
+            MonitorSchedule::EveryTick => "every-tick",
+            MonitorSchedule::RoundRobin => "round-robin",
+        }
+    }
+
+    /// The schedule of [`MonitorSchedule::name`], or `None`.
+    pub fn parse(name: &str) -> Option<Self> {
+        match name {
+            "every-tick" => Some(MonitorSchedule::EveryTick),
+            "round-robin" => Some(MonitorSchedule::RoundRobin),
+            _ => None,
+        }
+    }
+}
+
 /// The control loop: the policy, its inputs' last good values and the last action.
 pub struct ControlLoop<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usize> {
     policy: Policy<'a, OBS, ACT, WIDTH, OBJ>,
@@ -36,6 +71,9 @@ pub struct ControlLoop<'a, const OBS: usize, const ACT: usize, const WIDTH: usiz
     last_action: [f32; ACT],
     v: [f32; OBJ],
     y: [f32; OBJ],
+    schedule: MonitorSchedule,
+    /// Round robin: every critic has a value (false until the first full tick).
+    filled: bool,
     pub stats: LoopStats<ACT, OBJ>,
 }
 
@@ -67,6 +105,8 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
             last_action: [0.0; ACT],
             v: [0.0; OBJ],
             y: [0.0; OBJ],
+            schedule: MonitorSchedule::EveryTick,
+            filled: false,
             stats: LoopStats {
                 ticks: 0,
                 rejected_inputs: 0,
@@ -98,7 +138,21 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
     /// maximises `preference` ([`Policy::select`]); returns its index. The held inputs, the last
     /// action and the statistics carry over; a refused preference leaves the running policy.
     pub fn select(&mut self, preference: &[f32]) -> Result<usize, EvalError> {
-        self.policy.select(preference)
+        let r = self.policy.select(preference);
+        if r.is_ok() {
+            self.filled = false; // another policy's critics: the next tick runs them all
+        }
+        r
+    }
+
+    /// Sets when the monitor runs its critics (the next tick runs all of them).
+    pub fn set_monitor(&mut self, schedule: MonitorSchedule) {
+        self.schedule = schedule;
+        self.filled = false;
+    }
+
+    pub fn monitor_schedule(&self) -> MonitorSchedule {
+        self.schedule
     }
 
     /// Starts a new episode: forgets the held inputs and action (statistics are kept).
@@ -133,7 +187,24 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
             }
         }
         let k = self.num_objectives();
-        if self.policy.monitor(&self.obs, &mut self.v[..k], &mut self.y[..k]).is_ok() {
+        let ok = match self.schedule {
+            MonitorSchedule::RoundRobin if self.filled => {
+                let j = (self.stats.ticks % k.max(1) as u64) as usize;
+                match self.policy.value(j, &self.obs) {
+                    Ok(vj) => {
+                        self.v[j] = vj;
+                        self.policy.mix(&self.v[..k], &mut self.y[..k]).is_ok()
+                    }
+                    Err(_) => false,
+                }
+            }
+            _ => {
+                let ok = self.policy.monitor(&self.obs, &mut self.v[..k], &mut self.y[..k]).is_ok();
+                self.filled = ok;
+                ok
+            }
+        };
+        if ok {
             for i in 0..k {
                 self.stats.monitor_sum[i] += self.y[i] as f64;
                 if self.y[i] < self.stats.monitor_min[i] {

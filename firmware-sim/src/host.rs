@@ -15,7 +15,7 @@ use rand_distr::{Distribution, Normal};
 use mow_train::env::rollout::{EpisodeRecord, RolloutSummary};
 use mow_train::env::{Env, EnvError, EnvKind};
 
-use crate::core::{ControlLoop, LoopStats};
+use crate::core::{ControlLoop, LoopStats, MonitorSchedule};
 
 /// The firmware build's compile-time sizes (Humanoid and HumanoidStandup both).
 pub const OBS: usize = 348;
@@ -141,6 +141,8 @@ pub trait Controller {
     fn select(&mut self, preference: &[f32]) -> Result<Result<usize, String>, RunError>;
     /// A new episode.
     fn reset(&mut self) -> Result<(), RunError>;
+    /// When the monitor runs its critics ([`ControlLoop::set_monitor`]).
+    fn set_monitor(&mut self, schedule: MonitorSchedule) -> Result<(), RunError>;
     /// One control tick: the sensor frame in, the commands out, `Y` into `y` (one per objective).
     fn tick(&mut self, sensors: &[f32; OBS], actuators: &mut [f32; ACT], y: &mut [f32]) -> Result<TickCost, RunError>;
     /// The loop's counters so far.
@@ -168,6 +170,10 @@ impl Controller for HumanoidLoop<'_> {
     }
     fn reset(&mut self) -> Result<(), RunError> {
         ControlLoop::reset(self);
+        Ok(())
+    }
+    fn set_monitor(&mut self, schedule: MonitorSchedule) -> Result<(), RunError> {
+        ControlLoop::set_monitor(self, schedule);
         Ok(())
     }
     fn tick(&mut self, sensors: &[f32; OBS], actuators: &mut [f32; ACT], y: &mut [f32]) -> Result<TickCost, RunError> {
@@ -235,6 +241,8 @@ pub struct RunConfig {
     /// Policy switches without reboot: before run tick `t` (counted over the whole run from 0),
     /// select by the preference ([`ControlLoop::select`]). Sorted by tick.
     pub switches: Vec<(u64, Vec<f32>)>,
+    /// When the firmware's monitor runs its critics (set before the first tick).
+    pub monitor: MonitorSchedule,
 }
 
 /// One policy switch during the run.
@@ -286,6 +294,8 @@ pub struct RunReport {
     pub switches: Vec<Switch>,
     /// Where `timing` comes from: the host's clock, or the target's instruction counts.
     pub timing_source: String,
+    /// The monitor's schedule (`every-tick` or `round-robin`).
+    pub monitor_schedule: &'static str,
     /// Instructions per tick (min, median, max), when the controller counted them.
     pub instructions_per_tick: Option<(u64, u64, u64)>,
     /// Filled by `firmware-sim run --target`: the controller build and its bit-for-bit check
@@ -313,6 +323,7 @@ impl RunReport {
         v["policy"] = serde_json::json!(self.first_policy);
         v["policy_switches"] = serde_json::json!(self.switches);
         v["timing"]["source"] = serde_json::json!(self.timing_source);
+        v["monitor_schedule"] = serde_json::json!(self.monitor_schedule);
         if let Some(t) = &self.target {
             v["target"] = t.clone();
         }
@@ -399,6 +410,7 @@ pub fn run(
     let mut reward = Vec::new();
     let start = Instant::now();
     let mut total_ticks = 0u64;
+    fw.set_monitor(cfg.monitor)?;
     let first_policy = fw.selected();
     let mut switches = Vec::new();
     let mut pending_switches = cfg.switches.iter().peekable();
@@ -526,6 +538,7 @@ pub fn run(
         policy_count: fw.policy_count(),
         first_policy,
         switches,
+        monitor_schedule: cfg.monitor.name(),
         timing_source: if fw.wall_clock() {
             "host wall clock".to_string()
         } else {

@@ -122,6 +122,11 @@ enum Command {
         /// (`bash scripts/setup-cross.sh`; exit 3 without it).
         #[arg(long, value_enum)]
         target: Option<Target>,
+        /// When the on-board monitor runs its critics: every-tick (every critic each tick) or
+        /// round-robin (one critic per tick in turn, Y = W V from each critic's latest value: a
+        /// tick then costs the actor and one critic; actions are the same).
+        #[arg(long, default_value = "every-tick", value_parser = ["every-tick", "round-robin"])]
+        monitor: String,
     },
 }
 
@@ -145,7 +150,9 @@ fn main() -> ExitCode {
         preference,
         mut preference_at,
         target,
+        monitor,
     } = Cli::parse().command;
+    let monitor = firmware_sim::core::MonitorSchedule::parse(&monitor).expect("clap checked the name");
     let bytes = match std::fs::read(&blob) {
         Ok(b) => b,
         Err(e) => {
@@ -237,7 +244,8 @@ fn main() -> ExitCode {
         compute_delay_us,
         compute_delay_every,
     };
-    let cfg = RunConfig { episodes: episodes as usize, seed, ticks, realtime, faults, switches: preference_at };
+    let cfg =
+        RunConfig { episodes: episodes as usize, seed, ticks, realtime, faults, switches: preference_at, monitor };
     let result = match on_target {
         None => run(&mut fw, &mut plant, env, &cfg),
         Some((t, elf, qemu)) => {

@@ -20,6 +20,7 @@
 //! | tick | `b'T'`, OBS x f32 sensors | `b't'`, ACT x f32 actuators, u8 k, k x f32 `Y`, u32 count |
 //! | reset | `b'R'` | `b'r'` |
 //! | select | `b'P'`, u8 k, k x f32 preference | `b'p'`, u8 ok, u8 index, u32 count, u16 len, error text |
+//! | monitor | `b'M'`, u8 schedule (0 every tick, 1 round robin) | `b'm'`, u8 ok |
 //! | stats | `b'S'` | `b's'`, u64 ticks, u64 rejected, u64 held, u8 act, act x u64 saturated, u8 k, k x f64 monitor sum, k x f32 monitor min, u32 stack size, u32 stack peak |
 //!
 //! `count` is the board's raw instruction counter over the call alone ([`Board::counter`]; the
@@ -31,7 +32,15 @@ use core::fmt::{self, Write};
 
 use mow_policy::BlobError;
 
-use crate::core::ControlLoop;
+use crate::core::{ControlLoop, MonitorSchedule};
+
+/// The schedule's byte in [`CMD_MONITOR`].
+pub fn monitor_code(s: MonitorSchedule) -> u8 {
+    match s {
+        MonitorSchedule::EveryTick => 0,
+        MonitorSchedule::RoundRobin => 1,
+    }
+}
 
 /// The first bytes the firmware sends after reset.
 pub const SYNC: [u8; 4] = *b"MOWP";
@@ -42,6 +51,8 @@ pub const CMD_TICK: u8 = b'T';
 pub const CMD_RESET: u8 = b'R';
 pub const CMD_SELECT: u8 = b'P';
 pub const CMD_STATS: u8 = b'S';
+pub const CMD_MONITOR: u8 = b'M';
+pub const REPLY_MONITOR: u8 = b'm';
 pub const REPLY_BOOT: u8 = b'B';
 pub const REPLY_TICK: u8 = b't';
 pub const REPLY_RESET: u8 = b'r';
@@ -264,6 +275,17 @@ pub fn serve<L: Link, B: Board, const OBS: usize, const ACT: usize, const WIDTH:
                 out.put(link, &[REPLY_SELECT, ok, index]);
                 out.put(link, &c1.wrapping_sub(c0).to_le_bytes());
                 put_text(&mut out, link, t.bytes());
+            }
+            CMD_MONITOR => {
+                let schedule = match read_u8(link) {
+                    0 => Some(MonitorSchedule::EveryTick),
+                    1 => Some(MonitorSchedule::RoundRobin),
+                    _ => None,
+                };
+                if let Some(s) = schedule {
+                    fw.set_monitor(s);
+                }
+                out.put(link, &[REPLY_MONITOR, schedule.is_some() as u8]);
             }
             CMD_STATS => {
                 let s = &fw.stats;

@@ -567,6 +567,18 @@ impl Controller for QemuFirmware {
         self.expect(pil::REPLY_RESET, "to a reset")?;
         Ok(())
     }
+    fn set_monitor(&mut self, schedule: crate::core::MonitorSchedule) -> Result<(), RunError> {
+        self.send(&[pil::CMD_MONITOR, pil::monitor_code(schedule)])?;
+        let what = "to a monitor schedule";
+        self.expect(pil::REPLY_MONITOR, what)?;
+        match self.u8(what)? {
+            1 => Ok(()),
+            _ => Err(RunError::Target(TargetError::Link(format!(
+                "the firmware refused the monitor schedule {}",
+                schedule.name()
+            )))),
+        }
+    }
     fn tick(&mut self, sensors: &[f32; OBS], actuators: &mut [f32; ACT], y: &mut [f32]) -> Result<TickCost, RunError> {
         let mut msg = Vec::with_capacity(1 + 4 * OBS);
         msg.push(pil::CMD_TICK);
@@ -689,6 +701,10 @@ impl<A: Controller, B: Controller> Controller for Parity<A, B> {
     fn reset(&mut self) -> Result<(), RunError> {
         self.target.reset()?;
         self.host.reset()
+    }
+    fn set_monitor(&mut self, schedule: crate::core::MonitorSchedule) -> Result<(), RunError> {
+        self.target.set_monitor(schedule)?;
+        self.host.set_monitor(schedule)
     }
     fn tick(&mut self, sensors: &[f32; OBS], actuators: &mut [f32; ACT], y: &mut [f32]) -> Result<TickCost, RunError> {
         let cost = self.target.tick(sensors, actuators, y)?;

@@ -55,6 +55,8 @@ pub enum EvalError {
     NonFinitePreference { index: usize },
     /// There is no policy `index` in this blob (it holds `count`).
     NoSuchPolicy { index: usize, count: usize },
+    /// There is no objective (critic) `index` in this blob (it has `count`).
+    NoSuchObjective { index: usize, count: usize },
 }
 
 impl fmt::Display for EvalError {
@@ -77,6 +79,9 @@ impl fmt::Display for EvalError {
             }
             EvalError::NonFinitePreference { index } => {
                 write!(f, "preference weight {index} is not finite")
+            }
+            EvalError::NoSuchObjective { index, count } => {
+                write!(f, "no objective {index} in this blob (it has {count}: 0 to {})", count.saturating_sub(1))
             }
             EvalError::NoSuchPolicy { index, count } => {
                 write!(f, "no policy {index} in this blob (it holds {count}: 0 to {})", count.saturating_sub(1))
@@ -395,17 +400,57 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
     }
 
     fn critic_values(&mut self) -> Result<(), EvalError> {
+        for j in 0..self.num_objectives() {
+            self.v[j] = self.critic_value(j)?;
+        }
+        Ok(())
+    }
+
+    /// Critic `j` on the normalised observation in the scratch (`j` checked by the caller).
+    fn critic_value(&mut self, j: usize) -> Result<f32, EvalError> {
         let n = self.view.obs_dim as usize;
         let activation = self.view.activation;
-        for (j, c) in self.view.critics.iter().enumerate() {
-            let s =
-                Scratch { h0: &mut self.h0, h1: &mut self.h1, qx: &mut self.qx, q0: &mut self.q0, q1: &mut self.q1 };
-            let value = forward(c, activation, &self.x[..n], s)[0];
-            if !value.is_finite() {
-                return Err(EvalError::NonFiniteOutput);
-            }
-            self.v[j] = value;
+        let count = self.num_objectives();
+        let c = self.view.critics.get(j).ok_or(EvalError::NoSuchObjective { index: j, count })?;
+        let s = Scratch { h0: &mut self.h0, h1: &mut self.h1, qx: &mut self.qx, q0: &mut self.q0, q1: &mut self.q1 };
+        let value = forward(c, activation, &self.x[..n], s)[0];
+        if !value.is_finite() {
+            return Err(EvalError::NonFiniteOutput);
         }
+        Ok(value)
+    }
+
+    /// Critic `j`'s value `V_j(obs)` alone, in the blob's critic units: a monitor that refreshes
+    /// one critic per tick pays for one critic per tick.
+    pub fn value(&mut self, j: usize, obs: &[f32]) -> Result<f32, EvalError> {
+        let count = self.num_objectives();
+        if j >= count {
+            return Err(EvalError::NoSuchObjective { index: j, count });
+        }
+        self.load_obs(obs)?;
+        self.critic_value(j)
+    }
+
+    /// The monitor's mixing step alone: `Y = W V` for values `v` the caller holds (one per
+    /// objective, e.g. the latest of each critic).
+    pub fn mix(&self, v: &[f32], y: &mut [f32]) -> Result<(), EvalError> {
+        let k = self.num_objectives();
+        if v.len() != k {
+            return Err(EvalError::OutLength { what: "values", expected: k, got: v.len() });
+        }
+        if y.len() != k {
+            return Err(EvalError::OutLength { what: "monitor", expected: k, got: y.len() });
+        }
+        if v.iter().any(|x| !x.is_finite()) {
+            return Err(EvalError::NonFiniteOutput);
+        }
+        let mut out = [0.0f32; OBJ];
+        let out = out.get_mut(..k).ok_or(EvalError::OutLength { what: "monitor", expected: OBJ, got: k })?;
+        nn::mat_vec(self.view.w.source(), v, out);
+        if out.iter().any(|x| !x.is_finite()) {
+            return Err(EvalError::NonFiniteOutput);
+        }
+        y.copy_from_slice(out);
         Ok(())
     }
 

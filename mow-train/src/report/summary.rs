@@ -355,9 +355,8 @@ impl EnvResults {
     /// Every method's IQM, intervals and per-seed HV, dominance with confidence, and the
     /// probabilities of improvement of [`EnvResults::improvement_pairs`].
     pub fn intervals(&self, b: &Bootstrap) -> Intervals {
-        let hv_of = |m: &Method| -> Vec<f64> {
-            m.per_seed.iter().map(|p| interval::box_volume(p, &self.reference)).collect()
-        };
+        let hv_of =
+            |m: &Method| -> Vec<f64> { m.per_seed.iter().map(|p| interval::box_volume(p, &self.reference)).collect() };
         let enough = |m: &Method| m.per_seed.len() >= MIN_SEEDS_FOR_CONFIDENCE;
         let methods = self
             .methods
@@ -370,7 +369,8 @@ impl EnvResults {
                         .iter()
                         .filter(|o| o.label != m.label && enough(o))
                         .filter(|o| {
-                            let d = b.iqm_difference_ci95(&format!("{} vs {}", o.label, m.label), &m.per_seed, &o.per_seed);
+                            let d =
+                                b.iqm_difference_ci95(&format!("{} vs {}", o.label, m.label), &m.per_seed, &o.per_seed);
                             interval::dominates_with_confidence(&d)
                         })
                         .map(|o| o.label.clone())
