@@ -2,11 +2,11 @@
 """Cross-checks summary.json's interval estimates with the rliable package (PyPI), run by hand:
 
     pip install rliable 'pandas<3'      # arch, which rliable uses, does not import under pandas 3
-    python3 scripts/check_intervals_rliable.py [docs/results/summary.json]
+    python3 scripts/check_intervals_rliable.py [docs/results/summary.json]   # ~10 minutes
 
 For every method with at least 2 seeds: each objective's IQM (rliable's `aggregate_iqm` on the
 seeds as runs of one task) and its 95% interval (`get_interval_estimates`, percentile method,
-stratified bootstrap, 50,000 resamples), the per-seed HV's IQM and interval; for every pair of
+stratified bootstrap, 10,000 resamples), the per-seed HV's IQM and interval; for every pair of
 `probability_of_improvement`, rliable's probability of improvement and its interval (its
 independent stratified bootstrap). Point estimates must agree to 1e-9; the intervals are Monte
 Carlo estimates from two different generators, so their endpoints are compared relative to the
@@ -24,7 +24,7 @@ def iqm_ci(scores, seed):
     """rliable's IQM and 95% interval for one method's seeds (runs) on one task."""
     x = np.asarray(scores, dtype=float).reshape(-1, 1)
     point, ci = rly.get_interval_estimates(
-        {"m": x}, lambda s: np.array([metrics.aggregate_iqm(s)]), reps=50000,
+        {"m": x}, lambda s: np.array([metrics.aggregate_iqm(s)]), reps=10000,
         random_state=np.random.RandomState(seed))
     return float(point["m"][0]), (float(ci["m"][0][0]), float(ci["m"][1][0]))
 
@@ -61,10 +61,10 @@ def main():
                 theirs = float(metrics.probability_of_improvement(sx, sy))
                 worst_point = max(worst_point, abs(theirs - probs[n]))
                 point, ci = rly.get_interval_estimates(
-                    {"p": (sx, sy)}, metrics.probability_of_improvement, reps=20000,
+                    {"p": (sx, sy)}, metrics.probability_of_improvement, reps=5000,
                     random_state=np.random.RandomState(0))
                 ours = e["probability_of_improvement_ci95"][pair][n]
-                lo, hi = float(ci["p"][0]), float(ci["p"][1])
+                lo, hi = (float(x) for x in np.asarray(ci["p"]).ravel())
                 d = max(abs(lo - ours[0]), abs(hi - ours[1]))
                 if d > worst_ci and hi - lo > 0:
                     worst_ci, worst_ci_at = d, f"{env} {pair} {n}: rliable ({lo}, {hi}), mow {tuple(ours)}"

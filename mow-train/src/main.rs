@@ -581,7 +581,7 @@ impl From<EnvError> for Failure {
 impl From<TrainError> for Failure {
     fn from(e: TrainError) -> Self {
         match e {
-            TrainError::Config(_) => Failure::Input(e.to_string()),
+            TrainError::Config(_) | TrainError::Refused(_) => Failure::Input(e.to_string()),
             TrainError::Env(inner) => inner.into(),
             other => Failure::Run(other.to_string()),
         }

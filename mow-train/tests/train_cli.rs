@@ -168,6 +168,20 @@ fn a_killed_run_resumes_from_its_last_checkpoint() {
         assert!(t0.elapsed().as_secs() < 120, "training made no progress");
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
+    // While it trains, the folder has one writer: a second resume, or a train into the same
+    // --out, is refused (exit 2) naming the holder, and writes nothing.
+    let lines_then = metrics(&out).len();
+    let holder = format!("pid {}", child.id());
+    let (code, _, err) = run(bin().args(["resume", "--run"]).arg(&out));
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("is being written by") && err.contains(&holder) && err.contains("mow-train train"), "{err}");
+    let mut twin = tiny(&out, 2);
+    let (code, _, err) = run(&mut twin);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains(&holder), "{err}");
+    let cfg: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("config.json")).unwrap()).unwrap();
+    assert_eq!(cfg["seed"], 1, "the refused train wrote no config");
+    assert!(metrics(&out).len() >= lines_then);
     child.kill().unwrap();
     child.wait().unwrap();
     let before: serde_json::Value =
@@ -176,6 +190,7 @@ fn a_killed_run_resumes_from_its_last_checkpoint() {
     assert!(at >= 2, "a checkpoint was written before the kill");
     let (code, stdout, err) = run(bin().args(["resume", "--run"]).arg(&out));
     assert_eq!(code, 0, "{err}");
+    assert!(err.contains(&format!("last written by {holder}")) && err.contains("taken over"), "{err}");
     assert!(stdout.contains("16 updates"), "{stdout}");
     let m = metrics(&out);
     assert_eq!(m.len(), 16, "one line per update, none lost or doubled");

@@ -423,6 +423,10 @@ pub enum TrainError {
     NonFinite { update: usize, what: &'static str },
     #[error("{0}")]
     Io(String),
+    /// Another process writes this run folder (its lock is held), or the folder's files
+    /// disagree with each other: refused, nothing written.
+    #[error("{0}")]
+    Refused(String),
 }
 
 /// Everything that changes while training; a checkpoint is this value.

@@ -7,9 +7,13 @@
 //! | `metrics.jsonl` | one JSON object per update (names in docs/TRAINING.md) |
 //! | `checkpoint.json` | the whole training state after the last checkpointed update |
 //!
+//! | `.lock` | held (an OS file lock) by the one process writing the folder; names it |
+//!
 //! Every file is written to a temporary name and renamed into place, so a run killed at any
 //! moment leaves the previous checkpoint intact. `metrics.jsonl` is cut back to the
-//! checkpoint's update on resume, so it never holds updates the state does not.
+//! checkpoint's update on resume, by update number, so it never holds updates the state does
+//! not. One process writes a folder at a time ([`RunLock`]): a second `train` or `resume` is
+//! refused naming the first.
 
 //!
 //! [`sweep`] runs many such folders from one plan, on local cores or on Slurm.
@@ -26,6 +30,66 @@ use crate::algo::ppo::{PpoConfig, TrainError, TrainState, UpdateMetrics, train};
 pub const CONFIG: &str = "config.json";
 pub const METRICS: &str = "metrics.jsonl";
 pub const CHECKPOINT: &str = "checkpoint.json";
+pub const LOCK: &str = ".lock";
+
+/// The run folder's one writer: an exclusive lock on `DIR/.lock` (`File::try_lock`, an OS file
+/// lock the kernel drops when the process dies, so a lock is never stale), held while this
+/// value lives. The file names the holder (pid, host, command) for the refusal message; a name
+/// left in it by a process that died holding the lock is reported in `took_over`.
+#[derive(Debug)]
+pub struct RunLock {
+    file: std::fs::File,
+    /// The holder a previous writer recorded, when it died without releasing the folder.
+    pub took_over: Option<String>,
+}
+
+impl RunLock {
+    /// Takes the lock of `dir` (created if missing) for `command`, or refuses with the holder.
+    pub fn take(dir: &Path, command: &str) -> Result<RunLock, TrainError> {
+        use std::io::{Read, Seek};
+        std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
+        let path = dir.join(LOCK);
+        let mut file = std::fs::OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(&path)
+            .map_err(|e| io(&path, e))?;
+        let mut holder = String::new();
+        match file.try_lock() {
+            Ok(()) => {}
+            Err(std::fs::TryLockError::WouldBlock) => {
+                let _ = file.read_to_string(&mut holder);
+                let holder = if holder.trim().is_empty() { "a process that has not named itself yet" } else { holder.trim() };
+                return Err(TrainError::Refused(format!(
+                    "{} is being written by {holder}; wait for it to finish or stop it",
+                    dir.display()
+                )));
+            }
+            Err(std::fs::TryLockError::Error(e)) => return Err(io(&path, e)),
+        }
+        let _ = file.read_to_string(&mut holder);
+        let took_over = Some(holder.trim().to_string()).filter(|h| !h.is_empty());
+        let me = format!(
+            "pid {} on {} ({command})",
+            std::process::id(),
+            crate::run::sweep::hostname()
+        );
+        file.set_len(0).map_err(|e| io(&path, e))?;
+        file.rewind().map_err(|e| io(&path, e))?;
+        file.write_all(me.as_bytes()).map_err(|e| io(&path, e))?;
+        file.sync_all().map_err(|e| io(&path, e))?;
+        Ok(RunLock { file, took_over })
+    }
+}
+
+impl Drop for RunLock {
+    /// A clean exit leaves the lock file empty (no holder to report); the OS drops the lock.
+    fn drop(&mut self) {
+        let _ = self.file.set_len(0);
+    }
+}
 
 fn io(path: &Path, e: impl std::fmt::Display) -> TrainError {
     TrainError::Io(format!("{}: {e}", path.display()))
@@ -54,13 +118,52 @@ fn save_checkpoint(dir: &Path, state: &TrainState) -> Result<(), TrainError> {
     write_atomically(&dir.join(CHECKPOINT), &json)
 }
 
-/// Keeps the first `updates` lines of `metrics.jsonl` (those the checkpoint covers).
+/// Says on stderr that the folder's last writer died holding it (its lock is ours now).
+fn note_takeover(dir: &Path, lock: &RunLock) {
+    if let Some(h) = &lock.took_over {
+        eprintln!("note: {} was last written by {h}, which is no longer running; taken over", dir.display());
+    }
+}
+
+/// Cuts `metrics.jsonl` back to the updates the checkpoint covers, by update number: keeps the
+/// lines of updates `1..=updates`, which must appear once each and in order. A torn last line
+/// (a kill while it was written) is dropped; a line that is not JSON elsewhere, an update that
+/// appears twice or out of order are refused with the line's number, and the file is left as
+/// it was. A file with fewer updates than the checkpoint is kept as it is (the missing lines
+/// cannot be recreated).
 fn cut_metrics(dir: &Path, updates: usize) -> Result<(), TrainError> {
     let path = dir.join(METRICS);
     let Ok(text) = std::fs::read_to_string(&path) else {
         return Ok(());
     };
-    let kept: String = text.lines().take(updates).map(|l| format!("{l}\n")).collect();
+    let lines: Vec<&str> = text.lines().collect();
+    let refuse = |n: usize, what: String| {
+        Err(TrainError::Refused(format!(
+            "{} line {n}: {what}; the file disagrees with the checkpoint (update {updates}) and is left as it is",
+            path.display()
+        )))
+    };
+    let mut kept = String::new();
+    let mut next = 1usize;
+    for (i, line) in lines.iter().enumerate() {
+        let update = match serde_json::from_str::<serde_json::Value>(line) {
+            Ok(v) => v["update"].as_u64(),
+            Err(_) if i + 1 == lines.len() => break, // torn by a kill: the checkpoint covers less
+            Err(e) => return refuse(i + 1, format!("not a metrics line ({e})")),
+        };
+        let Some(u) = update.map(|u| u as usize) else {
+            return refuse(i + 1, "no update number".into());
+        };
+        if u > updates {
+            continue;
+        }
+        if u != next {
+            return refuse(i + 1, format!("update {u} where update {next} was expected"));
+        }
+        kept.push_str(line);
+        kept.push('\n');
+        next += 1;
+    }
     write_atomically(&path, kept.as_bytes())
 }
 
@@ -97,6 +200,8 @@ fn run_loop(dir: &Path, state: &mut TrainState, progress: Progress) -> Result<()
 /// `mow-train train`: a new run in `dir` (which must not hold a run already).
 pub fn start(dir: &Path, config: PpoConfig, progress: Progress) -> Result<TrainState, TrainError> {
     config.validate()?;
+    let lock = RunLock::take(dir, "mow-train train")?;
+    note_takeover(dir, &lock);
     if dir.join(CHECKPOINT).exists() || dir.join(METRICS).exists() {
         return Err(TrainError::Config(format!(
             "{} already holds a run; use `mow-train resume --run {}` or another --out",
@@ -116,6 +221,11 @@ pub fn start(dir: &Path, config: PpoConfig, progress: Progress) -> Result<TrainS
 
 /// `mow-train resume`: continues the run in `dir` from its last checkpoint.
 pub fn resume(dir: &Path, progress: Progress) -> Result<TrainState, TrainError> {
+    if !dir.join(CHECKPOINT).exists() {
+        load_checkpoint(dir)?; // its message: no run here
+    }
+    let lock = RunLock::take(dir, "mow-train resume")?;
+    note_takeover(dir, &lock);
     let mut state = load_checkpoint(dir)?;
     cut_metrics(dir, state.update)?;
     run_loop(dir, &mut state, progress)?;
@@ -131,4 +241,75 @@ pub fn cores() -> usize {
 pub fn export_blob(dir: &Path) -> Result<Vec<u8>, TrainError> {
     let state = load_checkpoint(dir)?;
     state.snapshot().export(env!("CARGO_PKG_VERSION")).map_err(|e| TrainError::Io(format!("export failed: {e}")))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn metrics_of(updates: &[usize]) -> String {
+        updates.iter().map(|u| format!("{{\"update\":{u},\"global_step\":{}}}\n", u * 10)).collect()
+    }
+
+    fn kept(dir: &Path) -> Vec<u64> {
+        std::fs::read_to_string(dir.join(METRICS))
+            .unwrap()
+            .lines()
+            .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap()["update"].as_u64().unwrap())
+            .collect()
+    }
+
+    #[test]
+    fn resume_cuts_the_metrics_by_update_number_and_refuses_a_file_that_disagrees() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        // Updates 1..=20, a checkpoint at 12: exactly 1..=12 stay.
+        std::fs::write(d.join(METRICS), metrics_of(&(1..=20).collect::<Vec<_>>())).unwrap();
+        cut_metrics(d, 12).unwrap();
+        assert_eq!(kept(d), (1..=12).collect::<Vec<u64>>());
+        // A line torn by a kill at the end is dropped.
+        let mut text = metrics_of(&(1..=5).collect::<Vec<_>>());
+        text.push_str("{\"update\":6,\"glo");
+        std::fs::write(d.join(METRICS), &text).unwrap();
+        cut_metrics(d, 5).unwrap();
+        assert_eq!(kept(d), vec![1, 2, 3, 4, 5]);
+        // Two writers' lines (updates 4..=20 twice, as two concurrent resumes once left them):
+        // cut by line count this kept the first 20 lines, updates 1-20 and then 4 of the
+        // second copy; by update number it is refused, and nothing is lost.
+        let twice: Vec<usize> = (1..=20).chain(4..=20).collect();
+        std::fs::write(d.join(METRICS), metrics_of(&twice)).unwrap();
+        let e = cut_metrics(d, 20).unwrap_err().to_string();
+        assert!(e.contains("line 21: update 4 where update 21 was expected"), "{e}");
+        assert_eq!(kept(d).len(), twice.len(), "left as it was");
+        // Fewer lines than the checkpoint covers: kept as they are.
+        std::fs::write(d.join(METRICS), metrics_of(&[1, 2, 3])).unwrap();
+        cut_metrics(d, 8).unwrap();
+        assert_eq!(kept(d), vec![1, 2, 3]);
+        // A garbage line in the middle is refused.
+        std::fs::write(d.join(METRICS), "{\"update\":1}\nnot json\n{\"update\":2}\n").unwrap();
+        assert!(cut_metrics(d, 2).unwrap_err().to_string().contains("line 2: not a metrics line"));
+    }
+
+    #[test]
+    fn a_run_folder_has_one_writer_and_a_dead_writer_s_folder_is_taken_over() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path().join("run");
+        let first = RunLock::take(&d, "first").unwrap();
+        assert_eq!(first.took_over, None);
+        // A second writer (another open file description, as another process has) is refused,
+        // naming the first.
+        let e = RunLock::take(&d, "second").unwrap_err();
+        assert!(matches!(e, TrainError::Refused(_)));
+        let msg = e.to_string();
+        assert!(msg.contains(&format!("pid {}", std::process::id())) && msg.contains("(first)"), "{msg}");
+        // A clean exit leaves no holder behind.
+        drop(first);
+        let again = RunLock::take(&d, "third").unwrap();
+        assert_eq!(again.took_over, None);
+        drop(again);
+        // A writer killed while holding it leaves its name (the OS released the lock itself).
+        std::fs::write(d.join(LOCK), "pid 4242 on elsewhere (mow-train resume)").unwrap();
+        let next = RunLock::take(&d, "fourth").unwrap();
+        assert_eq!(next.took_over.as_deref(), Some("pid 4242 on elsewhere (mow-train resume)"));
+    }
 }
