@@ -30,10 +30,14 @@ fn parse_prob(s: &str) -> Result<f64, String> {
     }
 }
 
+/// The largest fault magnitude a flag takes (sensor noise, gain, saturation): far beyond any
+/// physical sensor or actuator, small enough that every product stays finite.
+const FAULT_MAX: f32 = 1e6;
+
 fn parse_nonneg(s: &str) -> Result<f32, String> {
     match s.parse::<f32>() {
-        Ok(x) if x >= 0.0 && !x.is_nan() => Ok(x),
-        _ => Err(format!("'{s}' is not a non-negative number")),
+        Ok(x) if (0.0..=FAULT_MAX).contains(&x) => Ok(x),
+        _ => Err(format!("'{s}' is not a number in [0, {FAULT_MAX:e}]")),
     }
 }
 
@@ -65,9 +69,10 @@ enum Command {
     Run {
         #[arg(long)]
         blob: PathBuf,
-        /// humanoid, humanoid-standup or mo-humanoid (the plant; must match the blob's sizes).
-        #[arg(long, default_value = "humanoid", value_parser = parse_env)]
-        env: EnvKind,
+        /// humanoid, humanoid-standup or mo-humanoid (the plant). Default: the env the blob was
+        /// trained on (its provenance); given, it must be that env, with the blob's objectives.
+        #[arg(long, value_parser = parse_env)]
+        env: Option<EnvKind>,
         #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..=100_000))]
         episodes: u64,
         /// Episode e is reset with seed + e (as `mow-train eval`).
@@ -97,8 +102,8 @@ enum Command {
         #[arg(long, value_parser = parse_nonneg)]
         actuator_saturation: Option<f32>,
         /// Extra compute time inside every tick, in microseconds (forces deadline misses above
-        /// the 15,000 us budget).
-        #[arg(long, default_value_t = 0)]
+        /// the 15,000 us budget); at most 10 s.
+        #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u64).range(0..=10_000_000))]
         compute_delay_us: u64,
         /// Boot only a blob signed by this public key (`mow.pub`): an unsigned, altered or
         /// foreign-signed blob is refused with exit 2.
@@ -205,6 +210,36 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    // The blob must be for this robot: its training env and its objectives, by name.
+    let blob_env = fw.policy().provenance().env_id;
+    let env = match (env, EnvKind::parse(blob_env)) {
+        (None, Ok(e)) => e,
+        (None, Err(_)) => {
+            eprintln!("error: {} names its env '{blob_env}', which is not one of mow's; pass --env", blob.display());
+            return ExitCode::from(2);
+        }
+        (Some(e), Ok(b)) if e == b => e,
+        (Some(e), _) => {
+            eprintln!(
+                "error: {} was trained on '{blob_env}' but --env is {}; a policy for another robot is refused",
+                blob.display(),
+                e.gym_id()
+            );
+            return ExitCode::from(2);
+        }
+    };
+    let names: Vec<&str> = fw.policy().objectives().iter().map(|o| o.name).collect();
+    let want: Vec<&str> = env.objectives().iter().map(|o| o.name).collect();
+    if let Some(i) = (0..names.len().min(want.len())).find(|&i| names[i] != want[i]) {
+        eprintln!(
+            "error: {}'s objective {i} is '{}' where {} has '{}'; a policy for another robot is refused",
+            blob.display(),
+            names[i],
+            env.gym_id(),
+            want[i]
+        );
+        return ExitCode::from(2);
+    }
     let mut plant = match MujocoPlant::new(env) {
         Ok(p) => p,
         Err(e) => {

@@ -76,9 +76,49 @@ fn report_has_the_documented_shape_and_bad_blobs_exit_2() {
     );
     let (code, _, err) = run(&["--env", "humanoid"], &mo);
     assert_eq!(code, 2);
-    assert!(err.contains("objectives"), "{err}");
+    assert!(err.contains("trained on 'mo-humanoid-v5'") && err.contains("another robot"), "{err}");
+    // A blob for another robot with this robot's sizes: its env id, or one objective's name,
+    // changed in place (CRC resealed), is refused naming the mismatch; without --env the blob's
+    // own env is the plant.
+    let good = std::fs::read(&blob).unwrap();
+    let patched = |from: &[u8], to: &[u8]| {
+        let mut b = good.clone();
+        let at = b.windows(from.len()).position(|w| w == from).expect("the text is in the blob");
+        b[at..at + to.len()].copy_from_slice(to);
+        let crc = mow_core::blob::crc32(&b[16..]);
+        b[12..16].copy_from_slice(&crc.to_le_bytes());
+        let p = dir.path().join(format!("{}.blob", String::from_utf8_lossy(to)));
+        std::fs::write(&p, b).unwrap();
+        p
+    };
+    let walker = patched(b"Humanoid-v5", b"Walker2d-v5");
+    let (code, _, err) = run(&["--env", "humanoid", "--episodes", "1"], &walker);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("trained on 'Walker2d-v5'"), "{err}");
+    let (code, _, err) = run(&["--episodes", "1"], &walker);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("pass --env"), "{err}");
+    let renamed = patched(b"qctrl", b"qcost");
+    let (code, _, err) = run(&["--env", "humanoid", "--episodes", "1"], &renamed);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("objective 3 is 'qcost' where Humanoid-v5 has 'qctrl'"), "{err}");
+    let (code, out, err) = run(&["--episodes", "1", "--json"], &blob);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("\"env\":\"humanoid\""), "the env inferred from the blob: {out}");
     let (code, _, _) = run(&["--dropout", "1.5"], &blob);
     assert_eq!(code, 2);
+    // Fault magnitudes are bounded where they are parsed (these once panicked or hung).
+    for bad in [
+        &["--sensor-noise", "inf"][..],
+        &["--sensor-noise", "1e300"],
+        &["--actuator-gain", "inf"],
+        &["--actuator-saturation", "nan"],
+        &["--compute-delay-us", "18446744073709551615"],
+    ] {
+        let (code, _, err) = run(bad, &blob);
+        assert_eq!(code, 2, "{bad:?}: {err}");
+        assert!(err.starts_with("error: invalid value") && !err.contains("panicked"), "{bad:?}: {err}");
+    }
 }
 
 #[test]

@@ -179,7 +179,8 @@ fn a_killed_run_resumes_from_its_last_checkpoint() {
     let (code, _, err) = run(&mut twin);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains(&holder), "{err}");
-    let cfg: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("config.json")).unwrap()).unwrap();
+    let cfg: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("config.json")).unwrap()).unwrap();
     assert_eq!(cfg["seed"], 1, "the refused train wrote no config");
     assert!(metrics(&out).len() >= lines_then);
     child.kill().unwrap();

@@ -28,9 +28,21 @@ fn read_hex32(path: &Path, what: &str) -> Result<[u8; 32], String> {
         .ok_or_else(|| format!("{} is not a mow {what} (64 hex digits, as `mow-train keygen` writes)", path.display()))
 }
 
-/// Reads a secret key file (`mow.key`).
+/// Reads a secret key file (`mow.key`). Refused: an all-zero key (no key at all; the Ed25519
+/// library cannot sign with it), a file named `*.pub`, and the public key of the pair beside it
+/// (`mow.pub` in the same folder), each given where the secret belongs.
 pub fn read_secret(path: &Path) -> Result<[u8; 32], String> {
-    read_hex32(path, "secret key")
+    let seed = read_hex32(path, "secret key")?;
+    if seed == [0u8; 32] {
+        return Err(format!("{} is all zeros, not a secret key; make one with `mow-train keygen`", path.display()));
+    }
+    let sibling = path.with_file_name(PUBLIC_FILE);
+    let is_public = path.extension().is_some_and(|e| e == "pub")
+        || (sibling != path && read_hex32(&sibling, "public key").is_ok_and(|pk| pk == seed));
+    if is_public {
+        return Err(format!("{} is a public key; sign with the secret key beside it ({SECRET_FILE})", path.display()));
+    }
+    Ok(seed)
 }
 
 /// Reads a public key file (`mow.pub`).
@@ -71,4 +83,28 @@ pub fn sign(blob: &[u8], seed: &[u8; 32]) -> Vec<u8> {
     let mut out = blob.to_vec();
     out.extend_from_slice(&mow_core::signature::trailer(blob, seed));
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_secret_key_that_is_no_secret_key_is_refused_before_signing() {
+        let dir = tempfile::tempdir().unwrap();
+        let (sk, pk) = keygen(dir.path()).unwrap();
+        let seed = read_secret(&sk).unwrap();
+        assert_eq!(read_public(&pk).unwrap(), mow_core::signature::public_key(&seed));
+        // The public key where the secret belongs: by its name, and as a copy under another name.
+        assert!(read_secret(&pk).unwrap_err().contains("is a public key"));
+        let copy = dir.path().join("copy.key");
+        std::fs::copy(&pk, &copy).unwrap();
+        assert!(read_secret(&copy).unwrap_err().contains("is a public key"));
+        // All zeros (the Ed25519 library panics signing with it).
+        let zero = dir.path().join("zero.key");
+        std::fs::write(&zero, "0".repeat(64)).unwrap();
+        assert!(read_secret(&zero).unwrap_err().contains("all zeros"));
+        // And a real key still signs.
+        assert!(sign(b"blob", &seed).len() > 4);
+    }
 }

@@ -61,7 +61,8 @@ impl RunLock {
             Ok(()) => {}
             Err(std::fs::TryLockError::WouldBlock) => {
                 let _ = file.read_to_string(&mut holder);
-                let holder = if holder.trim().is_empty() { "a process that has not named itself yet" } else { holder.trim() };
+                let holder =
+                    if holder.trim().is_empty() { "a process that has not named itself yet" } else { holder.trim() };
                 return Err(TrainError::Refused(format!(
                     "{} is being written by {holder}; wait for it to finish or stop it",
                     dir.display()
@@ -71,11 +72,7 @@ impl RunLock {
         }
         let _ = file.read_to_string(&mut holder);
         let took_over = Some(holder.trim().to_string()).filter(|h| !h.is_empty());
-        let me = format!(
-            "pid {} on {} ({command})",
-            std::process::id(),
-            crate::run::sweep::hostname()
-        );
+        let me = format!("pid {} on {} ({command})", std::process::id(), crate::run::sweep::hostname());
         file.set_len(0).map_err(|e| io(&path, e))?;
         file.rewind().map_err(|e| io(&path, e))?;
         file.write_all(me.as_bytes()).map_err(|e| io(&path, e))?;
