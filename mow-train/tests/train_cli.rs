@@ -330,8 +330,17 @@ fn invalid_training_flags_exit_2() {
     }
     assert!(!out.join("metrics.jsonl").exists(), "nothing was trained");
     let (code, _, err) = run(bin().args(["resume", "--run"]).arg(dir.path().join("none")));
-    assert_ne!(code, 0);
+    assert_eq!(code, 2, "{err}");
     assert!(err.contains("checkpoint"), "{err}");
+    // A damaged checkpoint is bad input for every command that reads one: exit 2, one line.
+    let dmg = dir.path().join("damaged");
+    std::fs::create_dir_all(&dmg).unwrap();
+    std::fs::write(dmg.join("checkpoint.json"), "{\"update\": 3").unwrap();
+    for cmd in [&["resume"][..], &["eval", "--episodes", "1"], &["export", "--out", "/dev/null"]] {
+        let (code, _, err) = run(bin().args(cmd).arg("--run").arg(&dmg));
+        assert_eq!(code, 2, "{cmd:?}: {err}");
+        assert!(err.contains("not a valid checkpoint") && err.trim().lines().count() == 1, "{cmd:?}: {err}");
+    }
 }
 
 #[test]

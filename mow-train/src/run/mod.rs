@@ -103,11 +103,14 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), TrainError> {
     std::fs::rename(&tmp, path).map_err(|e| io(path, e))
 }
 
+/// The run's state from `checkpoint.json`. A missing or damaged checkpoint is bad input
+/// (`TrainError::Refused`, exit 2), for every command that reads one.
 pub fn load_checkpoint(dir: &Path) -> Result<TrainState, TrainError> {
     let path = dir.join(CHECKPOINT);
+    let refused = |what: String| TrainError::Refused(format!("{}: {what}", path.display()));
     let text = std::fs::read_to_string(&path)
-        .map_err(|e| io(&path, format!("{e}; is this a run folder written by `mow-train train`?")))?;
-    serde_json::from_str(&text).map_err(|e| io(&path, format!("not a valid checkpoint: {e}")))
+        .map_err(|e| refused(format!("{e}; is this a run folder written by `mow-train train`?")))?;
+    serde_json::from_str(&text).map_err(|e| refused(format!("not a valid checkpoint: {e}")))
 }
 
 fn save_checkpoint(dir: &Path, state: &TrainState) -> Result<(), TrainError> {
