@@ -452,3 +452,145 @@ pub fn scatter(
         .map_err(|e| draw_err(path, e))?;
     root.present().map_err(|e| draw_err(path, e))
 }
+
+/// One row of [`interval_rows`]: a method's estimate with its interval; `prominent` rows (the
+/// paper's methods) are drawn in colour, the others in grey.
+pub struct IntervalRow {
+    pub label: String,
+    pub estimate: f64,
+    pub low: f64,
+    pub high: f64,
+    pub prominent: bool,
+}
+
+/// A PNG with one row per method: its estimate as a dot and its interval as a bar (e.g. the
+/// per-seed HV's IQM and 95% interval), so that overlapping intervals are seen at a glance.
+pub fn interval_rows(path: &Path, title: &str, x_label: &str, rows: &[IntervalRow]) -> Result<(), ReportError> {
+    register_font();
+    let xs: Vec<f64> = rows.iter().flat_map(|r| [r.low, r.high, r.estimate]).filter(|x| x.is_finite()).collect();
+    let (mut x0, mut x1) = xs.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+    if !(x0.is_finite() && x1.is_finite()) {
+        (x0, x1) = (0.0, 1.0);
+    }
+    let pad = 0.05 * (x1 - x0).max(1e-9);
+    let n = rows.len().max(1) as f64;
+    let root = BitMapBackend::new(path, (900, (120 + 28 * rows.len()) as u32)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| draw_err(path, e))?;
+    let labels: Vec<String> = rows.iter().map(|r| r.label.clone()).collect();
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(190)
+        .build_cartesian_2d((x0 - pad)..(x1 + pad), -0.5..(n - 0.5))
+        .map_err(|e| draw_err(path, e))?;
+    chart
+        .configure_mesh()
+        .x_desc(x_label)
+        .y_labels(rows.len().max(1))
+        .y_label_formatter(&|y| {
+            let i = y.round();
+            if (y - i).abs() < 1e-6 && i >= 0.0 {
+                labels.get(i as usize).cloned().unwrap_or_default()
+            } else {
+                String::new()
+            }
+        })
+        .draw()
+        .map_err(|e| draw_err(path, e))?;
+    let grey = RGBColor(160, 160, 160);
+    for (i, r) in rows.iter().enumerate() {
+        let y = i as f64;
+        let c = if r.prominent { COLORS[i % COLORS.len()] } else { grey };
+        chart
+            .draw_series(std::iter::once(PathElement::new(vec![(r.low, y), (r.high, y)], c.stroke_width(3))))
+            .map_err(|e| draw_err(path, e))?;
+        chart
+            .draw_series(std::iter::once(Circle::new((r.estimate, y), 5, c.filled())))
+            .map_err(|e| draw_err(path, e))?;
+    }
+    root.present().map_err(|e| draw_err(path, e))
+}
+
+/// How [`interval_scatter`] draws a point.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PointKind {
+    /// One of the paper's methods: in colour, with its intervals as bars, in the legend.
+    Method,
+    /// A member of the linear front: a hollow black square, no bars.
+    Front,
+    /// Any other method (a probe): a small grey dot.
+    Probe,
+}
+
+/// One point of [`interval_scatter`]: the estimates and intervals on the two axes.
+pub struct IntervalPoint {
+    pub label: String,
+    pub x: (f64, f64, f64),
+    pub y: (f64, f64, f64),
+    pub kind: PointKind,
+}
+
+/// A 2-D projection of method estimates (e.g. IQMs) with their 95% intervals as a cross of
+/// bars: the paper's methods in colour, the linear front's members as hollow squares (not
+/// joined: a 5-D front's projection is no curve), the probes in grey.
+pub fn interval_scatter(
+    path: &Path,
+    title: &str,
+    (x_label, y_label): (&str, &str),
+    points: &[IntervalPoint],
+) -> Result<(), ReportError> {
+    register_font();
+    let all: Vec<(f64, f64)> = points.iter().flat_map(|p| [(p.x.1, p.y.1), (p.x.2, p.y.2), (p.x.0, p.y.0)]).collect();
+    let (mut x0, mut x1, y0, y1) = bounds(&all);
+    let pad = 0.05 * (x1 - x0);
+    (x0, x1) = (x0 - pad, x1 + pad);
+    let root = BitMapBackend::new(path, (900, 640)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| draw_err(path, e))?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(70)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(|e| draw_err(path, e))?;
+    chart.configure_mesh().x_desc(x_label).y_desc(y_label).draw().map_err(|e| draw_err(path, e))?;
+    let grey = RGBColor(170, 170, 170);
+    for p in points.iter().filter(|p| p.kind == PointKind::Probe) {
+        chart
+            .draw_series(std::iter::once(Circle::new((p.x.0, p.y.0), 3, grey.filled())))
+            .map_err(|e| draw_err(path, e))?;
+    }
+    let front: Vec<(f64, f64)> = points.iter().filter(|p| p.kind == PointKind::Front).map(|p| (p.x.0, p.y.0)).collect();
+    if !front.is_empty() {
+        chart
+            .draw_series(front.iter().map(|&(x, y)| {
+                let (dx, dy) = (0.006 * (x1 - x0), 0.008 * (y1 - y0));
+                Rectangle::new([(x - dx, y - dy), (x + dx, y + dy)], BLACK.stroke_width(2))
+            }))
+            .map_err(|e| draw_err(path, e))?
+            .label("linear front (means)")
+            .legend(|(x, y)| Rectangle::new([(x + 5, y - 5), (x + 15, y + 5)], BLACK.stroke_width(2)));
+    }
+    for (i, p) in points.iter().filter(|p| p.kind == PointKind::Method).enumerate() {
+        let c = COLORS[i % COLORS.len()];
+        let bars = vec![
+            PathElement::new(vec![(p.x.1, p.y.0), (p.x.2, p.y.0)], c.stroke_width(2)),
+            PathElement::new(vec![(p.x.0, p.y.1), (p.x.0, p.y.2)], c.stroke_width(2)),
+        ];
+        chart.draw_series(bars).map_err(|e| draw_err(path, e))?;
+        chart
+            .draw_series(std::iter::once(Circle::new((p.x.0, p.y.0), 6, c.filled())))
+            .map_err(|e| draw_err(path, e))?
+            .label(p.label.clone())
+            .legend(move |(x, y)| Circle::new((x + 10, y), 5, c.filled()));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK.mix(0.3))
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(|e| draw_err(path, e))?;
+    root.present().map_err(|e| draw_err(path, e))
+}

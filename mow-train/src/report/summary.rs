@@ -847,6 +847,31 @@ pub fn figures(envs: &[EnvResults], out: &Path) -> Result<Vec<PathBuf>, crate::r
     for e in envs {
         let objs = e.env.objectives();
         let idx = |n: &str| objs.iter().position(|o| o.name == n).expect("objective of the env");
+        // The interval figures: the paper's methods (and the bounded PPO_MW) in colour with
+        // their IQMs and 95% intervals, the linear front's members, every other method grey.
+        let iv = e.intervals(&Bootstrap::default());
+        let paper: Vec<&str> =
+            paper_labels(e.env).iter().map(|(l, _)| *l).chain(["ppo-mw-bounded", "ppo-mw-3m"]).collect();
+        let front_labels: Vec<&str> = e.front().iter().map(|m| m.label.as_str()).collect();
+        let rows: Vec<crate::report::IntervalRow> = e
+            .methods
+            .iter()
+            .zip(&iv.methods)
+            .filter(|(m, _)| m.per_seed.len() >= 2)
+            .map(|(m, i)| crate::report::IntervalRow {
+                label: format!("{} ({} seeds)", m.label, m.seeds.len()),
+                estimate: i.hv_iqm,
+                low: i.hv_ci95[0],
+                high: i.hv_ci95[1],
+                prominent: paper.contains(&m.label.as_str()),
+            })
+            .collect();
+        if !rows.is_empty() {
+            let path = out.join(format!("hv_intervals_{}.png", e.env.name()));
+            let title = format!("{}: per-seed hypervolume, IQM and 95% bootstrap interval", e.env.name());
+            crate::report::interval_rows(&path, &title, "hypervolume of one seed's vector", &rows)?;
+            written.push(path);
+        }
         let pairs: &[(&str, &str)] = match e.env {
             EnvKind::HumanoidStandup => &[("standup", "qctrl"), ("standup", "qim")],
             _ => &[("mer", "qctrl"), ("mer", "qim"), ("mel", "lvel")],
@@ -877,6 +902,31 @@ pub fn figures(envs: &[EnvResults], out: &Path) -> Result<Vec<PathBuf>, crate::r
                 objs[j].label
             );
             crate::report::scatter(&path, &title, (objs[i].label, objs[j].label), &groups, &front)?;
+            written.push(path);
+            let points: Vec<crate::report::IntervalPoint> = e
+                .methods
+                .iter()
+                .zip(&iv.methods)
+                .map(|(m, iv)| {
+                    let kind = if paper.contains(&m.label.as_str()) {
+                        crate::report::PointKind::Method
+                    } else if front_labels.contains(&m.label.as_str()) {
+                        crate::report::PointKind::Front
+                    } else {
+                        crate::report::PointKind::Probe
+                    };
+                    crate::report::IntervalPoint {
+                        label: format!("{} ({} seeds)", m.label, m.seeds.len()),
+                        x: (iv.iqm[i], iv.ci95[i][0], iv.ci95[i][1]),
+                        y: (iv.iqm[j], iv.ci95[j][0], iv.ci95[j][1]),
+                        kind,
+                    }
+                })
+                .collect();
+            let path = out.join(format!("intervals_{}_{a}_{b}.png", e.env.name()));
+            let title =
+                format!("{}: {} vs {}, IQM over seeds with 95% intervals", e.env.name(), objs[i].label, objs[j].label);
+            crate::report::interval_scatter(&path, &title, (objs[i].label, objs[j].label), &points)?;
             written.push(path);
         }
     }
