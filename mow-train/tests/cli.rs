@@ -359,6 +359,12 @@ fn summary_writes_the_documented_shape_with_hand_computed_fronts_and_dominance()
     assert!(text.contains("| linear-c | 1 |") && text.contains("W_ij + W_ji"), "{text}");
     assert!(text.contains("| MEL-MER |") && text.contains(" 0.20, 0.20 |"), "{text}");
     assert!(figs.join("front_humanoid_mer_qctrl.png").is_file());
+    assert!(
+        figs.join("intervals_humanoid_mer_qctrl.png").is_file() && figs.join("hv_intervals_humanoid.png").is_file()
+    );
+    // The interval keys: two equal seeds of PPO_MW have intervals of no width.
+    assert_eq!(h["methods"]["ppo-mw"]["ci95"]["mer"], serde_json::json!([500.0, 500.0]));
+    assert_eq!(h["probability_of_improvement"]["ppo-mw vs ppo-mer"]["qim"], 1.0);
     // A seed whose config was written before a field existed (here env_groups, whose default
     // for such configs is 1) is the same configuration.
     let c2 = m.join("humanoid/ppo-mer/config_seed2.json");
