@@ -242,6 +242,9 @@ fn a_divergence_after_good_updates_keeps_the_last_good_checkpoint() {
     cfg.insert("learning_rate".into(), 1e30.into());
     cfg.insert("max_grad_norm".into(), 1e30.into());
     cfg.insert("anneal_lr".into(), false.into());
+    // The folder's config.json says the same (a checkpoint of another configuration than its
+    // folder's is refused: `a_checkpoint_of_another_run_is_refused`).
+    std::fs::write(out.join("config.json"), serde_json::to_vec(&ck["config"]).unwrap()).unwrap();
     std::fs::write(&path, serde_json::to_vec(&ck).unwrap()).unwrap();
     let (code, _, err) = run(bin().args(["resume", "--run"]).arg(&out));
     assert_eq!(code, 1, "{err}");

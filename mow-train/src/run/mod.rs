@@ -118,6 +118,31 @@ fn save_checkpoint(dir: &Path, state: &TrainState) -> Result<(), TrainError> {
     write_atomically(&dir.join(CHECKPOINT), &json)
 }
 
+/// A checkpoint belongs to its folder: its configuration must be the folder's `config.json`
+/// (read as [`PpoConfig`], so fields a later build added read as their defaults). A checkpoint
+/// copied in from another run (another env, algorithm or seed) is refused, naming the first
+/// differing field. A folder without `config.json` (written by hand) is not checked.
+fn check_identity(dir: &Path, state: &TrainState) -> Result<(), TrainError> {
+    let path = dir.join(CONFIG);
+    let Ok(text) = std::fs::read_to_string(&path) else {
+        return Ok(());
+    };
+    let folder: PpoConfig = serde_json::from_str(&text)
+        .map_err(|e| TrainError::Refused(format!("{}: not a run configuration: {e}", path.display())))?;
+    let (a, b) =
+        (serde_json::to_value(&folder).unwrap_or_default(), serde_json::to_value(&state.config).unwrap_or_default());
+    if let (Some(a), Some(b)) = (a.as_object(), b.as_object())
+        && let Some((k, v)) = a.iter().find(|(k, v)| b.get(*k) != Some(*v))
+    {
+        return Err(TrainError::Refused(format!(
+            "{}: the checkpoint is of another run ({k} is {} there, {v} in config.json); refused",
+            dir.join(CHECKPOINT).display(),
+            b.get(k).map_or("missing".to_string(), |x| x.to_string())
+        )));
+    }
+    Ok(())
+}
+
 /// Says on stderr that the folder's last writer died holding it (its lock is ours now).
 fn note_takeover(dir: &Path, lock: &RunLock) {
     if let Some(h) = &lock.took_over {
@@ -227,6 +252,7 @@ pub fn resume(dir: &Path, progress: Progress) -> Result<TrainState, TrainError> 
     let lock = RunLock::take(dir, "mow-train resume")?;
     note_takeover(dir, &lock);
     let mut state = load_checkpoint(dir)?;
+    check_identity(dir, &state)?;
     cut_metrics(dir, state.update)?;
     run_loop(dir, &mut state, progress)?;
     Ok(state)
@@ -288,6 +314,24 @@ mod tests {
         // A garbage line in the middle is refused.
         std::fs::write(d.join(METRICS), "{\"update\":1}\nnot json\n{\"update\":2}\n").unwrap();
         assert!(cut_metrics(d, 2).unwrap_err().to_string().contains("line 2: not a metrics line"));
+    }
+
+    #[test]
+    fn a_checkpoint_of_another_run_is_refused_and_its_own_is_not() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        let cfg = PpoConfig::defaults(crate::env::EnvKind::Humanoid);
+        std::fs::write(d.join(CONFIG), serde_json::to_vec(&cfg).unwrap()).unwrap();
+        let mine = TrainState::new(cfg.clone()).unwrap();
+        check_identity(d, &mine).unwrap();
+        // A HumanoidStandup checkpoint copied into a Humanoid run.
+        let other = TrainState::new(PpoConfig::defaults(crate::env::EnvKind::HumanoidStandup)).unwrap();
+        let e = check_identity(d, &other).unwrap_err();
+        assert!(matches!(e, TrainError::Refused(_)));
+        assert!(e.to_string().contains("the checkpoint is of another run"), "{e}");
+        // Another seed of the same configuration is another run too.
+        let seed2 = TrainState::new(PpoConfig { seed: 2, ..cfg }).unwrap();
+        assert!(check_identity(d, &seed2).unwrap_err().to_string().contains("seed"));
     }
 
     #[test]
