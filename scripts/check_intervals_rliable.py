@@ -2,7 +2,7 @@
 """Cross-checks summary.json's interval estimates with the rliable package (PyPI), run by hand:
 
     pip install rliable 'pandas<3'      # arch, which rliable uses, does not import under pandas 3
-    python3 scripts/check_intervals_rliable.py [docs/results/summary.json]   # ~10 minutes
+    python3 scripts/check_intervals_rliable.py [docs/results/summary.json]   # ~20 minutes
 
 For every method with at least 2 seeds: each objective's IQM (rliable's `aggregate_iqm` on the
 seeds as runs of one task) and its 95% interval (`get_interval_estimates`, percentile method,
