@@ -222,6 +222,25 @@ fn divergence_stops_with_a_clear_error_and_keeps_the_checkpoint() {
     assert_eq!(code, 0, "{err}");
 }
 
+/// A checkpoint that is not of its folder's configuration (copied in from another run) is
+/// refused by every command that reads it: resume, export, eval (exit 2, naming the field).
+#[test]
+fn a_checkpoint_of_another_run_is_refused_by_resume_export_and_eval() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let (code, _, err) = run(&mut tiny_steps(&out, 3, 256));
+    assert_eq!(code, 0, "{err}");
+    let path = out.join("config.json");
+    let mut cfg: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    cfg["env"] = "humanoid-standup".into();
+    std::fs::write(&path, cfg.to_string()).unwrap();
+    for cmd in [&["resume"][..], &["eval", "--episodes", "1"], &["export", "--out", "/dev/null"]] {
+        let (code, _, err) = run(bin().args(cmd).arg("--run").arg(&out));
+        assert_eq!(code, 2, "{cmd:?}: {err}");
+        assert!(err.contains("the checkpoint is of another run") && err.contains("env"), "{cmd:?}: {err}");
+    }
+}
+
 #[test]
 fn a_divergence_after_good_updates_keeps_the_last_good_checkpoint() {
     // Two good updates, then the run is made to diverge at its third: its checkpoint's

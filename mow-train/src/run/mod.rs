@@ -103,14 +103,18 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), TrainError> {
     std::fs::rename(&tmp, path).map_err(|e| io(path, e))
 }
 
-/// The run's state from `checkpoint.json`. A missing or damaged checkpoint is bad input
-/// (`TrainError::Refused`, exit 2), for every command that reads one.
+/// The run's state from `checkpoint.json`, which must be of the folder's configuration
+/// ([`check_identity`]). A missing, damaged or foreign checkpoint is bad input
+/// (`TrainError::Refused`, exit 2), for every command that reads one (resume, eval, export,
+/// report).
 pub fn load_checkpoint(dir: &Path) -> Result<TrainState, TrainError> {
     let path = dir.join(CHECKPOINT);
     let refused = |what: String| TrainError::Refused(format!("{}: {what}", path.display()));
     let text = std::fs::read_to_string(&path)
         .map_err(|e| refused(format!("{e}; is this a run folder written by `mow-train train`?")))?;
-    serde_json::from_str(&text).map_err(|e| refused(format!("not a valid checkpoint: {e}")))
+    let state = serde_json::from_str(&text).map_err(|e| refused(format!("not a valid checkpoint: {e}")))?;
+    check_identity(dir, &state)?;
+    Ok(state)
 }
 
 fn save_checkpoint(dir: &Path, state: &TrainState) -> Result<(), TrainError> {
@@ -252,7 +256,6 @@ pub fn resume(dir: &Path, progress: Progress) -> Result<TrainState, TrainError> 
     let lock = RunLock::take(dir, "mow-train resume")?;
     note_takeover(dir, &lock);
     let mut state = load_checkpoint(dir)?;
-    check_identity(dir, &state)?;
     cut_metrics(dir, state.update)?;
     run_loop(dir, &mut state, progress)?;
     Ok(state)
