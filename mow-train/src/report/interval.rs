@@ -62,6 +62,11 @@ pub fn percentile(xs: &[f64], q: f64) -> f64 {
     v[lo] + (v[hi] - v[lo]) * (pos - lo as f64)
 }
 
+/// The central 95% of `stats`: its 2.5th and 97.5th percentiles.
+fn central95(stats: &[f64]) -> [f64; 2] {
+    [percentile(stats, 2.5), percentile(stats, 97.5)]
+}
+
 /// `P(X > Y) + P(X = Y) / 2` over every pair of a value of `x` and a value of `y`.
 pub fn probability_of_improvement(x: &[f64], y: &[f64]) -> f64 {
     let mut s = 0.0;
@@ -124,7 +129,7 @@ impl Bootstrap {
                 stat(&s)
             })
             .collect();
-        [percentile(&stats, 2.5), percentile(&stats, 97.5)]
+        central95(&stats)
     }
 
     /// The 95% interval of the IQM of every objective of `per_seed` (seeds x objectives): one
@@ -139,7 +144,7 @@ impl Bootstrap {
                 st.push(iqm_at(|i| per_seed[i][j], &idx));
             }
         }
-        stats.iter().map(|s| [percentile(s, 2.5), percentile(s, 97.5)]).collect()
+        stats.iter().map(|s| central95(s)).collect()
     }
 
     /// Per objective, the 95% interval of `IQM(b) - IQM(a)`, the seeds of `a` and of `b`
@@ -154,7 +159,7 @@ impl Bootstrap {
                 st.push(iqm_at(|i| b[i][j], &ib) - iqm_at(|i| a[i][j], &ia));
             }
         }
-        stats.iter().map(|s| [percentile(s, 2.5), percentile(s, 97.5)]).collect()
+        stats.iter().map(|s| central95(s)).collect()
     }
 
     /// The 95% interval of [`probability_of_improvement`] of `x` over `y`, both resampled.
@@ -167,7 +172,7 @@ impl Bootstrap {
                 probability_of_improvement(&xs, &ys)
             })
             .collect();
-        [percentile(&stats, 2.5), percentile(&stats, 97.5)]
+        central95(&stats)
     }
 }
 

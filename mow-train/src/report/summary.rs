@@ -426,8 +426,12 @@ impl EnvResults {
 
     /// The summary.json entry of this env (module doc).
     pub fn to_json(&self) -> serde_json::Value {
+        self.to_json_with(&self.intervals(&Bootstrap::default()))
+    }
+
+    /// [`EnvResults::to_json`] with this env's intervals already computed.
+    pub fn to_json_with(&self, iv: &Intervals) -> serde_json::Value {
         let names: Vec<&str> = self.env.objectives().iter().map(|o| o.name).collect();
-        let iv = self.intervals(&Bootstrap::default());
         let by_objective = |xs: &[[f64; 2]]| -> serde_json::Map<String, serde_json::Value> {
             names.iter().zip(xs).map(|(n, c)| (n.to_string(), serde_json::json!(c))).collect()
         };
@@ -494,13 +498,11 @@ impl EnvResults {
     }
 }
 
-/// The whole summary.json.
-pub fn summary_json(envs: &[EnvResults]) -> serde_json::Value {
-    let mut map = serde_json::Map::new();
-    for e in envs {
-        map.insert(e.env.name().to_string(), e.to_json());
-    }
-    serde_json::Value::Object(map)
+/// The whole summary.json, each env with its intervals (`ivs[i]` of `envs[i]`).
+pub fn summary_json(envs: &[EnvResults], ivs: &[Intervals]) -> serde_json::Value {
+    serde_json::Value::Object(
+        envs.iter().zip(ivs).map(|(e, iv)| (e.env.name().to_string(), e.to_json_with(iv))).collect(),
+    )
 }
 
 fn fmt_num(x: f64) -> String {
@@ -550,6 +552,11 @@ pub fn spearman(a: &[f64], b: &[f64]) -> Option<f64> {
 /// objective in bold), hypervolume (raw and normalised), who dominates whom, and W beside the
 /// front's trade-offs.
 pub fn markdown(e: &EnvResults) -> String {
+    markdown_with(e, &e.intervals(&Bootstrap::default()))
+}
+
+/// [`markdown`] with the env's intervals already computed.
+pub fn markdown_with(e: &EnvResults, iv: &Intervals) -> String {
     let objs = e.env.objectives();
     let mut s = String::new();
     let best: Vec<f64> =
@@ -587,9 +594,8 @@ pub fn markdown(e: &EnvResults) -> String {
             if dom.is_empty() { "-".to_string() } else { dom.join(", ") }
         );
     }
-    let iv = e.intervals(&Bootstrap::default());
-    s += &interval_tables(e, &iv);
-    s += &paper_table(e, &iv);
+    s += &interval_tables(e, iv);
+    s += &paper_table(e, iv);
     let front = e.front();
     let fm: Vec<Vec<f64>> = front.iter().map(|m| m.mean()).collect();
     s += &format!(
@@ -842,14 +848,23 @@ fn interval_tables(e: &EnvResults, iv: &Intervals) -> String {
 /// The projections of docs/RESULTS.md: each pair's PNG with every method's seeds marked and the
 /// linear front's means joined (sorted along the x objective).
 pub fn figures(envs: &[EnvResults], out: &Path) -> Result<Vec<PathBuf>, crate::report::ReportError> {
+    let ivs: Vec<Intervals> = envs.iter().map(|e| e.intervals(&Bootstrap::default())).collect();
+    figures_with(envs, &ivs, out)
+}
+
+/// [`figures`] with each env's intervals already computed (`ivs[i]` of `envs[i]`).
+pub fn figures_with(
+    envs: &[EnvResults],
+    ivs: &[Intervals],
+    out: &Path,
+) -> Result<Vec<PathBuf>, crate::report::ReportError> {
     std::fs::create_dir_all(out).map_err(|e| crate::report::ReportError::Input(format!("{}: {e}", out.display())))?;
     let mut written = Vec::new();
-    for e in envs {
+    for (e, iv) in envs.iter().zip(ivs) {
         let objs = e.env.objectives();
         let idx = |n: &str| objs.iter().position(|o| o.name == n).expect("objective of the env");
         // The interval figures: the paper's methods (and the bounded PPO_MW) in colour with
         // their IQMs and 95% intervals, the linear front's members, every other method grey.
-        let iv = e.intervals(&Bootstrap::default());
         let paper: Vec<&str> =
             paper_labels(e.env).iter().map(|(l, _)| *l).chain(["ppo-mw-bounded", "ppo-mw-3m"]).collect();
         let front_labels: Vec<&str> = e.front().iter().map(|m| m.label.as_str()).collect();
@@ -951,19 +966,21 @@ pub fn write(
     figures: Option<&Path>,
 ) -> Result<Vec<PathBuf>, WriteError> {
     let envs = load(results).map_err(|e| WriteError::Input(e.to_string()))?;
-    let text = serde_json::to_string_pretty(&summary_json(&envs)).expect("finite numbers");
+    // The bootstrap is most of summary's time: once per env, for the JSON, tables and figures.
+    let ivs: Vec<Intervals> = envs.iter().map(|e| e.intervals(&Bootstrap::default())).collect();
+    let text = serde_json::to_string_pretty(&summary_json(&envs, &ivs)).expect("finite numbers");
     let put = |path: &Path, body: String| {
         crate::run::write_atomically(path, body.as_bytes()).map_err(|e| WriteError::Output(e.to_string()))
     };
     put(out, format!("{text}\n"))?;
     let mut written = vec![out.to_path_buf()];
     if let Some(md) = markdown {
-        let body: String = envs.iter().map(self::markdown).collect::<Vec<_>>().join("\n");
+        let body: String = envs.iter().zip(&ivs).map(|(e, iv)| markdown_with(e, iv)).collect::<Vec<_>>().join("\n");
         put(md, format!("<!-- generated by `mow-train summary --markdown`; do not edit -->\n\n{body}"))?;
         written.push(md.to_path_buf());
     }
     if let Some(dir) = figures {
-        written.extend(self::figures(&envs, dir).map_err(|e| WriteError::Output(e.to_string()))?);
+        written.extend(figures_with(&envs, &ivs, dir).map_err(|e| WriteError::Output(e.to_string()))?);
     }
     Ok(written)
 }
