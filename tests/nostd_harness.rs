@@ -28,7 +28,7 @@ fn policy_links_and_runs_without_std_libc_or_allocator() {
     let seed = [11u8; 32];
     let (signed, key) = (target.join("harness_signed.blob"), target.join("harness.pub.bin"));
     let mut s = bytes.clone();
-    s.extend_from_slice(&mow_core::signature::trailer(&bytes, &seed));
+    s.extend_from_slice(&mow_core::signature::trailer(&bytes, &seed).unwrap());
     std::fs::write(&signed, s).unwrap();
     std::fs::write(&key, mow_core::signature::public_key(&seed)).unwrap();
     // A v2 set: policy 0 the same snapshot in int8 (calibrated on synthetic normalised

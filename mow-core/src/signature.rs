@@ -59,15 +59,19 @@ pub fn verify<'a>(bytes: &'a [u8], public_key: &[u8; 32]) -> Result<&'a [u8], Bl
 }
 
 /// The trailer that signs `body` with the 32-byte secret seed `seed` (deterministic Ed25519);
-/// append it to `body` to get the signed blob.
-pub fn trailer(body: &[u8], seed: &[u8; 32]) -> [u8; TRAILER_LEN] {
+/// append it to `body` to get the signed blob. An all-zero seed is no key (the Ed25519 library
+/// panics signing with it): refused as [`BlobError::BadValue`].
+pub fn trailer(body: &[u8], seed: &[u8; 32]) -> Result<[u8; TRAILER_LEN], BlobError> {
+    if *seed == [0u8; 32] {
+        return Err(BlobError::BadValue { what: "secret key (all zeros)" });
+    }
     let kp = ed25519_compact::KeyPair::from_seed(ed25519_compact::Seed::new(*seed));
     let sig = kp.sk.sign(body, None);
     let mut t = [0u8; TRAILER_LEN];
     t[..4].copy_from_slice(&TRAILER_MAGIC);
     t[4..36].copy_from_slice(kp.pk.as_ref());
     t[36..].copy_from_slice(sig.as_ref());
-    t
+    Ok(t)
 }
 
 /// A key file's text (`mow.pub`, `mow.key`: 64 hex digits, surrounding whitespace ignored) as
@@ -136,7 +140,8 @@ mod tests {
         let body = &b[..56];
         let mut signed = [0u8; 56 + TRAILER_LEN];
         signed[..56].copy_from_slice(body);
-        signed[56..].copy_from_slice(&trailer(body, &seed));
+        signed[56..].copy_from_slice(&trailer(body, &seed).unwrap());
+        assert_eq!(trailer(body, &[0u8; 32]), Err(BlobError::BadValue { what: "secret key (all zeros)" }));
         let pk = public_key(&seed);
         assert_eq!(verify(&signed, &pk), Ok(body));
         // Unsigned: the body alone, and a body whose tail merely looks like a trailer's length.
@@ -160,7 +165,7 @@ mod tests {
         // Signed by another key: named by its fingerprint.
         let mut f = [0u8; 56 + TRAILER_LEN];
         f[..56].copy_from_slice(body);
-        f[56..].copy_from_slice(&trailer(body, &other));
+        f[56..].copy_from_slice(&trailer(body, &other).unwrap());
         assert_eq!(verify(&f, &pk), Err(BlobError::OtherSigner { fingerprint: fingerprint(&public_key(&other)) }));
         // ... and a foreign trailer carrying the trusted key but another's signature.
         let mut g = f;

@@ -206,7 +206,7 @@ fn main() {
     let seed = [3u8; 32];
     let key = mow_core::signature::public_key(&seed);
     let mut signed = bytes.clone();
-    signed.extend_from_slice(&mow_core::signature::trailer(&bytes, &seed));
+    signed.extend_from_slice(&mow_core::signature::trailer(&bytes, &seed).expect("a nonzero seed"));
     let signed_load_ns = time_ns(5, || {
         black_box(Policy::<348, 17, 64, 8>::from_signed_blob(black_box(&signed), &key).unwrap());
     });

@@ -263,7 +263,7 @@ fn the_signed_loader_never_panics_and_accepts_only_the_signed_bytes() {
     let seed = [5u8; 32];
     let pk = mow_core::signature::public_key(&seed);
     let mut signed = good.clone();
-    signed.extend_from_slice(&mow_core::signature::trailer(&good, &seed));
+    signed.extend_from_slice(&mow_core::signature::trailer(&good, &seed).unwrap());
     assert!(Small::from_signed_blob(&signed, &pk).is_ok());
     assert_eq!(Small::from_signed_blob(&good, &pk).err(), Some(BlobError::Unsigned));
     let mut outcomes: BTreeMap<String, usize> = BTreeMap::new();

@@ -629,7 +629,7 @@ use mow_train::run::cores;
 fn signed(blob: Vec<u8>, key: Option<&std::path::Path>) -> Result<Vec<u8>, Failure> {
     match key {
         None => Ok(blob),
-        Some(k) => Ok(keys::sign(&blob, &keys::read_secret(k).map_err(Failure::Input)?)),
+        Some(k) => keys::sign(&blob, &keys::read_secret(k).map_err(Failure::Input)?).map_err(Failure::Input),
     }
 }
 

@@ -78,11 +78,13 @@ pub fn keygen(dir: &Path) -> Result<(PathBuf, PathBuf), String> {
     Ok((sk, pk))
 }
 
-/// `blob` followed by its signature trailer under the secret `seed`.
-pub fn sign(blob: &[u8], seed: &[u8; 32]) -> Vec<u8> {
+/// `blob` followed by its signature trailer under the secret `seed` (refused: a seed that is
+/// no key, which [`read_secret`] already refuses by name).
+pub fn sign(blob: &[u8], seed: &[u8; 32]) -> Result<Vec<u8>, String> {
+    let t = mow_core::signature::trailer(blob, seed).map_err(|e| e.to_string())?;
     let mut out = blob.to_vec();
-    out.extend_from_slice(&mow_core::signature::trailer(blob, seed));
-    out
+    out.extend_from_slice(&t);
+    Ok(out)
 }
 
 #[cfg(test)]
@@ -105,6 +107,7 @@ mod tests {
         std::fs::write(&zero, "0".repeat(64)).unwrap();
         assert!(read_secret(&zero).unwrap_err().contains("all zeros"));
         // And a real key still signs.
-        assert!(sign(b"blob", &seed).len() > 4);
+        assert!(sign(b"blob", &seed).unwrap().len() > 4);
+        assert!(sign(b"blob", &[0u8; 32]).is_err());
     }
 }
