@@ -34,12 +34,12 @@ use mow_policy::BlobError;
 
 use crate::core::{ControlLoop, MonitorSchedule};
 
+/// The schedules in the order of their byte in [`CMD_MONITOR`] (0, 1).
+const MONITOR_CODES: [MonitorSchedule; 2] = [MonitorSchedule::EveryTick, MonitorSchedule::RoundRobin];
+
 /// The schedule's byte in [`CMD_MONITOR`].
 pub fn monitor_code(s: MonitorSchedule) -> u8 {
-    match s {
-        MonitorSchedule::EveryTick => 0,
-        MonitorSchedule::RoundRobin => 1,
-    }
+    MONITOR_CODES.iter().position(|&c| c == s).unwrap_or(0) as u8
 }
 
 /// The first bytes the firmware sends after reset.
@@ -277,11 +277,7 @@ pub fn serve<L: Link, B: Board, const OBS: usize, const ACT: usize, const WIDTH:
                 put_text(&mut out, link, t.bytes());
             }
             CMD_MONITOR => {
-                let schedule = match read_u8(link) {
-                    0 => Some(MonitorSchedule::EveryTick),
-                    1 => Some(MonitorSchedule::RoundRobin),
-                    _ => None,
-                };
+                let schedule = MONITOR_CODES.get(read_u8(link) as usize).copied();
                 if let Some(s) = schedule {
                     fw.set_monitor(s);
                 }
