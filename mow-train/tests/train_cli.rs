@@ -234,11 +234,14 @@ fn a_checkpoint_of_another_run_is_refused_by_resume_export_and_eval() {
     let mut cfg: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
     cfg["env"] = "humanoid-standup".into();
     std::fs::write(&path, cfg.to_string()).unwrap();
-    for cmd in [&["resume"][..], &["eval", "--episodes", "1"], &["export", "--out", "/dev/null"]] {
+    let blob = dir.path().join("refused.blob");
+    let blob_arg = blob.to_str().unwrap();
+    for cmd in [&["resume"][..], &["eval", "--episodes", "1"], &["export", "--out", blob_arg]] {
         let (code, _, err) = run(bin().args(cmd).arg("--run").arg(&out));
         assert_eq!(code, 2, "{cmd:?}: {err}");
         assert!(err.contains("the checkpoint is of another run") && err.contains("env"), "{cmd:?}: {err}");
     }
+    assert!(!blob.exists(), "a refused export wrote nothing");
 }
 
 #[test]
@@ -358,11 +361,14 @@ fn invalid_training_flags_exit_2() {
     let dmg = dir.path().join("damaged");
     std::fs::create_dir_all(&dmg).unwrap();
     std::fs::write(dmg.join("checkpoint.json"), "{\"update\": 3").unwrap();
-    for cmd in [&["resume"][..], &["eval", "--episodes", "1"], &["export", "--out", "/dev/null"]] {
+    let blob = dir.path().join("refused.blob");
+    let blob_arg = blob.to_str().unwrap();
+    for cmd in [&["resume"][..], &["eval", "--episodes", "1"], &["export", "--out", blob_arg]] {
         let (code, _, err) = run(bin().args(cmd).arg("--run").arg(&dmg));
         assert_eq!(code, 2, "{cmd:?}: {err}");
         assert!(err.contains("not a valid checkpoint") && err.trim().lines().count() == 1, "{cmd:?}: {err}");
     }
+    assert!(!blob.exists(), "a refused export wrote nothing");
 }
 
 #[test]

@@ -92,8 +92,26 @@ fn io(path: &Path, e: impl std::fmt::Display) -> TrainError {
     TrainError::Io(format!("{}: {e}", path.display()))
 }
 
-/// Writes `bytes` to `path` through a temporary file and a rename.
+/// Writes `bytes` to `path` through a temporary file and a rename, so that a reader never
+/// sees half a file and a killed writer leaves the old one.
+///
+/// A path that names something other than a regular file (`/dev/null`, `/dev/stdout`, a FIFO)
+/// is written in place: a rename would replace the device node or pipe with a regular file (as
+/// root, renaming onto `/dev/null` turns it into a file that every later `< /dev/null` reads).
+/// A symbolic link is followed, so the file it points to is replaced, not the link.
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), TrainError> {
+    let resolved;
+    let path = match std::fs::metadata(path) {
+        Ok(meta) if !meta.is_file() && !meta.is_dir() => {
+            let mut f = std::fs::OpenOptions::new().write(true).open(path).map_err(|e| io(path, e))?;
+            return f.write_all(bytes).and_then(|()| f.flush()).map_err(|e| io(path, e));
+        }
+        Ok(_) if std::fs::symlink_metadata(path).is_ok_and(|m| m.file_type().is_symlink()) => {
+            resolved = std::fs::canonicalize(path).map_err(|e| io(path, e))?;
+            resolved.as_path()
+        }
+        _ => path,
+    };
     let mut tmp = path.as_os_str().to_owned();
     tmp.push(".tmp");
     let tmp = PathBuf::from(tmp);
@@ -275,6 +293,35 @@ pub fn export_blob(dir: &Path) -> Result<Vec<u8>, TrainError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_atomic_write_to_a_fifo_writes_through_it_and_leaves_the_fifo() {
+        use std::os::unix::fs::FileTypeExt;
+        let dir = tempfile::tempdir().unwrap();
+        let fifo = dir.path().join("pipe");
+        let made = std::process::Command::new("mkfifo").arg(&fifo).status().unwrap();
+        assert!(made.success());
+        let reader = {
+            let fifo = fifo.clone();
+            std::thread::spawn(move || std::fs::read(fifo).unwrap())
+        };
+        write_atomically(&fifo, b"blob bytes").unwrap();
+        assert_eq!(reader.join().unwrap(), b"blob bytes");
+        assert!(std::fs::symlink_metadata(&fifo).unwrap().file_type().is_fifo(), "the FIFO was replaced");
+        assert!(!dir.path().join("pipe.tmp").exists());
+    }
+
+    #[test]
+    fn an_atomic_write_through_a_symlink_replaces_its_target_and_keeps_the_link() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("real.blob");
+        std::fs::write(&target, b"old").unwrap();
+        let link = dir.path().join("link.blob");
+        std::os::unix::fs::symlink(&target, &link).unwrap();
+        write_atomically(&link, b"new").unwrap();
+        assert!(std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink());
+        assert_eq!(std::fs::read(&target).unwrap(), b"new");
+    }
 
     fn metrics_of(updates: &[usize]) -> String {
         updates.iter().map(|u| format!("{{\"update\":{u},\"global_step\":{}}}\n", u * 10)).collect()
