@@ -7,8 +7,12 @@
 //! `aols_time CHECKPOINT --sizes 250,500,1000 [--window 50]` instead times one AOLS step with
 //! the checkpoint's S and Q against the size of its history: for each size, the newest that
 //! many visited weights (older ones from `ols::synthetic_history` when the checkpoint has fewer),
-//! unbounded and with a window of `--window` updates (docs/RESULTS.md, "Bounded AOLS").
-use mow_train::algo::ols::{self, Aols, Visited};
+//! unbounded and with a window of `--window` updates, by each LP solver (clarabel, the simplex),
+//! and whether both give the same Q (docs/RESULTS.md, "Bounded AOLS").
+//!
+//! `aols_time CHECKPOINT --check` solves every corner's bound by the simplex, by microlp on the
+//! same LP and by clarabel, and prints how far they differ.
+use mow_train::algo::ols::{self, Aols, LpSolver, Visited};
 use std::time::Instant;
 
 fn main() {
@@ -24,6 +28,10 @@ fn main() {
     let aols: Aols = serde_json::from_value(ck["aols"].clone()).expect("a checkpoint of ppo-mw or ppo-ccs");
     let args: Vec<String> = std::env::args().collect();
     let flag = |name: &str| args.iter().position(|a| a == name).and_then(|i| args.get(i + 1)).cloned();
+    if args.iter().any(|a| a == "--check") {
+        check_solvers(&aols);
+        return;
+    }
     if let Some(sizes) = flag("--sizes") {
         let sizes: Vec<usize> = sizes.split(',').map(|x| x.parse().expect("--sizes: integers")).collect();
         let window: usize = flag("--window").map_or(50, |x| x.parse().expect("--window: an integer"));
@@ -39,7 +47,13 @@ fn main() {
     let t = Instant::now();
     let bounded =
         corners.iter().filter(|w| matches!(ols::optimistic_value(w, &visited, aols.eps), Ok(Some(_)))).count();
-    println!("optimistic_value x {}: {:.3} s ({bounded} bounded)", corners.len(), t.elapsed().as_secs_f64());
+    println!("optimistic_value x {} (clarabel): {:.3} s ({bounded} bounded)", corners.len(), t.elapsed().as_secs_f64());
+    let t = Instant::now();
+    let bounded = corners
+        .iter()
+        .filter(|w| matches!(ols::optimistic_value_with(w, &visited, aols.eps, LpSolver::Simplex), Ok(Some(_))))
+        .count();
+    println!("optimistic_value x {} (simplex): {:.3} s ({bounded} bounded)", corners.len(), t.elapsed().as_secs_f64());
     let t = Instant::now();
     let u = ols::undominated(&aols.values).expect("undominated");
     println!("undominated: {} of {} in {:.3} s", u.len(), aols.values.len(), t.elapsed().as_secs_f64());
@@ -80,18 +94,18 @@ fn by_history_size(ck: &serde_json::Value, aols: &Aols, sizes: &[usize], window:
         window * k
     );
     println!(
-        "| visited weights | of them synthetic | Q unbounded | unbounded s | Q bounded | bounded s | bounded LP rows |"
+        "| visited weights | of them synthetic | Q unbounded | unbounded s (clarabel) | unbounded s (simplex) | Q bounded | bounded s (clarabel) | bounded s (simplex) | bounded LP rows | same Q |"
     );
-    println!("|---:|---:|---:|---:|---:|---:|---:|");
+    println!("|---:|---:|---:|---:|---:|---:|---:|---:|---:|:---:|");
     for &n in sizes {
         let mut base = aols.clone();
         base.visited = all[all.len() - n.min(all.len())..].to_vec();
-        let time = |max_visited: usize| {
+        let time = |max_visited: usize, solver: LpSolver| {
             let mut ts = Vec::new();
             let mut last = base.clone();
             for _ in 0..5 {
                 let mut a = base.clone();
-                a.max_visited = max_visited;
+                (a.max_visited, a.solver) = (max_visited, solver);
                 let t = Instant::now();
                 a.add_policy(v.clone(), &rows).expect("AOLS step");
                 ts.push(t.elapsed().as_secs_f64());
@@ -100,14 +114,63 @@ fn by_history_size(ck: &serde_json::Value, aols: &Aols, sizes: &[usize], window:
             ts.sort_by(f64::total_cmp);
             (ts[2], last)
         };
-        let (tu, u) = time(0);
-        let (tb, b) = time(window * k);
+        let (tu, u) = time(0, LpSolver::Clarabel);
+        let (tus, us) = time(0, LpSolver::Simplex);
+        let (tb, b) = time(window * k, LpSolver::Clarabel);
+        let (tbs, bs) = time(window * k, LpSolver::Simplex);
+        // The same candidates (weights) in Q, and each Delta within 1e-6 relative.
+        let same = |x: &Aols, y: &Aols| {
+            x.queue.len() == y.queue.len()
+                && x.queue.iter().zip(&y.queue).all(|(p, q)| {
+                    p.w == q.w && (p.delta == q.delta || (p.delta - q.delta).abs() <= 1e-6 * p.delta.abs().max(1.0))
+                })
+        };
         println!(
-            "| {n} | {} | {} | {tu:.4} | {} | {tb:.4} | {} |",
+            "| {n} | {} | {} | {tu:.4} | {tus:.4} | {} | {tb:.4} | {tbs:.4} | {} | {} |",
             n.saturating_sub(aols.visited.len()),
             u.queue.len(),
             b.queue.len(),
-            b.visited.len()
+            b.visited.len(),
+            if same(&u, &us) && same(&b, &bs) { "yes" } else { "no" }
         );
     }
+}
+
+/// `--check`: every corner's optimistic bound by the simplex, by microlp on the same LP, and by
+/// clarabel on the raw weights; the largest relative differences and the outcomes that differ.
+fn check_solvers(aols: &Aols) {
+    let corners = ols::corner_weights(&aols.values).expect("corners");
+    let visited: Vec<Visited> =
+        aols.visited.iter().map(|w| Visited { w: w.clone(), u: ols::scalarised_max(&aols.values, w).0 }).collect();
+    let rel = |a: f64, b: f64| (a - b).abs() / a.abs().max(b.abs()).max(1.0);
+    let (mut micro, mut clar) = ((0.0f64, 0usize, 0usize), (0.0f64, 0usize));
+    let mut bounded = 0;
+    for w in &corners {
+        let s = ols::optimistic_value_with(w, &visited, aols.eps, LpSolver::Simplex);
+        let m = ols::optimistic_value_microlp(w, &visited, aols.eps);
+        let c = ols::optimistic_value(w, &visited, aols.eps);
+        match (&s, &m) {
+            (Ok(Some(a)), Ok(Some(b))) => micro.0 = micro.0.max(rel(*a, *b)),
+            (Ok(None), Ok(None)) => {}
+            (_, Err(_)) => micro.2 += 1,
+            _ => micro.1 += 1,
+        }
+        match (&s, &c) {
+            (Ok(Some(a)), Ok(Some(b))) => clar.0 = clar.0.max(rel(*a, *b)),
+            (Ok(None), Ok(None)) => {}
+            _ => clar.1 += 1,
+        }
+        bounded += matches!(s, Ok(Some(_))) as usize;
+    }
+    println!(
+        "|S| {}, visited {}, corners {} ({bounded} bounded by the simplex); simplex vs microlp: max rel diff {:.1e}, other outcome {}, microlp failed {}; simplex vs clarabel (raw weights): max rel diff {:.1e}, other outcome {}",
+        aols.values.len(),
+        visited.len(),
+        corners.len(),
+        micro.0,
+        micro.1,
+        micro.2,
+        clar.0,
+        clar.1
+    );
 }

@@ -124,6 +124,11 @@ struct TrainArgs {
     /// --preset paper's). Default 20 (docs/TRAINING.md, "Bounded AOLS").
     #[arg(long, value_parser = clap::value_parser!(u64).range(0..=1_000_000))]
     aols_window: Option<u64>,
+    /// ppo-mw: the solver of AOLS's optimistic bounds: simplex (a dense simplex on the bound's
+    /// dual, the default) or clarabel (the interior-point solver of --preset paper and of
+    /// every run before the choice; docs/TRAINING.md, "Bounded AOLS").
+    #[arg(long, value_enum)]
+    aols_solver: Option<mow_train::algo::ols::LpSolver>,
     /// The objective to maximise (humanoid: mel, mer, lvel, qctrl, qim; humanoid-standup:
     /// standup, qctrl, qim; mo-humanoid: velocity, energy). Default: mer / standup / velocity.
     #[arg(long)]
@@ -287,6 +292,11 @@ impl TrainArgs {
             None if c.algo == "ppo-mw" => c.aols_window,
             None => 0,
         };
+        c.aols_solver = match self.aols_solver {
+            Some(solver) => solver,
+            None if c.algo == "ppo-mw" => c.aols_solver,
+            None => Default::default(),
+        };
         c
     }
 }
@@ -433,6 +443,9 @@ enum Command {
         /// As train's --aols-window (default: train's).
         #[arg(long, value_parser = clap::value_parser!(u64).range(0..=1_000_000))]
         aols_window: Option<u64>,
+        /// As train's --aols-solver (default: train's).
+        #[arg(long, value_enum)]
+        aols_solver: Option<mow_train::algo::ols::LpSolver>,
         #[arg(long)]
         json: bool,
     },
@@ -695,6 +708,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             env_groups,
             aols_history,
             aols_window,
+            aols_solver,
             json,
         } => {
             let mut c = PpoConfig::defaults(env);
@@ -712,6 +726,11 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 Some(n) => n as usize,
                 None if c.algo == "ppo-mw" => c.aols_window,
                 None => 0,
+            };
+            c.aols_solver = match aols_solver {
+                Some(solver) => solver,
+                None if c.algo == "ppo-mw" => c.aols_solver,
+                None => Default::default(),
             };
             c.validate()?;
             let r = bench::bench_train(c, updates as usize, aols_history as usize)?;
@@ -790,6 +809,11 @@ fn run(cli: Cli) -> Result<(), Failure> {
             if config.algo != "ppo-mw" && config.aols_window != 0 {
                 return Err(Failure::Input(
                     "--aols-window is for --algo ppo-mw (no other algorithm solves an optimistic bound)".into(),
+                ));
+            }
+            if config.algo != "ppo-mw" && args.aols_solver.is_some() {
+                return Err(Failure::Input(
+                    "--aols-solver is for --algo ppo-mw (no other algorithm solves an optimistic bound)".into(),
                 ));
             }
             config.validate()?;

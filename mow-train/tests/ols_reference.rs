@@ -5,7 +5,9 @@
 //! degenerate value sets, I = 2..=5.
 
 use microlp::{ComparisonOp, OptimizationDirection, Problem};
-use mow_train::algo::ols::{Visited, corner_weights, dot, optimistic_value, scalarised_max, support, undominated};
+use mow_train::algo::ols::{
+    LpSolver, Visited, corner_weights, dot, optimistic_value_with, scalarised_max, support, undominated,
+};
 use nalgebra::{DMatrix, DVector};
 use rand::{Rng, SeedableRng, rngs::StdRng};
 
@@ -172,15 +174,91 @@ fn check_set(values: &[Vec<f64>], rng: &mut StdRng, label: &str) {
                 (g, w) => panic!("{label}: V_US({:?}): LP {g:?}, brute force {w:?}", c.w),
             }
         }
-        // A random non-corner direction too.
+        // A random non-corner direction too; both solvers.
         let cdir = simplex_point(rng, d);
-        let (g, w) = (optimistic_value(&cdir, &visited, eps).unwrap(), brute_optimistic(&cdir, &visited, eps));
-        match (g, w) {
-            (None, None) => {}
-            (Some(g), Some(w)) => assert!((g - w).abs() < 1e-6, "{label}: {g} vs {w}"),
-            other => panic!("{label}: {other:?}"),
+        let directions = sup.corners.iter().map(|c| c.w.clone()).chain([cdir]);
+        for c in directions {
+            let want = brute_optimistic(&c, &visited, eps);
+            for solver in [LpSolver::Clarabel, LpSolver::Simplex] {
+                match (optimistic_value_with(&c, &visited, eps, solver).unwrap(), want) {
+                    (None, None) => {}
+                    (Some(g), Some(w)) => {
+                        assert!((g - w).abs() < 1e-6, "{label} {solver:?}: V_US({c:?}) = {g}, brute force {w}")
+                    }
+                    other => panic!("{label} {solver:?}: V_US({c:?}): {other:?}"),
+                }
+            }
         }
     }
+}
+
+/// The simplex on the LPs of a long run: up to 300 visited weights (random points and the
+/// simplex's faces, some repeated), values of HumanoidStandup's scale (1e5) and Humanoid's
+/// (1e3), bounds at corners that lie on faces (degenerate) and inside, with and without the
+/// extreme weights among the visited. Up to 20 visited weights
+/// the brute force is the reference; above, clarabel. (At 1e5 clarabel reports some unbounded
+/// bounds as finite, e.g. one visited weight and a corner outside its ray: the brute force
+/// and the simplex say unbounded; those cases are counted and printed.)
+#[test]
+fn the_simplex_agrees_with_brute_force_and_clarabel_on_large_and_degenerate_bounds() {
+    let mut rng = StdRng::seed_from_u64(21);
+    let (mut bounded, mut unbounded, mut clarabel_wrong) = (0, 0, 0);
+    for case in 0..60 {
+        let d = [2, 3, 5][case % 3];
+        let scale = [1.0, 1e3, 1e5][case / 3 % 3];
+        let m = [1, 4, 20, 100, 300][case / 9 % 5];
+        let values: Vec<Vec<f64>> =
+            random_set(&mut rng, d, 12).into_iter().map(|v| v.iter().map(|x| x * scale).collect()).collect();
+        // In two cases of three the extreme weights are visited, as AOLS visits them first (the
+        // cone of the visited weights is then the whole simplex and every bound is finite).
+        let mut ws: Vec<Vec<f64>> = Vec::new();
+        if case % 3 != 0 && m >= d {
+            ws.extend((0..d).map(|i| (0..d).map(|j| if i == j { 1.0 } else { 0.0 }).collect()));
+        }
+        while ws.len() < m {
+            let mut w = simplex_point(&mut rng, d);
+            // A third of the weights on a face of the simplex (some entries exactly 0).
+            if rng.random_bool(1.0 / 3.0) {
+                let zero = rng.random_range(0..d);
+                w[zero] = 0.0;
+                let s: f64 = w.iter().sum();
+                w.iter_mut().for_each(|x| *x /= s);
+            }
+            if rng.random_bool(0.1) && !ws.is_empty() {
+                w = ws[rng.random_range(0..ws.len())].clone();
+            }
+            ws.push(w);
+        }
+        let visited: Vec<Visited> =
+            ws.iter().map(|w| Visited { w: w.clone(), u: scalarised_max(&values, w).0 }).collect();
+        let eps = 1e-3 * scale;
+        let mut directions = corner_weights(&values).unwrap();
+        directions.push(simplex_point(&mut rng, d));
+        for c in &directions {
+            let got = optimistic_value_with(c, &visited, eps, LpSolver::Simplex).unwrap();
+            let clarabel = optimistic_value_with(c, &visited, eps, LpSolver::Clarabel).unwrap();
+            let want = if m <= 20 { brute_optimistic(c, &visited, eps) } else { clarabel };
+            match (got, want) {
+                (Some(g), Some(w)) => {
+                    bounded += 1;
+                    assert!(
+                        (g - w).abs() <= 1e-7 * w.abs().max(scale),
+                        "case {case}: V_US({c:?}) = {g}, reference {w}"
+                    );
+                }
+                (None, None) => unbounded += 1,
+                other => panic!("case {case} (I={d}, m={m}): V_US({c:?}): simplex vs reference {other:?}"),
+            }
+            if clarabel.is_some() != got.is_some() {
+                clarabel_wrong += 1;
+                println!(
+                    "case {case} (I={d}, m={m}, scale {scale}): clarabel {clarabel:?}, simplex and brute force {got:?}"
+                );
+            }
+        }
+    }
+    println!("{bounded} bounded, {unbounded} unbounded, clarabel wrong on {clarabel_wrong}");
+    assert!(bounded > 500 && unbounded > 10, "both outcomes exercised: {bounded} bounded, {unbounded} unbounded");
 }
 
 #[test]

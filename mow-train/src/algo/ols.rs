@@ -10,8 +10,11 @@
 //! - the **corner weights**: the vertices of the graph of `V*_S`, where I of its pieces or
 //!   simplex faces meet ([`corner_weights`]); they include the simplex's own vertices e_i;
 //! - the **optimistic bound** `V_US(c) = max c.v subject to w'.v <= u' + eps` for every visited
-//!   pair (w', u'), a linear programme in I free variables solved with `clarabel` (a maintained
-//!   pure-Rust interior-point solver) ([`optimistic_value`]); `None` when it is unbounded;
+//!   pair (w', u'), a linear programme in I free variables ([`optimistic_value_with`]): by the
+//!   dense simplex of [`crate::algo::simplex`] on its dual ([`LpSolver::Simplex`], the
+//!   default of new runs), or by `clarabel`, a maintained pure-Rust interior-point solver
+//!   ([`LpSolver::Clarabel`], runs and checkpoints written before the choice existed); `None`
+//!   when it is unbounded;
 //! - `Delta(c) = V_US(c) - V*_S(c)`, the most a new policy could improve on S at c.
 //!
 //! With `eps = 0` this is exact OLS (the CCS variant of the paper); with `eps > 0`, AOLS.
@@ -277,8 +280,86 @@ pub struct Visited {
     pub u: f64,
 }
 
-/// `V_US(c) = max c.v s.t. w'.v <= u' + eps` over the visited pairs; `None` if unbounded
-/// (always so with no visited pair).
+/// The solver of the optimistic bounds (`--aols-solver`). Both solve the same LP to about
+/// 1e-10; their last digits differ, so a run keeps the one it was started with (a config or
+/// checkpoint without the field is `Clarabel`, which every run before the choice used).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum LpSolver {
+    /// clarabel's interior-point method on the primal.
+    #[default]
+    Clarabel,
+    /// The dense two-phase simplex of [`crate::algo::simplex`] on the dual (Bland's rule),
+    /// falling back to clarabel if it ever reaches its iteration cap.
+    Simplex,
+}
+
+/// [`optimistic_value`] by the chosen solver.
+pub fn optimistic_value_with(
+    c: &[f64],
+    visited: &[Visited],
+    eps: f64,
+    solver: LpSolver,
+) -> Result<Option<f64>, OlsError> {
+    if solver == LpSolver::Clarabel || visited.is_empty() {
+        return optimistic_value(c, visited, eps);
+    }
+    let clean = lp_weights(visited);
+    let columns: Vec<&[f64]> = clean.iter().map(Vec::as_slice).collect();
+    let costs: Vec<f64> = visited.iter().map(|v| v.u + eps).collect();
+    match crate::algo::simplex::min_cover(&columns, &costs, c) {
+        Ok(bound) => Ok(bound),
+        Err(crate::algo::simplex::SimplexError::NonFinite) => {
+            Err(OlsError::NonFinite { what: "an optimistic bound's input" })
+        }
+        Err(_) => primal_by_microlp(c, &columns, &costs),
+    }
+}
+
+/// The visited weights as the simplex's LP reads them: entries within [`TOL`] of 0 are 0.
+///
+/// Why: W's rows decay geometrically under beta < 1 (entries of 1e-25 after a few hundred
+/// updates), and at a corner on a face of the simplex (`c_i = 0`) the LP's value jumps with
+/// such entries: a column with `w_i = 1e-25` may not be used at all in exact arithmetic (every
+/// `lambda_j w_ij` must vanish), while a perturbation of 1e-25 makes it usable. The bound is
+/// then whatever rounding decides (clarabel and microlp were seen to give 0.37 and 9.8 for one
+/// corner of a 1M-step run). Treating such entries as 0, as every other comparison of this
+/// module does, makes the LP well posed; a weight counts as on the face when it is within TOL.
+pub fn lp_weights(visited: &[Visited]) -> Vec<Vec<f64>> {
+    visited.iter().map(|v| v.w.iter().map(|&x| if x.abs() < TOL { 0.0 } else { x }).collect()).collect()
+}
+
+/// The optimistic bound of [`optimistic_value_with`]'s simplex LP (weights read by
+/// [`lp_weights`]) by microlp instead, on the primal: the simplex's fallback, and an
+/// independent check of it (`examples/aols_time --check`).
+pub fn optimistic_value_microlp(c: &[f64], visited: &[Visited], eps: f64) -> Result<Option<f64>, OlsError> {
+    let clean = lp_weights(visited);
+    let columns: Vec<&[f64]> = clean.iter().map(Vec::as_slice).collect();
+    let costs: Vec<f64> = visited.iter().map(|v| v.u + eps).collect();
+    primal_by_microlp(c, &columns, &costs)
+}
+
+/// The primal `max c.v s.t. w_j.v <= b_j` by microlp, a maintained pure-Rust simplex.
+fn primal_by_microlp(c: &[f64], columns: &[&[f64]], costs: &[f64]) -> Result<Option<f64>, OlsError> {
+    use microlp::{ComparisonOp, Error, OptimizationDirection, Problem};
+    let mut p = Problem::new(OptimizationDirection::Maximize);
+    let v: Vec<microlp::Variable> = c.iter().map(|&ci| p.add_var(ci, (f64::NEG_INFINITY, f64::INFINITY))).collect();
+    for (w, &b) in columns.iter().zip(costs) {
+        let row: Vec<(microlp::Variable, f64)> = v.iter().copied().zip(w.iter().copied()).collect();
+        p.add_constraint(&row[..], ComparisonOp::Le, b);
+    }
+    match p.solve() {
+        Ok(outcome) => match outcome.into_solution() {
+            Ok(solution) => Ok(Some(solution.objective())),
+            Err(e) => Err(OlsError::Solver(format!("microlp: {e:?}"))),
+        },
+        Err(Error::Unbounded) => Ok(None),
+        Err(e) => Err(OlsError::Solver(format!("microlp: {e}"))),
+    }
+}
+
+/// `V_US(c) = max c.v s.t. w'.v <= u' + eps` over the visited pairs, by clarabel; `None` if
+/// unbounded (always so with no visited pair).
 pub fn optimistic_value(c: &[f64], visited: &[Visited], eps: f64) -> Result<Option<f64>, OlsError> {
     if visited.is_empty() {
         return Ok(None);
@@ -444,6 +525,9 @@ pub struct Aols {
     /// approximation of the dropped constraints.
     #[serde(default)]
     pub max_visited: usize,
+    /// The optimistic bounds' solver (`Clarabel` in states written before the field).
+    #[serde(default)]
+    pub solver: LpSolver,
 }
 
 impl Aols {
@@ -468,6 +552,7 @@ impl Aols {
             own_weight_rule: exact,
             own_weight_floor: 0.0,
             max_visited: 0,
+            solver: LpSolver::Clarabel,
         }
     }
 
@@ -512,7 +597,9 @@ impl Aols {
         // One LP per corner, independent of each other: spread over the worker threads when
         // the caller is one of them (training), collected in corner order, so the numbers do
         // not depend on the thread count.
-        let bound = |w: &Vec<f64>| if self.exact { Ok(None) } else { optimistic_value(w, &visited, self.eps) };
+        let bound = |w: &Vec<f64>| {
+            if self.exact { Ok(None) } else { optimistic_value_with(w, &visited, self.eps, self.solver) }
+        };
         let bounds: Vec<Result<Option<f64>, OlsError>> = if rayon::current_thread_index().is_some() {
             use rayon::prelude::*;
             corners.par_iter().map(bound).collect()
@@ -693,6 +780,28 @@ mod tests {
         // (0.5, 0.5) only ties with the extremes at one weight: it is not undominated.
         let t = vec![vec![1.0, 0.0], vec![0.0, 1.0], vec![0.5, 0.5], vec![1.0, 0.0]];
         assert_eq!(undominated(&t).unwrap(), vec![0, 1]);
+    }
+
+    #[test]
+    fn a_visited_weight_within_tol_of_a_face_counts_as_on_it() {
+        // c on the face w_0 = 0. The visited (1e-25, 0.5, 0.5) is usable at c only when its
+        // first entry counts as 0 (otherwise lambda must vanish on it); the simplex reads it so,
+        // and then equals the bound with the entry exactly 0.
+        let at = |w0: f64| {
+            let vis = vec![
+                Visited { w: vec![1.0, 0.0, 0.0], u: 1.0 },
+                Visited { w: vec![0.0, 1.0, 0.0], u: 2.0 },
+                Visited { w: vec![0.0, 0.0, 1.0], u: 2.0 },
+                Visited { w: vec![w0, 0.5, 0.5 - w0], u: 1.0 },
+            ];
+            optimistic_value_with(&[0.0, 0.5, 0.5], &vis, 0.0, LpSolver::Simplex).unwrap().unwrap()
+        };
+        assert!((at(0.0) - 1.0).abs() < 1e-12);
+        assert!((at(1e-25) - at(0.0)).abs() < 1e-12);
+        assert!(
+            (optimistic_value_microlp(&[0.0, 0.5, 0.5], &[Visited { w: vec![0.0, 0.5, 0.5], u: 1.0 }], 0.0).unwrap())
+                .is_some_and(|v| (v - 1.0).abs() < 1e-9)
+        );
     }
 
     #[test]

@@ -163,6 +163,14 @@ pub struct PpoConfig {
     /// time-out instead. `ppo-ccs` has no bound to solve and keeps every visited weight.
     #[serde(default)]
     pub aols_window: usize,
+    /// `ppo-mw`: the solver of AOLS's optimistic bounds (`--aols-solver`): `simplex`, a dense
+    /// simplex on the bound's dual written for these LPs of I rows (about 50 times faster than
+    /// clarabel at 100 visited weights, docs/RESULTS.md "Bounded AOLS"; the default), or
+    /// `clarabel`, the interior-point solver every run before this field used (`--preset
+    /// paper`, and configs without the field, so that they keep their numbers). Not in the
+    /// paper, which names no solver.
+    #[serde(default)]
+    pub aols_solver: crate::algo::ols::LpSolver,
 }
 
 /// [`PpoConfig::defaults`]' `aols_window`: measured in docs/RESULTS.md, "Bounded AOLS".
@@ -208,7 +216,12 @@ impl PpoConfig {
     /// than the interleaved rows of the base on both envs, three seeds each (docs/RESULTS.md,
     /// "The Pareto yardstick").
     pub fn defaults(env: EnvKind) -> PpoConfig {
-        let base = PpoConfig { row_schedule: "mean".into(), aols_window: DEFAULT_AOLS_WINDOW, ..PpoConfig::base(env) };
+        let base = PpoConfig {
+            row_schedule: "mean".into(),
+            aols_window: DEFAULT_AOLS_WINDOW,
+            aols_solver: crate::algo::ols::LpSolver::Simplex,
+            ..PpoConfig::base(env)
+        };
         match env {
             EnvKind::Humanoid => PpoConfig { num_steps: 512, init_log_std: -0.5, ..base },
             EnvKind::HumanoidStandup | EnvKind::MoHumanoid => base,
@@ -279,6 +292,7 @@ impl PpoConfig {
             value_units: "original".into(),
             env_groups: 1,
             aols_window: 0,
+            aols_solver: crate::algo::ols::LpSolver::Clarabel,
         }
     }
 
@@ -529,6 +543,7 @@ impl TrainState {
                 a.own_weight_rule = config.marginal_rule == "own-weight";
                 a.own_weight_floor = config.marginal_floor;
                 a.max_visited = config.aols_window.saturating_mul(k);
+                a.solver = config.aols_solver;
                 Some(a)
             }
             "ppo-ccs" => Some(crate::algo::ols::Aols::new(k, 0.0, config.max_values, true)),
@@ -1723,6 +1738,7 @@ fn variance(xs: &[f32]) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::algo::ols::LpSolver;
 
     /// The minibatch loss `shard_grad` differentiates, written out directly.
     fn loss(state: &TrainState, data: &Batch, chunk: &[usize], adv: &[f32]) -> f64 {
@@ -1884,7 +1900,8 @@ mod tests {
             let mut same = d.clone();
             (same.num_steps, same.init_log_std) = (p.num_steps, p.init_log_std);
             (same.w_beta, same.row_schedule, same.value_units) = (1.0, "sequential".into(), "normalised".into());
-            same.aols_window = 0;
+            assert_eq!((d.aols_solver, p.aols_solver), (LpSolver::Simplex, LpSolver::Clarabel), "{env:?}");
+            (same.aols_window, same.aols_solver) = (0, LpSolver::Clarabel);
             assert_eq!(same, p, "{env:?}");
         }
     }
@@ -1937,6 +1954,25 @@ mod tests {
         let mut v = serde_json::to_value(&cfg).unwrap();
         v.as_object_mut().unwrap().remove("aols_window");
         assert_eq!(serde_json::from_value::<PpoConfig>(v).unwrap().aols_window, 0);
+    }
+
+    #[test]
+    fn the_aols_solver_reaches_ppo_mw_and_old_configs_and_checkpoints_keep_clarabel() {
+        let mut cfg = PpoConfig::defaults(EnvKind::Humanoid);
+        cfg.algo = "ppo-mw".into();
+        let state = TrainState::new(cfg.clone()).unwrap();
+        assert_eq!(state.aols.as_ref().unwrap().solver, LpSolver::Simplex);
+        cfg.aols_solver = LpSolver::Clarabel;
+        assert_eq!(TrainState::new(cfg.clone()).unwrap().aols.unwrap().solver, LpSolver::Clarabel);
+        // Files written before the field: the config and the checkpoint's AOLS state.
+        let mut v = serde_json::to_value(&cfg).unwrap();
+        assert_eq!(v["aols_solver"], "clarabel");
+        v.as_object_mut().unwrap().remove("aols_solver");
+        assert_eq!(serde_json::from_value::<PpoConfig>(v).unwrap().aols_solver, LpSolver::Clarabel);
+        let mut a = serde_json::to_value(state.aols.as_ref().unwrap()).unwrap();
+        assert_eq!(a["solver"], "simplex");
+        a.as_object_mut().unwrap().remove("solver");
+        assert_eq!(serde_json::from_value::<crate::algo::ols::Aols>(a).unwrap().solver, LpSolver::Clarabel);
     }
 
     #[test]

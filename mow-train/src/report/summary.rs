@@ -175,9 +175,10 @@ fn method_of(label: String, env: EnvKind, files: Vec<SeedFiles>) -> Result<Optio
                 cfg.as_object_mut().map(|o| o.remove(*k));
             }
         }
-        // The AOLS window bounds PPO_MW's optimistic bounds only: PPO_CCS solves none.
+        // The AOLS window and solver concern PPO_MW's optimistic bounds only: PPO_CCS solves none.
         if algo != "ppo-mw" {
             cfg.as_object_mut().map(|o| o.remove("aols_window"));
+            cfg.as_object_mut().map(|o| o.remove("aols_solver"));
         }
         match &shared {
             None => shared = Some(cfg),
