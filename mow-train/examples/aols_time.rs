@@ -11,7 +11,8 @@
 //! and whether both give the same Q (docs/RESULTS.md, "Bounded AOLS").
 //!
 //! `aols_time CHECKPOINT --check` solves every corner's bound by the simplex, by microlp on the
-//! same LP and by clarabel, and prints how far they differ.
+//! same LP and by clarabel, and prints how far they differ (with `--sizes N`, on a history of N
+//! visited weights built as below).
 use mow_train::algo::ols::{self, Aols, LpSolver, Visited};
 use std::time::Instant;
 
@@ -29,7 +30,15 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     let flag = |name: &str| args.iter().position(|a| a == name).and_then(|i| args.get(i + 1)).cloned();
     if args.iter().any(|a| a == "--check") {
-        check_solvers(&aols);
+        // With --sizes N: on the newest N visited weights (older ones synthetic, as below).
+        let mut a = aols.clone();
+        if let Some(n) = flag("--sizes").and_then(|x| x.split(',').next().and_then(|n| n.parse::<usize>().ok())) {
+            let missing = n.saturating_sub(a.visited.len());
+            let (mut all, _) = ols::synthetic_history(a.objectives, missing.div_ceil(a.objectives), 0.2, 0, 1.0, 7);
+            all.extend(a.visited.iter().cloned());
+            a.visited = all[all.len() - n.min(all.len())..].to_vec();
+        }
+        check_solvers(&a);
         return;
     }
     if let Some(sizes) = flag("--sizes") {
@@ -142,8 +151,11 @@ fn check_solvers(aols: &Aols) {
     let corners = ols::corner_weights(&aols.values).expect("corners");
     let visited: Vec<Visited> =
         aols.visited.iter().map(|w| Visited { w: w.clone(), u: ols::scalarised_max(&aols.values, w).0 }).collect();
+    let cleaned: Vec<Visited> =
+        ols::lp_weights(&visited).into_iter().zip(&visited).map(|(w, v)| Visited { w, u: v.u }).collect();
+    let mut clean_clar = (0.0f64, 0usize);
     let rel = |a: f64, b: f64| (a - b).abs() / a.abs().max(b.abs()).max(1.0);
-    let (mut micro, mut clar) = ((0.0f64, 0usize, 0usize), (0.0f64, 0usize));
+    let (mut micro, mut clar) = ((0.0f64, 0usize, 0usize), (0.0f64, 0usize, 0usize));
     let mut bounded = 0;
     for w in &corners {
         let s = ols::optimistic_value_with(w, &visited, aols.eps, LpSolver::Simplex);
@@ -156,14 +168,22 @@ fn check_solvers(aols: &Aols) {
             _ => micro.1 += 1,
         }
         match (&s, &c) {
-            (Ok(Some(a)), Ok(Some(b))) => clar.0 = clar.0.max(rel(*a, *b)),
+            (Ok(Some(a)), Ok(Some(b))) => {
+                clar.0 = clar.0.max(rel(*a, *b));
+                clar.2 += (rel(*a, *b) > 0.01) as usize;
+            }
             (Ok(None), Ok(None)) => {}
             _ => clar.1 += 1,
+        }
+        match (&s, ols::optimistic_value(w, &cleaned, aols.eps)) {
+            (Ok(Some(a)), Ok(Some(b))) => clean_clar.0 = clean_clar.0.max(rel(*a, b)),
+            (Ok(None), Ok(None)) => {}
+            _ => clean_clar.1 += 1,
         }
         bounded += matches!(s, Ok(Some(_))) as usize;
     }
     println!(
-        "|S| {}, visited {}, corners {} ({bounded} bounded by the simplex); simplex vs microlp: max rel diff {:.1e}, other outcome {}, microlp failed {}; simplex vs clarabel (raw weights): max rel diff {:.1e}, other outcome {}",
+        "|S| {}, visited {}, corners {} ({bounded} bounded by the simplex); simplex vs microlp: max rel diff {:.1e}, other outcome {}, microlp failed {}; simplex vs clarabel (raw weights): max rel diff {:.1e}, more than 1% apart {}, other outcome {}; simplex vs clarabel (the simplex's weights): max rel diff {:.1e}, other outcome {}",
         aols.values.len(),
         visited.len(),
         corners.len(),
@@ -171,6 +191,9 @@ fn check_solvers(aols: &Aols) {
         micro.1,
         micro.2,
         clar.0,
-        clar.1
+        clar.2,
+        clar.1,
+        clean_clar.0,
+        clean_clar.1
     );
 }

@@ -23,9 +23,11 @@
 //! accepted only with its certificate (the basic solution feasible, every column priced at or
 //! below its cost, both recomputed from the original data).
 //!
-//! Pivoting follows Bland's rule (the lowest-index improving column enters, ties in the ratio
-//! test go to the lowest-index basic column), which cannot cycle: the corner weights AOLS asks
-//! about often lie on faces of the simplex (`c_i = 0`), so degenerate pivots are common.
+//! Pivoting follows Dantzig's rule (the most negative reduced cost enters) until `2 I`
+//! degenerate pivots come in a row, then Bland's rule (the lowest-index improving column
+//! enters, ties in the ratio test go to the lowest-index basic column), which cannot cycle: the
+//! corner weights AOLS asks about often lie on faces of the simplex (`c_i = 0`), so degenerate
+//! pivots are common.
 
 use nalgebra::{DMatrix, DVector};
 
@@ -39,7 +41,7 @@ pub enum SimplexError {
     NonFinite,
     /// A column's length differs from the target's.
     Ragged,
-    /// The iteration cap was reached (numerical trouble; Bland's rule does not cycle).
+    /// The iteration cap was reached (numerical trouble; the pivoting rule does not cycle).
     IterationCap,
     /// The minimum is unbounded below (impossible for AOLS's LPs; see the module doc).
     Unbounded,
@@ -159,8 +161,7 @@ impl<'a> Problem<'a> {
         Ok((y, b.lu()))
     }
 
-    /// Minimises `cost` over the columns `0..allowed` (basic columns beyond stay where they are)
-    /// by Bland's rule.
+    /// Minimises `cost` over the columns `0..allowed` (basic columns beyond stay where they are).
     fn optimise(
         &self,
         basis: &mut [usize],
@@ -170,9 +171,25 @@ impl<'a> Problem<'a> {
     ) -> Result<(), SimplexError> {
         let d = self.d();
         let cap = 50 * (self.columns.len() + 2 * d);
+        // Dantzig's rule (the most negative reduced cost enters) takes far fewer pivots than
+        // Bland's on thousands of columns but can cycle on degenerate pivots; after `2 d`
+        // degenerate pivots in a row the rest of the solve follows Bland's rule, which cannot.
+        let (mut bland, mut degenerate) = (false, 0);
         for _ in 0..cap {
             let (y, lu) = self.prices(basis, cost)?;
-            let entering = (0..allowed).find(|&j| !basis.contains(&j) && cost(j) - self.dot_column(&y, j) < -tol);
+            let reduced = |j: usize| cost(j) - self.dot_column(&y, j);
+            let entering = if bland {
+                (0..allowed).find(|&j| !basis.contains(&j) && reduced(j) < -tol)
+            } else {
+                let mut best: Option<(usize, f64)> = None;
+                for j in (0..allowed).filter(|j| !basis.contains(j)) {
+                    let r = reduced(j);
+                    if r < -tol && best.is_none_or(|(_, b)| r < b) {
+                        best = Some((j, r));
+                    }
+                }
+                best.map(|(j, _)| j)
+            };
             let Some(j) = entering else { return Ok(()) };
             let x = lu.solve(&self.target).ok_or(SimplexError::Uncertified)?;
             let alpha = lu
@@ -193,7 +210,9 @@ impl<'a> Problem<'a> {
                     }
                 }
             }
-            let Some((r, _)) = leave else { return Err(SimplexError::Unbounded) };
+            let Some((r, step)) = leave else { return Err(SimplexError::Unbounded) };
+            degenerate = if step <= 1e-14 { degenerate + 1 } else { 0 };
+            bland |= degenerate > 2 * d;
             basis[r] = j;
         }
         Err(SimplexError::IterationCap)
