@@ -249,9 +249,10 @@ impl TrainBench {
         if self.aols_history > 0 || self.aols_visited > 0 {
             writeln!(
                 s,
-                "AOLS: {} past updates filled in, window {}, {} visited weights at the end, median step {:.4} s",
+                "AOLS: {} past updates filled in, window {}, solver {:?}, {} visited weights at the end, median step {:.4} s",
                 self.aols_history,
                 if self.aols_window == 0 { "unbounded".to_string() } else { format!("{} updates", self.aols_window) },
+                self.aols_solver,
                 self.aols_visited,
                 self.aols_s_median
             )
@@ -333,6 +334,8 @@ pub struct TrainBench {
     /// The run's `aols_window` (updates; 0: unbounded) and the visited weights AOLS held after
     /// the last update (the rows of each optimistic bound's LP).
     pub aols_window: usize,
+    /// The run's `aols_solver` (`simplex` or `clarabel`).
+    pub aols_solver: crate::algo::ols::LpSolver,
     pub aols_visited: usize,
     /// Median seconds of the AOLS step over the measured updates.
     pub aols_s_median: f64,
@@ -409,6 +412,7 @@ pub fn bench_train(
         train_over_replay: train_total / replay_sps,
         aols_history,
         aols_window: config.aols_window,
+        aols_solver: config.aols_solver,
         aols_visited: state.aols.as_ref().map_or(0, |a| a.visited.len()),
         aols_s_median: median(&mut aols_each),
     })

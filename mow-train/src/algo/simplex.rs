@@ -23,11 +23,11 @@
 //! accepted only with its certificate (the basic solution feasible, every column priced at or
 //! below its cost, both recomputed from the original data).
 //!
-//! Pivoting follows Dantzig's rule (the most negative reduced cost enters) until `2 I`
-//! degenerate pivots come in a row, then Bland's rule (the lowest-index improving column
-//! enters, ties in the ratio test go to the lowest-index basic column), which cannot cycle: the
-//! corner weights AOLS asks about often lie on faces of the simplex (`c_i = 0`), so degenerate
-//! pivots are common.
+//! Pivoting follows Dantzig's rule (the most negative reduced cost enters); after `2 I`
+//! degenerate pivots in a row, Bland's rule (the lowest-index improving column enters, ties in
+//! the ratio test go to the lowest-index basic column), which cannot cycle, until a pivot makes
+//! progress. The corner weights AOLS asks about often lie on faces of the simplex (`c_i = 0`),
+//! so degenerate pivots are common.
 
 use nalgebra::{DMatrix, DVector};
 
@@ -173,7 +173,9 @@ impl<'a> Problem<'a> {
         let cap = 50 * (self.columns.len() + 2 * d);
         // Dantzig's rule (the most negative reduced cost enters) takes far fewer pivots than
         // Bland's on thousands of columns but can cycle on degenerate pivots; after `2 d`
-        // degenerate pivots in a row the rest of the solve follows Bland's rule, which cannot.
+        // degenerate pivots in a row Bland's rule takes over until a pivot makes progress. A
+        // run of Bland pivots cannot cycle, and each progressing pivot lowers the objective, so
+        // no vertex comes back: the solve ends.
         let (mut bland, mut degenerate) = (false, 0);
         for _ in 0..cap {
             let (y, lu) = self.prices(basis, cost)?;
@@ -212,7 +214,7 @@ impl<'a> Problem<'a> {
             }
             let Some((r, step)) = leave else { return Err(SimplexError::Unbounded) };
             degenerate = if step <= 1e-14 { degenerate + 1 } else { 0 };
-            bland |= degenerate > 2 * d;
+            bland = degenerate > 2 * d;
             basis[r] = j;
         }
         Err(SimplexError::IterationCap)
