@@ -41,17 +41,21 @@ keys = {"--steps": "total_steps", "--num-steps": "num_steps", "--init-log-std": 
         "--algo": "algo", "--objective": "objective", "--w-beta": "w_beta", "--weights": "weights",
         "--env-groups": "env_groups", "--row-schedule": "row_schedule", "--row-weights": "row_weights",
         "--marginal-rule": "marginal_rule", "--marginal-floor": "marginal_floor",
-        "--aols-window": "aols_window", "--aols-solver": "aols_solver"}
+        "--aols-window": "aols_window", "--aols-solver": "aols_solver",
+        "--aols-pin-extremes": "aols_pin_extremes"}
 # Fields a later build added, as configs written before them read (PpoConfig's serde defaults).
 cfg.setdefault("aols_window", 0)
 cfg.setdefault("aols_solver", "clarabel")
+cfg.setdefault("aols_pin_extremes", False)
 bad = [] if cfg.get("seed") == seed else [("seed", seed, cfg.get("seed"))]
 for flag, value in zip(args, args[1:]):
     if flag in keys:
         have = cfg.get(keys[flag])
         want = [float(x) for x in value.split(",")] if flag in ("--weights", "--row-weights") else value
+        if flag == "--aols-pin-extremes":
+            want = value == "true"
         if flag not in ("--algo", "--objective", "--weights", "--row-weights", "--row-schedule", "--marginal-rule",
-                        "--aols-solver"):
+                        "--aols-solver", "--aols-pin-extremes"):
             want, have = float(want), float(have)
         if want != have:
             bad.append((flag, want, have))

@@ -129,6 +129,11 @@ struct TrainArgs {
     /// every run before the choice; docs/TRAINING.md, "Bounded AOLS").
     #[arg(long, value_enum)]
     aols_solver: Option<mow_train::algo::ols::LpSolver>,
+    /// ppo-mw with a window: keep the extreme weights e_i (the first visited) beyond it, so
+    /// every optimistic bound stays finite: true (the default) or false (--preset paper's, and
+    /// every run before the flag; docs/TRAINING.md, "Bounded AOLS").
+    #[arg(long, action = clap::ArgAction::Set)]
+    aols_pin_extremes: Option<bool>,
     /// The objective to maximise (humanoid: mel, mer, lvel, qctrl, qim; humanoid-standup:
     /// standup, qctrl, qim; mo-humanoid: velocity, energy). Default: mer / standup / velocity.
     #[arg(long)]
@@ -296,6 +301,10 @@ impl TrainArgs {
             Some(solver) => solver,
             None if c.algo == "ppo-mw" => c.aols_solver,
             None => Default::default(),
+        };
+        c.aols_pin_extremes = match self.aols_pin_extremes {
+            Some(pin) => pin,
+            None => c.algo == "ppo-mw" && c.aols_pin_extremes,
         };
         c
     }
@@ -732,6 +741,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 None if c.algo == "ppo-mw" => c.aols_solver,
                 None => Default::default(),
             };
+            c.aols_pin_extremes &= c.algo == "ppo-mw";
             c.validate()?;
             let r = bench::bench_train(c, updates as usize, aols_history as usize)?;
             if json {
@@ -811,9 +821,10 @@ fn run(cli: Cli) -> Result<(), Failure> {
                     "--aols-window is for --algo ppo-mw (no other algorithm solves an optimistic bound)".into(),
                 ));
             }
-            if config.algo != "ppo-mw" && args.aols_solver.is_some() {
+            if config.algo != "ppo-mw" && (args.aols_solver.is_some() || args.aols_pin_extremes.is_some()) {
                 return Err(Failure::Input(
-                    "--aols-solver is for --algo ppo-mw (no other algorithm solves an optimistic bound)".into(),
+                    "--aols-solver and --aols-pin-extremes are for --algo ppo-mw (no other algorithm solves an optimistic bound)"
+                        .into(),
                 ));
             }
             config.validate()?;

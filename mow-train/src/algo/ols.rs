@@ -528,6 +528,15 @@ pub struct Aols {
     /// The optimistic bounds' solver (`Clarabel` in states written before the field).
     #[serde(default)]
     pub solver: LpSolver,
+    /// With `max_visited`: the extreme weights e_1..e_I, the first weights every PPO_MW run
+    /// visits (W starts as the identity), stay visited beyond the window and do not count
+    /// towards it (`--aols-pin-extremes`; false in states written before the field). Without
+    /// them the window soon holds no weight near a vertex of the simplex, most corners fall
+    /// outside the cone of the visited weights, and their bounds are infinite: Delta then ties
+    /// at infinity and the earlier candidate of Q wins, whatever the values (measured on a 3M-step
+    /// run's checkpoint: 1 corner of 167 with a finite bound; docs/TRAINING.md, "Bounded AOLS").
+    #[serde(default)]
+    pub pin_extremes: bool,
 }
 
 impl Aols {
@@ -553,6 +562,7 @@ impl Aols {
             own_weight_floor: 0.0,
             max_visited: 0,
             solver: LpSolver::Clarabel,
+            pin_extremes: false,
         }
     }
 
@@ -573,9 +583,21 @@ impl Aols {
                 self.visited.push(w.clone());
             }
         }
-        if self.max_visited > 0 && self.visited.len() > self.max_visited {
-            let excess = self.visited.len() - self.max_visited;
-            self.visited.drain(..excess);
+        let is_extreme =
+            |w: &[f64]| w.iter().filter(|&&x| x == 1.0).count() == 1 && w.iter().all(|&x| x == 0.0 || x == 1.0);
+        let pinned = if self.pin_extremes { self.visited.iter().filter(|w| is_extreme(w)).count() } else { 0 };
+        if self.max_visited > 0 && self.visited.len() > self.max_visited + pinned {
+            let mut excess = self.visited.len() - self.max_visited - pinned;
+            let pin = self.pin_extremes;
+            // The oldest go first; pinned extremes are skipped.
+            self.visited.retain(|w| {
+                if excess > 0 && !(pin && is_extreme(w)) {
+                    excess -= 1;
+                    false
+                } else {
+                    true
+                }
+            });
         }
         self.values.push(v);
         match undominated(&self.values) {
@@ -876,6 +898,43 @@ mod tests {
         let mut v = serde_json::to_value(Aols::new(2, 0.0, 8, false)).unwrap();
         v.as_object_mut().unwrap().remove("max_visited");
         assert_eq!(serde_json::from_value::<Aols>(v).unwrap().max_visited, 0);
+    }
+
+    #[test]
+    fn pinned_extremes_stay_beyond_the_window_and_keep_every_bound_finite() {
+        let mut a = Aols::new(3, 1e-3, 32, false);
+        (a.max_visited, a.pin_extremes) = (6, true);
+        let e: Vec<Vec<f64>> = (0..3).map(|i| (0..3).map(|j| if i == j { 1.0 } else { 0.0 }).collect()).collect();
+        a.add_policy(vec![1.0, 0.0, 0.0], &e).unwrap();
+        let mut unpinned = a.clone();
+        unpinned.pin_extremes = false;
+        for t in 0..10 {
+            let x = t as f64;
+            let rows: Vec<Vec<f64>> = (0..3)
+                .map(|i| {
+                    let mut r = [0.2 + 0.01 * x; 3];
+                    r[i] += 0.3;
+                    let s: f64 = r.iter().sum();
+                    r.iter().map(|y| y / s).collect()
+                })
+                .collect();
+            let v = vec![(x * 0.7).sin() + x, (x * 1.3).cos() - x * 0.5, 0.3 * x];
+            a.add_policy(v.clone(), &rows).unwrap();
+            unpinned.add_policy(v, &rows).unwrap();
+        }
+        assert_eq!(a.visited.len(), 6 + 3, "the window's 6 and the 3 pinned extremes");
+        assert_eq!(a.visited[..3], e[..], "the extremes are kept, oldest first");
+        assert_eq!(unpinned.visited.len(), 6);
+        assert!(!unpinned.visited.iter().any(|w| e.contains(w)), "unpinned, the extremes leave the window");
+        assert!(
+            a.queue.iter().all(|c| c.delta.is_finite()),
+            "every corner is in the cone of the visited: finite Delta"
+        );
+        assert!(unpinned.queue.iter().any(|c| c.delta.is_infinite()), "without the extremes some bound is infinite");
+        // States written before the field do not pin.
+        let mut v = serde_json::to_value(&a).unwrap();
+        v.as_object_mut().unwrap().remove("pin_extremes");
+        assert!(!serde_json::from_value::<Aols>(v).unwrap().pin_extremes);
     }
 
     #[test]

@@ -171,6 +171,13 @@ pub struct PpoConfig {
     /// paper, which names no solver.
     #[serde(default)]
     pub aols_solver: crate::algo::ols::LpSolver,
+    /// `ppo-mw` with `aols_window`: keep the extreme weights e_i (visited at the first update,
+    /// W starting as the identity) beyond the window (`--aols-pin-extremes`; the default, and
+    /// false for `--preset paper` and configs without the field). Without them most bounds of
+    /// a windowed AOLS are infinite and Delta stops ranking the corners (docs/TRAINING.md,
+    /// "Bounded AOLS"). Not in the paper, whose AOLS is unbounded.
+    #[serde(default)]
+    pub aols_pin_extremes: bool,
 }
 
 /// [`PpoConfig::defaults`]' `aols_window`: measured in docs/RESULTS.md, "Bounded AOLS".
@@ -220,6 +227,7 @@ impl PpoConfig {
             row_schedule: "mean".into(),
             aols_window: DEFAULT_AOLS_WINDOW,
             aols_solver: crate::algo::ols::LpSolver::Simplex,
+            aols_pin_extremes: true,
             ..PpoConfig::base(env)
         };
         match env {
@@ -293,6 +301,7 @@ impl PpoConfig {
             env_groups: 1,
             aols_window: 0,
             aols_solver: crate::algo::ols::LpSolver::Clarabel,
+            aols_pin_extremes: false,
         }
     }
 
@@ -544,6 +553,7 @@ impl TrainState {
                 a.own_weight_floor = config.marginal_floor;
                 a.max_visited = config.aols_window.saturating_mul(k);
                 a.solver = config.aols_solver;
+                a.pin_extremes = config.aols_pin_extremes;
                 Some(a)
             }
             "ppo-ccs" => Some(crate::algo::ols::Aols::new(k, 0.0, config.max_values, true)),
@@ -1901,7 +1911,8 @@ mod tests {
             (same.num_steps, same.init_log_std) = (p.num_steps, p.init_log_std);
             (same.w_beta, same.row_schedule, same.value_units) = (1.0, "sequential".into(), "normalised".into());
             assert_eq!((d.aols_solver, p.aols_solver), (LpSolver::Simplex, LpSolver::Clarabel), "{env:?}");
-            (same.aols_window, same.aols_solver) = (0, LpSolver::Clarabel);
+            assert!(d.aols_pin_extremes && !p.aols_pin_extremes);
+            (same.aols_window, same.aols_solver, same.aols_pin_extremes) = (0, LpSolver::Clarabel, false);
             assert_eq!(same, p, "{env:?}");
         }
     }
@@ -1973,6 +1984,11 @@ mod tests {
         assert_eq!(a["solver"], "simplex");
         a.as_object_mut().unwrap().remove("solver");
         assert_eq!(serde_json::from_value::<crate::algo::ols::Aols>(a).unwrap().solver, LpSolver::Clarabel);
+        // The pinned extremes likewise: on by default, off for configs without the field.
+        assert!(state.aols.as_ref().unwrap().pin_extremes);
+        let mut v = serde_json::to_value(&cfg).unwrap();
+        v.as_object_mut().unwrap().remove("aols_pin_extremes");
+        assert!(!serde_json::from_value::<PpoConfig>(v).unwrap().aols_pin_extremes);
     }
 
     #[test]

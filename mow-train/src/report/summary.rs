@@ -179,6 +179,7 @@ fn method_of(label: String, env: EnvKind, files: Vec<SeedFiles>) -> Result<Optio
         if algo != "ppo-mw" {
             cfg.as_object_mut().map(|o| o.remove("aols_window"));
             cfg.as_object_mut().map(|o| o.remove("aols_solver"));
+            cfg.as_object_mut().map(|o| o.remove("aols_pin_extremes"));
         }
         match &shared {
             None => shared = Some(cfg),
