@@ -103,18 +103,25 @@ fn by_history_size(ck: &serde_json::Value, aols: &Aols, sizes: &[usize], window:
         window * k
     );
     println!(
-        "| visited weights | of them synthetic | Q unbounded | unbounded s (clarabel) | unbounded s (simplex) | Q bounded | bounded s (clarabel) | bounded s (simplex) | bounded LP rows | same Q |"
+        "| visited weights | of them synthetic | Q unbounded | unbounded s (clarabel) | unbounded s (simplex) | Q bounded | bounded s (clarabel) | bounded s (simplex) | bounded LP rows | same Q | pinned s (simplex) | pinned LP rows | finite bounds in Q: bounded, pinned |"
     );
-    println!("|---:|---:|---:|---:|---:|---:|---:|---:|---:|:---:|");
+    println!("|---:|---:|---:|---:|---:|---:|---:|---:|---:|:---:|---:|---:|---:|");
     for &n in sizes {
         let mut base = aols.clone();
         base.visited = all[all.len() - n.min(all.len())..].to_vec();
-        let time = |max_visited: usize, solver: LpSolver| {
+        // Pinned: the extreme weights, visited first by every run, kept beyond the window.
+        let extremes: Vec<Vec<f64>> =
+            (0..k).map(|i| (0..k).map(|j| if i == j { 1.0 } else { 0.0 }).collect()).collect();
+        let time_with = |max_visited: usize, solver: LpSolver, pin: bool| {
             let mut ts = Vec::new();
             let mut last = base.clone();
             for _ in 0..5 {
                 let mut a = base.clone();
-                (a.max_visited, a.solver) = (max_visited, solver);
+                (a.max_visited, a.solver, a.pin_extremes) = (max_visited, solver, pin);
+                if pin {
+                    a.visited.retain(|w| !extremes.contains(w));
+                    a.visited.splice(0..0, extremes.iter().cloned());
+                }
                 let t = Instant::now();
                 a.add_policy(v.clone(), &rows).expect("AOLS step");
                 ts.push(t.elapsed().as_secs_f64());
@@ -123,10 +130,12 @@ fn by_history_size(ck: &serde_json::Value, aols: &Aols, sizes: &[usize], window:
             ts.sort_by(f64::total_cmp);
             (ts[2], last)
         };
+        let time = |max_visited: usize, solver: LpSolver| time_with(max_visited, solver, false);
         let (tu, u) = time(0, LpSolver::Clarabel);
         let (tus, us) = time(0, LpSolver::Simplex);
         let (tb, b) = time(window * k, LpSolver::Clarabel);
         let (tbs, bs) = time(window * k, LpSolver::Simplex);
+        let (tps, ps) = time_with(window * k, LpSolver::Simplex, true);
         // The same candidates (weights) in Q, and each Delta within 1e-6 relative.
         let same = |x: &Aols, y: &Aols| {
             x.queue.len() == y.queue.len()
@@ -135,12 +144,16 @@ fn by_history_size(ck: &serde_json::Value, aols: &Aols, sizes: &[usize], window:
                 })
         };
         println!(
-            "| {n} | {} | {} | {tu:.4} | {tus:.4} | {} | {tb:.4} | {tbs:.4} | {} | {} |",
+            "| {n} | {} | {} | {tu:.4} | {tus:.4} | {} | {tb:.4} | {tbs:.4} | {} | {} | {tps:.4} | {} | {}, {} of {} |",
             n.saturating_sub(aols.visited.len()),
             u.queue.len(),
             b.queue.len(),
             b.visited.len(),
-            if same(&u, &us) && same(&b, &bs) { "yes" } else { "no" }
+            if same(&u, &us) && same(&b, &bs) { "yes" } else { "no" },
+            ps.visited.len(),
+            bs.queue.iter().filter(|c| c.delta.is_finite()).count(),
+            ps.queue.iter().filter(|c| c.delta.is_finite()).count(),
+            ps.queue.len()
         );
     }
 }

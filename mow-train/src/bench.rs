@@ -249,10 +249,11 @@ impl TrainBench {
         if self.aols_history > 0 || self.aols_visited > 0 {
             writeln!(
                 s,
-                "AOLS: {} past updates filled in, window {}, solver {:?}, {} visited weights at the end, median step {:.4} s",
+                "AOLS: {} past updates filled in, window {}, solver {:?}, extremes pinned {}, {} visited weights at the end, median step {:.4} s",
                 self.aols_history,
                 if self.aols_window == 0 { "unbounded".to_string() } else { format!("{} updates", self.aols_window) },
                 self.aols_solver,
+                self.aols_pin_extremes,
                 self.aols_visited,
                 self.aols_s_median
             )
@@ -334,8 +335,9 @@ pub struct TrainBench {
     /// The run's `aols_window` (updates; 0: unbounded) and the visited weights AOLS held after
     /// the last update (the rows of each optimistic bound's LP).
     pub aols_window: usize,
-    /// The run's `aols_solver` (`simplex` or `clarabel`).
+    /// The run's `aols_solver` (`simplex` or `clarabel`) and `aols_pin_extremes`.
     pub aols_solver: crate::algo::ols::LpSolver,
+    pub aols_pin_extremes: bool,
     pub aols_visited: usize,
     /// Median seconds of the AOLS step over the measured updates.
     pub aols_s_median: f64,
@@ -413,6 +415,7 @@ pub fn bench_train(
         aols_history,
         aols_window: config.aols_window,
         aols_solver: config.aols_solver,
+        aols_pin_extremes: config.aols_pin_extremes,
         aols_visited: state.aols.as_ref().map_or(0, |a| a.visited.len()),
         aols_s_median: median(&mut aols_each),
     })

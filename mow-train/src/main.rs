@@ -455,6 +455,9 @@ enum Command {
         /// As train's --aols-solver (default: train's).
         #[arg(long, value_enum)]
         aols_solver: Option<mow_train::algo::ols::LpSolver>,
+        /// As train's --aols-pin-extremes (default: train's).
+        #[arg(long, action = clap::ArgAction::Set)]
+        aols_pin_extremes: Option<bool>,
         #[arg(long)]
         json: bool,
     },
@@ -718,6 +721,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             aols_history,
             aols_window,
             aols_solver,
+            aols_pin_extremes,
             json,
         } => {
             let mut c = PpoConfig::defaults(env);
@@ -741,7 +745,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 None if c.algo == "ppo-mw" => c.aols_solver,
                 None => Default::default(),
             };
-            c.aols_pin_extremes &= c.algo == "ppo-mw";
+            c.aols_pin_extremes = aols_pin_extremes.unwrap_or(c.aols_pin_extremes) && c.algo == "ppo-mw";
             c.validate()?;
             let r = bench::bench_train(c, updates as usize, aols_history as usize)?;
             if json {
