@@ -346,6 +346,15 @@ fn invalid_training_flags_exit_2() {
         &["--algo", "ppo-ccs", "--marginal-floor", "0.5"],
         &["--algo", "ppo-ccs", "--aols-window", "5"],
         &["--algo", "ppo-mw", "--aols-window", "-1"],
+        &["--init-log-std", "nan"],
+        &["--init-log-std", "1e10"],
+        &["--init-log-std", "-1e10"],
+        &["--weights", "0.2,0.2,0.2,0.2,0.2"],
+        &["--algo", "ppo-ccs", "--weights", "0.2,0.2,0.2,0.2,0.2"],
+        &["--algo", "ppo", "--aols-solver", "simplex"],
+        &["--algo", "ppo-ccs", "--aols-pin-extremes", "true"],
+        &["--algo", "ppo-mw", "--aols-solver", "glpk"],
+        &["--algo", "ppo-mw", "--aols-pin-extremes", "maybe"],
     ] {
         let mut c = tiny(&out, 1);
         c.args(extra);

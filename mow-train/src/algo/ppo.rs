@@ -180,6 +180,10 @@ pub struct PpoConfig {
     pub aols_pin_extremes: bool,
 }
 
+/// The accepted `init_log_std` (a policy's initial action noise, as log std): outside it a
+/// run either cannot explore (std below 1e-4) or saturates every actuator from the first step.
+pub const INIT_LOG_STD_RANGE: (f32, f32) = (-10.0, 2.0);
+
 /// [`PpoConfig::defaults`]' `aols_window`: measured in docs/RESULTS.md, "Bounded AOLS".
 pub const DEFAULT_AOLS_WINDOW: usize = 20;
 
@@ -352,6 +356,20 @@ impl PpoConfig {
                 }
             }
             other => return bad(format!("--algo {other} is not one of ppo, ppo-mw, ppo-ccs, ppo-linear")),
+        }
+        if self.weights.is_some() && self.algo != "ppo-linear" {
+            return bad(format!(
+                "--weights is for --algo ppo-linear (--algo {} would ignore it; PPO_MW and PPO_CCS take a preference as --row-weights)",
+                self.algo
+            ));
+        }
+        if !(self.init_log_std.is_finite()
+            && (INIT_LOG_STD_RANGE.0..=INIT_LOG_STD_RANGE.1).contains(&self.init_log_std))
+        {
+            return bad(format!(
+                "--init-log-std must lie in [{}, {}] (an action std from 4.5e-5 to 7.4), got {}",
+                INIT_LOG_STD_RANGE.0, INIT_LOG_STD_RANGE.1, self.init_log_std
+            ));
         }
         if let Some(w) = &self.row_weights {
             let n = kind.objectives().len();

@@ -35,6 +35,13 @@ pub enum ParetoError {
     NonFinite { what: String },
     #[error("utility_weights need at least one point")]
     NoPoints,
+    #[error("utility weight {row} has a negative entry: weights are preferences, each >= 0")]
+    NegativeWeight { row: usize },
+    #[error(
+        "the hypervolume would overflow a 64-bit float (the box from the reference to the points' best values \
+         exceeds 1.8e308); rescale the objectives"
+    )]
+    Overflow,
 }
 
 /// The `pareto` command's input (`{"points", "reference", "utility_weights"?}`), validated.
@@ -81,6 +88,16 @@ impl ParetoInput {
         }
         if inp.utility_weights.as_ref().is_some_and(|w| !w.is_empty()) && inp.points.is_empty() {
             return Err(ParetoError::NoPoints);
+        }
+        if let Some(row) = inp.utility_weights.iter().flatten().position(|w| w.iter().any(|&x| x < 0.0)) {
+            return Err(ParetoError::NegativeWeight { row });
+        }
+        // The hypervolume is at most the box from the reference to the best value of each
+        // objective: when that box's volume is not a finite f64, neither is the hypervolume.
+        let bound: f64 =
+            (0..m).map(|i| inp.points.iter().map(|p| p[i] - inp.reference[i]).fold(0.0f64, f64::max)).product();
+        if !bound.is_finite() {
+            return Err(ParetoError::Overflow);
         }
         Ok(inp)
     }
@@ -381,6 +398,12 @@ mod tests {
             (r#"{"points": [[1, 1e999]], "reference": [0, 0]}"#, "not the pareto input JSON"),
             (r#"{"points": [], "reference": [0, 0], "utility_weights": [[1, 0]]}"#, "at least one point"),
             (r#"{"points": [[1, 2]]}"#, "missing field `reference`"),
+            (
+                r#"{"points": [[1, 2]], "reference": [0, 0], "utility_weights": [[0.5, 0.5], [1.5, -0.5]]}"#,
+                "utility weight 1 has a negative",
+            ),
+            (r#"{"points": [[1e300, 1e300]], "reference": [0, 0]}"#, "would overflow"),
+            (r#"{"points": [[1.7e308, 1]], "reference": [-1.7e308, 0]}"#, "would overflow"),
         ];
         for (text, want) in bad {
             let e = ParetoInput::parse(text).unwrap_err().to_string();

@@ -117,6 +117,14 @@ impl Plan {
             if vals.is_empty() {
                 return Err(SweepError::Plan(format!("plan: grid.{k} is an empty list")));
             }
+            // Two values of one name would be two cells in one folder, trained at once.
+            let mut names = std::collections::BTreeSet::new();
+            if let Some(v) = vals.iter().find(|v| !names.insert(name_value(v))) {
+                return Err(SweepError::Plan(format!(
+                    "plan: grid.{k} lists {v} twice (or two values that name one cell, {k}={})",
+                    name_value(v)
+                )));
+            }
         }
         for k in plan.flags.keys().chain(plan.grid.keys()) {
             if RESERVED.contains(&k.as_str()) {
@@ -441,6 +449,11 @@ mod tests {
                 "--seed",
             ),
             (r#"{"env": "humanoid", "steps": 10, "grid": {"seed": [1]}}"#, "threads"),
+            (
+                r#"{"env": "humanoid", "steps": 10, "threads": 1, "grid": {"seed": [1, 2, 1]}}"#,
+                "grid.seed lists 1 twice",
+            ),
+            (r#"{"env": "humanoid", "steps": 10, "threads": 1, "grid": {"tag": ["a/b", "a_b"]}}"#, "tag=a_b"),
             (
                 r#"{"env": "humanoid", "steps": 10, "threads": 1, "eval": {"episodes": 0}, "grid": {"seed": [1]}}"#,
                 "eval.episodes",
