@@ -931,6 +931,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 }
             }
             let bytes = signed(done.bytes, sign.as_deref())?;
+            runs::refuse_run_file(&out)?;
             runs::write_atomically(&out, &bytes)?;
             match mow_core::signature::split(&bytes) {
                 Some((_, key, _)) => {
@@ -993,6 +994,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 .export(env!("CARGO_PKG_VERSION"))
                 .map_err(|e| Failure::Run(format!("export failed: {e}")))?;
             let blob = signed(blob, sign.as_deref())?;
+            runs::refuse_run_file(&out)?;
             runs::write_atomically(&out, &blob)?;
             println!("wrote {} ({} bytes, random weights)", out.display(), blob.len());
             Ok(())

@@ -220,6 +220,18 @@ fn divergence_stops_with_a_clear_error_and_keeps_the_checkpoint() {
     // The kept checkpoint still exports a valid blob.
     let (code, _, err) = run(bin().args(["export", "--run"]).arg(&out).arg("--out").arg(dir.path().join("x.blob")));
     assert_eq!(code, 0, "{err}");
+    // An --out naming one of the run's own files is refused, and the file is left as it was.
+    for name in ["checkpoint.json", "config.json", "metrics.jsonl"] {
+        let path = out.join(name);
+        let before = std::fs::read(&path).unwrap();
+        let (code, _, err) = run(bin().args(["export", "--run"]).arg(&out).arg("--out").arg(&path));
+        assert_eq!(code, 2, "{name}: {err}");
+        assert!(err.contains("would destroy the run"), "{name}: {err}");
+        assert_eq!(std::fs::read(&path).unwrap(), before, "{name} unchanged");
+        let (code, _, _) = run(bin().args(["export-random", "--out"]).arg(&path));
+        assert_eq!(code, 2, "export-random over {name}");
+        assert_eq!(std::fs::read(&path).unwrap(), before, "{name} unchanged");
+    }
 }
 
 /// A checkpoint that is not of its folder's configuration (copied in from another run) is

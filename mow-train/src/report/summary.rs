@@ -971,6 +971,9 @@ pub fn write(
     // The bootstrap is most of summary's time: once per env, for the JSON, tables and figures.
     let ivs: Vec<Intervals> = envs.iter().map(|e| e.intervals(&Bootstrap::default())).collect();
     let text = serde_json::to_string_pretty(&summary_json(&envs, &ivs)).expect("finite numbers");
+    for path in std::iter::once(out).chain(markdown) {
+        crate::run::refuse_run_file(path).map_err(|e| WriteError::Input(e.to_string()))?;
+    }
     let put = |path: &Path, body: String| {
         crate::run::write_atomically(path, body.as_bytes()).map_err(|e| WriteError::Output(e.to_string()))
     };

@@ -92,6 +92,28 @@ fn io(path: &Path, e: impl std::fmt::Display) -> TrainError {
     TrainError::Io(format!("{}: {e}", path.display()))
 }
 
+/// Refuses an output path that names one of a run folder's own files (config.json,
+/// metrics.jsonl, checkpoint.json, .lock in a folder holding a config.json or checkpoint.json):
+/// `export --run R --out R/checkpoint.json` would destroy the training (`TrainError::Refused`,
+/// exit 2; nothing is written).
+pub fn refuse_run_file(path: &Path) -> Result<(), TrainError> {
+    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
+    let dir = match path.parent() {
+        Some(d) if d.as_os_str().is_empty() => Path::new("."),
+        Some(d) => d,
+        None => return Ok(()),
+    };
+    let is_run = dir.join(CONFIG).is_file() || dir.join(CHECKPOINT).is_file();
+    if is_run && [CONFIG, METRICS, CHECKPOINT, LOCK].contains(&name) {
+        return Err(TrainError::Refused(format!(
+            "{} is a file of the run in {}: writing there would destroy the run; choose another --out",
+            path.display(),
+            dir.display()
+        )));
+    }
+    Ok(())
+}
+
 /// Writes `bytes` to `path` through a temporary file and a rename, so that a reader never
 /// sees half a file and a killed writer leaves the old one.
 ///
@@ -118,7 +140,15 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), TrainError> {
     let mut f = std::fs::File::create(&tmp).map_err(|e| io(&tmp, e))?;
     f.write_all(bytes).map_err(|e| io(&tmp, e))?;
     f.sync_all().map_err(|e| io(&tmp, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| io(path, e))
+    std::fs::rename(&tmp, path).map_err(|e| io(path, e))?;
+    // The rename is durable once the folder's entry is (best effort: not every filesystem
+    // lets a directory be opened and synced).
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty())
+        && let Ok(d) = std::fs::File::open(dir)
+    {
+        let _ = d.sync_all();
+    }
+    Ok(())
 }
 
 /// The run's state from `checkpoint.json`, which must be of the folder's configuration
