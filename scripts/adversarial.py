@@ -1,0 +1,250 @@
+#!/usr/bin/env python3
+"""An adversarial battery against the built binaries (issue 24, item 7), run by hand:
+
+    cargo build --release --locked -p mow-train -p firmware-sim
+    python3 scripts/adversarial.py [--seed N] [--variants N] [--budget-s S]
+
+It tries the classes of bad input and fault that issue 24 lists, each with generated variants,
+and counts, per class, the cases that ended as the exit-code table of the README says (2 for
+bad input, 0 where the input is good), panics (exit 101 or "panicked at"), hangs (a timeout),
+other wrong exit codes and lost data (a run file changed by a refused command, metrics with
+an update twice). Prints one line per class and a total; exits 1 if anything but "as
+expected" was seen. Bounded in time: every command has a timeout, the whole battery a budget.
+Uses only the standard library; works in a temporary folder it deletes.
+"""
+import argparse
+import json
+import os
+import random
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+MOW = os.path.join(ROOT, "target", "release", "mow-train")
+FW = os.path.join(ROOT, "target", "release", "firmware-sim")
+TINY = ["--env", "humanoid", "--steps", "512", "--num-envs", "2", "--num-steps", "256", "--num-minibatches", "2",
+        "--update-epochs", "1", "--threads", "1"]
+
+
+class Tally:
+    def __init__(self):
+        self.rows = {}
+
+    def add(self, cls, outcome, detail=""):
+        row = self.rows.setdefault(cls, {"as expected": 0, "panic": 0, "hang": 0, "wrong exit": 0, "lost data": 0,
+                                         "examples": []})
+        row[outcome] += 1
+        if outcome != "as expected" and len(row["examples"]) < 3:
+            row["examples"].append(detail[:300])
+
+    def bad(self):
+        return sum(r[k] for r in self.rows.values() for k in ("panic", "hang", "wrong exit", "lost data"))
+
+
+def run(args, timeout=60, cwd=None):
+    """(exit code or None on timeout, stderr)."""
+    try:
+        p = subprocess.run(args, capture_output=True, text=True, timeout=timeout, cwd=cwd, stdin=subprocess.DEVNULL)
+        return p.returncode, p.stderr
+    except subprocess.TimeoutExpired:
+        return None, "timeout"
+
+
+def judge(tally, cls, args, want, timeout=60):
+    code, err = run(args, timeout)
+    label = " ".join(os.path.basename(a) if os.path.isabs(a) else a for a in args)
+    if code is None:
+        tally.add(cls, "hang", label)
+    elif code == 101 or "panicked at" in err:
+        tally.add(cls, "panic", f"{label}: {err.strip().splitlines()[-1] if err.strip() else ''}")
+    elif code not in (want if isinstance(want, tuple) else (want,)):
+        tally.add(cls, "wrong exit", f"{label}: exit {code}, wanted {want}: {err.strip()[:200]}")
+    else:
+        tally.add(cls, "as expected")
+    return code
+
+
+def floats(rng, n):
+    """Non-finite, huge, negative and out-of-range values, as a user could type them."""
+    fixed = ["nan", "NaN", "inf", "-inf", "1e309", "-1e309", "1e300", "-1e300", "1e10", "-1e10", "-1", "-0.5"]
+    gen = [f"{rng.choice([-1, 1]) * 10 ** rng.uniform(3, 308):.3e}" for _ in range(n)]
+    return fixed + gen
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--variants", type=int, default=6, help="generated variants per class (beside the fixed ones)")
+    ap.add_argument("--budget-s", type=float, default=900)
+    a = ap.parse_args()
+    for b in (MOW, FW):
+        if not os.path.exists(b):
+            sys.exit(f"{b} is missing: cargo build --release --locked -p mow-train -p firmware-sim")
+    rng = random.Random(a.seed)
+    tally = Tally()
+    start = time.time()
+    work = tempfile.mkdtemp(prefix="mow-adversarial-")
+    try:
+        over = lambda: time.time() - start > a.budget_s
+        blob = os.path.join(work, "good.blob")
+        assert run([MOW, "export-random", "--seed", "3", "--out", blob])[0] == 0
+        good = open(blob, "rb").read()
+
+        # 1. Blob bytes: truncations, flipped bytes, garbage; loaded by inspect and firmware-sim.
+        for i in range(a.variants * 4):
+            if over():
+                break
+            data = bytearray(good)
+            kind = i % 3
+            if kind == 0:
+                data = data[: rng.randrange(len(data))]
+            elif kind == 1:
+                for _ in range(rng.randint(1, 4)):
+                    data[rng.randrange(len(data))] ^= 1 << rng.randrange(8)
+            else:
+                data = bytearray(rng.randbytes(rng.randint(0, 2 * len(good))))
+            path = os.path.join(work, f"bad{i}.blob")
+            open(path, "wb").write(data)
+            judge(tally, "blob bytes (inspect)", [MOW, "inspect", path], 2)
+            judge(tally, "blob bytes (firmware-sim)", [FW, "run", "--blob", path, "--episodes", "1", "--ticks", "5"], 2)
+
+        # 2. Float flags of train: refused at parse, nothing written.
+        # Each flag's accepted range as train documents it (a value inside may train, exit 0, or
+        # fail at run time, exit 1, e.g. an entropy bonus of 1e10; outside it must be exit 2).
+        positive = lambda x: 0 < x < float("inf")
+        train_flags = {"--init-log-std": lambda x: -10 <= x <= 2, "--learning-rate": positive,
+                       "--gamma": lambda x: 0 <= x <= 1, "--gae-lambda": lambda x: 0 <= x <= 1,
+                       "--clip-coef": positive, "--ent-coef": lambda x: 0 <= x < float("inf"),
+                       "--vf-coef": lambda x: 0 <= x < float("inf"), "--max-grad-norm": positive,
+                       "--w-beta": lambda x: 0 < x <= 1, "--aols-eps": lambda x: 0 <= x < float("inf"),
+                       "--marginal-floor": lambda x: 0 <= x <= 1, "--adam-eps": positive}
+        for flag, accepted in train_flags.items():
+            for v in rng.sample(floats(rng, a.variants), min(6, 12 + a.variants)):
+                if over():
+                    break
+                out = os.path.join(work, "t")
+                shutil.rmtree(out, ignore_errors=True)
+                algo = ["--algo", "ppo-mw"] if flag in ("--w-beta", "--aols-eps", "--marginal-floor") else []
+                x = float(v)
+                # PPO's own flags are f32: beyond 3.4e38 a value reads as infinite, and is refused.
+                f32 = flag not in ("--w-beta", "--aols-eps", "--marginal-floor")
+                fits = not f32 or abs(x) <= 3.4028235e38
+                want = (0, 1) if x == x and fits and accepted(x) else 2
+                code = judge(tally, "train float flags", [MOW, "train", *TINY, *algo, f"{flag}={v}", "--out", out], want)
+                if code == 2 and os.path.exists(os.path.join(out, "metrics.jsonl")):
+                    tally.add("train float flags", "lost data", f"{flag} {v}: a refused train wrote a run")
+
+        # 3. Flags that do not apply to the chosen algorithm.
+        for extra in (["--weights", "0.2,0.2,0.2,0.2,0.2"], ["--aols-window", "5"], ["--aols-solver", "simplex"],
+                      ["--aols-pin-extremes", "true"], ["--marginal-floor", "0.5"], ["--row-weights", "1,1,1,1,1"]):
+            for algo in ("ppo", "ppo-ccs", "ppo-linear"):
+                if extra[0] == "--weights" and algo == "ppo-linear":
+                    continue
+                if extra[0] == "--row-weights" and algo == "ppo-ccs":
+                    continue
+                args = [MOW, "train", *TINY, "--algo", algo, *extra, "--out", os.path.join(work, "t2")]
+                if algo == "ppo-linear" and extra[0] != "--weights":
+                    args[-2:-2] = ["--weights", "0.2,0.2,0.2,0.2,0.2"]
+                judge(tally, "flags for another algo", args, 2)
+
+        # 4. firmware-sim fault flags: non-finite and out of range.
+        for flag in ("--sensor-noise", "--dropout", "--actuator-gain", "--actuator-saturation", "--compute-delay-us"):
+            for v in rng.sample(floats(rng, a.variants), 8) + ["18446744073709551615", "1.5", "2"]:
+                if over():
+                    break
+                if flag == "--dropout" and v in ("1.5", "2"):
+                    pass
+                elif v in ("1.5", "2"):
+                    continue
+                judge(tally, "firmware-sim fault flags",
+                      [FW, "run", "--blob", blob, "--episodes", "1", "--ticks", "5", f"{flag}={v}"], 2, timeout=60)
+
+        # 5. A run folder's own files as outputs; a damaged or foreign checkpoint.
+        runf = os.path.join(work, "run")
+        assert run([MOW, "train", *TINY, "--out", runf], timeout=300)[0] == 0
+        for name in ("checkpoint.json", "config.json", "metrics.jsonl"):
+            path = os.path.join(runf, name)
+            before = open(path, "rb").read()
+            judge(tally, "outputs over a run's files", [MOW, "export", "--run", runf, "--out", path], 2)
+            judge(tally, "outputs over a run's files", [MOW, "export-random", "--out", path], 2)
+            if open(path, "rb").read() != before:
+                tally.add("outputs over a run's files", "lost data", f"{name} changed")
+        for i in range(a.variants):
+            dmg = os.path.join(work, f"dmg{i}")
+            shutil.copytree(runf, dmg)
+            ck = os.path.join(dmg, "checkpoint.json")
+            text = open(ck).read()
+            cut = text[: rng.randrange(len(text))] if i % 2 == 0 else text.replace('"update"', '"updat"', 1)
+            open(ck, "w").write(cut)
+            for cmd in (["resume"], ["eval", "--episodes", "1"], ["export", "--out", os.path.join(work, "x.blob")]):
+                judge(tally, "damaged checkpoints", [MOW, *cmd, "--run", dmg], 2, timeout=120)
+
+        # 6. Two writers of one run folder at once: one must be refused, no update twice.
+        for i in range(max(1, a.variants // 3)):
+            if over():
+                break
+            race = os.path.join(work, f"race{i}")
+            longer = [*TINY[:2], "--steps", "4096", *TINY[4:], "--checkpoint-every", "1"]
+            p = subprocess.Popen([MOW, "train", *longer, "--out", race], stdout=subprocess.DEVNULL,
+                                 stderr=subprocess.DEVNULL, stdin=subprocess.DEVNULL)
+            for _ in range(200):
+                if os.path.exists(os.path.join(race, "checkpoint.json")):
+                    break
+                time.sleep(0.05)
+            p.kill()
+            p.wait()
+            ps = [subprocess.Popen([MOW, "resume", "--run", race], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                   stdin=subprocess.DEVNULL, text=True) for _ in range(2)]
+            codes = sorted(q.wait(timeout=600) for q in ps)
+            if codes != [0, 2]:
+                tally.add("two writers", "wrong exit", f"resume x2 exits {codes}")
+            else:
+                tally.add("two writers", "as expected")
+            updates = [json.loads(l)["update"] for l in open(os.path.join(race, "metrics.jsonl")) if l.strip()]
+            if len(updates) != len(set(updates)) or updates != sorted(updates):
+                tally.add("two writers", "lost data", f"metrics updates {updates}")
+
+        # 7. Keys: all-zero secret, a public key as the secret, wrong lengths.
+        kdir = os.path.join(work, "k")
+        assert run([MOW, "keygen", "--out", kdir])[0] == 0
+        bad_keys = {"zero.key": "0" * 64, "short.key": "ab" * 16, "long.key": "ab" * 48, "text.key": "not hex at all"}
+        for name, text in bad_keys.items():
+            open(os.path.join(kdir, name), "w").write(text)
+        for name in [*bad_keys, "mow.pub"]:
+            judge(tally, "signing keys", [MOW, "export-random", "--sign", os.path.join(kdir, name), "--out",
+                                          os.path.join(work, "s.blob")], 2)
+
+        # 8. Sweep grids with duplicates; pareto with non-finite results or negative weights.
+        for grid in ({"seed": [1, 1]}, {"seed": [2, 3, 2]}, {"tag": ["a/b", "a_b"]}):
+            plan = os.path.join(work, "plan.json")
+            json.dump({"env": "humanoid", "steps": 512, "threads": 1, "grid": grid}, open(plan, "w"))
+            judge(tally, "sweep plans", [MOW, "sweep", "--plan", plan, "--out", os.path.join(work, "sw")], 2)
+        for body in ({"points": [[1e300, 1e300]], "reference": [0, 0]},
+                     {"points": [[1, 2]], "reference": [-1.7e308, 0]},
+                     {"points": [[1, 2]], "reference": [0, 0], "utility_weights": [[-1, 2]]},
+                     {"points": [[1, 2]], "reference": [0, 0], "utility_weights": [[0.5, -0.0001]]}):
+            path = os.path.join(work, "p.json")
+            json.dump(body, open(path, "w"))
+            judge(tally, "pareto inputs", [MOW, "pareto", "--input", path], 2)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+    cols = ("as expected", "panic", "hang", "wrong exit", "lost data")
+    print("| class | " + " | ".join(cols) + " |")
+    print("|---|" + "---:|" * len(cols))
+    for cls, row in tally.rows.items():
+        print(f"| {cls} | " + " | ".join(str(row[c]) for c in cols) + " |")
+    total = {c: sum(r[c] for r in tally.rows.values()) for c in cols}
+    print("| total | " + " | ".join(str(total[c]) for c in cols) + " |")
+    for cls, row in tally.rows.items():
+        for ex in row["examples"]:
+            print(f"  {cls}: {ex}")
+    print(f"{time.time() - start:.0f} s, seed {a.seed}, {a.variants} variants")
+    sys.exit(1 if tally.bad() else 0)
+
+
+if __name__ == "__main__":
+    main()
