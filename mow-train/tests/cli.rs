@@ -317,6 +317,13 @@ fn summary_writes_the_documented_shape_with_hand_computed_fronts_and_dominance()
     matrix_cell(&m, "linear-a", 1, "ppo-linear", Some(&w), [110.0, 700.0, 0.55, -0.15, -0.15]);
     matrix_cell(&m, "linear-b", 1, "ppo-linear", Some(&w), [90.0, 600.0, 0.7, -0.1, -0.1]);
     matrix_cell(&m, "linear-c", 1, "ppo-linear", Some(&w), [80.0, 500.0, 0.5, -0.2, -0.2]);
+    // A run of another budget (3M steps beside the 1M-step cells), better everywhere: left out
+    // of the comparison, not on its front.
+    matrix_cell(&m, "ppo-mw-3m", 1, "ppo-mw", None, [400.0, 2000.0, 1.5, -0.05, -0.05]);
+    let long = m.join("humanoid/ppo-mw-3m/config_seed1.json");
+    let mut cfg: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&long).unwrap()).unwrap();
+    cfg["total_steps"] = 3_000_000.into();
+    std::fs::write(&long, cfg.to_string()).unwrap();
     let out = dir.path().join("summary.json");
     let md = dir.path().join("summary.md");
     let figs = dir.path().join("figs");
@@ -344,6 +351,7 @@ fn summary_writes_the_documented_shape_with_hand_computed_fronts_and_dominance()
     assert_eq!(h["methods"]["ppo-mw"]["objective"], serde_json::Value::Null);
     assert_eq!(h["methods"]["ppo-mw"]["weights"], serde_json::Value::Null);
     assert_eq!(h["methods"]["linear-a"]["weights"], serde_json::json!(w));
+    assert!(h["methods"].get("ppo-mw-3m").is_none(), "another budget is left out: {}", h["methods"]);
     // By hand: the seed-2 box of ppo-mer contains seed 1's: 120 * 820 * 0.5 * 0.8 * 0.8.
     let close = |v: &serde_json::Value, want: f64| (v.as_f64().unwrap() - want).abs() <= 1e-9 * want;
     assert!(close(&h["hypervolume"]["ppo-mer"], 31488.0), "{}", h["hypervolume"]);

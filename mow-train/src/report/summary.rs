@@ -245,6 +245,16 @@ pub fn load(results: &Path) -> Result<Vec<EnvResults>, SummaryError> {
                 methods.push(m);
             }
         }
+        // One training budget per comparison: the env's most common `total_steps` (the smaller
+        // on a tie). A method trained longer or shorter (the 3M-step AOLS run beside the 1M-step
+        // matrix) would otherwise sit on the front as if it had the same budget.
+        let mut counts: std::collections::BTreeMap<u64, usize> = std::collections::BTreeMap::new();
+        for m in &methods {
+            *counts.entry(m.steps).or_default() += 1;
+        }
+        if let Some(budget) = counts.iter().max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(a.0))).map(|(s, _)| *s) {
+            methods.retain(|m| m.steps == budget);
+        }
         out.push(EnvResults { env, reference, methods });
     }
     Ok(out)
