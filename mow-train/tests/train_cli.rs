@@ -234,6 +234,19 @@ fn divergence_stops_with_a_clear_error_and_keeps_the_checkpoint() {
     }
 }
 
+/// resume, eval and export of the run in `run_dir` each exit 2 with an error `ok` accepts, and
+/// the refused export writes nothing (its --out is a fresh path under `scratch`).
+fn refused_by_every_reader(run_dir: &Path, scratch: &Path, ok: impl Fn(&str) -> bool) {
+    let blob = scratch.join("refused.blob");
+    let blob_arg = blob.to_str().unwrap();
+    for cmd in [&["resume"][..], &["eval", "--episodes", "1"], &["export", "--out", blob_arg]] {
+        let (code, _, err) = run(bin().args(cmd).arg("--run").arg(run_dir));
+        assert_eq!(code, 2, "{cmd:?}: {err}");
+        assert!(ok(&err), "{cmd:?}: {err}");
+    }
+    assert!(!blob.exists(), "a refused export wrote nothing");
+}
+
 /// A checkpoint that is not of its folder's configuration (copied in from another run) is
 /// refused by every command that reads it: resume, export, eval (exit 2, naming the field).
 #[test]
@@ -246,14 +259,9 @@ fn a_checkpoint_of_another_run_is_refused_by_resume_export_and_eval() {
     let mut cfg: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
     cfg["env"] = "humanoid-standup".into();
     std::fs::write(&path, cfg.to_string()).unwrap();
-    let blob = dir.path().join("refused.blob");
-    let blob_arg = blob.to_str().unwrap();
-    for cmd in [&["resume"][..], &["eval", "--episodes", "1"], &["export", "--out", blob_arg]] {
-        let (code, _, err) = run(bin().args(cmd).arg("--run").arg(&out));
-        assert_eq!(code, 2, "{cmd:?}: {err}");
-        assert!(err.contains("the checkpoint is of another run") && err.contains("env"), "{cmd:?}: {err}");
-    }
-    assert!(!blob.exists(), "a refused export wrote nothing");
+    refused_by_every_reader(&out, dir.path(), |err| {
+        err.contains("the checkpoint is of another run") && err.contains("env")
+    });
 }
 
 #[test]
@@ -382,14 +390,9 @@ fn invalid_training_flags_exit_2() {
     let dmg = dir.path().join("damaged");
     std::fs::create_dir_all(&dmg).unwrap();
     std::fs::write(dmg.join("checkpoint.json"), "{\"update\": 3").unwrap();
-    let blob = dir.path().join("refused.blob");
-    let blob_arg = blob.to_str().unwrap();
-    for cmd in [&["resume"][..], &["eval", "--episodes", "1"], &["export", "--out", blob_arg]] {
-        let (code, _, err) = run(bin().args(cmd).arg("--run").arg(&dmg));
-        assert_eq!(code, 2, "{cmd:?}: {err}");
-        assert!(err.contains("not a valid checkpoint") && err.trim().lines().count() == 1, "{cmd:?}: {err}");
-    }
-    assert!(!blob.exists(), "a refused export wrote nothing");
+    refused_by_every_reader(&dmg, dir.path(), |err| {
+        err.contains("not a valid checkpoint") && err.trim().lines().count() == 1
+    });
 }
 
 #[test]
