@@ -3,7 +3,7 @@
 //!
 //! One tick, as firmware runs it at the env's control period (0.015 s):
 //! read the sensors (the env's observation, as f32) -> faults on the sensor path (noise,
-//! dropout) -> the firmware's [`ControlLoop::tick`], timed -> a deadline miss holds the previous
+//! dropout) -> the firmware's [`ControlLoop::tick`], timed on the thread's CPU clock ([`thread_cpu_ns`]) -> a deadline miss holds the previous
 //! command for this tick -> faults on the actuator path (one-tick delay, gain, saturation) ->
 //! the plant advances one control period. `--realtime` sleeps to the wall clock between ticks.
 
@@ -147,8 +147,8 @@ pub trait Controller {
     fn tick(&mut self, sensors: &[f32; OBS], actuators: &mut [f32; ACT], y: &mut [f32]) -> Result<TickCost, RunError>;
     /// The loop's counters so far.
     fn stats(&mut self) -> Result<LoopStats<ACT, OBJ>, RunError>;
-    /// True when `TickCost::ns` is the host's wall clock (an injected compute delay is then
-    /// spent for real; else it is added to the estimate).
+    /// True when `TickCost::ns` is measured on the host ([`thread_cpu_ns`]: an injected
+    /// compute delay is then spent for real); else it is an estimate the delay is added to.
     fn wall_clock(&self) -> bool;
 }
 
@@ -177,9 +177,9 @@ impl Controller for HumanoidLoop<'_> {
         Ok(())
     }
     fn tick(&mut self, sensors: &[f32; OBS], actuators: &mut [f32; ACT], y: &mut [f32]) -> Result<TickCost, RunError> {
-        let t0 = Instant::now();
+        let t0 = thread_cpu_ns();
         let out = ControlLoop::tick(self, sensors, actuators);
-        let ns = t0.elapsed().as_nanos() as u64;
+        let ns = thread_cpu_ns().saturating_sub(t0);
         for (d, s) in y.iter_mut().zip(out) {
             *d = *s;
         }
@@ -376,12 +376,22 @@ fn percentile(sorted: &[u64], p: f64) -> u64 {
     sorted[i]
 }
 
+/// The calling thread's CPU time in nanoseconds: the clock of a host tick. Unlike the wall
+/// clock it does not count the time the OS gave the core to other processes, so a tick of
+/// 0.1 ms does not "miss" the 15 ms deadline because the machine is busy (that made the
+/// closed loop's commands, and so the episode, depend on the machine's load).
+pub fn thread_cpu_ns() -> u64 {
+    // A thread's clock starts near 0, so u64 nanoseconds last for centuries of CPU time.
+    cpu_time::ThreadTime::now().as_duration().as_nanos() as u64
+}
+
+/// Spends `us` microseconds of this thread's CPU time (a compute delay, on the tick's clock).
 fn spin_for(us: u64) {
     if us == 0 {
         return;
     }
-    let t = Instant::now();
-    while t.elapsed() < Duration::from_micros(us) {
+    let t = thread_cpu_ns();
+    while thread_cpu_ns() - t < us * 1000 {
         std::hint::spin_loop();
     }
 }
@@ -455,9 +465,9 @@ pub fn run(
             }
             if (total_ticks + 1).is_multiple_of(f.compute_delay_every.max(1)) && f.compute_delay_us > 0 {
                 if fw.wall_clock() {
-                    let t0 = Instant::now();
+                    let t0 = thread_cpu_ns();
                     spin_for(f.compute_delay_us);
-                    ns += t0.elapsed().as_nanos() as u64;
+                    ns += thread_cpu_ns() - t0;
                 } else {
                     ns += f.compute_delay_us * 1000;
                 }
@@ -540,7 +550,7 @@ pub fn run(
         switches,
         monitor_schedule: cfg.monitor.name(),
         timing_source: if fw.wall_clock() {
-            "host wall clock".to_string()
+            "host thread CPU time".to_string()
         } else {
             "estimate from the emulator's instruction counts".to_string()
         },
@@ -549,4 +559,23 @@ pub fn run(
         target: None,
         parity: None,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The tick's clock leaves out time the thread does not run (here: asleep, as when the OS
+    /// gives the core to another process), and counts time it computes.
+    #[test]
+    fn the_tick_clock_counts_computing_not_waiting() {
+        let t = thread_cpu_ns();
+        std::thread::sleep(Duration::from_millis(60));
+        let asleep = thread_cpu_ns() - t;
+        assert!(asleep < 15_000_000, "{asleep} ns of CPU time while asleep 60 ms");
+        let t = thread_cpu_ns();
+        spin_for(20_000);
+        let spun = thread_cpu_ns() - t;
+        assert!(spun >= 20_000_000, "{spun} ns of CPU time in a 20 ms spin");
+    }
 }
