@@ -172,6 +172,7 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
                 self.stats.rejected_inputs += 1;
             }
         }
+        // The monitor below runs on the observation `act` normalised (`*_last_obs`).
         match self.policy.act(&self.obs, actuators) {
             Ok(()) => self.last_action = *actuators,
             Err(_) => {
@@ -190,7 +191,7 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
         let ok = match self.schedule {
             MonitorSchedule::RoundRobin if self.filled => {
                 let j = (self.stats.ticks % k.max(1) as u64) as usize;
-                match self.policy.value(j, &self.obs) {
+                match self.policy.value_last_obs(j) {
                     Ok(vj) => {
                         self.v[j] = vj;
                         self.policy.mix(&self.v[..k], &mut self.y[..k]).is_ok()
@@ -199,7 +200,7 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
                 }
             }
             _ => {
-                let ok = self.policy.monitor(&self.obs, &mut self.v[..k], &mut self.y[..k]).is_ok();
+                let ok = self.policy.monitor_last_obs(&mut self.v[..k], &mut self.y[..k]).is_ok();
                 self.filled = ok;
                 ok
             }

@@ -46,6 +46,10 @@ pub trait F32Source {
     fn at(&self, i: usize) -> f32;
     /// Elements `i..i + N`. Callers guarantee `i + N <= len()`.
     fn at_n<const N: usize>(&self, i: usize) -> [f32; N];
+    /// Calls `f(x_i, row_i)` for consecutive rows of `width` elements paired with `x`, in
+    /// order (as many as the shorter has). One slice per row, so reads inside a row are
+    /// checked against a length the compiler knows for the whole loop.
+    fn zip_rows(&self, width: usize, x: &[f32], f: impl FnMut(f32, &Self));
 }
 
 impl F32Source for [f32] {
@@ -61,6 +65,12 @@ impl F32Source for [f32] {
     fn at_n<const N: usize>(&self, i: usize) -> [f32; N] {
         let s = &self[i..i + N];
         core::array::from_fn(|k| s[k])
+    }
+    #[inline]
+    fn zip_rows(&self, width: usize, x: &[f32], mut f: impl FnMut(f32, &Self)) {
+        for (row, &xi) in self.chunks_exact(width.max(1)).zip(x) {
+            f(xi, row);
+        }
     }
 }
 
@@ -99,6 +109,12 @@ impl F32Source for LeF32s<'_> {
         let b = &self.0[4 * i..4 * (i + N)];
         core::array::from_fn(|k| f32::from_le_bytes([b[4 * k], b[4 * k + 1], b[4 * k + 2], b[4 * k + 3]]))
     }
+    #[inline]
+    fn zip_rows(&self, width: usize, x: &[f32], mut f: impl FnMut(f32, &Self)) {
+        for (row, &xi) in self.0.chunks_exact(4 * width.max(1)).zip(x) {
+            f(xi, &LeF32s(row));
+        }
+    }
 }
 
 /// `y = act(W x + b)`, with `W` stored **input-major**: `wt[i * y.len() + o]` is the weight
@@ -116,29 +132,44 @@ pub fn dense<W: F32Source + ?Sized, B: F32Source + ?Sized>(
     y: &mut [f32],
     act: Option<Activation>,
 ) {
+    dense_blocks(wt, b, x, y, act, WIDE_BLOCKS)
+}
+
+/// [`dense`] with its block sizes chosen by `wide` (a constant on every target; the tests run
+/// both choices, since the result must be the same bits).
+#[inline(always)]
+fn dense_blocks<W: F32Source + ?Sized, B: F32Source + ?Sized>(
+    wt: &W,
+    b: &B,
+    x: &[f32],
+    y: &mut [f32],
+    act: Option<Activation>,
+    wide: bool,
+) {
     let rows = y.len();
     let mut r0 = 0;
     // 32 accumulators need 32 vector lanes' worth of registers: x86-64 and AArch64 have them;
     // a Cortex-M4F's FPU has 32 single registers in all, so there 32 accumulators spill to the
-    // stack on every multiply-add and the 8-output blocks below are faster (same bits).
-    while WIDE_BLOCKS && r0 + 32 <= rows {
+    // stack on every multiply-add and 16-output blocks are the widest that stay in registers
+    // (16 accumulators, the input, one weight: the same bits).
+    while wide && r0 + 32 <= rows {
         // Four separate 8-lane accumulators stay in vector registers.
         let (mut a0, mut a1, mut a2, mut a3) = ([0.0f32; 8], [0.0f32; 8], [0.0f32; 8], [0.0f32; 8]);
-        for (i, &xi) in x.iter().enumerate() {
+        wt.zip_rows(rows, x, |xi, row| {
             // A zero input (every ReLU-clipped unit) adds nothing: skipping it gives the same
             // bits, since a sum that starts at +0 never becomes -0 by adding +-0 products.
             if xi == 0.0 {
-                continue;
+                return;
             }
             // One read of the 32 weights (one bounds check), then the four lane blocks.
-            let w: [f32; 32] = wt.at_n(i * rows + r0);
+            let w: [f32; 32] = row.at_n(r0);
             for k in 0..8 {
                 a0[k] += w[k] * xi;
                 a1[k] += w[8 + k] * xi;
                 a2[k] += w[16 + k] * xi;
                 a3[k] += w[24 + k] * xi;
             }
-        }
+        });
         for (c, a) in [a0, a1, a2, a3].iter().enumerate() {
             for (k, v) in a.iter().enumerate() {
                 y[r0 + 8 * c + k] = finish(*v, b.at(r0 + 8 * c + k), act);
@@ -146,40 +177,51 @@ pub fn dense<W: F32Source + ?Sized, B: F32Source + ?Sized>(
         }
         r0 += 32;
     }
+    while !wide && r0 + 16 <= rows {
+        block::<16, W, B>(wt, b, x, y, act, r0);
+        r0 += 16;
+    }
     while r0 + 8 <= rows {
-        let mut acc = [0.0f32; 8];
-        for (i, &xi) in x.iter().enumerate() {
-            if xi == 0.0 {
-                continue; // as above: the same bits
-            }
-            madd8(&mut acc, wt.at_n(i * rows + r0), xi);
-        }
-        for (k, a) in acc.iter().enumerate() {
-            y[r0 + k] = finish(*a, b.at(r0 + k), act);
-        }
+        block::<8, W, B>(wt, b, x, y, act, r0);
         r0 += 8;
     }
     while r0 < rows {
         let mut acc = 0.0f32;
-        for (i, &xi) in x.iter().enumerate() {
-            acc += wt.at(i * rows + r0) * xi;
-        }
+        wt.zip_rows(rows, x, |xi, row| acc += row.at(r0) * xi);
         y[r0] = finish(acc, b.at(r0), act);
         r0 += 1;
     }
 }
 
-/// Whether [`dense`] uses its 32-output blocks (everywhere but 32-bit Arm and RISC-V, whose
-/// register files hold 8 accumulators but not 32).
-const WIDE_BLOCKS: bool = !cfg!(any(target_arch = "arm", target_arch = "riscv32"));
-
-/// `a[k] += w[k] * x` for eight lanes (a multiply, then an add: no FMA).
+/// Outputs `r0..r0 + N` of [`dense`]: `N` accumulators, one pass over the inputs.
 #[inline(always)]
-fn madd8(a: &mut [f32; 8], w: [f32; 8], x: f32) {
-    for k in 0..8 {
-        a[k] += w[k] * x;
+fn block<const N: usize, W: F32Source + ?Sized, B: F32Source + ?Sized>(
+    wt: &W,
+    b: &B,
+    x: &[f32],
+    y: &mut [f32],
+    act: Option<Activation>,
+    r0: usize,
+) {
+    let mut acc = [0.0f32; N];
+    let rows = y.len();
+    wt.zip_rows(rows, x, |xi, row| {
+        if xi == 0.0 {
+            return; // as above: the same bits
+        }
+        let w: [f32; N] = row.at_n(r0);
+        for k in 0..N {
+            acc[k] += w[k] * xi;
+        }
+    });
+    for (k, a) in acc.iter().enumerate() {
+        y[r0 + k] = finish(*a, b.at(r0 + k), act);
     }
 }
+
+/// Whether [`dense`] uses its 32-output blocks (everywhere but 32-bit Arm and RISC-V, whose
+/// register files hold 16 accumulators but not 32).
+pub(crate) const WIDE_BLOCKS: bool = !cfg!(any(target_arch = "arm", target_arch = "riscv32"));
 
 #[inline]
 fn finish(acc: f32, bias: f32, act: Option<Activation>) -> f32 {
@@ -309,15 +351,18 @@ mod tests {
                 _ => (i as f32 * 0.7).sin(),
             });
             let want = naive(&w[..rows * cols], &b, &x[..cols], rows);
-            let mut y1 = [0.0f32; 40];
-            dense(&w[..rows * cols], &b[..rows], &x[..cols], &mut y1[..rows], None);
-            let mut y2 = [0.0f32; 40];
-            let lw = LeF32s::new(&bytes[..4 * rows * cols]).unwrap();
-            let lb = LeF32s::new(&bb[..4 * rows]).unwrap();
-            dense(&lw, &lb, &x[..cols], &mut y2[..rows], None);
-            for r in 0..rows {
-                assert_eq!(y1[r].to_bits(), want[r].to_bits(), "{rows}x{cols} row {r}");
-                assert_eq!(y2[r].to_bits(), want[r].to_bits(), "{rows}x{cols} row {r}");
+            // Both block choices (the host's 32-output blocks, the 32-bit cores' 16).
+            for wide in [true, false] {
+                let mut y1 = [0.0f32; 40];
+                dense_blocks(&w[..rows * cols], &b[..rows], &x[..cols], &mut y1[..rows], None, wide);
+                let mut y2 = [0.0f32; 40];
+                let lw = LeF32s::new(&bytes[..4 * rows * cols]).unwrap();
+                let lb = LeF32s::new(&bb[..4 * rows]).unwrap();
+                dense_blocks(&lw, &lb, &x[..cols], &mut y2[..rows], None, wide);
+                for r in 0..rows {
+                    assert_eq!(y1[r].to_bits(), want[r].to_bits(), "{rows}x{cols} row {r} wide {wide}");
+                    assert_eq!(y2[r].to_bits(), want[r].to_bits(), "{rows}x{cols} row {r} wide {wide}");
+                }
             }
         }
     }

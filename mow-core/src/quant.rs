@@ -138,19 +138,24 @@ pub fn requantize_relu(acc: i32, multiplier: i32, shift: u8) -> i8 {
 /// Inputs equal to 0 (every ReLU-clipped unit) are skipped: an exact shortcut for integers.
 /// Callers guarantee `w.len() == x.len() * rows` and `b.len() == rows`.
 #[inline]
-pub fn qdense<F: FnMut(usize, i32)>(w: I8s, b: LeI32s, x: &[i8], rows: usize, mut out: F) {
+pub fn qdense<F: FnMut(usize, i32)>(w: I8s, b: LeI32s, x: &[i8], rows: usize, out: F) {
+    qdense_blocks(w, b, x, rows, out, crate::nn::WIDE_BLOCKS)
+}
+
+/// [`qdense`] with its block sizes chosen by `wide` (a constant per target; the tests run both).
+/// 32 accumulators fit the registers of x86-64 and AArch64 vector units; on 32-bit Arm and
+/// RISC-V they spill to the stack on every multiply-add, so blocks of 16 run there.
+#[inline(always)]
+fn qdense_blocks<F: FnMut(usize, i32)>(w: I8s, b: LeI32s, x: &[i8], rows: usize, mut out: F, wide: bool) {
     let mut r0 = 0;
-    while r0 + 32 <= rows {
-        // Four 8-lane accumulators and one fixed-size read of 32 weights per input, the shape
-        // the f32 kernel has, so that they stay in vector registers.
+    while wide && r0 + 32 <= rows {
         let (mut a0, mut a1, mut a2, mut a3) = ([0i32; 8], [0i32; 8], [0i32; 8], [0i32; 8]);
-        for (i, &xi) in x.iter().enumerate() {
+        for (row, &xi) in w.0.chunks_exact(rows.max(1)).zip(x) {
             if xi == 0 {
                 continue;
             }
             let xi = xi as i32;
-            let base = i * rows + r0;
-            let Ok(ws) = <[u8; 32]>::try_from(&w.0[base..base + 32]) else { continue };
+            let Ok(ws) = <[u8; 32]>::try_from(&row[r0..r0 + 32]) else { continue };
             for k in 0..8 {
                 a0[k] += (ws[k] as i8 as i32) * xi;
                 a1[k] += (ws[8 + k] as i8 as i32) * xi;
@@ -166,18 +171,43 @@ pub fn qdense<F: FnMut(usize, i32)>(w: I8s, b: LeI32s, x: &[i8], rows: usize, mu
         }
         r0 += 32;
     }
+    while !wide && r0 + 16 <= rows {
+        qblock::<16, F>(w, b, x, rows, r0, &mut out);
+        r0 += 16;
+    }
+    while r0 + 8 <= rows {
+        qblock::<8, F>(w, b, x, rows, r0, &mut out);
+        r0 += 8;
+    }
     while r0 < rows {
         let mut acc = 0i32;
-        for (i, &xi) in x.iter().enumerate() {
-            acc += (w.at(i * rows + r0) as i32) * (xi as i32);
+        for (row, &xi) in w.0.chunks_exact(rows.max(1)).zip(x) {
+            acc += (row[r0] as i8 as i32) * (xi as i32);
         }
         out(r0, acc + b.at(r0));
         r0 += 1;
     }
 }
 
-/// One int8 layer as the forward pass sees it. Hidden layers carry `multiplier` and `shift`
-/// (one per output); the output layer carries `out_scale` (one per output).
+/// Outputs `r0..r0 + N` of [`qdense`]: `N` accumulators, one pass over the inputs.
+#[inline(always)]
+fn qblock<const N: usize, F: FnMut(usize, i32)>(w: I8s, b: LeI32s, x: &[i8], rows: usize, r0: usize, out: &mut F) {
+    let mut acc = [0i32; N];
+    for (row, &xi) in w.0.chunks_exact(rows.max(1)).zip(x) {
+        if xi == 0 {
+            continue;
+        }
+        let xi = xi as i32;
+        let Ok(ws) = <[u8; N]>::try_from(&row[r0..r0 + N]) else { continue };
+        for k in 0..N {
+            acc[k] += (ws[k] as i8 as i32) * xi;
+        }
+    }
+    for (k, a) in acc.iter().enumerate() {
+        out(r0 + k, a + b.at(r0 + k));
+    }
+}
+
 #[derive(Clone, Copy, Debug)]
 pub struct QLayerRef<'w> {
     pub inputs: usize,
@@ -202,10 +232,21 @@ pub fn qmlp_forward(
     b: &mut [i8],
     out: &mut [f32],
 ) {
-    use crate::nn::F32Source;
+    quantize_inputs(x, input_scale, qx);
+    qmlp_forward_quantized(layers, qx, a, b, out)
+}
+
+/// `qx[i] = quantize_input(x[i], scale)`: the first step of [`qmlp_forward`], apart so that
+/// networks of one policy that share an input scale quantise the observation once.
+pub fn quantize_inputs(x: &[f32], scale: f32, qx: &mut [i8]) {
     for (q, &v) in qx.iter_mut().zip(x) {
-        *q = quantize_input(v, input_scale);
+        *q = quantize_input(v, scale);
     }
+}
+
+/// [`qmlp_forward`] on an input already quantised ([`quantize_inputs`]) into `qx`.
+pub fn qmlp_forward_quantized(layers: &[QLayerRef<'_>], qx: &[i8], a: &mut [i8], b: &mut [i8], out: &mut [f32]) {
+    use crate::nn::F32Source;
     let last = layers.len() - 1;
     let (mut cur, mut next): (&mut [i8], &mut [i8]) = (a, b);
     for (li, l) in layers.iter().enumerate() {
@@ -310,5 +351,26 @@ mod tests {
         qdense(I8s(&w), LeI32s::new(&b).unwrap(), &x, 2, |o, a| got[o] = a);
         // o0: 10 + 1*2 + 3*0 + (-5)*(-1) = 17; o1: -20 + (-2)*2 + 4*0 + 6*(-1) = -30.
         assert_eq!(got, [17, -30]);
+    }
+
+    /// Every block choice gives every output the naive sum, zero inputs included.
+    #[test]
+    fn dense_blocks_agree_with_the_naive_sum() {
+        for (rows, cols) in [(1, 5), (8, 3), (16, 9), (17, 4), (33, 7), (40, 2), (64, 11)] {
+            let w: heapless::Vec<u8, 704> =
+                (0..rows * cols).map(|i| ((i * 53 % 255) as i32 - 127) as i8 as u8).collect();
+            let b: heapless::Vec<u8, 256> = (0..rows as i32).flat_map(|o| (o * 1000 - 7000).to_le_bytes()).collect();
+            let x: heapless::Vec<i8, 11> =
+                (0..cols).map(|i| if i % 3 == 1 { 0 } else { (i as i32 * 41 % 255 - 127) as i8 }).collect();
+            for wide in [true, false] {
+                let mut got = [0i32; 64];
+                qdense_blocks(I8s(&w), LeI32s::new(&b).unwrap(), &x, rows, |o, a| got[o] = a, wide);
+                for (o, g) in got.iter().enumerate().take(rows) {
+                    let want = (o as i32 * 1000 - 7000)
+                        + (0..cols).map(|i| w[i * rows + o] as i8 as i32 * x[i] as i32).sum::<i32>();
+                    assert_eq!(*g, want, "{rows}x{cols} output {o} wide {wide}");
+                }
+            }
+        }
     }
 }

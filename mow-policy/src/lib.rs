@@ -10,8 +10,10 @@
 //!   postcard payload, every shape, every float, W's row-stochasticity, and the blob's dims
 //!   against the caller's compile-time capacity. Any failure is a [`BlobError`].
 //! - If `from_blob` returned `Ok`, [`Policy::act`], [`Policy::values`], [`Policy::monitor`],
-//!   [`Policy::select`] and [`Policy::select_index`] never panic and never allocate. Their only failure modes are a wrong buffer length and a
-//!   non-finite observation, both an [`EvalError`]; they never return NaN or infinite outputs.
+//!   their `*_last_obs` forms, [`Policy::select`] and [`Policy::select_index`] never panic and
+//!   never allocate. Their only failure modes are a wrong buffer length, a non-finite
+//!   observation (or, for `*_last_obs`, none loaded), all an [`EvalError`]; they never return
+//!   NaN or infinite outputs.
 //! - Weights are read in place from the blob bytes (which may sit in flash). RAM is the
 //!   `Policy` value itself: the decoded layer descriptors plus activation scratch sized by the
 //!   const generics (`OBS` observation entries, `WIDTH` hidden units, `OBJ` objectives).
@@ -57,6 +59,9 @@ pub enum EvalError {
     NoSuchPolicy { index: usize, count: usize },
     /// There is no objective (critic) `index` in this blob (it has `count`).
     NoSuchObjective { index: usize, count: usize },
+    /// A `*_last_obs` call with no observation loaded (none since boot or the last policy
+    /// switch, or the last one was refused).
+    NoObservation,
 }
 
 impl fmt::Display for EvalError {
@@ -86,6 +91,9 @@ impl fmt::Display for EvalError {
             EvalError::NoSuchPolicy { index, count } => {
                 write!(f, "no policy {index} in this blob (it holds {count}: 0 to {})", count.saturating_sub(1))
             }
+            EvalError::NoObservation => {
+                write!(f, "no observation loaded since boot or the last policy switch")
+            }
         }
     }
 }
@@ -109,6 +117,13 @@ pub struct Policy<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, co
     q0: [i8; WIDTH],
     q1: [i8; WIDTH],
     v: [f32; OBJ],
+    /// `x` holds the normalised observation of the last accepted call (the `*_last_obs`
+    /// methods reuse it).
+    loaded: bool,
+    /// The bits of the input scale `qx` holds `x` quantised with (None: not quantised since
+    /// `x` was loaded): the int8 networks of a policy share one scale, so the observation is
+    /// quantised once a tick, not once per network.
+    q_scale: Option<u32>,
 }
 
 fn capacity(what: &'static str, needed: usize, capacity: usize) -> Result<(), BlobError> {
@@ -181,6 +196,7 @@ struct Scratch<'s> {
     qx: &'s mut [i8],
     q0: &'s mut [i8],
     q1: &'s mut [i8],
+    q_scale: &'s mut Option<u32>,
 }
 
 /// Runs `net` on the normalised observation `x`; returns its output (inside the scratch).
@@ -193,7 +209,11 @@ fn forward<'s>(net: &Net<'_>, act: Activation, x: &[f32], s: Scratch<'s>) -> &'s
         Net::Int8(m) => {
             let (ls, count) = qlayers(m);
             let out = ls[count - 1].outputs;
-            quant::qmlp_forward(&ls[..count], m.input_scale, x, s.qx, s.q0, s.q1, &mut s.h0[..out]);
+            if *s.q_scale != Some(m.input_scale.to_bits()) {
+                quant::quantize_inputs(x, m.input_scale, s.qx);
+                *s.q_scale = Some(m.input_scale.to_bits());
+            }
+            quant::qmlp_forward_quantized(&ls[..count], &s.qx[..x.len()], s.q0, s.q1, &mut s.h0[..out]);
             &s.h0[..out]
         }
     }
@@ -239,6 +259,8 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
             q0: [0; WIDTH],
             q1: [0; WIDTH],
             v: [0.0; OBJ],
+            loaded: false,
+            q_scale: None,
         })
     }
 
@@ -283,6 +305,9 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
             self.view = set.policy(index).map_err(|_| EvalError::NoSuchPolicy { index, count })?;
         }
         self.selected = index;
+        // Another policy may normalise and quantise differently.
+        self.loaded = false;
+        self.q_scale = None;
         Ok(())
     }
 
@@ -349,6 +374,8 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
 
     /// Normalises `obs` into the scratch, refusing non-finite entries.
     fn load_obs(&mut self, obs: &[f32]) -> Result<(), EvalError> {
+        self.loaded = false;
+        self.q_scale = None;
         let n = self.obs_dim();
         if obs.len() != n {
             return Err(EvalError::ObsLength { expected: n, got: obs.len() });
@@ -361,6 +388,7 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
         for ((xi, &o), (mean, inv_std)) in self.x.iter_mut().zip(obs).zip(stats) {
             *xi = nn::normalise(o, mean, inv_std, norm.clip);
         }
+        self.loaded = true;
         Ok(())
     }
 
@@ -374,7 +402,14 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
         let (lo, hi) = (*self.view.action_low.source(), *self.view.action_high.source());
         let (actor, activation) = (&self.view.actor, self.view.activation);
         let n = self.view.obs_dim as usize;
-        let s = Scratch { h0: &mut self.h0, h1: &mut self.h1, qx: &mut self.qx, q0: &mut self.q0, q1: &mut self.q1 };
+        let s = Scratch {
+            h0: &mut self.h0,
+            h1: &mut self.h1,
+            qx: &mut self.qx,
+            q0: &mut self.q0,
+            q1: &mut self.q1,
+            q_scale: &mut self.q_scale,
+        };
         let mean = forward(actor, activation, &self.x[..n], s);
         if mean.iter().any(|x| !x.is_finite()) {
             return Err(EvalError::NonFiniteOutput);
@@ -412,7 +447,14 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
         let activation = self.view.activation;
         let count = self.num_objectives();
         let c = self.view.critics.get(j).ok_or(EvalError::NoSuchObjective { index: j, count })?;
-        let s = Scratch { h0: &mut self.h0, h1: &mut self.h1, qx: &mut self.qx, q0: &mut self.q0, q1: &mut self.q1 };
+        let s = Scratch {
+            h0: &mut self.h0,
+            h1: &mut self.h1,
+            qx: &mut self.qx,
+            q0: &mut self.q0,
+            q1: &mut self.q1,
+            q_scale: &mut self.q_scale,
+        };
         let value = forward(c, activation, &self.x[..n], s)[0];
         if !value.is_finite() {
             return Err(EvalError::NonFiniteOutput);
@@ -428,6 +470,21 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
             return Err(EvalError::NoSuchObjective { index: j, count });
         }
         self.load_obs(obs)?;
+        self.critic_value(j)
+    }
+
+    /// [`Policy::value`] on the observation of the last accepted `act`, `value`, `values` or
+    /// `monitor` call, without normalising (or quantising) it again: what a control loop calls
+    /// after `act` in the same tick. [`EvalError::NoObservation`] if there is none (since boot,
+    /// a refused observation or a policy switch).
+    pub fn value_last_obs(&mut self, j: usize) -> Result<f32, EvalError> {
+        let count = self.num_objectives();
+        if j >= count {
+            return Err(EvalError::NoSuchObjective { index: j, count });
+        }
+        if !self.loaded {
+            return Err(EvalError::NoObservation);
+        }
         self.critic_value(j)
     }
 
@@ -464,6 +521,22 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
             return Err(EvalError::OutLength { what: "monitor", expected: k, got: y.len() });
         }
         self.load_obs(obs)?;
+        self.monitor_last_obs(v, y)
+    }
+
+    /// [`Policy::monitor`] on the observation of the last accepted call, as
+    /// [`Policy::value_last_obs`].
+    pub fn monitor_last_obs(&mut self, v: &mut [f32], y: &mut [f32]) -> Result<(), EvalError> {
+        let k = self.num_objectives();
+        if v.len() != k {
+            return Err(EvalError::OutLength { what: "values", expected: k, got: v.len() });
+        }
+        if y.len() != k {
+            return Err(EvalError::OutLength { what: "monitor", expected: k, got: y.len() });
+        }
+        if !self.loaded {
+            return Err(EvalError::NoObservation);
+        }
         self.critic_values()?;
         nn::mat_vec(self.view.w.source(), &self.v[..k], y);
         if y.iter().any(|x| !x.is_finite()) {

@@ -188,13 +188,38 @@ fn exercise(p: &mut Small<'_>, rng: &mut StdRng) {
         }
         let (mut a, mut v, mut y) = ([0.0f32; 3], [0.0f32; 3], [0.0f32; 3]);
         let (na, nk) = (p.act_dim(), p.num_objectives());
-        match p.act(&obs[..n], &mut a[..na]) {
-            Ok(()) => assert!(a[..na].iter().all(|x| x.is_finite())),
-            Err(EvalError::NonFiniteObservation { index }) => assert!(!obs[index].is_finite()),
-            Err(e) => assert_eq!(e, EvalError::NonFiniteOutput),
-        }
-        if p.monitor(&obs[..n], &mut v[..nk], &mut y[..nk]).is_ok() {
-            assert!(y[..nk].iter().chain(&v[..nk]).all(|x| x.is_finite()));
+        let refused = match p.act(&obs[..n], &mut a[..na]) {
+            Ok(()) => {
+                assert!(a[..na].iter().all(|x| x.is_finite()));
+                false
+            }
+            Err(EvalError::NonFiniteObservation { index }) => {
+                assert!(!obs[index].is_finite());
+                true
+            }
+            Err(e) => {
+                assert_eq!(e, EvalError::NonFiniteOutput);
+                false
+            }
+        };
+        // The monitor on the observation `act` loaded: no observation after a refused one,
+        // else the same result, bit for bit, as the monitor that loads it again.
+        let (mut v2, mut y2) = ([0.0f32; 3], [0.0f32; 3]);
+        let last = p.monitor_last_obs(&mut v2[..nk], &mut y2[..nk]);
+        let last_j = p.value_last_obs(nk - 1);
+        let full = p.monitor(&obs[..n], &mut v[..nk], &mut y[..nk]);
+        if refused {
+            assert_eq!(last, Err(EvalError::NoObservation));
+            assert_eq!(last_j, Err(EvalError::NoObservation));
+            assert!(full.is_err());
+        } else {
+            assert_eq!(last, full);
+            if full.is_ok() {
+                assert!(y[..nk].iter().chain(&v[..nk]).all(|x| x.is_finite()));
+                assert_eq!(v2.map(f32::to_bits), v.map(f32::to_bits));
+                assert_eq!(y2.map(f32::to_bits), y.map(f32::to_bits));
+                assert_eq!(last_j.map(f32::to_bits), Ok(v[nk - 1].to_bits()));
+            }
         }
         // Wrong lengths are errors, not panics.
         assert!(p.act(&obs[..n.saturating_sub(1)], &mut a[..na]).is_err());
@@ -245,6 +270,9 @@ fn capacity_and_lengths_are_checked() {
     assert!(matches!(Policy::<'_, 8, 3, 8, 2>::from_blob(&good), Err(BlobError::ExceedsCapacity { .. })));
     let mut p = Small::from_blob(&good).unwrap();
     let mut a = [0.0f32; 3];
+    // Nothing to reuse before the first observation.
+    assert_eq!(p.value_last_obs(0), Err(EvalError::NoObservation));
+    assert_eq!(p.value_last_obs(3), Err(EvalError::NoSuchObjective { index: 3, count: 3 }));
     assert_eq!(p.act(&[0.0; 5], &mut a), Err(EvalError::ObsLength { expected: 6, got: 5 }));
     assert_eq!(p.act(&[0.0; 6], &mut a[..2]), Err(EvalError::OutLength { what: "action", expected: 3, got: 2 }));
     let mut obs = [0.1f32; 6];
