@@ -123,6 +123,85 @@ pub fn quantize_input(x: f32, scale: f32) -> i8 {
     c as i8
 }
 
+/// The bits of +infinity: the largest non-negative non-NaN f32 bit pattern.
+const INF_BITS: u32 = 0x7f80_0000;
+
+/// [`quantize_input`] for one scale, as 127 thresholds instead of a division: `steps[k - 1]`
+/// holds the bits of the smallest non-negative f32 `a` with `quantize_input(a, scale) >= k`.
+/// `quantize_input(a, scale)` is non-decreasing in `a` (the quotient is correctly rounded,
+/// the rounding and the clamp are monotone), and non-negative floats order as their bits, so
+/// the number of thresholds at or below `|x|`'s bits, with `x`'s sign, is the same integer
+/// bit for bit (the quotient, the rounding and the clamp are all odd in `x`). On a core
+/// without an FPU that is a 7-step integer search in place of a soft-float division, a
+/// rounding, two comparisons and a conversion.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct InputQuantizer {
+    /// The bits of the scale the steps are for (0: none; a valid scale is > 0).
+    scale_bits: u32,
+    steps: [u32; Q_MAX as usize],
+}
+
+impl InputQuantizer {
+    /// A quantiser for no scale ([`InputQuantizer::is_for`] is false for every valid scale).
+    pub const NONE: InputQuantizer = InputQuantizer { scale_bits: 0, steps: [INF_BITS; Q_MAX as usize] };
+
+    /// The thresholds of `scale` (finite and > 0; else [`InputQuantizer::NONE`]), found by
+    /// bisection over the bit patterns next to `(k - 0.5) * scale`: about a thousand
+    /// evaluations of [`quantize_input`] in all.
+    pub fn new(scale: f32) -> Self {
+        if !(scale.is_finite() && scale > 0.0) {
+            return Self::NONE;
+        }
+        let reaches = |bits: u32, k: i8| quantize_input(f32::from_bits(bits), scale) >= k;
+        let mut steps = [INF_BITS; Q_MAX as usize];
+        for (i, step) in steps.iter_mut().enumerate() {
+            let k = i as i8 + 1;
+            // An upper end that reaches k (infinity always does: inf / scale = inf -> 127).
+            let mut hi = ((k as f32 - 0.5) * scale).to_bits().min(INF_BITS);
+            let mut d = 1u32;
+            while !reaches(hi, k) {
+                hi = hi.saturating_add(d).min(INF_BITS);
+                d = d.saturating_mul(2);
+            }
+            // A lower end that does not (0 never does: it quantises to 0).
+            let mut lo = hi;
+            d = 1;
+            while lo > 0 && reaches(lo, k) {
+                lo = lo.saturating_sub(d);
+                d = d.saturating_mul(2);
+            }
+            while hi - lo > 1 {
+                let mid = lo + (hi - lo) / 2;
+                if reaches(mid, k) {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            *step = hi;
+        }
+        InputQuantizer { scale_bits: scale.to_bits(), steps }
+    }
+
+    /// Whether these are the thresholds of `scale`.
+    #[inline]
+    pub fn is_for(&self, scale: f32) -> bool {
+        self.scale_bits != 0 && self.scale_bits == scale.to_bits()
+    }
+
+    /// `quantize_input(x, scale)`, bit for bit, for every `x` (NaN included: 0).
+    #[inline]
+    pub fn quantize(&self, x: f32) -> i8 {
+        let bits = x.to_bits();
+        let mag = bits & 0x7fff_ffff;
+        if mag > INF_BITS {
+            return 0;
+        }
+        let q = self.steps.partition_point(|&t| t <= mag) as i8;
+        if bits >> 31 == 1 { -q } else { q }
+    }
+}
+
 /// `clamp((acc * multiplier + 2^(shift - 1)) >> shift, 0, 127)` in 64-bit integers: the
 /// accumulator requantised by `multiplier / 2^shift`, rounded half up, then ReLU and int8
 /// saturation. `shift` outside `1..=62` is clamped into it (the loader refuses such blobs).
@@ -372,5 +451,43 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The thresholds give `quantize_input`'s integer at and around every step, at random
+    /// bit patterns of both signs, and at the special values, for scales from tiny to huge.
+    /// (`examples/quantizer_exhaustive` checks every non-negative f32 for a few scales.)
+    #[test]
+    fn the_threshold_quantizer_equals_the_division() {
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state as u32
+        };
+        for scale in [10.0 / 127.0, 0.05, 1e-3, 1.0, 3.0, 1e-38, 1e-44, 2.5e36, f32::MAX, 0.078_740_16] {
+            let q = InputQuantizer::new(scale);
+            assert!(q.is_for(scale) && !q.is_for(scale * 2.0));
+            for w in q.steps.windows(2) {
+                assert!(w[0] <= w[1]);
+            }
+            let check = |x: f32| assert_eq!(q.quantize(x), quantize_input(x, scale), "x {x:e} ({:#x}) scale {scale:e}", x.to_bits());
+            for &t in &q.steps {
+                for d in 0..5u32 {
+                    for b in [t.saturating_sub(d), t.saturating_add(d).min(INF_BITS)] {
+                        check(f32::from_bits(b));
+                        check(-f32::from_bits(b));
+                    }
+                }
+            }
+            for _ in 0..200_000 {
+                check(f32::from_bits(next()));
+            }
+            for x in [0.0, -0.0, f32::INFINITY, f32::NEG_INFINITY, f32::NAN, -f32::NAN, f32::MIN_POSITIVE, f32::MAX, f32::MIN] {
+                check(x);
+            }
+        }
+        assert!(!InputQuantizer::new(0.0).is_for(0.0));
+        assert_eq!(InputQuantizer::new(f32::NAN), InputQuantizer::NONE);
     }
 }

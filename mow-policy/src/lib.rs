@@ -37,7 +37,7 @@ pub use mow_core::blob::{BlobError, Net, ObjectiveMeta, PolicyView, Provenance};
 use mow_core::blob::{FORMAT_VERSION, FORMAT_VERSION_2, MAX_LAYERS, Mlp, QMlp, decode, read_header};
 use mow_core::nn::{self, Activation, F32Source, LayerRef, LeF32s};
 pub use mow_core::objectives;
-use mow_core::quant::{self, I8s, LeI32s, QLayerRef};
+use mow_core::quant::{self, I8s, InputQuantizer, LeI32s, QLayerRef};
 
 /// Errors of an evaluation or a policy switch after a successful load.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -124,6 +124,9 @@ pub struct Policy<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, co
     /// `x` was loaded): the int8 networks of a policy share one scale, so the observation is
     /// quantised once a tick, not once per network.
     q_scale: Option<u32>,
+    /// The selected policy's input quantiser as thresholds (its actor's scale; the critics
+    /// share it): exact, and no soft-float division on a core without an FPU.
+    quantizer: InputQuantizer,
 }
 
 fn capacity(what: &'static str, needed: usize, capacity: usize) -> Result<(), BlobError> {
@@ -197,6 +200,22 @@ struct Scratch<'s> {
     q0: &'s mut [i8],
     q1: &'s mut [i8],
     q_scale: &'s mut Option<u32>,
+    quantizer: &'s InputQuantizer,
+}
+
+/// Whether int8 inputs are quantised by [`InputQuantizer`]'s thresholds: on cores without an
+/// FPU, where they replace a soft-float division (RV32IMAC: 81k fewer instructions a tick
+/// for the Humanoid int8 policy). With an FPU the division is cheaper than the search (the
+/// Cortex-M4F's took 3k-7k more instructions with the table). The same integers either way.
+const THRESHOLD_QUANTIZER: bool = cfg!(all(target_arch = "riscv32", not(target_feature = "f")));
+
+/// The thresholds of `view`'s int8 actor's input scale ([`InputQuantizer::NONE`] for f32, or
+/// where the division is used).
+fn quantizer_of(view: &PolicyView<'_>) -> InputQuantizer {
+    match &view.actor {
+        Net::Int8(m) if THRESHOLD_QUANTIZER => InputQuantizer::new(m.input_scale),
+        _ => InputQuantizer::NONE,
+    }
 }
 
 /// Runs `net` on the normalised observation `x`; returns its output (inside the scratch).
@@ -210,7 +229,13 @@ fn forward<'s>(net: &Net<'_>, act: Activation, x: &[f32], s: Scratch<'s>) -> &'s
             let (ls, count) = qlayers(m);
             let out = ls[count - 1].outputs;
             if *s.q_scale != Some(m.input_scale.to_bits()) {
-                quant::quantize_inputs(x, m.input_scale, s.qx);
+                if THRESHOLD_QUANTIZER && s.quantizer.is_for(m.input_scale) {
+                    for (q, &v) in s.qx.iter_mut().zip(x) {
+                        *q = s.quantizer.quantize(v);
+                    }
+                } else {
+                    quant::quantize_inputs(x, m.input_scale, s.qx);
+                }
                 *s.q_scale = Some(m.input_scale.to_bits());
             }
             quant::qmlp_forward_quantized(&ls[..count], &s.qx[..x.len()], s.q0, s.q1, &mut s.h0[..out]);
@@ -247,6 +272,7 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
                 (Some(set), first)
             }
         };
+        let quantizer = quantizer_of(&first);
         Ok(Policy {
             set,
             view: first,
@@ -261,6 +287,7 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
             v: [0.0; OBJ],
             loaded: false,
             q_scale: None,
+            quantizer,
         })
     }
 
@@ -308,6 +335,9 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
         // Another policy may normalise and quantise differently.
         self.loaded = false;
         self.q_scale = None;
+        if THRESHOLD_QUANTIZER && !matches!(&self.view.actor, Net::Int8(m) if self.quantizer.is_for(m.input_scale)) {
+            self.quantizer = quantizer_of(&self.view);
+        }
         Ok(())
     }
 
@@ -409,6 +439,7 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
             q0: &mut self.q0,
             q1: &mut self.q1,
             q_scale: &mut self.q_scale,
+            quantizer: &self.quantizer,
         };
         let mean = forward(actor, activation, &self.x[..n], s);
         if mean.iter().any(|x| !x.is_finite()) {
@@ -454,6 +485,7 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
             q0: &mut self.q0,
             q1: &mut self.q1,
             q_scale: &mut self.q_scale,
+            quantizer: &self.quantizer,
         };
         let value = forward(c, activation, &self.x[..n], s)[0];
         if !value.is_finite() {
