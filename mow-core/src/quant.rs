@@ -218,14 +218,22 @@ pub fn requantize_relu(acc: i32, multiplier: i32, shift: u8) -> i8 {
 /// Callers guarantee `w.len() == x.len() * rows` and `b.len() == rows`.
 #[inline]
 pub fn qdense<F: FnMut(usize, i32)>(w: I8s, b: LeI32s, x: &[i8], rows: usize, out: F) {
-    qdense_blocks(w, b, x, rows, out, crate::nn::WIDE_BLOCKS)
+    qdense_blocks(w, b, x, rows, out, crate::nn::WIDE_BLOCKS, MID_BLOCK)
 }
 
-/// [`qdense`] with its block sizes chosen by `wide` (a constant per target; the tests run both).
+/// [`qdense`]'s block width on 32-bit cores, below the hosts' 32: 16 on Arm (its `smlabb`
+/// multiply-accumulates need no register for the product); 10 on RV32, whose 31 integer
+/// registers hold 10 accumulators with 10 weights in flight, where 16 accumulators spill
+/// (measured on the Humanoid int8 demo policy, monitor every tick: median 641,218
+/// instructions a tick with 10, 785,715 with 16; 8 took more than 16).
+const MID_BLOCK: usize = if cfg!(target_arch = "riscv32") { 10 } else { 16 };
+
+/// [`qdense`] with its block sizes chosen by `wide` and `mid` (constants per target; the tests
+/// run every choice, since the integers must not depend on it).
 /// 32 accumulators fit the registers of x86-64 and AArch64 vector units; on 32-bit Arm and
 /// RISC-V they spill to the stack on every multiply-add, so blocks of 16 run there.
 #[inline(always)]
-fn qdense_blocks<F: FnMut(usize, i32)>(w: I8s, b: LeI32s, x: &[i8], rows: usize, mut out: F, wide: bool) {
+fn qdense_blocks<F: FnMut(usize, i32)>(w: I8s, b: LeI32s, x: &[i8], rows: usize, mut out: F, wide: bool, mid: usize) {
     let mut r0 = 0;
     while wide && r0 + 32 <= rows {
         let (mut a0, mut a1, mut a2, mut a3) = ([0i32; 8], [0i32; 8], [0i32; 8], [0i32; 8]);
@@ -250,9 +258,14 @@ fn qdense_blocks<F: FnMut(usize, i32)>(w: I8s, b: LeI32s, x: &[i8], rows: usize,
         }
         r0 += 32;
     }
-    while !wide && r0 + 16 <= rows {
+    // Between the wide blocks (hosts) and the blocks of 8: blocks of `mid`.
+    while !wide && mid == 16 && r0 + 16 <= rows {
         qblock::<16, F>(w, b, x, rows, r0, &mut out);
         r0 += 16;
+    }
+    while !wide && mid == 10 && r0 + 10 <= rows {
+        qblock::<10, F>(w, b, x, rows, r0, &mut out);
+        r0 += 10;
     }
     while r0 + 8 <= rows {
         qblock::<8, F>(w, b, x, rows, r0, &mut out);
@@ -441,9 +454,9 @@ mod tests {
             let b: heapless::Vec<u8, 256> = (0..rows as i32).flat_map(|o| (o * 1000 - 7000).to_le_bytes()).collect();
             let x: heapless::Vec<i8, 11> =
                 (0..cols).map(|i| if i % 3 == 1 { 0 } else { (i as i32 * 41 % 255 - 127) as i8 }).collect();
-            for wide in [true, false] {
+            for (wide, mid) in [(true, 16), (false, 16), (false, 10)] {
                 let mut got = [0i32; 64];
-                qdense_blocks(I8s(&w), LeI32s::new(&b).unwrap(), &x, rows, |o, a| got[o] = a, wide);
+                qdense_blocks(I8s(&w), LeI32s::new(&b).unwrap(), &x, rows, |o, a| got[o] = a, wide, mid);
                 for (o, g) in got.iter().enumerate().take(rows) {
                     let want = (o as i32 * 1000 - 7000)
                         + (0..cols).map(|i| w[i * rows + o] as i8 as i32 * x[i] as i32).sum::<i32>();
