@@ -135,6 +135,14 @@ enum Command {
     },
 }
 
+/// [`Cli::parse`], with negative numbers read as values: `--sensor-noise -1` is then refused
+/// as a bad value of that flag, not as an unknown flag "-1".
+fn parse_cli() -> Cli {
+    use clap::{CommandFactory, FromArgMatches};
+    let cmd = Cli::command().mut_subcommands(|c| c.allow_negative_numbers(true));
+    Cli::from_arg_matches(&cmd.get_matches()).unwrap_or_else(|e| e.exit())
+}
+
 fn main() -> ExitCode {
     let Command::Run {
         blob,
@@ -156,7 +164,7 @@ fn main() -> ExitCode {
         mut preference_at,
         target,
         monitor,
-    } = Cli::parse().command;
+    } = parse_cli().command;
     let monitor = firmware_sim::core::MonitorSchedule::parse(&monitor).expect("clap checked the name");
     let bytes = match std::fs::read(&blob) {
         Ok(b) => b,

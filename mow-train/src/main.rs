@@ -135,7 +135,8 @@ struct TrainArgs {
     #[arg(long, action = clap::ArgAction::Set)]
     aols_pin_extremes: Option<bool>,
     /// The objective to maximise (humanoid: mel, mer, lvel, qctrl, qim; humanoid-standup:
-    /// standup, qctrl, qim; mo-humanoid: velocity, energy). Default: mer / standup / velocity.
+    /// standup, qctrl, qim; mo-humanoid: velocity, energy; or the label the tables print, e.g.
+    /// MER, in any case). Default: mer / standup / velocity.
     #[arg(long)]
     objective: Option<String>,
     /// Total env steps.
@@ -237,7 +238,13 @@ impl TrainArgs {
         let mut c = if self.preset == "paper" { PpoConfig::paper(self.env) } else { PpoConfig::defaults(self.env) };
         c.algo = self.algo.clone();
         if let Some(o) = &self.objective {
-            c.objective = o.clone();
+            // The name or the label the tables print (MER, QCtrl, ...), in any case.
+            let known = self
+                .env
+                .objectives()
+                .iter()
+                .find(|k| k.name.eq_ignore_ascii_case(o) || k.label.eq_ignore_ascii_case(o));
+            c.objective = known.map_or_else(|| o.clone(), |k| k.name.to_string());
         }
         c.total_steps = self.steps;
         c.seed = self.seed;
@@ -832,6 +839,18 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 ));
             }
             config.validate()?;
+            let steps = (config.num_updates() * config.batch_size()) as u64;
+            if steps != config.total_steps {
+                eprintln!(
+                    "note: --steps {} is not a whole number of updates of {} env steps ({} envs x --num-steps {}): training {} updates, {} env steps",
+                    config.total_steps,
+                    config.batch_size(),
+                    config.num_envs,
+                    config.num_steps,
+                    config.num_updates(),
+                    steps
+                );
+            }
             eprintln!(
                 "training {} on {} for {} steps, seed {} -> {}",
                 config.algo,
@@ -1021,8 +1040,16 @@ fn run(cli: Cli) -> Result<(), Failure> {
     }
 }
 
+/// [`Cli::parse`], with negative numbers read as values on every subcommand: `--steps -100`
+/// is then refused as a bad value of `--steps`, not as an unknown flag "-1".
+fn parse_cli() -> Cli {
+    use clap::{CommandFactory, FromArgMatches};
+    let cmd = Cli::command().mut_subcommands(|c| c.allow_negative_numbers(true));
+    Cli::from_arg_matches(&cmd.get_matches()).unwrap_or_else(|e| e.exit())
+}
+
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = parse_cli();
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(Failure::Run(msg)) => {

@@ -383,6 +383,10 @@ fn invalid_training_flags_exit_2() {
         assert!(!err.trim().is_empty());
     }
     assert!(!out.join("metrics.jsonl").exists(), "nothing was trained");
+    // A negative number is a bad value of its flag, not an unknown flag "-1".
+    let (code, _, err) = run(bin().args(["train", "--env", "humanoid", "--steps", "-100", "--out"]).arg(&out));
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("invalid value '-100' for '--steps"), "{err}");
     let (code, _, err) = run(bin().args(["resume", "--run"]).arg(dir.path().join("none")));
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("checkpoint"), "{err}");
@@ -393,6 +397,27 @@ fn invalid_training_flags_exit_2() {
     refused_by_every_reader(&dmg, dir.path(), |err| {
         err.contains("not a valid checkpoint") && err.trim().lines().count() == 1
     });
+}
+
+/// `--objective` takes the label the tables print (in any case) as well as the name; `--steps`
+/// that is not a whole number of updates says what it trains instead.
+#[test]
+fn objective_labels_are_names_and_partial_updates_are_announced() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("r");
+    let mut c = bin();
+    c.args(["train", "--env", "humanoid-standup", "--objective", "QCtrl", "--steps", "300"])
+        .args(["--num-envs", "2", "--num-steps", "128", "--num-minibatches", "2", "--update-epochs", "1"])
+        .args(["--threads", "2", "--out"])
+        .arg(&out);
+    let (code, _, err) = run(&mut c);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("--steps 300 is not a whole number of updates of 256 env steps"), "{err}");
+    assert!(err.contains("training 2 updates, 512 env steps"), "{err}");
+    let config: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("config.json")).unwrap()).unwrap();
+    assert_eq!(config["objective"], "qctrl");
+    assert_eq!(metrics(&out).last().unwrap()["global_step"], 512);
 }
 
 #[test]
