@@ -18,7 +18,11 @@ fn main() {
             let x = f32::from_bits(bits);
             if q.quantize(x) != quantize_input(x, scale) {
                 if bad < 10 {
-                    println!("MISMATCH scale {scale:e}: x {x:e} ({bits:#x}) {} vs {}", q.quantize(x), quantize_input(x, scale));
+                    println!(
+                        "MISMATCH scale {scale:e}: x {x:e} ({bits:#x}) {} vs {}",
+                        q.quantize(x),
+                        quantize_input(x, scale)
+                    );
                 }
                 bad += 1;
             }

@@ -484,7 +484,9 @@ mod tests {
             for w in q.steps.windows(2) {
                 assert!(w[0] <= w[1]);
             }
-            let check = |x: f32| assert_eq!(q.quantize(x), quantize_input(x, scale), "x {x:e} ({:#x}) scale {scale:e}", x.to_bits());
+            let check = |x: f32| {
+                assert_eq!(q.quantize(x), quantize_input(x, scale), "x {x:e} ({:#x}) scale {scale:e}", x.to_bits())
+            };
             for &t in &q.steps {
                 for d in 0..5u32 {
                     for b in [t.saturating_sub(d), t.saturating_add(d).min(INF_BITS)] {
@@ -496,7 +498,17 @@ mod tests {
             for _ in 0..200_000 {
                 check(f32::from_bits(next()));
             }
-            for x in [0.0, -0.0, f32::INFINITY, f32::NEG_INFINITY, f32::NAN, -f32::NAN, f32::MIN_POSITIVE, f32::MAX, f32::MIN] {
+            for x in [
+                0.0,
+                -0.0,
+                f32::INFINITY,
+                f32::NEG_INFINITY,
+                f32::NAN,
+                -f32::NAN,
+                f32::MIN_POSITIVE,
+                f32::MAX,
+                f32::MIN,
+            ] {
                 check(x);
             }
         }
