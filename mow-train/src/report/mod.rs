@@ -113,6 +113,48 @@ fn bounds(pts: &[(f64, f64)]) -> (f64, f64, f64, f64) {
     (x0, x1, y0 - pad, y1 + pad)
 }
 
+/// Env steps as a tick label: 5000 -> "5k", 1500000 -> "1.5M" (not "5000.0").
+fn steps_label(v: f64) -> String {
+    let a = v.abs();
+    let (x, unit) = if a >= 1e6 {
+        (v / 1e6, "M")
+    } else if a >= 1e3 {
+        (v / 1e3, "k")
+    } else {
+        (v, "")
+    };
+    let text = format!("{x:.1}");
+    format!("{}{unit}", text.strip_suffix(".0").unwrap_or(&text))
+}
+
+/// The colour of line `i` of `n`: the palette when it suffices, else `n` hues spread evenly
+/// around the colour wheel (alternating two lightnesses), so that no two lines share one.
+fn line_color(i: usize, n: usize) -> RGBColor {
+    if n <= COLORS.len() {
+        return COLORS[i];
+    }
+    let h = i as f64 / n as f64;
+    let l = if i % 2 == 0 { 0.38 } else { 0.55 };
+    hsl_to_rgb(h, 0.75, l)
+}
+
+fn hsl_to_rgb(h: f64, s: f64, l: f64) -> RGBColor {
+    let c = (1.0 - (2.0 * l - 1.0).abs()) * s;
+    let hp = h * 6.0;
+    let x = c * (1.0 - (hp % 2.0 - 1.0).abs());
+    let (r, g, b) = match hp as u32 {
+        0 => (c, x, 0.0),
+        1 => (x, c, 0.0),
+        2 => (0.0, c, x),
+        3 => (0.0, x, c),
+        4 => (x, 0.0, c),
+        _ => (c, 0.0, x),
+    };
+    let m = l - c / 2.0;
+    let to = |v: f64| ((v + m).clamp(0.0, 1.0) * 255.0).round() as u8;
+    RGBColor(to(r), to(g), to(b))
+}
+
 fn line_chart(path: &Path, title: &str, lines: &[(String, Vec<(f64, f64)>)], y_label: &str) -> Result<(), ReportError> {
     let all: Vec<(f64, f64)> = lines.iter().flat_map(|(_, p)| p.iter().copied()).collect();
     let (x0, x1, y0, y1) = bounds(&all);
@@ -125,14 +167,30 @@ fn line_chart(path: &Path, title: &str, lines: &[(String, Vec<(f64, f64)>)], y_l
         .y_label_area_size(70)
         .build_cartesian_2d(x0..x1, y0..y1)
         .map_err(|e| draw_err(path, e))?;
-    chart.configure_mesh().x_desc("env steps").y_desc(y_label).draw().map_err(|e| draw_err(path, e))?;
+    chart
+        .configure_mesh()
+        .x_desc("env steps")
+        .y_desc(y_label)
+        .x_label_formatter(&|v| steps_label(*v))
+        .draw()
+        .map_err(|e| draw_err(path, e))?;
     for (i, (label, pts)) in lines.iter().enumerate() {
-        let c = COLORS[i % COLORS.len()];
-        chart
-            .draw_series(LineSeries::new(pts.iter().copied(), c.stroke_width(2)))
-            .map_err(|e| draw_err(path, e))?
-            .label(label.clone())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+        let c = line_color(i, lines.len());
+        // Past the palette, every other line is dashed, so no two lines look alike.
+        let dashed = lines.len() > COLORS.len() && i % 2 == 1;
+        let style = c.stroke_width(2);
+        let series = if dashed {
+            chart.draw_series(DashedLineSeries::new(pts.iter().copied(), 8, 5, style))
+        } else {
+            chart.draw_series(LineSeries::new(pts.iter().copied(), style))
+        };
+        series.map_err(|e| draw_err(path, e))?.label(label.clone()).legend(move |(x, y)| {
+            if dashed {
+                PathElement::new(vec![(x, y), (x + 8, y)], style)
+            } else {
+                PathElement::new(vec![(x, y), (x + 20, y)], style)
+            }
+        });
     }
     chart
         .configure_series_labels()
@@ -143,10 +201,38 @@ fn line_chart(path: &Path, title: &str, lines: &[(String, Vec<(f64, f64)>)], y_l
     root.present().map_err(|e| draw_err(path, e))
 }
 
+/// W's colour for an entry `v` in [0, 1]: white at 0, full blue at 1.
+fn w_fill(v: f64) -> RGBColor {
+    let shade = (255.0 * (1.0 - v.clamp(0.0, 1.0))) as u8;
+    RGBColor(shade, shade, 255)
+}
+
 fn heatmap(path: &Path, title: &str, names: &[&str], w: &[Vec<f64>]) -> Result<(), ReportError> {
     let n = names.len();
-    let root = BitMapBackend::new(path, (640, 600)).into_drawing_area();
+    let root = BitMapBackend::new(path, (740, 600)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| draw_err(path, e))?;
+    let (root, bar_area) = root.split_horizontally(640);
+    // The colour bar: the scale of every cell, 0 (white) to 1 (blue).
+    let mut bar = ChartBuilder::on(&bar_area)
+        .margin_top(52)
+        .margin_bottom(56)
+        .margin_right(10)
+        .y_label_area_size(40)
+        .build_cartesian_2d(0.0..1.0, 0.0..1.0)
+        .map_err(|e| draw_err(path, e))?;
+    bar.configure_mesh()
+        .disable_mesh()
+        .disable_x_axis()
+        .y_labels(6)
+        .y_label_style(("sans-serif", 15))
+        .y_label_formatter(&|v| format!("{v:.1}"))
+        .draw()
+        .map_err(|e| draw_err(path, e))?;
+    bar.draw_series((0..100).map(|k| {
+        let (a, b) = (k as f64 / 100.0, (k + 1) as f64 / 100.0);
+        Rectangle::new([(0.0, a), (1.0, b)], w_fill(a).filled())
+    }))
+    .map_err(|e| draw_err(path, e))?;
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 20))
         .margin(16)
@@ -176,8 +262,7 @@ fn heatmap(path: &Path, title: &str, names: &[&str], w: &[Vec<f64>]) -> Result<(
     for (i, row) in w.iter().enumerate() {
         for (j, &v) in row.iter().enumerate() {
             let y = (n - 1 - i) as f64;
-            let shade = (255.0 * (1.0 - v.clamp(0.0, 1.0))) as u8;
-            let fill = RGBColor(shade, shade, 255);
+            let fill = w_fill(v);
             chart
                 .draw_series(std::iter::once(Rectangle::new([(j as f64, y), (j as f64 + 1.0, y + 1.0)], fill.filled())))
                 .map_err(|e| draw_err(path, e))?;
@@ -194,12 +279,31 @@ fn heatmap(path: &Path, title: &str, names: &[&str], w: &[Vec<f64>]) -> Result<(
     root.present().map_err(|e| draw_err(path, e))
 }
 
+/// A value for a label: 4 significant digits, no exponent for everyday magnitudes.
+fn short_value(v: f64) -> String {
+    let a = v.abs();
+    if a >= 1000.0 || a == 0.0 {
+        format!("{v:.0}")
+    } else if a >= 1.0 {
+        format!("{v:.1}")
+    } else {
+        format!("{v:.3}")
+    }
+}
+
 fn radar(path: &Path, names: &[&str], runs: &[(String, Vec<f64>)]) -> Result<(), ReportError> {
     let k = names.len();
     let root = BitMapBackend::new(path, (700, 700)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| draw_err(path, e))?;
     let mut chart = ChartBuilder::on(&root)
-        .caption("evaluated objectives (each axis: worst run at the centre, best at the rim)", ("sans-serif", 16))
+        .caption(
+            if runs.len() > 1 {
+                "evaluated objectives (each axis: worst run at the centre, best at the rim)"
+            } else {
+                "evaluated objectives of one run (nothing to scale against: the values are printed)"
+            },
+            ("sans-serif", 16),
+        )
         .margin(30)
         .build_cartesian_2d(-1.35..1.35, -1.35..1.35)
         .map_err(|e| draw_err(path, e))?;
@@ -224,13 +328,18 @@ fn radar(path: &Path, names: &[&str], runs: &[(String, Vec<f64>)]) -> Result<(),
             .draw_series(std::iter::once(PathElement::new(vec![(0.0, 0.0), at(j, 1.0)], RGBColor(200, 200, 200))))
             .map_err(|e| draw_err(path, e))?;
         let (x, y) = at(j, 1.15);
+        let text = match runs {
+            [(_, v)] => format!("{name} {}", short_value(v[j])),
+            _ => name.to_string(),
+        };
         chart
-            .draw_series(std::iter::once(Text::new(name.to_string(), (x - 0.08, y + 0.03), ("sans-serif", 18))))
+            .draw_series(std::iter::once(Text::new(text, (x - 0.08, y + 0.03), ("sans-serif", 18))))
             .map_err(|e| draw_err(path, e))?;
     }
     for (i, (label, v)) in runs.iter().enumerate() {
         let c = COLORS[i % COLORS.len()];
-        let r = |j: usize| if hi[j] > lo[j] { 0.1 + 0.9 * (v[j] - lo[j]) / (hi[j] - lo[j]) } else { 1.0 };
+        // An axis on which every run is equal (one run: every axis) sits at mid radius.
+        let r = |j: usize| if hi[j] > lo[j] { 0.1 + 0.9 * (v[j] - lo[j]) / (hi[j] - lo[j]) } else { 0.55 };
         let pts: Vec<(f64, f64)> = (0..=k).map(|j| at(j % k, r(j % k))).collect();
         chart
             .draw_series(std::iter::once(PathElement::new(pts, c.stroke_width(3))))
@@ -269,7 +378,13 @@ pub fn render(out: &Path, runs: &[RunData]) -> Result<Vec<PathBuf>, ReportError>
             .iter()
             .map(|r| (format!("{} ({})", r.name, r.algo), series(r, |m| m["objectives"][o.name].as_f64())))
             .collect();
-        line_chart(&path, &format!("{} ({:?}) per update, {}", o.label, o.metric, kind.gym_id()), &lines, o.label)?;
+        let title = format!(
+            "{} ({:?}) of the training episodes (stochastic policy) per update, {}",
+            o.label,
+            o.metric,
+            kind.gym_id()
+        );
+        line_chart(&path, &title, &lines, o.label)?;
         written.push(path);
     }
     let mut dr_lines = Vec::new();
@@ -593,4 +708,28 @@ pub fn interval_scatter(
         .draw()
         .map_err(|e| draw_err(path, e))?;
     root.present().map_err(|e| draw_err(path, e))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn step_ticks_read_as_steps_and_lines_get_distinct_colours() {
+        assert_eq!(steps_label(5000.0), "5k");
+        assert_eq!(steps_label(0.0), "0");
+        assert_eq!(steps_label(1_500_000.0), "1.5M");
+        assert_eq!(steps_label(49_152.0), "49.2k");
+        for n in [3, 8, 12, 25] {
+            let colours: Vec<RGBColor> = (0..n).map(|i| line_color(i, n)).collect();
+            for a in 0..n {
+                for b in 0..a {
+                    assert_ne!(colours[a], colours[b], "{n} lines: {a} and {b}");
+                }
+            }
+        }
+        assert_eq!(short_value(943.66), "943.7");
+        assert_eq!(short_value(-0.1234), "-0.123");
+        assert_eq!(short_value(157_612.4), "157612");
+    }
 }
