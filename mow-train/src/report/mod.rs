@@ -134,7 +134,7 @@ fn line_color(i: usize, n: usize) -> RGBColor {
         return COLORS[i];
     }
     let h = i as f64 / n as f64;
-    let l = if i % 2 == 0 { 0.38 } else { 0.55 };
+    let l = if i.is_multiple_of(2) { 0.38 } else { 0.55 };
     hsl_to_rgb(h, 0.75, l)
 }
 
