@@ -448,6 +448,7 @@ fn build_set(edit: impl Fn(&mut PolicyEntry)) -> Result<Vec<u8>, BlobError> {
     let set = PolicySet {
         obs_dim: 2,
         act_dim: 1,
+        preference_dim: 0,
         objectives: b.objectives,
         action_low: b.action_low,
         action_high: b.action_high,
@@ -502,8 +503,11 @@ fn v2_opens_to_the_specified_policies() {
     assert_eq!((v1.version(), v1.policy_count()), (1, 1));
     assert_eq!(v1.policy(0).unwrap().actor, Net::F32(tiny(&a).actor));
     let mut b = bytes.clone();
+    b[4] = 4;
+    assert_eq!(open(&b).map(|_| ()), Err(BlobError::UnsupportedVersion { found: 4, supported: 3 }));
+    // The header's version is outside the CRC: a v2 payload read as v3 is refused, not misread.
     b[4] = 3;
-    assert_eq!(open(&b).map(|_| ()), Err(BlobError::UnsupportedVersion { found: 3, supported: 2 }));
+    assert!(open(&b).is_err());
 }
 
 fn set_with(edit: impl Fn(&mut PolicyEntry)) -> Result<(), BlobError> {
@@ -552,4 +556,127 @@ fn v2_defects_are_refused() {
         }),
         Err(BlobError::BadValue { .. })
     ));
+}
+
+/// A preference-conditioned policy (format v3): 2 observations and 2 objectives, so the actor
+/// and the critics take 4 inputs (the normalised observation, then the preference).
+struct PrefArrays {
+    aw: Vec<u8>,
+    ab: Vec<u8>,
+    cw: Vec<u8>,
+    cb: Vec<u8>,
+}
+
+fn pref_arrays() -> PrefArrays {
+    PrefArrays { aw: le(&[1.0, -0.5, 0.25, 2.0]), ab: le(&[0.125]), cw: le(&[0.5, 0.5, -1.0, 4.0]), cb: le(&[-0.25]) }
+}
+
+/// The conditioned set with the actor's and critics' input count `inputs` and the set's
+/// `preference_dim`, validated and encoded.
+fn build_pref_set(inputs: u16, preference_dim: u16) -> Result<Vec<u8>, BlobError> {
+    let (a, p) = (arrays(), pref_arrays());
+    let b = tiny(&a);
+    fn one<'a>(w: &'a [u8], bias: &'a [u8], inputs: u16) -> Net<'a> {
+        let l = Dense {
+            inputs,
+            outputs: 1,
+            weight: Floats::from_le_bytes(&w[..4 * inputs as usize]).unwrap(),
+            bias: f(bias),
+        };
+        Net::F32(Mlp { layers: heapless::Vec::from_slice(&[l]).unwrap() })
+    }
+    let (a_w, c_w) = (p.aw.clone(), p.cw.clone());
+    let entry = PolicyEntry {
+        provenance: Provenance { algorithm: "ppo-pref", seed: 5, ..b.provenance },
+        activation: Activation::Relu,
+        obs_norm: b.obs_norm,
+        actor: one(&a_w, &p.ab, inputs),
+        log_std: b.log_std,
+        critics: heapless::Vec::from_slice(&[one(&c_w, &p.cb, inputs), one(&c_w, &p.cb, inputs)]).unwrap(),
+        w: f(&a.w),
+        value_scale: f(&a.scale),
+        evaluated: f(&[]),
+    };
+    let mut e = [0u8; 1024];
+    let n = v2::encode_entry(&entry, &mut e).unwrap();
+    let set = PolicySet {
+        obs_dim: 2,
+        act_dim: 1,
+        preference_dim,
+        objectives: b.objectives,
+        action_low: b.action_low,
+        action_high: b.action_high,
+        policies: heapless::Vec::from_slice(&[Nested(&e[..n])]).unwrap(),
+    };
+    let mut buf = [0u8; 2048];
+    let n = v2::encode_set(&set, &mut buf)?;
+    Ok(buf[..n].to_vec())
+}
+
+/// v3 as docs/BLOB_FORMAT.md specifies it: v2's set with `preference_dim` after `act_dim`.
+fn spec_pref_blob() -> Vec<u8> {
+    let (a, p) = (arrays(), pref_arrays());
+    let mut e = Spec(Vec::new());
+    e.provenance("ppo-pref", 5).varint(0);
+    e.floats(&a.mean).floats(&a.inv_std).f32(10.0);
+    e.varint(0).varint(1).dense(4, 1, &p.aw, &p.ab);
+    e.floats(&a.log_std);
+    e.varint(2);
+    for _ in 0..2 {
+        e.varint(0).varint(1).dense(4, 1, &p.cw, &p.cb);
+    }
+    e.floats(&a.w).floats(&a.scale).floats(&[]);
+    let mut s = Spec(Vec::new());
+    s.varint(2).varint(1).varint(2);
+    s.varint(2).str("mer").str("MER").varint(0).varint(1).str("qctrl").str("QCtrl").varint(0).varint(2);
+    s.floats(&a.low).floats(&a.high);
+    s.varint(1).bytes(&e.0);
+    envelope(3, &s.0)
+}
+
+/// The 222 bytes of the v3 blob above, as `encode_set` wrote them when format v3 was fixed.
+const GOLDEN_V3_HEX: &str = concat!(
+    "4d4f574203000000ce0000009cb67c8c02010202036d6572034d4552000105716374726c05514374726c000204cdcccc",
+    "be04cdcccc3e01a5010b48756d616e6f69642d76350870706f2d7072656605c0843d05302e312e3000080000003f0000",
+    "80bf08000000400000803e0000204100010401100000803f000000bf0000803e00000040040000003e04000000bf0200",
+    "010401100000003f0000003f000080bf0000804004000080be00010401100000003f0000003f000080bf000080400400",
+    "0080be100000403f0000803e000000000000803f08000020410000003f00",
+);
+
+#[test]
+fn v3_encode_writes_exactly_the_specified_bytes_and_opens_conditioned() {
+    let want = spec_pref_blob();
+    let got = build_pref_set(4, 2).unwrap();
+    assert_eq!(hex(&got), hex(&want));
+    assert_eq!(hex(&want), GOLDEN_V3_HEX, "the golden bytes of format v3 changed");
+    let opened = open(&got).unwrap();
+    assert_eq!((opened.version(), opened.policy_count()), (3, 1));
+    let p = opened.policy(0).unwrap();
+    assert!(p.is_conditioned());
+    assert_eq!((p.preference_dim, p.net_inputs(), p.obs_norm.mean.len()), (2, 4, 2));
+    // Not conditioned: version 2, preference_dim 0.
+    let v2_bytes = spec_set_blob(&arrays(), &qarrays());
+    let p2 = open(&v2_bytes).unwrap().policy(0).unwrap();
+    assert!(!p2.is_conditioned());
+    assert_eq!(p2.net_inputs(), 2);
+}
+
+#[test]
+fn v3_defects_are_refused() {
+    // The networks must take the observation and the preference.
+    assert!(matches!(build_pref_set(2, 2), Err(BlobError::Shape { expected: 4, found: 2, .. })));
+    // One preference weight per objective, not fewer.
+    assert!(matches!(build_pref_set(3, 1), Err(BlobError::Shape { expected: 2, found: 1, .. })));
+    // A v3 payload that says it is not conditioned is refused (that is version 2).
+    let mut b = build_pref_set(4, 2).unwrap();
+    assert_eq!(b[16 + 2], 2, "preference_dim follows obs_dim and act_dim");
+    b[16 + 2] = 0;
+    let crc = crc32_reference(&b[16..]);
+    b[12..16].copy_from_slice(&crc.to_le_bytes());
+    assert!(matches!(open(&b), Err(BlobError::BadValue { .. })), "{:?}", open(&b).map(|_| ()));
+    // Truncated anywhere: an error, never a panic.
+    let good = build_pref_set(4, 2).unwrap();
+    for cut in 0..good.len() {
+        assert!(open(&good[..cut]).is_err());
+    }
 }

@@ -25,6 +25,11 @@
 //!   product) or [`Policy::select_index`]. Switching decodes the chosen policy from the blob again
 //!   (microseconds to a few milliseconds, no allocation); RAM does not grow with the set.
 //!
+//! - A preference-conditioned policy (format v3) takes the preference over the objectives as
+//!   input after the normalised observation: [`Policy::set_preference`] validates and holds
+//!   it (uniform after boot and after a switch), nothing is decoded, and every later call
+//!   acts on it.
+//!
 //! A non-finite observation entry is refused with [`EvalError::NonFiniteObservation`] (it names
 //! the first bad index); the caller chooses the fallback (firmware-sim holds the last action).
 #![no_std]
@@ -34,7 +39,7 @@ use core::fmt;
 
 use mow_core::blob::v2::{self, MAX_POLICIES, PolicySet};
 pub use mow_core::blob::{BlobError, Net, ObjectiveMeta, PolicyView, Provenance};
-use mow_core::blob::{FORMAT_VERSION, FORMAT_VERSION_2, MAX_LAYERS, Mlp, QMlp, decode, read_header};
+use mow_core::blob::{FORMAT_VERSION, FORMAT_VERSION_2, FORMAT_VERSION_3, MAX_LAYERS, Mlp, QMlp, decode, read_header};
 use mow_core::nn::{self, Activation, F32Source, LayerRef, LeF32s};
 pub use mow_core::objectives;
 use mow_core::quant::{self, I8s, InputQuantizer, LeI32s, QLayerRef};
@@ -62,6 +67,14 @@ pub enum EvalError {
     /// A `*_last_obs` call with no observation loaded (none since boot or the last policy
     /// switch, or the last one was refused).
     NoObservation,
+    /// [`Policy::set_preference`] on a policy that takes no preference (not
+    /// preference-conditioned: a set chooses by [`Policy::select`] instead).
+    NotConditioned,
+    /// Preference weight `index` is negative.
+    NegativePreference { index: usize },
+    /// The preference's weights do not sum to 1 (within 1e-3); `sum_millis` is the sum x 1000,
+    /// truncated.
+    PreferenceSum { sum_millis: i64 },
 }
 
 impl fmt::Display for EvalError {
@@ -93,6 +106,13 @@ impl fmt::Display for EvalError {
             }
             EvalError::NoObservation => {
                 write!(f, "no observation loaded since boot or the last policy switch")
+            }
+            EvalError::NotConditioned => {
+                write!(f, "this policy takes no preference (it is not preference-conditioned)")
+            }
+            EvalError::NegativePreference { index } => write!(f, "preference weight {index} is negative"),
+            EvalError::PreferenceSum { sum_millis } => {
+                write!(f, "preference weights sum to {}.{:03}, not 1", sum_millis / 1000, (sum_millis % 1000).abs())
             }
         }
     }
@@ -127,6 +147,19 @@ pub struct Policy<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, co
     /// The selected policy's input quantiser as thresholds (its actor's scale; the critics
     /// share it): exact, and no soft-float division on a core without an FPU.
     quantizer: InputQuantizer,
+    /// A preference-conditioned policy's current preference (its first `preference_dim`
+    /// entries; uniform after boot and after a switch): the networks' inputs after the
+    /// observation.
+    preference: [f32; OBJ],
+}
+
+/// The preference a conditioned policy starts with: every objective weighted alike.
+fn uniform<const OBJ: usize>(k: usize) -> [f32; OBJ] {
+    let mut p = [0.0f32; OBJ];
+    for x in p.iter_mut().take(k) {
+        *x = 1.0 / k as f32;
+    }
+    p
 }
 
 fn capacity(what: &'static str, needed: usize, capacity: usize) -> Result<(), BlobError> {
@@ -142,6 +175,9 @@ fn check_capacity<const OBS: usize, const ACT: usize, const WIDTH: usize, const 
     row: &mut [f32; OBJ],
 ) -> Result<(), BlobError> {
     capacity("obs_dim", view.obs_dim as usize, OBS)?;
+    // A conditioned policy's networks read the preference after the observation, from the
+    // same buffer.
+    capacity("obs_dim + preference_dim", view.net_inputs(), OBS)?;
     capacity("act_dim", view.act_dim as usize, ACT)?;
     capacity("objective count", view.num_objectives(), OBJ)?;
     // The last layer of a network writes into scratch too: the actor's act_dim outputs and each
@@ -273,6 +309,7 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
             }
         };
         let quantizer = quantizer_of(&first);
+        let preference = uniform(first.num_objectives());
         Ok(Policy {
             set,
             view: first,
@@ -288,6 +325,7 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
             loaded: false,
             q_scale: None,
             quantizer,
+            preference,
         })
     }
 
@@ -301,9 +339,13 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
         Self::from_blob(body)
     }
 
-    /// The blob's format version (1 or 2).
+    /// The blob's format version (1, 2, or 3 for preference-conditioned policies).
     pub fn format_version(&self) -> u16 {
-        if self.set.is_some() { FORMAT_VERSION_2 } else { FORMAT_VERSION }
+        match &self.set {
+            Some(set) if set.preference_dim > 0 => FORMAT_VERSION_3,
+            Some(_) => FORMAT_VERSION_2,
+            None => FORMAT_VERSION,
+        }
     }
     /// Number of policies in the blob (1 for v1).
     pub fn policy_count(&self) -> usize {
@@ -335,6 +377,7 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
         // Another policy may normalise and quantise differently.
         self.loaded = false;
         self.q_scale = None;
+        self.preference = uniform(self.num_objectives());
         if THRESHOLD_QUANTIZER && !matches!(&self.view.actor, Net::Int8(m) if self.quantizer.is_for(m.input_scale)) {
             self.quantizer = quantizer_of(&self.view);
         }
@@ -371,6 +414,47 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
 
     pub fn obs_dim(&self) -> usize {
         self.view.obs_dim as usize
+    }
+
+    /// Whether the networks take a preference over the objectives as input besides the
+    /// observation (a format-3 blob, `--algo ppo-pref`).
+    pub fn is_conditioned(&self) -> bool {
+        self.view.is_conditioned()
+    }
+
+    /// A conditioned policy's current preference (one weight per objective); `None` for a
+    /// policy that takes none.
+    pub fn preference(&self) -> Option<&[f32]> {
+        self.is_conditioned().then(|| &self.preference[..self.num_objectives()])
+    }
+
+    /// Sets the preference a conditioned policy acts on from the next call on: one finite,
+    /// non-negative weight per objective (the blob's order), summing to 1 within 1e-3. Nothing
+    /// is decoded: the trade-off turns like a dial between two ticks. On an error nothing
+    /// changes; a policy that is not conditioned refuses with [`EvalError::NotConditioned`].
+    pub fn set_preference(&mut self, preference: &[f32]) -> Result<(), EvalError> {
+        if !self.is_conditioned() {
+            return Err(EvalError::NotConditioned);
+        }
+        let k = self.num_objectives();
+        if preference.len() != k {
+            return Err(EvalError::PreferenceLength { expected: k, got: preference.len() });
+        }
+        if let Some(index) = preference.iter().position(|x| !x.is_finite()) {
+            return Err(EvalError::NonFinitePreference { index });
+        }
+        if let Some(index) = preference.iter().position(|&x| x < 0.0) {
+            return Err(EvalError::NegativePreference { index });
+        }
+        let sum: f32 = preference.iter().sum();
+        if (sum - 1.0).abs() > 1e-3 {
+            return Err(EvalError::PreferenceSum { sum_millis: (sum * 1000.0) as i64 });
+        }
+        self.preference[..k].copy_from_slice(preference);
+        // The loaded input holds the old preference.
+        self.loaded = false;
+        self.q_scale = None;
+        Ok(())
     }
     pub fn act_dim(&self) -> usize {
         self.view.act_dim as usize
@@ -418,6 +502,10 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
         for ((xi, &o), (mean, inv_std)) in self.x.iter_mut().zip(obs).zip(stats) {
             *xi = nn::normalise(o, mean, inv_std, norm.clip);
         }
+        let p = self.view.preference_dim as usize;
+        for (xi, &w) in self.x.iter_mut().skip(n).zip(&self.preference[..p.min(OBJ)]) {
+            *xi = w;
+        }
         self.loaded = true;
         Ok(())
     }
@@ -431,7 +519,7 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
         self.load_obs(obs)?;
         let (lo, hi) = (*self.view.action_low.source(), *self.view.action_high.source());
         let (actor, activation) = (&self.view.actor, self.view.activation);
-        let n = self.view.obs_dim as usize;
+        let n = self.view.net_inputs();
         let s = Scratch {
             h0: &mut self.h0,
             h1: &mut self.h1,
@@ -474,7 +562,7 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
 
     /// Critic `j` on the normalised observation in the scratch (`j` checked by the caller).
     fn critic_value(&mut self, j: usize) -> Result<f32, EvalError> {
-        let n = self.view.obs_dim as usize;
+        let n = self.view.net_inputs();
         let activation = self.view.activation;
         let count = self.num_objectives();
         let c = self.view.critics.get(j).ok_or(EvalError::NoSuchObjective { index: j, count })?;

@@ -419,7 +419,15 @@ fn valid_set(rng: &mut StdRng) -> Vec<u8> {
     let mut policies = heapless::Vec::new();
     policies.push(Nested(&b0[..n0])).unwrap();
     policies.push(Nested(&b1[..n1])).unwrap();
-    let set = PolicySet { obs_dim: 6, act_dim: 3, objectives, action_low: f(&low), action_high: f(&high), policies };
+    let set = PolicySet {
+        obs_dim: 6,
+        act_dim: 3,
+        preference_dim: 0,
+        objectives,
+        action_low: f(&low),
+        action_high: f(&high),
+        policies,
+    };
     let mut out = vec![0u8; 8192];
     let n = v2::encode_set(&set, &mut out).unwrap();
     out.truncate(n);

@@ -38,8 +38,11 @@ pub const MAGIC: [u8; 4] = *b"MOWB";
 pub const FORMAT_VERSION: u16 = 1;
 /// Format version 2: a set of policies, f32 or int8 ([`v2::PolicySet`]).
 pub const FORMAT_VERSION_2: u16 = 2;
+/// Format version 3: version 2 whose policies take a preference as input besides the
+/// observation ([`v2::PolicySet::preference_dim`]; preference-conditioned policies).
+pub const FORMAT_VERSION_3: u16 = 3;
 /// The newest version this build reads (it reads every version from 1 up to this one).
-pub const LATEST_VERSION: u16 = FORMAT_VERSION_2;
+pub const LATEST_VERSION: u16 = FORMAT_VERSION_3;
 pub const HEADER_LEN: usize = 16;
 /// Most layers in one network (hidden layers + output layer).
 pub const MAX_LAYERS: usize = 6;
@@ -495,9 +498,20 @@ pub struct PolicyView<'a> {
     /// The policy's objective vector measured at export (one mean episode metric per objective,
     /// every objective maximised), or empty when none was recorded (always empty in v1).
     pub evaluated: Floats<'a>,
+    /// 0, or the number of objectives: the actor and the critics take the normalised
+    /// observation followed by a preference over the objectives (version 3).
+    pub preference_dim: u16,
 }
 
 impl PolicyView<'_> {
+    /// Whether the networks take a preference as input besides the observation.
+    pub fn is_conditioned(&self) -> bool {
+        self.preference_dim > 0
+    }
+    /// Inputs of the actor and of every critic: the observation, then the preference.
+    pub fn net_inputs(&self) -> usize {
+        self.obs_dim as usize + self.preference_dim as usize
+    }
     pub fn num_objectives(&self) -> usize {
         self.objectives.len()
     }
@@ -524,6 +538,7 @@ impl<'a> From<PolicyBlob<'a>> for PolicyView<'a> {
             w: b.w,
             value_scale: b.value_scale,
             evaluated: Floats(LeF32s::EMPTY),
+            preference_dim: 0,
         }
     }
 }
@@ -541,6 +556,7 @@ impl<'a> Opened<'a> {
     pub fn version(&self) -> u16 {
         match self {
             Opened::V1(_) => FORMAT_VERSION,
+            Opened::V2(s) if s.preference_dim > 0 => FORMAT_VERSION_3,
             Opened::V2(_) => FORMAT_VERSION_2,
         }
     }

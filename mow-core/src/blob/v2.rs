@@ -2,6 +2,11 @@
 //! networks, its own provenance, normaliser, W and value scales, and the objective vector it
 //! was measured at when exported (what `mow_policy::Policy::select` chooses by).
 //!
+//! Format version 3 is the same set with one more shared field after `act_dim`,
+//! `preference_dim` (the number of objectives): every policy's actor and critics then take the
+//! normalised observation followed by a preference over the objectives, as one input vector of
+//! `obs_dim + preference_dim` entries (preference-conditioned policies, `--algo ppo-pref`).
+//!
 //! The payload is a [`PolicySet`]: the fields every policy shares (dims, objectives, action
 //! bounds), then each policy as a nested byte string holding a postcard [`PolicyEntry`]. Nesting
 //! lets a controller decode one policy at a time, so the RAM it needs does not grow with the
@@ -10,8 +15,8 @@
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 use super::{
-    BlobError, FORMAT_VERSION_2, Floats, HEADER_LEN, Net, Normaliser, ObjectiveMeta, PolicyView, Provenance, check_net,
-    check_normaliser, check_shared, check_w_and_scales, finite, read_header, shape, write_blob,
+    BlobError, FORMAT_VERSION_2, FORMAT_VERSION_3, Floats, HEADER_LEN, Net, Normaliser, ObjectiveMeta, PolicyView,
+    Provenance, check_net, check_normaliser, check_shared, check_w_and_scales, finite, read_header, shape, write_blob,
 };
 use crate::nn::Activation;
 use crate::objectives::MAX_OBJECTIVES;
@@ -35,11 +40,16 @@ impl<'de: 'a, 'a> Deserialize<'de> for Nested<'a> {
     }
 }
 
-/// The version-2 payload. Field order is wire order.
+/// The version-2 payload (and, with `preference_dim > 0`, version 3's). Field order is wire
+/// order.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PolicySet<'a> {
     pub obs_dim: u16,
     pub act_dim: u16,
+    /// 0 (version 2), or the number of objectives (version 3: on the wire after `act_dim`;
+    /// the networks' inputs are the observation, then the preference).
+    #[serde(skip)]
+    pub preference_dim: u16,
     /// I objectives, 1..=8, in the order of every policy's critics, W and evaluated vector.
     #[serde(borrow)]
     pub objectives: heapless::Vec<ObjectiveMeta<'a>, MAX_OBJECTIVES>,
@@ -52,6 +62,51 @@ pub struct PolicySet<'a> {
     /// its evaluated vector.
     #[serde(borrow)]
     pub policies: heapless::Vec<Nested<'a>, MAX_POLICIES>,
+}
+
+/// Version 3's payload as it is on the wire: [`PolicySet`] with `preference_dim` after
+/// `act_dim`.
+#[derive(Serialize, Deserialize)]
+struct SetV3<'a> {
+    obs_dim: u16,
+    act_dim: u16,
+    preference_dim: u16,
+    #[serde(borrow)]
+    objectives: heapless::Vec<ObjectiveMeta<'a>, MAX_OBJECTIVES>,
+    #[serde(borrow)]
+    action_low: Floats<'a>,
+    #[serde(borrow)]
+    action_high: Floats<'a>,
+    #[serde(borrow)]
+    policies: heapless::Vec<Nested<'a>, MAX_POLICIES>,
+}
+
+impl<'a> From<SetV3<'a>> for PolicySet<'a> {
+    fn from(s: SetV3<'a>) -> Self {
+        PolicySet {
+            obs_dim: s.obs_dim,
+            act_dim: s.act_dim,
+            preference_dim: s.preference_dim,
+            objectives: s.objectives,
+            action_low: s.action_low,
+            action_high: s.action_high,
+            policies: s.policies,
+        }
+    }
+}
+
+impl<'a> From<&PolicySet<'a>> for SetV3<'a> {
+    fn from(s: &PolicySet<'a>) -> Self {
+        SetV3 {
+            obs_dim: s.obs_dim,
+            act_dim: s.act_dim,
+            preference_dim: s.preference_dim,
+            objectives: s.objectives.clone(),
+            action_low: s.action_low,
+            action_high: s.action_high,
+            policies: s.policies.clone(),
+        }
+    }
 }
 
 /// One policy of a set. Field order is wire order.
@@ -103,6 +158,14 @@ impl<'a> PolicySet<'a> {
         if self.policies.is_empty() {
             return Err(BlobError::BadDims { what: "policy count", value: 0 });
         }
+        let pref = self.preference_dim as usize;
+        if pref != 0 && pref != self.objectives.len() {
+            return Err(BlobError::Shape {
+                what: "preference_dim (0 or one per objective)",
+                expected: self.objectives.len(),
+                found: pref,
+            });
+        }
         Ok(())
     }
 
@@ -144,6 +207,7 @@ impl<'a> PolicySet<'a> {
             w: e.w,
             value_scale: e.value_scale,
             evaluated: e.evaluated,
+            preference_dim: self.preference_dim,
         })
     }
 }
@@ -152,15 +216,17 @@ impl PolicyEntry<'_> {
     /// Checks this entry against its set's shared fields.
     pub fn validate(&self, set: &PolicySet) -> Result<(), BlobError> {
         let (obs, act, n_obj) = (set.obs_dim as usize, set.act_dim as usize, set.objectives.len());
+        // The normaliser covers the observation; the networks see the preference after it.
+        let inputs = obs + set.preference_dim as usize;
         check_normaliser(&self.obs_norm, obs)?;
-        check_net("actor", &self.actor, self.activation, obs, act)?;
+        check_net("actor", &self.actor, self.activation, inputs, act)?;
         shape("log_std", &self.log_std, act)?;
         finite("log_std", &self.log_std)?;
         if self.critics.len() != n_obj {
             return Err(BlobError::Shape { what: "critics", expected: n_obj, found: self.critics.len() });
         }
         for c in &self.critics {
-            check_net("critic", c, self.activation, obs, 1)?;
+            check_net("critic", c, self.activation, inputs, 1)?;
         }
         check_w_and_scales(&self.w, &self.value_scale, n_obj)?;
         if !self.evaluated.is_empty() {
@@ -171,21 +237,30 @@ impl PolicyEntry<'_> {
     }
 }
 
-/// Decodes and validates a version-2 blob, every entry included.
+/// Decodes and validates a version-2 or version-3 blob, every entry included.
 pub fn decode_set(bytes: &[u8]) -> Result<PolicySet<'_>, BlobError> {
     let set = read_set(bytes)?;
     set.views().try_for_each(|v| v.map(drop))?;
     Ok(set)
 }
 
-/// Decodes a version-2 blob and checks its header and shared fields, not yet its entries:
-/// for a loader that validates each entry as it visits it ([`PolicySet::views`]), once.
+/// Decodes a version-2 or version-3 blob and checks its header and shared fields, not yet its
+/// entries: for a loader that validates each entry as it visits it ([`PolicySet::views`]),
+/// once.
 pub fn read_set(bytes: &[u8]) -> Result<PolicySet<'_>, BlobError> {
     let header = read_header(bytes)?;
-    if header.version != FORMAT_VERSION_2 {
-        return Err(BlobError::UnsupportedVersion { found: header.version, supported: FORMAT_VERSION_2 });
-    }
-    let (set, rest) = postcard::take_from_bytes::<PolicySet>(&bytes[HEADER_LEN..]).map_err(|_| BlobError::Malformed)?;
+    let payload = bytes.get(HEADER_LEN..).ok_or(BlobError::Malformed)?;
+    let (set, rest) = match header.version {
+        FORMAT_VERSION_2 => postcard::take_from_bytes::<PolicySet>(payload).map_err(|_| BlobError::Malformed)?,
+        FORMAT_VERSION_3 => {
+            let (s, rest) = postcard::take_from_bytes::<SetV3>(payload).map_err(|_| BlobError::Malformed)?;
+            if s.preference_dim == 0 {
+                return Err(BlobError::BadValue { what: "preference_dim (0 in a version-3 blob; write version 2)" });
+            }
+            (PolicySet::from(s), rest)
+        }
+        found => return Err(BlobError::UnsupportedVersion { found, supported: FORMAT_VERSION_3 }),
+    };
     if !rest.is_empty() {
         return Err(BlobError::TrailingBytes);
     }
@@ -200,9 +275,13 @@ pub fn encode_entry(entry: &PolicyEntry, out: &mut [u8]) -> Result<usize, BlobEr
     postcard::to_slice(entry, out).map(|b| b.len()).map_err(|_| BlobError::BufferTooSmall { capacity })
 }
 
-/// Validates `set` (every entry included) and writes header + payload into `out`; returns the
-/// blob's length.
+/// Validates `set` (every entry included) and writes header + payload into `out`: version 2,
+/// or version 3 when the policies are preference-conditioned. Returns the blob's length.
 pub fn encode_set(set: &PolicySet, out: &mut [u8]) -> Result<usize, BlobError> {
     set.validate()?;
-    write_blob(FORMAT_VERSION_2, set, out)
+    if set.preference_dim > 0 {
+        write_blob(FORMAT_VERSION_3, &SetV3::from(set), out)
+    } else {
+        write_blob(FORMAT_VERSION_2, set, out)
+    }
 }

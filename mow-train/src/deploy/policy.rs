@@ -392,6 +392,7 @@ pub fn export_set(entries: &[ExportEntry], project_version: &str) -> Result<Vec<
     let set = PolicySet {
         obs_dim: dim16("obs_dim", first.obs_mean.len())?,
         act_dim: dim16("act_dim", first.action_low.len())?,
+        preference_dim: 0,
         objectives: object_metas(kind)?,
         action_low: floats(&low),
         action_high: floats(&high),
