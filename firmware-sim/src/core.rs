@@ -134,13 +134,22 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
         self.policy.num_objectives()
     }
 
-    /// Switches, without rebooting, to the policy of the blob whose evaluated objective vector
-    /// maximises `preference` ([`Policy::select`]); returns its index. The held inputs, the last
-    /// action and the statistics carry over; a refused preference leaves the running policy.
+    /// Applies a preference without rebooting. A preference-conditioned policy takes it as its
+    /// input from the next tick on ([`Policy::set_preference`]: nothing is decoded) and stays
+    /// the running policy; otherwise this switches to the policy of the blob whose evaluated
+    /// objective vector maximises `preference` ([`Policy::select`]). Returns the running
+    /// policy's index. The held inputs, the last action and the statistics carry over; a
+    /// refused preference leaves the running policy and its preference.
     pub fn select(&mut self, preference: &[f32]) -> Result<usize, EvalError> {
-        let r = self.policy.select(preference);
+        let r = if self.policy.is_conditioned() {
+            self.policy.set_preference(preference).map(|()| self.policy.selected())
+        } else {
+            self.policy.select(preference)
+        };
         if r.is_ok() {
-            self.filled = false; // another policy's critics: the next tick runs them all
+            // Another policy's critics, or the same critics on another preference: the next
+            // tick runs them all.
+            self.filled = false;
         }
         r
     }

@@ -135,6 +135,51 @@ pub fn dense<W: F32Source + ?Sized, B: F32Source + ?Sized>(
     dense_blocks(wt, b, x, y, act, WIDE_BLOCKS)
 }
 
+/// [`dense`] over the inputs `x` followed by `tail` (`wt` has `x.len() + tail.len()` rows),
+/// in the same order of additions as one slice, so the same bits: a preference-conditioned
+/// network's first layer reads the normalised observation and the preference from two
+/// buffers this way. The observation's part runs through [`dense`]'s blocks (bias 0, no
+/// activation: `acc + 0` is `acc`, since an accumulator that starts at +0 is never -0), then
+/// each output adds the tail's products in order, its bias and the activation.
+pub fn dense_tail<W: F32Source + ?Sized, B: F32Source + ?Sized>(
+    wt: &W,
+    b: &B,
+    x: &[f32],
+    tail: &[f32],
+    y: &mut [f32],
+    act: Option<Activation>,
+) {
+    if tail.is_empty() {
+        return dense(wt, b, x, y, act);
+    }
+    let rows = y.len();
+    dense_blocks(wt, &Zeros, x, y, None, WIDE_BLOCKS);
+    let n = x.len();
+    for (o, yo) in y.iter_mut().enumerate() {
+        let mut acc = *yo;
+        for (j, &tj) in tail.iter().enumerate() {
+            acc += wt.at((n + j) * rows + o) * tj;
+        }
+        *yo = finish(acc, b.at(o), act);
+    }
+}
+
+/// A bias of zeros (the first pass of [`dense_tail`]).
+struct Zeros;
+
+impl F32Source for Zeros {
+    fn len(&self) -> usize {
+        usize::MAX
+    }
+    fn at(&self, _: usize) -> f32 {
+        0.0
+    }
+    fn at_n<const N: usize>(&self, _: usize) -> [f32; N] {
+        [0.0; N]
+    }
+    fn zip_rows(&self, _: usize, _: &[f32], _: impl FnMut(f32, &Self)) {}
+}
+
 /// [`dense`] with its block sizes chosen by `wide` (a constant on every target; the tests run
 /// both choices, since the result must be the same bits).
 #[inline(always)]
@@ -268,6 +313,35 @@ pub fn mlp_forward<'s, W: F32Source + ?Sized>(
     &next[..out]
 }
 
+/// [`mlp_forward`] on the input `x` followed by `tail` ([`dense_tail`]; `layers[0].inputs ==
+/// x.len() + tail.len()`). Apart from `mlp_forward` so that the plain networks' code, the
+/// controller's hot path, stays as it was (inlining both into one function cost the
+/// Cortex-M4F 4% more instructions a tick), and never inlined, for the same reason.
+#[inline(never)]
+pub fn mlp_forward_tail<'s, W: F32Source + ?Sized>(
+    layers: &[LayerRef<'_, W>],
+    act: Activation,
+    x: &[f32],
+    tail: &[f32],
+    a: &'s mut [f32],
+    b: &'s mut [f32],
+) -> &'s [f32] {
+    let last = layers.len() - 1;
+    let (mut cur, mut next): (&'s mut [f32], &'s mut [f32]) = (a, b);
+    for (i, l) in layers.iter().enumerate() {
+        let f = if i == last { None } else { Some(act) };
+        if i == 0 {
+            dense_tail(l.weight, l.bias, x, tail, &mut cur[..l.outputs], f);
+        } else {
+            let (input, output) = (&*next, &mut *cur);
+            dense(l.weight, l.bias, &input[..l.inputs], &mut output[..l.outputs], f);
+        }
+        core::mem::swap(&mut cur, &mut next);
+    }
+    let out = layers[last].outputs;
+    &next[..out]
+}
+
 /// Observation normalisation as trained: `clamp((x - mean) * inv_std, -clip, clip)`.
 #[inline]
 pub fn normalise(x: f32, mean: f32, inv_std: f32, clip: f32) -> f32 {
@@ -362,6 +436,17 @@ mod tests {
                 for r in 0..rows {
                     assert_eq!(y1[r].to_bits(), want[r].to_bits(), "{rows}x{cols} row {r} wide {wide}");
                     assert_eq!(y2[r].to_bits(), want[r].to_bits(), "{rows}x{cols} row {r} wide {wide}");
+                }
+            }
+            // The inputs split in two (observation, then preference): the same bits.
+            for split in [0, cols / 2, cols.saturating_sub(1)] {
+                let mut y3 = [0.0f32; 40];
+                let lw = LeF32s::new(&bytes[..4 * rows * cols]).unwrap();
+                let lb = LeF32s::new(&bb[..4 * rows]).unwrap();
+                dense_tail(&lw, &lb, &x[..split], &x[split..cols], &mut y3[..rows], Some(Activation::Tanh));
+                for r in 0..rows {
+                    let want = Activation::Tanh.apply(want[r]);
+                    assert_eq!(y3[r].to_bits(), want.to_bits(), "{rows}x{cols} row {r} split at {split}");
                 }
             }
         }

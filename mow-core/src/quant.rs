@@ -228,6 +228,25 @@ pub fn qdense<F: FnMut(usize, i32)>(w: I8s, b: LeI32s, x: &[i8], rows: usize, ou
 /// instructions a tick with 10, 785,715 with 16; 8 took more than 16).
 const MID_BLOCK: usize = if cfg!(target_arch = "riscv32") { 10 } else { 16 };
 
+/// [`qdense`] over the inputs `x` followed by `tail` (`w` has `x.len() + tail.len()` rows): a
+/// conditioned network's first layer (observation, then preference). Integer sums do not
+/// depend on their order, so the tail's products join each output's accumulator after
+/// [`qdense`]'s blocks, leaving those untouched.
+#[inline]
+pub fn qdense_tail<F: FnMut(usize, i32)>(w: I8s, b: LeI32s, x: &[i8], tail: &[i8], rows: usize, mut out: F) {
+    if tail.is_empty() {
+        return qdense(w, b, x, rows, out);
+    }
+    let n = x.len();
+    qdense(w, b, x, rows, |o, acc| {
+        let mut t = 0i32;
+        for (j, &q) in tail.iter().enumerate() {
+            t += w.0.get((n + j) * rows + o).map_or(0, |&v| v as i8 as i32) * q as i32;
+        }
+        out(o, acc + t)
+    })
+}
+
 /// [`qdense`] with its block sizes chosen by `wide` and `mid` (constants per target; the tests
 /// run every choice, since the integers must not depend on it).
 /// 32 accumulators fit the registers of x86-64 and AArch64 vector units; on 32-bit Arm and
@@ -354,6 +373,35 @@ pub fn qmlp_forward_quantized(layers: &[QLayerRef<'_>], qx: &[i8], a: &mut [i8],
     }
 }
 
+/// [`qmlp_forward_quantized`] on `qx` followed by `qtail` (a conditioned network: the
+/// preference quantised with the same scale), with the first layer through [`qdense_tail`].
+/// Apart from the plain form, and never inlined, so that the controller's hot path stays as
+/// it was.
+#[inline(never)]
+pub fn qmlp_forward_quantized_tail(
+    layers: &[QLayerRef<'_>],
+    qx: &[i8],
+    qtail: &[i8],
+    a: &mut [i8],
+    b: &mut [i8],
+    out: &mut [f32],
+) {
+    use crate::nn::F32Source;
+    let last = layers.len() - 1;
+    let (mut cur, mut next): (&mut [i8], &mut [i8]) = (a, b);
+    for (li, l) in layers.iter().enumerate() {
+        let (input, tail): (&[i8], &[i8]) = if li == 0 { (qx, qtail) } else { (&next[..l.inputs], &[]) };
+        if li == last {
+            qdense_tail(l.weight, l.bias, input, tail, l.outputs, |o, acc| out[o] = acc as f32 * l.out_scale.at(o));
+        } else {
+            qdense_tail(l.weight, l.bias, input, tail, l.outputs, |o, acc| {
+                cur[o] = requantize_relu(acc, l.multiplier.at(o), l.shift.at(o) as u8)
+            });
+            core::mem::swap(&mut cur, &mut next);
+        }
+    }
+}
+
 /// The `(multiplier, shift)` with `multiplier / 2^shift` closest to `m` (`m >= 0`, finite):
 /// `multiplier` in `[2^30, 2^31)` when `m` allows it, `shift` in `1..=62`. Used by the exporter.
 pub fn multiplier_of(m: f64) -> (i32, u8) {
@@ -457,6 +505,10 @@ mod tests {
             for (wide, mid) in [(true, 16), (false, 16), (false, 10)] {
                 let mut got = [0i32; 64];
                 qdense_blocks(I8s(&w), LeI32s::new(&b).unwrap(), &x, rows, |o, a| got[o] = a, wide, mid);
+                // Split in two anywhere (observation, then preference): the same integers.
+                let (c, mut split) = (cols / 2, [0i32; 64]);
+                qdense_tail(I8s(&w), LeI32s::new(&b).unwrap(), &x[..c], &x[c..], rows, |o, a| split[o] = a);
+                assert_eq!(got[..rows], split[..rows], "{rows}x{cols} split at {c}");
                 for (o, g) in got.iter().enumerate().take(rows) {
                     let want = (o as i32 * 1000 - 7000)
                         + (0..cols).map(|i| w[i * rows + o] as i8 as i32 * x[i] as i32).sum::<i32>();

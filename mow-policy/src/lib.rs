@@ -151,6 +151,7 @@ pub struct Policy<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, co
     /// entries; uniform after boot and after a switch): the networks' inputs after the
     /// observation.
     preference: [f32; OBJ],
+    qp: [i8; OBJ],
 }
 
 /// The preference a conditioned policy starts with: every objective weighted alike.
@@ -175,9 +176,6 @@ fn check_capacity<const OBS: usize, const ACT: usize, const WIDTH: usize, const 
     row: &mut [f32; OBJ],
 ) -> Result<(), BlobError> {
     capacity("obs_dim", view.obs_dim as usize, OBS)?;
-    // A conditioned policy's networks read the preference after the observation, from the
-    // same buffer.
-    capacity("obs_dim + preference_dim", view.net_inputs(), OBS)?;
     capacity("act_dim", view.act_dim as usize, ACT)?;
     capacity("objective count", view.num_objectives(), OBJ)?;
     // The last layer of a network writes into scratch too: the actor's act_dim outputs and each
@@ -237,6 +235,8 @@ struct Scratch<'s> {
     q1: &'s mut [i8],
     q_scale: &'s mut Option<u32>,
     quantizer: &'s InputQuantizer,
+    /// The preference quantised with the same scale as the observation.
+    qp: &'s mut [i8],
 }
 
 /// Whether int8 inputs are quantised by [`InputQuantizer`]'s thresholds: on cores without an
@@ -255,11 +255,16 @@ fn quantizer_of(view: &PolicyView<'_>) -> InputQuantizer {
 }
 
 /// Runs `net` on the normalised observation `x`; returns its output (inside the scratch).
-fn forward<'s>(net: &Net<'_>, act: Activation, x: &[f32], s: Scratch<'s>) -> &'s [f32] {
+/// `tail` (a conditioned policy's preference; else empty) follows `x` as the networks' input.
+fn forward<'s>(net: &Net<'_>, act: Activation, x: &[f32], tail: &[f32], s: Scratch<'s>) -> &'s [f32] {
     match net {
         Net::F32(m) => {
             let (ls, count) = layers(m);
-            nn::mlp_forward(&ls[..count], act, x, s.h0, s.h1)
+            if tail.is_empty() {
+                nn::mlp_forward(&ls[..count], act, x, s.h0, s.h1)
+            } else {
+                nn::mlp_forward_tail(&ls[..count], act, x, tail, s.h0, s.h1)
+            }
         }
         Net::Int8(m) => {
             let (ls, count) = qlayers(m);
@@ -272,9 +277,15 @@ fn forward<'s>(net: &Net<'_>, act: Activation, x: &[f32], s: Scratch<'s>) -> &'s
                 } else {
                     quant::quantize_inputs(x, m.input_scale, s.qx);
                 }
+                quant::quantize_inputs(tail, m.input_scale, s.qp);
                 *s.q_scale = Some(m.input_scale.to_bits());
             }
-            quant::qmlp_forward_quantized(&ls[..count], &s.qx[..x.len()], s.q0, s.q1, &mut s.h0[..out]);
+            if tail.is_empty() {
+                quant::qmlp_forward_quantized(&ls[..count], &s.qx[..x.len()], s.q0, s.q1, &mut s.h0[..out]);
+            } else {
+                let (qx, qp) = (&s.qx[..x.len()], &s.qp[..tail.len()]);
+                quant::qmlp_forward_quantized_tail(&ls[..count], qx, qp, s.q0, s.q1, &mut s.h0[..out]);
+            }
             &s.h0[..out]
         }
     }
@@ -326,6 +337,7 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
             q_scale: None,
             quantizer,
             preference,
+            qp: [0; OBJ],
         })
     }
 
@@ -502,10 +514,6 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
         for ((xi, &o), (mean, inv_std)) in self.x.iter_mut().zip(obs).zip(stats) {
             *xi = nn::normalise(o, mean, inv_std, norm.clip);
         }
-        let p = self.view.preference_dim as usize;
-        for (xi, &w) in self.x.iter_mut().skip(n).zip(&self.preference[..p.min(OBJ)]) {
-            *xi = w;
-        }
         self.loaded = true;
         Ok(())
     }
@@ -519,7 +527,7 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
         self.load_obs(obs)?;
         let (lo, hi) = (*self.view.action_low.source(), *self.view.action_high.source());
         let (actor, activation) = (&self.view.actor, self.view.activation);
-        let n = self.view.net_inputs();
+        let n = self.view.obs_dim as usize;
         let s = Scratch {
             h0: &mut self.h0,
             h1: &mut self.h1,
@@ -528,8 +536,10 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
             q1: &mut self.q1,
             q_scale: &mut self.q_scale,
             quantizer: &self.quantizer,
+            qp: &mut self.qp,
         };
-        let mean = forward(actor, activation, &self.x[..n], s);
+        let p = self.view.preference_dim as usize;
+        let mean = forward(actor, activation, &self.x[..n], &self.preference[..p], s);
         if mean.iter().any(|x| !x.is_finite()) {
             return Err(EvalError::NonFiniteOutput);
         }
@@ -562,7 +572,7 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
 
     /// Critic `j` on the normalised observation in the scratch (`j` checked by the caller).
     fn critic_value(&mut self, j: usize) -> Result<f32, EvalError> {
-        let n = self.view.net_inputs();
+        let n = self.view.obs_dim as usize;
         let activation = self.view.activation;
         let count = self.num_objectives();
         let c = self.view.critics.get(j).ok_or(EvalError::NoSuchObjective { index: j, count })?;
@@ -574,8 +584,10 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
             q1: &mut self.q1,
             q_scale: &mut self.q_scale,
             quantizer: &self.quantizer,
+            qp: &mut self.qp,
         };
-        let value = forward(c, activation, &self.x[..n], s)[0];
+        let p = self.view.preference_dim as usize;
+        let value = forward(c, activation, &self.x[..n], &self.preference[..p], s)[0];
         if !value.is_finite() {
             return Err(EvalError::NonFiniteOutput);
         }

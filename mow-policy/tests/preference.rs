@@ -166,11 +166,17 @@ fn a_malformed_preference_is_refused_and_changes_nothing() {
 }
 
 #[test]
-fn a_build_too_small_for_observation_and_preference_refuses_the_blob() {
+fn the_preference_needs_no_room_in_the_observation_buffer() {
     let bytes = blob(2);
-    // 3 entries hold the observation (2) but not the preference after it (4 inputs).
+    // The build's capacity counts the sensors (2) and the objectives (2); the preference is
+    // held apart, so a build sized for the plain policy runs the conditioned one.
+    let mut p = Policy::<'_, 2, 1, 1, 2>::from_blob(&bytes).unwrap();
+    p.set_preference(&[0.0, 1.0]).unwrap();
+    let mut a = [0.0f32];
+    p.act(&[3.0, 0.25], &mut a).unwrap();
+    assert_eq!(a[0], action_by_hand([3.0, 0.25], [0.0, 1.0]));
     assert!(matches!(
-        Policy::<'_, 3, 3, 8, 3>::from_blob(&bytes),
-        Err(mow_core::blob::BlobError::ExceedsCapacity { what: "obs_dim + preference_dim", needed: 4, capacity: 3 })
+        Policy::<'_, 2, 1, 1, 1>::from_blob(&bytes),
+        Err(mow_core::blob::BlobError::ExceedsCapacity { what: "objective count", needed: 2, capacity: 1 })
     ));
 }
