@@ -65,9 +65,14 @@ struct TrainArgs {
     #[arg(long, default_value = "humanoid", value_parser = parse_env)]
     env: EnvKind,
     /// ppo (one objective), ppo-mw (W from AOLS marginal weights), ppo-ccs (W from exact OLS
-    /// corner weights), ppo-linear (fixed --weights).
-    #[arg(long, default_value = "ppo", value_parser = ["ppo", "ppo-mw", "ppo-ccs", "ppo-linear"])]
+    /// corner weights), ppo-linear (fixed --weights), ppo-pref (one actor conditioned on a
+    /// preference, drawn per episode: every trade-off at once).
+    #[arg(long, default_value = "ppo", value_parser = ["ppo", "ppo-mw", "ppo-ccs", "ppo-linear", "ppo-pref"])]
     algo: String,
+    /// ppo-pref: concentration of the symmetric Dirichlet each episode's preference is drawn
+    /// from (1: uniform over the simplex).
+    #[arg(long)]
+    pref_alpha: Option<f64>,
     /// ppo-linear: one weight per objective of the env, comma-separated, summing to 1.
     #[arg(long, value_parser = parse_weights)]
     weights: Option<Weights>,
@@ -309,6 +314,9 @@ impl TrainArgs {
             None if c.algo == "ppo-mw" => c.aols_solver,
             None => Default::default(),
         };
+        if let Some(a) = self.pref_alpha {
+            c.pref_alpha = a;
+        }
         c.aols_pin_extremes = match self.aols_pin_extremes {
             Some(pin) => pin,
             None => c.algo == "ppo-mw" && c.aols_pin_extremes,
@@ -343,6 +351,11 @@ enum Command {
         threads: Option<u64>,
         #[arg(long)]
         json: bool,
+        /// One weight per objective (comma-separated, non-negative, summing to 1): the
+        /// preference a preference-conditioned policy (`--algo ppo-pref`) acts on, or the one a
+        /// set of policies selects by. A single plain policy refuses it.
+        #[arg(long, value_parser = parse_weights)]
+        preference: Option<Weights>,
     },
     /// Write the policy blob of a run's last checkpoint (format v1), or of several runs and/or
     /// int8 networks (format v2, a set the controller selects from at run time).
@@ -832,6 +845,11 @@ fn run(cli: Cli) -> Result<(), Failure> {
                     "--aols-window is for --algo ppo-mw (no other algorithm solves an optimistic bound)".into(),
                 ));
             }
+            if config.algo != "ppo-pref" && args.pref_alpha.is_some() {
+                return Err(Failure::Input(
+                    "--pref-alpha is for --algo ppo-pref (no other algorithm draws preferences)".into(),
+                ));
+            }
             if config.algo != "ppo-mw" && (args.aols_solver.is_some() || args.aols_pin_extremes.is_some()) {
                 return Err(Failure::Input(
                     "--aols-solver and --aols-pin-extremes are for --algo ppo-mw (no other algorithm solves an optimistic bound)"
@@ -876,7 +894,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             println!("done: {} updates, {} env steps; run folder {}", state.update, state.global_step, run.display());
             Ok(())
         }
-        Command::Eval { run, blob, episodes, seed, threads, json } => {
+        Command::Eval { run, blob, episodes, seed, threads, json, preference } => {
             let bytes = match (&run, &blob) {
                 (Some(r), _) => blob_of_run(r)?,
                 (None, Some(b)) => std::fs::read(b)
@@ -884,10 +902,14 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 (None, None) => unreachable!("clap requires --run or --blob"),
             };
             let threads = threads.map(|t| t as usize).unwrap_or_else(cores);
-            let summary = eval::eval_blob(&bytes, episodes as usize, seed, threads).map_err(|e| match e {
-                eval::EvalFailure::Blob(_) | eval::EvalFailure::UnknownEnv(_) => Failure::Input(e.to_string()),
-                other => Failure::Run(other.to_string()),
-            })?;
+            let pref: Option<Vec<f32>> = preference.map(|w| w.0.iter().map(|&x| x as f32).collect());
+            let summary =
+                eval::eval_blob_at(&bytes, episodes as usize, seed, threads, pref.as_deref()).map_err(|e| match e {
+                    eval::EvalFailure::Blob(_)
+                    | eval::EvalFailure::UnknownEnv(_)
+                    | eval::EvalFailure::Preference(_) => Failure::Input(e.to_string()),
+                    other => Failure::Run(other.to_string()),
+                })?;
             if json {
                 println!("{}", summary.to_json());
             } else {

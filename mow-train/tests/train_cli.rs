@@ -420,6 +420,53 @@ fn objective_labels_are_names_and_partial_updates_are_announced() {
     assert_eq!(metrics(&out).last().unwrap()["global_step"], 512);
 }
 
+/// `--algo ppo-pref`: one conditioned actor; its blob is format 3, `inspect` says so, `eval
+/// --preference` reaches the actor (two preferences, two results; the same one, the same
+/// numbers), and a malformed preference, or one for a plain policy, is refused with exit 2.
+#[test]
+fn ppo_pref_trains_a_conditioned_actor_evaluated_at_any_preference() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("pref");
+    let mut c = bin();
+    c.args(["train", "--env", "humanoid", "--algo", "ppo-pref", "--pref-alpha", "0.5", "--steps", "512"])
+        .args(["--num-envs", "2", "--num-steps", "128", "--num-minibatches", "2", "--update-epochs", "1"])
+        .args(["--threads", "2", "--out"])
+        .arg(&out);
+    let (code, _, err) = run(&mut c);
+    assert_eq!(code, 0, "{err}");
+    let blob = out.join("p.blob");
+    assert_eq!(run(bin().args(["export", "--run"]).arg(&out).arg("--out").arg(&blob)).0, 0);
+    let (code, js, _) = run(bin().arg("inspect").arg(&blob).arg("--json"));
+    assert_eq!(code, 0);
+    let v: serde_json::Value = serde_json::from_str(&js).unwrap();
+    assert_eq!(v["format_version"], 3);
+    assert_eq!(v["policies"][0]["dims"]["preference"], 5);
+    let eval_at = |pref: &str| {
+        let (code, js, err) =
+            run(bin().args(["eval", "--blob"]).arg(&blob).args(["--episodes", "2", "--json", "--preference", pref]));
+        assert_eq!(code, 0, "{pref}: {err}");
+        let v: serde_json::Value = serde_json::from_str(&js).unwrap();
+        v["objectives"].clone()
+    };
+    let (a, b, a2) = (eval_at("1,0,0,0,0"), eval_at("0,0,0,0.5,0.5"), eval_at("1,0,0,0,0"));
+    assert_ne!(a, b, "the preference reaches the actor");
+    assert_eq!(a, a2, "the same preference, the same numbers");
+    for bad in ["0.5,0.5", "0.5,0.5,0.5,0,0", "nan,1,0,0,0"] {
+        let (code, _, err) =
+            run(bin().args(["eval", "--blob"]).arg(&blob).args(["--episodes", "1", "--preference", bad]));
+        assert_eq!(code, 2, "{bad}: {err}");
+        assert!(err.contains("preference"), "{err}");
+    }
+    let (code, _, err) =
+        run(bin().args(["eval", "--blob"]).arg(&blob).args(["--episodes", "1", "--preference", "-1,2,0,0,0"]));
+    assert_eq!(code, 2, "{err}");
+    // --pref-alpha belongs to ppo-pref, and must be positive.
+    let mut c = tiny(&dir.path().join("x"), 1);
+    assert_eq!(run(c.args(["--pref-alpha", "2"])).0, 2);
+    let mut c = tiny(&dir.path().join("y"), 1);
+    assert_eq!(run(c.args(["--algo", "ppo-pref", "--pref-alpha", "0"])).0, 2);
+}
+
 #[test]
 fn every_algorithm_trains_on_every_env() {
     // One tiny update of each algorithm on each env; its blob carries one critic per objective
@@ -440,6 +487,7 @@ fn every_algorithm_trains_on_every_env() {
             ("ppo-mw", vec!["--rates-continue-at-termination"]),
             ("ppo-ccs", vec![]),
             ("ppo-linear", vec!["--weights", weights.as_str()]),
+            ("ppo-pref", vec![]),
         ] {
             let out = dir.path().join(format!("{env}-{algo}-{}", extra.len()));
             let mut c = bin();

@@ -178,6 +178,15 @@ pub struct PpoConfig {
     /// "Bounded AOLS"). Not in the paper, whose AOLS is unbounded.
     #[serde(default)]
     pub aols_pin_extremes: bool,
+    /// `ppo-pref`: the concentration of the symmetric Dirichlet each env draws its episode's
+    /// preference from (1: uniform over the simplex; larger: nearer the centre; smaller: nearer
+    /// the corners). Not in the paper (issue 22).
+    #[serde(default = "default_pref_alpha")]
+    pub pref_alpha: f64,
+}
+
+fn default_pref_alpha() -> f64 {
+    1.0
 }
 
 /// The accepted `init_log_std` (a policy's initial action noise, as log std): outside it a
@@ -306,12 +315,19 @@ impl PpoConfig {
             aols_window: 0,
             aols_solver: crate::algo::ols::LpSolver::Clarabel,
             aols_pin_extremes: false,
+            pref_alpha: default_pref_alpha(),
         }
     }
 
     /// The algorithms that keep W (one critic per objective).
     pub fn multi_objective(&self) -> bool {
-        matches!(self.algo.as_str(), "ppo-mw" | "ppo-ccs" | "ppo-linear")
+        matches!(self.algo.as_str(), "ppo-mw" | "ppo-ccs" | "ppo-linear" | "ppo-pref")
+    }
+
+    /// `ppo-pref`: the actor and the critics take a preference over the objectives (one
+    /// weight each) after the normalised observation.
+    pub fn preference_conditioned(&self) -> bool {
+        self.algo == "ppo-pref"
     }
 
     pub fn kind(&self) -> Result<EnvKind, TrainError> {
@@ -341,6 +357,11 @@ impl PpoConfig {
         }
         match self.algo.as_str() {
             "ppo" | "ppo-mw" | "ppo-ccs" => {}
+            "ppo-pref" => {
+                if !(self.pref_alpha.is_finite() && self.pref_alpha > 0.0 && self.pref_alpha <= 1e3) {
+                    return bad(format!("--pref-alpha must be a positive number up to 1000, got {}", self.pref_alpha));
+                }
+            }
             "ppo-linear" => {
                 let n = kind.objectives().len();
                 match &self.weights {
@@ -355,7 +376,7 @@ impl PpoConfig {
                     }
                 }
             }
-            other => return bad(format!("--algo {other} is not one of ppo, ppo-mw, ppo-ccs, ppo-linear")),
+            other => return bad(format!("--algo {other} is not one of ppo, ppo-mw, ppo-ccs, ppo-linear, ppo-pref")),
         }
         if self.weights.is_some() && self.algo != "ppo-linear" {
             return bad(format!(
@@ -533,10 +554,12 @@ impl TrainState {
         let env = crate::env::Env::new(kind)?;
         let (obs, acts) = (env.obs_dim(), env.act_dim());
         let (action_low, action_high) = env.action_bounds();
-        let mut a_sizes = vec![obs];
+        // ppo-pref: the networks' input is the normalised observation, then the preference.
+        let net_in = obs + if config.preference_conditioned() { kind.objectives().len() } else { 0 };
+        let mut a_sizes = vec![net_in];
         a_sizes.extend(&config.actor_hidden);
         a_sizes.push(acts);
-        let mut c_sizes = vec![obs];
+        let mut c_sizes = vec![net_in];
         c_sizes.extend(&config.critic_hidden);
         c_sizes.push(1);
         let gain = 2f32.sqrt();
@@ -600,9 +623,21 @@ impl TrainState {
         })
     }
 
-    /// Observation size (the actor's input).
+    /// Observation size (the normaliser's).
     pub fn obs_dim(&self) -> usize {
         self.obs_rms.mean.len()
+    }
+
+    /// Preference size: the env's objective count for `ppo-pref`, else 0.
+    pub fn pref_dim(&self) -> usize {
+        // The trained objectives (every objective of the env for ppo-pref); not the return
+        // statistics, which a rollout holds apart while it runs.
+        if self.config.preference_conditioned() { self.objectives.len() } else { 0 }
+    }
+
+    /// The networks' input size: the observation, then the preference (the actor's inputs).
+    pub fn net_inputs(&self) -> usize {
+        self.actor.shape.0[0]
     }
 
     /// Action size (the actor's output).
@@ -675,6 +710,7 @@ impl TrainState {
                 seed: self.config.seed,
                 env_steps: self.global_step,
             },
+            preference_dim: self.pref_dim(),
         }
     }
 }
@@ -777,14 +813,14 @@ fn run_updates(
         let t1 = Instant::now();
 
         // 2. Advantages and returns per trained objective.
-        let (adv, ret) = advantages(state, &buf, &cursor.raw_obs);
+        let (adv, ret) = advantages(state, &buf, &cursor);
 
         // 3. The actor's rows; PPO_MW and PPO_CCS first move W towards the marginal weights.
         let unit = value_units(state);
         if let Some(aols) = &state.aols {
             w_step(&mut state.w, aols, cfg.w_beta);
         }
-        let rows = actor_rows(state, &adv, &unit);
+        let rows = actor_rows(state, &buf, &adv, &unit);
 
         // 4. Epochs of minibatch updates.
         let losses = optimise(state, &buf, &ret, &rows, &mut rng)?;
@@ -826,17 +862,46 @@ struct EnvCursor {
     ep_sums: Vec<Vec<f64>>,
     /// Per env: whether its current observation starts an episode.
     ep_start: Vec<bool>,
+    /// `ppo-pref`, per env: the preference of its current episode (empty otherwise), and the
+    /// generator it draws the next one from when the episode ends.
+    pref: Vec<Vec<f32>>,
+    pref_rng: Vec<rand::rngs::StdRng>,
+}
+
+/// The seed of env `i`'s preference sampler when the envs are reset at update `update`
+/// (derived from the run's seed, so a resume draws the same preferences as any other resume
+/// from that checkpoint).
+fn pref_seed(cfg: &PpoConfig, update: usize, i: usize) -> u64 {
+    env_seed(cfg, update) ^ 0x7072_6566_0000_0000u64.wrapping_add(i as u64 * 0x9e37_79b9)
+}
+
+/// A preference drawn from the symmetric Dirichlet of `alpha` over `k` objectives.
+fn draw_preference(rng: &mut rand::rngs::StdRng, k: usize, alpha: f64) -> Vec<f32> {
+    // Normalised Gamma(alpha, 1) draws: the Dirichlet (rand_distr's Dirichlet wants k >= 2).
+    let g = rand_distr::Gamma::new(alpha, 1.0).expect("validated alpha");
+    let x: Vec<f64> = (0..k).map(|_| rng.sample(g)).collect();
+    let sum: f64 = x.iter().sum();
+    if sum > 0.0 && sum.is_finite() { x.iter().map(|v| (v / sum) as f32).collect() } else { vec![1.0 / k as f32; k] }
 }
 
 impl EnvCursor {
     fn new(state: &TrainState, venv: &VecEnv) -> EnvCursor {
         let n = venv.num_envs();
         let n_env_obj = venv.kind().objectives().len();
+        let (k, alpha) = (state.pref_dim(), state.config.pref_alpha);
+        let mut pref_rng: Vec<rand::rngs::StdRng> = if k > 0 {
+            (0..n).map(|i| rand::rngs::StdRng::seed_from_u64(pref_seed(&state.config, state.update, i))).collect()
+        } else {
+            Vec::new()
+        };
+        let pref = pref_rng.iter_mut().map(|r| draw_preference(r, k, alpha)).collect();
         EnvCursor {
             raw_obs: venv.obs().to_vec(),
             disc_return: vec![vec![0.0; state.objectives.len()]; n],
             ep_sums: vec![vec![0.0; n_env_obj]; n],
             ep_start: vec![true; n],
+            pref,
+            pref_rng,
         }
     }
 
@@ -848,6 +913,8 @@ impl EnvCursor {
             disc_return: self.disc_return[first..first + len].to_vec(),
             ep_sums: self.ep_sums[first..first + len].to_vec(),
             ep_start: self.ep_start[first..first + len].to_vec(),
+            pref: self.pref.get(first..first + len).map(<[_]>::to_vec).unwrap_or_default(),
+            pref_rng: self.pref_rng.get(first..first + len).map(<[_]>::to_vec).unwrap_or_default(),
         }
     }
 
@@ -858,6 +925,10 @@ impl EnvCursor {
         self.disc_return[first..first + len].clone_from_slice(&part.disc_return);
         self.ep_sums[first..first + len].clone_from_slice(&part.ep_sums);
         self.ep_start[first..first + len].copy_from_slice(&part.ep_start);
+        if !part.pref.is_empty() {
+            self.pref[first..first + len].clone_from_slice(&part.pref);
+            self.pref_rng[first..first + len].clone_from_slice(&part.pref_rng);
+        }
     }
 }
 
@@ -865,7 +936,8 @@ impl EnvCursor {
 pub struct RolloutBuffer {
     pub num_envs: usize,
     pub num_steps: usize,
-    /// Normalised observations, `obs_dim x batch`.
+    /// The networks' inputs, `net_inputs x batch`: the normalised observation, then (ppo-pref)
+    /// the episode's preference.
     pub obs: DMatrix<f32>,
     /// Sampled actions before the env's clip to its bounds, `act_dim x batch`.
     pub act: DMatrix<f32>,
@@ -890,7 +962,7 @@ impl RolloutBuffer {
         RolloutBuffer {
             num_envs,
             num_steps,
-            obs: DMatrix::zeros(state.obs_dim(), batch),
+            obs: DMatrix::zeros(state.net_inputs(), batch),
             act: DMatrix::zeros(state.act_dim(), batch),
             logp: vec![0.0; batch],
             rew: vec![vec![0.0; batch]; k],
@@ -1121,7 +1193,7 @@ fn replay_statistics(state: &mut TrainState, outs: &[GroupOut], steps: usize, pe
 /// depend on when), the steps spread over the worker threads; then the bootstraps that need
 /// them (time-limit truncations, held rates).
 fn finish_values(state: &TrainState, buf: &mut RolloutBuffer, outs: &[GroupOut]) {
-    let (n, d) = (buf.num_envs, state.obs_dim());
+    let (n, d) = (buf.num_envs, state.net_inputs());
     let critics: Vec<&Mlp> = state.critics.iter().collect();
     let stacked = crate::algo::nn::stack(&critics);
     let obs = buf.obs.as_slice();
@@ -1181,12 +1253,16 @@ fn roll_group(
     logging: bool,
 ) -> Result<GroupOut, TrainError> {
     let cfg = &state.config;
-    let (n, obs_dim, act_dim) = (buf.num_envs, buf.obs.nrows(), state.act_dim());
+    // The networks' input per env: the normalised observation, then the episode's preference.
+    // (The normaliser is in `rms` while the rollout runs, so the sizes come from the buffer.)
+    let (n, net_in, act_dim) = (buf.num_envs, buf.obs.nrows(), state.act_dim());
+    let pref_dim = state.pref_dim();
+    let obs_dim = net_in - pref_dim;
     let (gamma, k_obj) = (cfg.gamma, state.objectives.len());
     let n_env_obj = cfg.kind()?.objectives().len();
     let std: Vec<f32> = state.log_std.iter().map(|l| l.exp()).collect();
     let log_std_sum: f32 = state.log_std.iter().sum();
-    let mut norm_obs = vec![0.0f32; n * obs_dim];
+    let mut norm_obs = vec![0.0f32; n * net_in];
     let mut env_actions = vec![0.0f64; n * act_dim];
     let mut out = GroupOut::default();
     let mut rets = vec![0.0f64; n];
@@ -1204,10 +1280,13 @@ fn roll_group(
                 &rms.obs,
                 cfg.obs_clip,
                 &cur.raw_obs[i * obs_dim..(i + 1) * obs_dim],
-                &mut norm_obs[i * obs_dim..(i + 1) * obs_dim],
+                &mut norm_obs[i * net_in..i * net_in + obs_dim],
             );
+            if pref_dim > 0 {
+                norm_obs[i * net_in + obs_dim..(i + 1) * net_in].copy_from_slice(&cur.pref[i]);
+            }
         }
-        let x = DMatrix::from_column_slice(obs_dim, n, &norm_obs);
+        let x = DMatrix::from_column_slice(net_in, n, &norm_obs);
         let mean = state.actor.forward(&x).output;
         buf.obs.columns_mut(t * n, n).copy_from(&x);
         for i in 0..n {
@@ -1264,14 +1343,18 @@ fn roll_group(
             }
         }
         if !truncated.is_empty() {
-            let mut fin = vec![0.0f32; truncated.len() * obs_dim];
+            let mut fin = vec![0.0f32; truncated.len() * net_in];
             for (q, &i) in truncated.iter().enumerate() {
                 normalise_with(
                     &rms.obs,
                     cfg.obs_clip,
                     &env.last_obs()[i * obs_dim..(i + 1) * obs_dim],
-                    &mut fin[q * obs_dim..(q + 1) * obs_dim],
+                    &mut fin[q * net_in..q * net_in + obs_dim],
                 );
+                if pref_dim > 0 {
+                    // The final observation's value under the episode's own preference.
+                    fin[q * net_in + obs_dim..(q + 1) * net_in].copy_from_slice(&cur.pref[i]);
+                }
             }
             out.truncations.push((t, truncated.iter().map(|i| first + i).collect(), fin));
         }
@@ -1279,6 +1362,10 @@ fn roll_group(
             buf.done[t * n + i] = s.done();
             if s.done() {
                 cur.disc_return[i].iter_mut().for_each(|r| *r = 0.0);
+                if pref_dim > 0 {
+                    // The next episode's preference.
+                    cur.pref[i] = draw_preference(&mut cur.pref_rng[i], pref_dim, cfg.pref_alpha);
+                }
             }
             cur.ep_start[i] = s.done();
         }
@@ -1288,13 +1375,17 @@ fn roll_group(
 
 /// Phase 2: GAE advantages and returns of every trained objective, bootstrapped at the
 /// rollout's end from the value of each env's current observation.
-fn advantages(state: &TrainState, buf: &RolloutBuffer, raw_obs: &[f64]) -> (Vec<Vec<f32>>, Vec<Vec<f32>>) {
-    let (n, obs_dim) = (buf.num_envs, state.obs_dim());
-    let mut last_norm = vec![0.0f32; n * obs_dim];
+fn advantages(state: &TrainState, buf: &RolloutBuffer, cur: &EnvCursor) -> (Vec<Vec<f32>>, Vec<Vec<f32>>) {
+    let (n, obs_dim, net_in) = (buf.num_envs, state.obs_dim(), state.net_inputs());
+    let raw_obs = &cur.raw_obs;
+    let mut last_norm = vec![0.0f32; n * net_in];
     for i in 0..n {
-        state.normalise_obs(&raw_obs[i * obs_dim..(i + 1) * obs_dim], &mut last_norm[i * obs_dim..(i + 1) * obs_dim]);
+        state.normalise_obs(&raw_obs[i * obs_dim..(i + 1) * obs_dim], &mut last_norm[i * net_in..i * net_in + obs_dim]);
+        if net_in > obs_dim {
+            last_norm[i * net_in + obs_dim..(i + 1) * net_in].copy_from_slice(&cur.pref[i]);
+        }
     }
-    let xl = DMatrix::from_column_slice(obs_dim, n, &last_norm);
+    let xl = DMatrix::from_column_slice(net_in, n, &last_norm);
     let (mut adv, mut ret) = (Vec::new(), Vec::new());
     for (k, critic) in state.critics.iter().enumerate() {
         let last_v = critic.forward(&xl).output;
@@ -1355,9 +1446,16 @@ pub fn w_step(w: &mut [f64], aols: &crate::algo::ols::Aols, beta: f64) {
 /// objective: row i's sequence (the i-th 1/I of the batch, or all of it with
 /// `--whole-batch-rows`) carries `A^i = sum_j w_ij unit_j A^j`; interleaved rows are
 /// standardised each over its own sequence and then concatenated into one.
-fn actor_rows(state: &TrainState, adv: &[Vec<f32>], unit: &[f64]) -> Vec<Vec<(usize, f32)>> {
+fn actor_rows(state: &TrainState, buf: &RolloutBuffer, adv: &[Vec<f32>], unit: &[f64]) -> Vec<Vec<(usize, f32)>> {
     let cfg = &state.config;
     let (k, batch) = (adv.len(), cfg.batch_size());
+    if cfg.preference_conditioned() {
+        // ppo-pref: each sample's advantage is its own episode's preference over the
+        // per-objective GAE, in PPO-linear's units (each objective's reward over its running
+        // return std), so a preference means the same in both: sum_k w_k(c) A^k(c).
+        let d = state.obs_dim();
+        return vec![(0..batch).map(|c| (c, (0..k).map(|j| buf.obs[(d + j, c)] * adv[j][c]).sum())).collect()];
+    }
     if state.aols.is_none() {
         return vec![(0..batch).map(|c| (c, (0..k).map(|j| state.adv_weights[j] * adv[j][c]).sum())).collect()];
     }
@@ -1935,6 +2033,41 @@ mod tests {
         }
     }
 
+    /// ppo-pref: sample c's advantage is its own preference (the inputs after the
+    /// observation) over the per-objective advantages, by hand.
+    #[test]
+    fn ppo_pref_scalarises_each_sample_by_its_own_preference() {
+        let mut cfg = PpoConfig::defaults(EnvKind::HumanoidStandup);
+        cfg.algo = "ppo-pref".into();
+        (cfg.num_envs, cfg.num_steps, cfg.num_minibatches) = (2, 2, 1);
+        let state = TrainState::new(cfg).unwrap();
+        let d = state.obs_dim();
+        assert_eq!((state.pref_dim(), state.net_inputs()), (3, d + 3));
+        let mut buf = RolloutBuffer::new(&state, 2, 2);
+        assert_eq!(buf.obs.nrows(), d + 3);
+        let prefs = [[1.0f32, 0.0, 0.0], [0.0, 1.0, 0.0], [0.5, 0.5, 0.0], [0.2, 0.3, 0.5]];
+        for (c, p) in prefs.iter().enumerate() {
+            for (j, &w) in p.iter().enumerate() {
+                buf.obs[(d + j, c)] = w;
+            }
+        }
+        let adv = vec![vec![1.0, 2.0, 3.0, 4.0], vec![4.0, 3.0, 2.0, 1.0], vec![0.0, 0.0, 0.0, 8.0]];
+        let rows = actor_rows(&state, &buf, &adv, &[1.0; 3]);
+        assert_eq!(rows.len(), 1);
+        let want = [1.0, 3.0, 0.5 * 3.0 + 0.5 * 2.0, 0.2 * 4.0 + 0.3 * 1.0 + 0.5 * 8.0];
+        for ((c, a), w) in rows[0].iter().zip(want) {
+            assert!((a - w).abs() < 1e-6, "sample {c}: {a} vs {w}");
+        }
+        // The sampler: on the simplex, reproducible from its seed, different per env.
+        let mut r = rand::rngs::StdRng::seed_from_u64(pref_seed(&state.config, 0, 0));
+        let a = draw_preference(&mut r, 3, 1.0);
+        assert!(a.iter().all(|&x| x >= 0.0) && (a.iter().sum::<f32>() - 1.0).abs() < 1e-5, "{a:?}");
+        let mut r2 = rand::rngs::StdRng::seed_from_u64(pref_seed(&state.config, 0, 0));
+        assert_eq!(a, draw_preference(&mut r2, 3, 1.0));
+        assert_ne!(pref_seed(&state.config, 0, 0), pref_seed(&state.config, 0, 1));
+        assert_ne!(pref_seed(&state.config, 0, 0), pref_seed(&state.config, 5, 0));
+    }
+
     #[test]
     fn the_mean_row_schedule_gives_every_sample_the_weighted_mean_of_the_standardised_rows() {
         let mut cfg = PpoConfig::defaults(EnvKind::HumanoidStandup);
@@ -1946,8 +2079,9 @@ mod tests {
         // and A1' = -A0' cancel in a uniform mean; A2' = (-2, -2, -2, 6) / sqrt(12).
         let adv = vec![vec![1.0, 2.0, 3.0, 4.0], vec![4.0, 3.0, 2.0, 1.0], vec![0.0, 0.0, 0.0, 8.0]];
         let unit = [1.0; 3];
+        let buf = RolloutBuffer::new(&state, 2, 2);
         let got = |state: &TrainState| -> Vec<f32> {
-            let rows = actor_rows(state, &adv, &unit);
+            let rows = actor_rows(state, &buf, &adv, &unit);
             assert_eq!(rows.len(), 1);
             assert_eq!(rows[0].iter().map(|r| r.0).collect::<Vec<_>>(), vec![0, 1, 2, 3]);
             rows[0].iter().map(|r| r.1).collect()

@@ -23,6 +23,8 @@ pub enum EvalFailure {
     Env(#[from] EnvError),
     #[error("the policy refused an observation: {0}")]
     Policy(mow_policy::EvalError),
+    #[error("the preference was refused: {0}")]
+    Preference(mow_policy::EvalError),
 }
 
 /// One whole episode with the blob's deterministic policy.
@@ -54,7 +56,33 @@ pub fn run_episode(policy: &mut HostPolicy<'_>, env: &mut Env, seed: u64) -> Res
 
 /// Evaluates `blob` for `episodes` episodes on `threads` threads.
 pub fn eval_blob(blob: &[u8], episodes: usize, seed: u64, threads: usize) -> Result<RolloutSummary, EvalFailure> {
-    let probe = HostPolicy::from_blob(blob).map_err(EvalFailure::Blob)?;
+    eval_blob_at(blob, episodes, seed, threads, None)
+}
+
+/// Applies a preference to a loaded policy: a preference-conditioned policy takes it as its
+/// input ([`Policy::set_preference`]); a set of several policies runs the one it selects;
+/// a single plain policy refuses it ([`mow_policy::EvalError::NotConditioned`]).
+pub fn apply_preference(policy: &mut HostPolicy<'_>, preference: &[f32]) -> Result<(), EvalFailure> {
+    let r = if policy.is_conditioned() || policy.policy_count() == 1 {
+        policy.set_preference(preference)
+    } else {
+        policy.select(preference).map(drop)
+    };
+    r.map_err(EvalFailure::Preference)
+}
+
+/// [`eval_blob`] at `preference` ([`apply_preference`]) when given.
+pub fn eval_blob_at(
+    blob: &[u8],
+    episodes: usize,
+    seed: u64,
+    threads: usize,
+    preference: Option<&[f32]>,
+) -> Result<RolloutSummary, EvalFailure> {
+    let mut probe = HostPolicy::from_blob(blob).map_err(EvalFailure::Blob)?;
+    if let Some(p) = preference {
+        apply_preference(&mut probe, p)?;
+    }
     let env_id = probe.provenance().env_id;
     let kind = EnvKind::parse(env_id).map_err(|_| EvalFailure::UnknownEnv(env_id.to_string()))?;
     let model = crate::env::load_model(kind)?;
@@ -66,6 +94,9 @@ pub fn eval_blob(blob: &[u8], episodes: usize, seed: u64, threads: usize) -> Res
                 let model = model.clone();
                 s.spawn(move || {
                     let mut policy = HostPolicy::from_blob(blob).map_err(EvalFailure::Blob)?;
+                    if let Some(p) = preference {
+                        apply_preference(&mut policy, p)?;
+                    }
                     let mut env = Env::with_model(kind, crate::env::EnvConfig::default_for(kind), model)?;
                     let mut out = Vec::new();
                     for e in (t..episodes).step_by(threads) {

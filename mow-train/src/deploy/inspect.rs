@@ -85,6 +85,7 @@ fn policy_json(b: &PolicyView) -> Value {
             "obs": b.obs_dim,
             "act": b.act_dim,
             "objectives": b.num_objectives(),
+            "preference": b.preference_dim,
             "actor_hidden": hidden(&b.actor),
             "critic_hidden": b.critics.iter().map(hidden).collect::<Vec<_>>(),
             "activation": b.activation.name(),
@@ -181,6 +182,12 @@ fn policy_table(s: &mut String, b: &PolicyView) {
         p.env_id, p.algorithm, p.seed, p.env_steps, p.project_version
     );
     *s += &format!("weights: {}\n", weight_type(b));
+    if b.is_conditioned() {
+        *s += &format!(
+            "preference-conditioned: the actor and the critics take the {} observations, then a preference of {} weights (one per objective; uniform until set)\n",
+            b.obs_dim, b.preference_dim
+        );
+    }
     *s += &format!(
         "actor: {} -> {:?} -> {} ({}), critics: {} x ({} -> {:?} -> 1)\n",
         b.obs_dim,

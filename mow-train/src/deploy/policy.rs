@@ -110,6 +110,10 @@ pub struct PolicySnapshot {
     pub w: Vec<f32>,
     pub value_scale: Vec<f32>,
     pub provenance: SnapshotProvenance,
+    /// 0, or the objective count: the actor and the critics take the normalised observation,
+    /// then a preference (`ppo-pref`; exported as format 3).
+    #[serde(default)]
+    pub preference_dim: usize,
 }
 
 fn le_bytes(xs: &[f32]) -> Vec<u8> {
@@ -139,9 +143,16 @@ impl PolicySnapshot {
     /// A snapshot with random weights, the paper's network sizes (actor obs-64-64-act, critics
     /// obs-64-1), identity W and unit normaliser: for tests and benchmarks of the blob path.
     pub fn random(kind: EnvKind, seed: u64) -> PolicySnapshot {
+        Self::random_with(kind, seed, false)
+    }
+
+    /// [`PolicySnapshot::random`], preference-conditioned when `conditioned` (the networks take
+    /// obs + one weight per objective, as `--algo ppo-pref` trains them).
+    pub fn random_with(kind: EnvKind, seed: u64, conditioned: bool) -> PolicySnapshot {
         let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
         let (obs, act) = (348usize, 17usize);
         let n = kind.objectives().len();
+        let pref = if conditioned { n } else { 0 };
         let mut w = vec![0.0f32; n * n];
         for i in 0..n {
             w[i * n + i] = 1.0;
@@ -154,9 +165,9 @@ impl PolicySnapshot {
             obs_clip: 10.0,
             action_low: vec![-0.4; act],
             action_high: vec![0.4; act],
-            actor: MlpParams::random(&[obs, 64, 64, act], &mut rng),
+            actor: MlpParams::random(&[obs + pref, 64, 64, act], &mut rng),
             log_std: vec![-0.5; act],
-            critics: (0..n).map(|_| MlpParams::random(&[obs, 64, 1], &mut rng)).collect(),
+            critics: (0..n).map(|_| MlpParams::random(&[obs + pref, 64, 1], &mut rng)).collect(),
             w,
             value_scale: (0..n).map(|_| rng.random_range(0.5..5.0)).collect(),
             provenance: SnapshotProvenance {
@@ -165,14 +176,19 @@ impl PolicySnapshot {
                 seed,
                 env_steps: 0,
             },
+            preference_dim: pref,
         }
     }
 
-    /// The observation as the networks see it: `clamp((x - mean) * inv_std, -clip, clip)`.
+    /// The observation as the networks see it: `clamp((x - mean) * inv_std, -clip, clip)`;
+    /// for a preference-conditioned policy followed by the uniform preference (what
+    /// `mow-policy` runs after boot).
     pub fn normalised(&self, obs: &[f32]) -> Vec<f32> {
+        let k = self.preference_dim;
         obs.iter()
             .enumerate()
             .map(|(i, &o)| nn::normalise(o, self.obs_mean[i], self.obs_inv_std[i], self.obs_clip))
+            .chain(std::iter::repeat_n(1.0 / k.max(1) as f32, k))
             .collect()
     }
 
@@ -198,6 +214,10 @@ impl PolicySnapshot {
 
     /// Encodes the snapshot as a version-1 blob. Objective metadata comes from the env's table.
     pub fn export(&self, project_version: &str) -> Result<Vec<u8>, BlobError> {
+        if self.preference_dim > 0 {
+            // Format 1 has no preference inputs: a conditioned policy is a one-policy format-3 set.
+            return export_set(&[ExportEntry { snapshot: self, quant: None, evaluated: None }], project_version);
+        }
         let kind = self.kind().ok_or(BlobError::BadValue { what: "env (unknown to this mow)" })?;
         let objectives = kind.objectives();
         if objectives.len() != self.critics.len() {
@@ -381,6 +401,16 @@ pub fn export_set(entries: &[ExportEntry], project_version: &str) -> Result<Vec<
         if s.env != first.env || s.action_low != first.action_low || s.action_high != first.action_high {
             return Err(BlobError::BadValue { what: "policies of a set (another env or other action bounds)" });
         }
+        if s.preference_dim != first.preference_dim {
+            return Err(BlobError::BadValue {
+                what: "policies of a set (preference-conditioned and plain ones cannot share a set)",
+            });
+        }
+        if s.preference_dim > 0 && e.quant.is_some() {
+            return Err(BlobError::BadValue {
+                what: "int8 export of a preference-conditioned policy (not supported yet: export it as f32)",
+            });
+        }
     }
     let bodies = entries.iter().map(|e| entry_bytes(e, project_version)).collect::<Result<Vec<_>, _>>()?;
     let low = le_bytes(&first.action_low);
@@ -392,7 +422,7 @@ pub fn export_set(entries: &[ExportEntry], project_version: &str) -> Result<Vec<
     let set = PolicySet {
         obs_dim: dim16("obs_dim", first.obs_mean.len())?,
         act_dim: dim16("act_dim", first.action_low.len())?,
-        preference_dim: 0,
+        preference_dim: dim16("preference_dim", first.preference_dim)?,
         objectives: object_metas(kind)?,
         action_low: floats(&low),
         action_high: floats(&high),
