@@ -587,6 +587,10 @@ enum Command {
         /// Sign the blob with this secret key (`mow.key` from `keygen`).
         #[arg(long)]
         sign: Option<PathBuf>,
+        /// The shape `--algo ppo-pref` trains: the networks take the observation and then one
+        /// preference weight per objective (a format-3 blob).
+        #[arg(long)]
+        preference_conditioned: bool,
     },
     /// Roll out random actions for whole episodes and report every objective's episode metric.
     Rollout {
@@ -1030,8 +1034,8 @@ fn run(cli: Cli) -> Result<(), Failure> {
             print!("{table}");
             Ok(())
         }
-        Command::ExportRandom { env, seed, out, sign } => {
-            let blob = PolicySnapshot::random(env, seed)
+        Command::ExportRandom { env, seed, out, sign, preference_conditioned } => {
+            let blob = PolicySnapshot::random_with(env, seed, preference_conditioned)
                 .export(env!("CARGO_PKG_VERSION"))
                 .map_err(|e| Failure::Run(format!("export failed: {e}")))?;
             let blob = signed(blob, sign.as_deref())?;

@@ -157,7 +157,7 @@ impl PolicySnapshot {
         for i in 0..n {
             w[i * n + i] = 1.0;
         }
-        PolicySnapshot {
+        let mut snap = PolicySnapshot {
             env: kind.name().into(),
             activation: "relu".into(),
             obs_mean: (0..obs).map(|_| rng.random_range(-1.0..1.0)).collect(),
@@ -165,9 +165,9 @@ impl PolicySnapshot {
             obs_clip: 10.0,
             action_low: vec![-0.4; act],
             action_high: vec![0.4; act],
-            actor: MlpParams::random(&[obs + pref, 64, 64, act], &mut rng),
+            actor: MlpParams::random(&[obs, 64, 64, act], &mut rng),
             log_std: vec![-0.5; act],
-            critics: (0..n).map(|_| MlpParams::random(&[obs + pref, 64, 1], &mut rng)).collect(),
+            critics: (0..n).map(|_| MlpParams::random(&[obs, 64, 1], &mut rng)).collect(),
             w,
             value_scale: (0..n).map(|_| rng.random_range(0.5..5.0)).collect(),
             provenance: SnapshotProvenance {
@@ -176,8 +176,22 @@ impl PolicySnapshot {
                 seed,
                 env_steps: 0,
             },
-            preference_dim: pref,
+            preference_dim: 0,
+        };
+        if conditioned {
+            // The same networks as the plain snapshot of this seed, each first layer with the
+            // preference's input rows appended (input-major: rows after the observation's), so
+            // that the two blobs differ only by the preference (a fair comparison of their cost).
+            let mut prng = rand::rngs::StdRng::seed_from_u64(seed ^ 0x7072_6566);
+            for net in std::iter::once(&mut snap.actor).chain(snap.critics.iter_mut()) {
+                let first = &mut net.layers[0];
+                let k = 1.0 / (first.inputs as f32).sqrt();
+                first.weight.extend((0..pref * first.outputs).map(|_| prng.random_range(-k..k)));
+                first.inputs += pref;
+            }
+            snap.preference_dim = pref;
         }
+        snap
     }
 
     /// The observation as the networks see it: `clamp((x - mean) * inv_std, -clip, clip)`;
