@@ -241,6 +241,45 @@ fn preferences_select_and_switch_policies_of_a_set() {
     }
 }
 
+/// A preference-conditioned blob (format 3): `--preference` and `--preference-at` set the
+/// preference the one policy acts on (no switch of policy, no decode), the episode changes with
+/// it, and a malformed preference is refused with exit 2 and one line.
+#[test]
+fn a_conditioned_blob_takes_its_preference_at_boot_and_between_ticks() {
+    let dir = tempfile::tempdir().unwrap();
+    let mt = mow_train();
+    assert!(mt.exists(), "mow-train is built beside firmware-sim by the workspace test");
+    let blob = dir.path().join("pref.blob");
+    let o = Command::new(&mt)
+        .args(["export-random", "--env", "humanoid", "--seed", "4", "--preference-conditioned", "--out"])
+        .arg(&blob)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let sums = |args: &[&str]| {
+        let (code, out, err) = run(&[&["--episodes", "1", "--ticks", "20", "--json"][..], args].concat(), &blob);
+        assert_eq!(code, 0, "{args:?}: {err}");
+        serde_json::from_str::<serde_json::Value>(&out).unwrap()
+    };
+    let (a, b) = (sums(&["--preference", "1,0,0,0,0"]), sums(&["--preference", "0,0,0,0,1"]));
+    assert_eq!(a["policy_count"], 1);
+    assert_ne!(a["objectives"], b["objectives"], "the preference reaches the actor");
+    assert_eq!(a["objectives"], sums(&["--preference", "1,0,0,0,0"])["objectives"]);
+    let v = sums(&["--preference-at", "5:0,0,0,0,1"]);
+    let sw = &v["policy_switches"][0];
+    assert_eq!((sw["tick"].as_u64(), sw["policy"].as_u64()), (Some(5), Some(0)));
+    assert!(sw["error"].is_null(), "{sw}");
+    for bad in ["0.5,0.6,0,0,0", "-1,2,0,0,0", "1,0,0"] {
+        let (code, _, err) = run(&["--episodes", "1", &format!("--preference={bad}")], &blob);
+        assert_eq!(code, 2, "{bad}: {err}");
+        assert!(err.starts_with("error: ") && err.contains("preference") && err.trim().lines().count() == 1, "{err}");
+    }
+    // Refused between ticks: reported, the policy keeps its preference, the run goes on.
+    let v = sums(&["--preference", "1,0,0,0,0", "--preference-at", "5:0.5,0.6,0,0,0"]);
+    assert!(v["policy_switches"][0]["error"].as_str().unwrap().contains("sum"), "{v}");
+    assert_eq!(v["objectives"], a["objectives"]);
+}
+
 #[test]
 fn target_without_the_cross_toolchain_or_qemu_exits_3_naming_what_to_install() {
     let blob = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../demo/humanoid_ppo_mer_int8.blob");
