@@ -1,6 +1,6 @@
 //! The controller builds (`firmware-sim/controller-firmware/`) in QEMU, closed-loop against
 //! MuJoCo (`firmware_sim::target`): a trained policy's episode on each core equals the host's
-//! bit for bit; the firmware on the target refuses a corrupted blob (CRC) and a blob of other
+//! bit for bit (a preference-conditioned blob too, its preference turned between ticks); the firmware on the target refuses a corrupted blob (CRC) and a blob of other
 //! dimensions with its typed error; a blob too big for the chip's flash does not fit.
 //!
 //! They need the cross toolchain and QEMU (`bash scripts/setup-cross.sh`). Without them they
@@ -35,9 +35,20 @@ fn closed_loop_equals_host(t: Target, blob: &Path, ticks: u64) -> serde_json::Va
     closed_loop_with(t, blob, ticks, MonitorSchedule::EveryTick).0
 }
 
-/// [`closed_loop_equals_host`] with the monitor on `monitor`; also returns the median
-/// instructions per tick.
+/// [`closed_loop_with`] with preference switches before the given run ticks.
 fn closed_loop_with(t: Target, blob: &Path, ticks: u64, monitor: MonitorSchedule) -> (serde_json::Value, u64) {
+    closed_loop_switching(t, blob, ticks, monitor, vec![])
+}
+
+/// [`closed_loop_equals_host`] with the monitor on `monitor` and the preference `switches`;
+/// also returns the median instructions per tick.
+fn closed_loop_switching(
+    t: Target,
+    blob: &Path,
+    ticks: u64,
+    monitor: MonitorSchedule,
+    switches: Vec<(u64, Vec<f32>)>,
+) -> (serde_json::Value, u64) {
     let bytes = std::fs::read(blob).unwrap();
     let elf = target::build(t, blob).unwrap();
     let names = HumanoidLoop::boot(&bytes).unwrap().objective_names();
@@ -47,7 +58,7 @@ fn closed_loop_with(t: Target, blob: &Path, ticks: u64, monitor: MonitorSchedule
         ticks: Some(ticks),
         realtime: false,
         faults: Default::default(),
-        switches: vec![],
+        switches,
         monitor,
     };
 
@@ -58,6 +69,9 @@ fn closed_loop_with(t: Target, blob: &Path, ticks: u64, monitor: MonitorSchedule
     let mut pair = Parity::new(qemu, HumanoidLoop::boot(&bytes).unwrap());
     let on_target = run(&mut pair, &mut MujocoPlant::new(EnvKind::Humanoid).unwrap(), EnvKind::Humanoid, &cfg).unwrap();
     assert!(pair.first_mismatch.is_none(), "{:?}", pair.first_mismatch);
+    // Every preference switch happened, on both sides, without an error.
+    assert_eq!(on_target.switches.len(), cfg.switches.len());
+    assert!(on_target.switches.iter().all(|s| s.error.is_none()), "{:?}", on_target.switches);
     assert!(pair.ticks >= 10, "{} ticks", pair.ticks);
     assert_eq!(pair.ticks, on_target.ticks);
     // The plant saw the same commands: the episode's every objective sum, bit for bit.
@@ -106,6 +120,14 @@ fn cortex_m4f_runs_the_shipped_policy_and_a_trained_ppo_mw_f32_blob_bit_for_bit_
     assert!(r["flash_bytes"].as_u64().unwrap() > 560_000, "{r}");
     let (_, rr) = closed_loop_with(Target::CortexM4f, &mw, 150, MonitorSchedule::RoundRobin);
     assert!(rr * 2 < every, "round robin {rr} vs every tick {every} instructions per tick");
+    // A preference-conditioned blob (format 3), its preference turned between ticks: the
+    // target's commands and monitor equal the host's bit for bit before and after.
+    let dir = tempfile::tempdir().unwrap();
+    let pref = dir.path().join("pref.blob");
+    let snap = mow_train::deploy::policy::PolicySnapshot::random_with(EnvKind::Humanoid, 4, true);
+    std::fs::write(&pref, snap.export("test").unwrap()).unwrap();
+    let switches = vec![(5, vec![0.0, 1.0, 0.0, 0.0, 0.0]), (12, vec![0.0, 0.0, 0.0, 0.5, 0.5])];
+    closed_loop_switching(Target::CortexM4f, &pref, 20, MonitorSchedule::EveryTick, switches);
 }
 
 fn refused(t: Target, bytes: &[u8], name: &str) -> TargetError {
