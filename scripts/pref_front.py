@@ -1,0 +1,88 @@
+#!/usr/bin/env python3
+"""The front of one preference-conditioned run (`--algo ppo-pref`, issue 22): evaluates the
+run's last checkpoint at each weight vector of the env's linear front (the `ppo-linear` lines
+of docs/results/matrix/jobs.txt, 11 on Humanoid, 8 on HumanoidStandup) through
+`mow-train eval --run RUN --preference W`, and sets each result beside the separately trained
+linear policy of that weight (docs/results/matrix/ENV/LABEL/eval_seed1.json): both objective
+vectors and the scalarised value w . v of each (raw objective means, as the issue states it).
+
+    python3 scripts/pref_front.py RUN_DIR [--episodes 20] [--out DIR] [--bin target/release/mow-train]
+
+With --out, writes DIR/eval_<label>.json per weight (the eval JSON plus "preference") and
+DIR/front.json (every row of the table). Stdlib only; run by hand.
+"""
+import argparse
+import json
+import pathlib
+import subprocess
+import sys
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+
+
+def linear_front(env):
+    """(label, weights) of the env's ppo-linear cells, in jobs.txt order."""
+    seen = {}
+    for line in (ROOT / "docs/results/matrix/jobs.txt").read_text().splitlines():
+        f = line.split()
+        if len(f) < 4 or f[0].startswith("#") or f[0] != env or "ppo-linear" not in f:
+            continue
+        w = f[f.index("--weights") + 1]
+        seen.setdefault(f[1], [float(x) for x in w.split(",")])
+    return list(seen.items())
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("run")
+    ap.add_argument("--episodes", type=int, default=20)
+    ap.add_argument("--out")
+    ap.add_argument("--bin", default=str(ROOT / "target/release/mow-train"))
+    a = ap.parse_args()
+    cfg = json.loads((pathlib.Path(a.run) / "config.json").read_text())
+    if cfg.get("algo") != "ppo-pref":
+        sys.exit(f"error: {a.run} is a {cfg.get('algo')} run, not ppo-pref")
+    env = cfg["env"]
+    front = linear_front(env)
+    if not front:
+        sys.exit(f"error: no ppo-linear cells for {env} in docs/results/matrix/jobs.txt")
+    out = pathlib.Path(a.out) if a.out else None
+    if out:
+        out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for label, w in front:
+        pref = ",".join(f"{x:g}" for x in w)
+        r = subprocess.run(
+            [a.bin, "eval", "--run", a.run, "--episodes", str(a.episodes), "--json", "--preference", pref],
+            capture_output=True, text=True)
+        if r.returncode != 0:
+            sys.exit(f"error: eval at {pref}: {r.stderr.strip()}")
+        ev = json.loads(r.stdout)
+        names = list(ev["objectives"])
+        order = [o for o in ("mel", "mer", "lvel", "qctrl", "qim", "standup") if o in names]
+        v = [ev["objectives"][o]["mean"] for o in order]
+        lin_file = ROOT / "docs/results/matrix" / env / label / "eval_seed1.json"
+        lin = None
+        if lin_file.exists():
+            le = json.loads(lin_file.read_text())["objectives"]
+            lin = [le[o]["mean"] for o in order]
+        s_pref = sum(x * y for x, y in zip(w, v))
+        s_lin = sum(x * y for x, y in zip(w, lin)) if lin else None
+        rows.append({"label": label, "preference": w, "objectives": order, "pref": v, "linear": lin,
+                     "wv_pref": s_pref, "wv_linear": s_lin})
+        if out:
+            ev["preference"] = w
+            (out / f"eval_{label}.json").write_text(json.dumps(ev) + "\n")
+    print(f"{a.run} (its last checkpoint; {cfg.get('total_steps')} steps planned), {env}, {a.episodes} episodes per weight")
+    print(f"{'weight':<18} {'w.v one actor':>14} {'w.v linear':>12} {'ratio':>7}  one actor's objectives")
+    for r in rows:
+        ratio = f"{r['wv_pref'] / r['wv_linear']:.3f}" if r["wv_linear"] else "-"
+        lin = f"{r['wv_linear']:.2f}" if r["wv_linear"] is not None else "-"
+        objs = " ".join(f"{o}={x:.3f}" for o, x in zip(r["objectives"], r["pref"]))
+        print(f"{r['label']:<18} {r['wv_pref']:>14.2f} {lin:>12} {ratio:>7}  {objs}")
+    if out:
+        (out / "front.json").write_text(json.dumps(rows, indent=1) + "\n")
+
+
+if __name__ == "__main__":
+    main()
