@@ -460,6 +460,33 @@ fn ppo_pref_trains_a_conditioned_actor_evaluated_at_any_preference() {
     let (code, _, err) =
         run(bin().args(["eval", "--blob"]).arg(&blob).args(["--episodes", "1", "--preference", "-1,2,0,0,0"]));
     assert_eq!(code, 2, "{err}");
+    // The same seed, the same numbers; two resumes of one checkpoint draw the same preferences
+    // and give the same numbers.
+    let twin = dir.path().join("pref2");
+    let mut c = bin();
+    c.args(["train", "--env", "humanoid", "--algo", "ppo-pref", "--pref-alpha", "0.5", "--steps", "512"])
+        .args(["--num-envs", "2", "--num-steps", "128", "--num-minibatches", "2", "--update-epochs", "1"])
+        .args(["--threads", "2", "--out"])
+        .arg(&twin);
+    assert_eq!(run(&mut c).0, 0);
+    let timeless = |d: &Path| metrics(d).into_iter().map(untimed).collect::<Vec<_>>();
+    assert_eq!(timeless(&out), timeless(&twin));
+    for d in [&out, &twin] {
+        // Longer: the checkpoint's config asks for 512 steps; resume goes on to 1,024.
+        let cfg_path = d.join("checkpoint.json");
+        let mut ck: serde_json::Value = serde_json::from_slice(&std::fs::read(&cfg_path).unwrap()).unwrap();
+        ck["config"]["total_steps"] = serde_json::json!(1024);
+        std::fs::write(&cfg_path, serde_json::to_vec(&ck).unwrap()).unwrap();
+        let mut cfg: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(d.join("config.json")).unwrap()).unwrap();
+        cfg["total_steps"] = serde_json::json!(1024);
+        std::fs::write(d.join("config.json"), serde_json::to_vec(&cfg).unwrap()).unwrap();
+        let (code, _, err) = run(bin().args(["resume", "--run"]).arg(d));
+        assert_eq!(code, 0, "{err}");
+    }
+    let (m1, m2) = (timeless(&out), timeless(&twin));
+    assert_eq!(m1.len(), 4);
+    assert_eq!(m1, m2);
     // --pref-alpha belongs to ppo-pref, and must be positive.
     let mut c = tiny(&dir.path().join("x"), 1);
     assert_eq!(run(c.args(["--pref-alpha", "2"])).0, 2);
