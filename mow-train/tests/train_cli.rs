@@ -486,6 +486,8 @@ fn ppo_pref_trains_a_conditioned_actor_evaluated_at_any_preference() {
     }
     let (m1, m2) = (timeless(&out), timeless(&twin));
     assert_eq!(m1.len(), 4);
+    let response = m1[3]["pref_response"].as_object().expect("ppo-pref logs pref_response");
+    assert_eq!(response.len(), 5, "{response:?}");
     assert_eq!(m1, m2);
     // --pref-alpha belongs to ppo-pref, and must be positive.
     let mut c = tiny(&dir.path().join("x"), 1);

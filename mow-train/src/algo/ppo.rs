@@ -763,6 +763,12 @@ pub struct UpdateMetrics {
     pub aols_lp_failures: Option<u64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub value_vector: Option<Vec<f64>>,
+    /// ppo-pref: per objective, the least-squares slope of the episode metric on the episode's
+    /// own weight for that objective, over the episodes that ended this update (null with
+    /// fewer than 3 or no spread): positive when more weight buys more of the objective, i.e.
+    /// the preference steers the actor.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pref_response: Option<std::collections::BTreeMap<String, Option<f64>>>,
 }
 
 /// The seed of the envs' first reset (env i gets this + i). Resumed runs start fresh
@@ -994,6 +1000,8 @@ struct RolloutStats {
     /// Episodes that ended, in step order (and env order within a step): their length and
     /// every objective's reward sum.
     finished: Vec<(u32, Vec<f64>)>,
+    /// ppo-pref: the preference of each of `finished`, in its order (empty otherwise).
+    finished_pref: Vec<Vec<f32>>,
     /// Wall time inside the envs' step (with env groups: the mean over the groups).
     env_s: f64,
 }
@@ -1039,7 +1047,7 @@ impl_stepper!(VecEnv, EnvGroup<'_>);
 #[derive(Default)]
 struct GroupOut {
     /// (step, env, length, reward sums) of every episode that ended.
-    finished: Vec<(usize, usize, u32, Vec<f64>)>,
+    finished: Vec<(usize, usize, u32, Vec<f64>, Vec<f32>)>,
     env_s: f64,
     /// Per step with time-limit truncations: the step, the truncated envs and their final
     /// observations normalised as at that step (their values are added after the rollout).
@@ -1149,10 +1157,13 @@ fn collect_rollout(
     }
     state.action_log = log;
     finish_values(state, buf, &outs);
-    let mut finished: Vec<(usize, usize, u32, Vec<f64>)> = outs.iter().flat_map(|o| o.finished.clone()).collect();
+    let mut finished: Vec<(usize, usize, u32, Vec<f64>, Vec<f32>)> =
+        outs.iter().flat_map(|o| o.finished.clone()).collect();
     finished.sort_by_key(|f| (f.0, f.1));
+    let finished_pref = if state.pref_dim() > 0 { finished.iter().map(|f| f.4.clone()).collect() } else { Vec::new() };
     Ok(RolloutStats {
-        finished: finished.into_iter().map(|(_, _, l, s)| (l, s)).collect(),
+        finished: finished.into_iter().map(|(_, _, l, s, _)| (l, s)).collect(),
+        finished_pref,
         env_s: outs.iter().map(|o| o.env_s).sum::<f64>() / outs.len() as f64,
     })
 }
@@ -1326,7 +1337,8 @@ fn roll_group(
             }
             if s.done() {
                 let sums = std::mem::replace(&mut cur.ep_sums[i], vec![0.0; n_env_obj]);
-                out.finished.push((t, first + i, s.episode_len, sums));
+                let pref = cur.pref.get(i).cloned().unwrap_or_default();
+                out.finished.push((t, first + i, s.episode_len, sums, pref));
             }
         }
         // Reward scaling: each objective's reward over the running std of its discounted return.
@@ -1730,7 +1742,36 @@ fn update_metrics(
             m.objectives.insert(ob.name.to_string(), mean);
         }
     }
+    if state.pref_dim() > 0 {
+        let prefs = &rollout.finished_pref;
+        let response = kind
+            .objectives()
+            .iter()
+            .enumerate()
+            .map(|(j, ob)| {
+                let pts: Vec<(f64, f64)> = finished
+                    .iter()
+                    .zip(prefs)
+                    .map(|((l, s), p)| (p[j] as f64, ob.metric.summarise(s[j], *l)))
+                    .collect();
+                (ob.name.to_string(), slope(&pts))
+            })
+            .collect();
+        m.pref_response = Some(response);
+    }
     m
+}
+
+/// The least-squares slope of y on x (None with fewer than 3 points or no spread in x).
+fn slope(pts: &[(f64, f64)]) -> Option<f64> {
+    if pts.len() < 3 {
+        return None;
+    }
+    let n = pts.len() as f64;
+    let (mx, my) = (pts.iter().map(|p| p.0).sum::<f64>() / n, pts.iter().map(|p| p.1).sum::<f64>() / n);
+    let sxx: f64 = pts.iter().map(|p| (p.0 - mx) * (p.0 - mx)).sum();
+    let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    (sxx > 1e-12).then(|| sxy / sxx)
 }
 
 /// The rollout, as the update reads it.
@@ -2066,6 +2107,10 @@ mod tests {
         assert_eq!(a, draw_preference(&mut r2, 3, 1.0));
         assert_ne!(pref_seed(&state.config, 0, 0), pref_seed(&state.config, 0, 1));
         assert_ne!(pref_seed(&state.config, 0, 0), pref_seed(&state.config, 5, 0));
+        // pref_response's slope: y = 2 + 3x exactly; too few points or no spread: none.
+        assert_eq!(slope(&[(0.0, 2.0), (0.5, 3.5), (1.0, 5.0)]), Some(3.0));
+        assert_eq!(slope(&[(0.0, 2.0), (1.0, 5.0)]), None);
+        assert_eq!(slope(&[(0.3, 2.0), (0.3, 5.0), (0.3, 1.0)]), None);
     }
 
     #[test]
