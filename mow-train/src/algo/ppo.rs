@@ -995,6 +995,10 @@ impl RolloutBuffer {
     }
 }
 
+/// An episode that ended in a rollout: (step, env, length, every objective's reward sum, its
+/// preference (ppo-pref; else empty)).
+type FinishedEpisode = (usize, usize, u32, Vec<f64>, Vec<f32>);
+
 /// What a rollout reports besides its buffer.
 struct RolloutStats {
     /// Episodes that ended, in step order (and env order within a step): their length and
@@ -1047,7 +1051,7 @@ impl_stepper!(VecEnv, EnvGroup<'_>);
 #[derive(Default)]
 struct GroupOut {
     /// (step, env, length, reward sums) of every episode that ended.
-    finished: Vec<(usize, usize, u32, Vec<f64>, Vec<f32>)>,
+    finished: Vec<FinishedEpisode>,
     env_s: f64,
     /// Per step with time-limit truncations: the step, the truncated envs and their final
     /// observations normalised as at that step (their values are added after the rollout).
@@ -1157,8 +1161,7 @@ fn collect_rollout(
     }
     state.action_log = log;
     finish_values(state, buf, &outs);
-    let mut finished: Vec<(usize, usize, u32, Vec<f64>, Vec<f32>)> =
-        outs.iter().flat_map(|o| o.finished.clone()).collect();
+    let mut finished: Vec<FinishedEpisode> = outs.iter().flat_map(|o| o.finished.clone()).collect();
     finished.sort_by_key(|f| (f.0, f.1));
     let finished_pref = if state.pref_dim() > 0 { finished.iter().map(|f| f.4.clone()).collect() } else { Vec::new() };
     Ok(RolloutStats {
