@@ -98,9 +98,13 @@ fn blobs_the_build_cannot_run_are_refused_at_boot() {
     bad[100] ^= 0x40;
     assert!(HumanoidLoop::boot(&bad).is_err(), "corrupt");
     assert!(HumanoidLoop::boot(&good[..good.len() / 2]).is_err(), "truncated");
+    let mut v4 = good.clone();
+    v4[4] = 4;
+    assert!(HumanoidLoop::boot(&v4).err().unwrap().to_string().contains("version 4"));
+    // A v1 payload under a v3 header is not a v3 set.
     let mut v3 = good.clone();
     v3[4] = 3;
-    assert!(HumanoidLoop::boot(&v3).err().unwrap().to_string().contains("version 3"));
+    assert!(HumanoidLoop::boot(&v3).is_err(), "a v1 payload labelled version 3");
     // A v1 payload under a v2 header is not a v2 set.
     let mut v2 = good.clone();
     v2[4] = 2;
