@@ -118,6 +118,9 @@ impl fmt::Display for EvalError {
     }
 }
 
+/// The standard error trait (in `core`, so no_std callers and `?` into `Box<dyn Error>` work).
+impl core::error::Error for EvalError {}
+
 /// A loaded policy with its scratch. `OBS`, `ACT`, `WIDTH` and `OBJ` are the capacity a
 /// controller build reserves; a blob that needs more is refused at load.
 ///

@@ -180,3 +180,17 @@ fn the_preference_needs_no_room_in_the_observation_buffer() {
         Err(mow_core::blob::BlobError::ExceedsCapacity { what: "objective count", needed: 2, capacity: 1 })
     ));
 }
+
+#[test]
+fn the_errors_are_standard_errors() {
+    let errors: Vec<Box<dyn std::error::Error>> = vec![
+        Box::new(EvalError::NotConditioned),
+        Box::new(EvalError::PreferenceSum { sum_millis: 1100 }),
+        Box::new(mow_core::blob::BlobError::TooShort { len: 3 }),
+    ];
+    for e in &errors {
+        assert!(!e.to_string().is_empty());
+        assert!(e.source().is_none());
+    }
+    assert!(errors[1].to_string().contains("1.100"), "{}", errors[1]);
+}

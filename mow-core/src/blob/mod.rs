@@ -151,6 +151,9 @@ impl fmt::Display for BlobError {
     }
 }
 
+/// The standard error trait (in `core`, so no_std callers and `?` into `Box<dyn Error>` work).
+impl core::error::Error for BlobError {}
+
 /// An array of `f32`s in the payload: postcard bytes (varint length in bytes, then the values
 /// as little-endian IEEE-754 binary32), borrowed in place.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
