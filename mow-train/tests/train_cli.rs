@@ -427,13 +427,17 @@ fn objective_labels_are_names_and_partial_updates_are_announced() {
 fn ppo_pref_trains_a_conditioned_actor_evaluated_at_any_preference() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("pref");
-    let mut c = bin();
-    c.args(["train", "--env", "humanoid", "--algo", "ppo-pref", "--pref-alpha", "0.5", "--steps", "512"])
-        .args(["--num-envs", "2", "--num-steps", "128", "--num-minibatches", "2", "--update-epochs", "1"])
-        .args(["--threads", "2", "--out"])
-        .arg(&out);
-    let (code, _, err) = run(&mut c);
-    assert_eq!(code, 0, "{err}");
+    // Two updates of 256 steps into `to`.
+    let train = |to: &Path| {
+        let mut c = bin();
+        c.args(["train", "--env", "humanoid", "--algo", "ppo-pref", "--pref-alpha", "0.5", "--steps", "512"])
+            .args(["--num-envs", "2", "--num-steps", "128", "--num-minibatches", "2", "--update-epochs", "1"])
+            .args(["--threads", "2", "--out"])
+            .arg(to);
+        let (code, _, err) = run(&mut c);
+        assert_eq!(code, 0, "{err}");
+    };
+    train(&out);
     let blob = out.join("p.blob");
     assert_eq!(run(bin().args(["export", "--run"]).arg(&out).arg("--out").arg(&blob)).0, 0);
     let (code, js, _) = run(bin().arg("inspect").arg(&blob).arg("--json"));
@@ -463,12 +467,7 @@ fn ppo_pref_trains_a_conditioned_actor_evaluated_at_any_preference() {
     // The same seed, the same numbers; two resumes of one checkpoint draw the same preferences
     // and give the same numbers.
     let twin = dir.path().join("pref2");
-    let mut c = bin();
-    c.args(["train", "--env", "humanoid", "--algo", "ppo-pref", "--pref-alpha", "0.5", "--steps", "512"])
-        .args(["--num-envs", "2", "--num-steps", "128", "--num-minibatches", "2", "--update-epochs", "1"])
-        .args(["--threads", "2", "--out"])
-        .arg(&twin);
-    assert_eq!(run(&mut c).0, 0);
+    train(&twin);
     let timeless = |d: &Path| metrics(d).into_iter().map(untimed).collect::<Vec<_>>();
     assert_eq!(timeless(&out), timeless(&twin));
     for d in [&out, &twin] {
