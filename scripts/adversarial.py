@@ -170,6 +170,9 @@ def main():
             before = open(path, "rb").read()
             judge(tally, "outputs over a run's files", [MOW, "export", "--run", runf, "--out", path], 2)
             judge(tally, "outputs over a run's files", [MOW, "export-random", "--out", path], 2)
+            # --force replaces an output, never a run's own file.
+            judge(tally, "outputs over a run's files", [MOW, "export-random", "--force", "--out", path], 2)
+            judge(tally, "outputs over a run's files", [MOW, "summary", "--force", "--out", path], 2)
             if open(path, "rb").read() != before:
                 tally.add("outputs over a run's files", "lost data", f"{name} changed")
         for i in range(a.variants):
@@ -206,6 +209,62 @@ def main():
             updates = [json.loads(l)["update"] for l in open(os.path.join(race, "metrics.jsonl")) if l.strip()]
             if len(updates) != len(set(updates)) or updates != sorted(updates):
                 tally.add("two writers", "lost data", f"metrics updates {updates}")
+
+        # 6b. Two trains into one new folder at once: one refused, config and checkpoint agree.
+        for i in range(max(1, a.variants // 3)):
+            if over():
+                break
+            twin = os.path.join(work, f"twin{i}")
+            ps = [subprocess.Popen([MOW, "train", *TINY, "--seed", str(s), "--out", twin], stdout=subprocess.DEVNULL,
+                                   stderr=subprocess.DEVNULL, stdin=subprocess.DEVNULL) for s in (1, 2)]
+            codes = sorted(q.wait(timeout=600) for q in ps)
+            tally.add("two writers", "as expected" if codes == [0, 2] else "wrong exit", f"train x2 exits {codes}")
+            cfg = json.load(open(os.path.join(twin, "config.json")))
+            ck = json.load(open(os.path.join(twin, "checkpoint.json")))
+            if cfg["seed"] != ck["config"]["seed"]:
+                tally.add("two writers", "lost data", f"config seed {cfg['seed']}, checkpoint seed {ck['config']['seed']}")
+
+        # 6c. Existing outputs: refused (exit 2, unchanged) without --force, replaced with it;
+        # a folder or a missing folder as --out is exit 2 too.
+        def unchanged(cls, path, before, label):
+            if open(path, "rb").read() != before:
+                tally.add(cls, "lost data", f"{label}: {os.path.basename(path)} changed")
+        sumres = os.path.join(work, "no-matrix")
+        for i in range(a.variants):
+            if over():
+                break
+            name = "".join(rng.choice("abcxyz_-.") for _ in range(rng.randint(1, 12))).strip(".") or "f"
+            path = os.path.join(work, "outs", f"{name}.{rng.choice(['blob', 'json', 'md', 'bin'])}")
+            os.makedirs(os.path.dirname(path), exist_ok=True)
+            before = rng.randbytes(rng.randint(0, 64))
+            open(path, "wb").write(before)
+            cls = "existing outputs"
+            for cmd in (["export-random", "--seed", str(i), "--out", path],
+                        ["export", "--run", runf, "--out", path],
+                        ["summary", "--results", sumres, "--out", path],
+                        ["summary", "--results", sumres, "--out", os.path.join(work, "s.json"), "--markdown", path]):
+                judge(tally, cls, [MOW, *cmd], 2)
+                unchanged(cls, path, before, cmd[0])
+            judge(tally, cls, [MOW, "export-random", "--seed", str(i), "--force", "--out", path], 0)
+            if open(path, "rb").read() == before:
+                tally.add(cls, "wrong exit", "export-random --force left the old file")
+            before = open(path, "rb").read()
+            for out in (os.path.dirname(path), os.path.join(work, "missing", name, "x.blob")):
+                judge(tally, cls, [MOW, "export-random", "--out", out], 2)
+                judge(tally, cls, [MOW, "export", "--run", runf, "--out", out], 2)
+            rep = os.path.join(work, f"rep{i}")
+            os.makedirs(rep, exist_ok=True)
+            fig = os.path.join(rep, rng.choice(["table.md", "curve_mer.png", "w_heatmap.png", "x.png"]))
+            open(fig, "wb").write(before)
+            judge(tally, cls, [MOW, "report", "--episodes", "1", "--out", rep, runf], 2)
+            unchanged(cls, fig, before, "report")
+            judge(tally, cls, [MOW, "train", *TINY, "--out", path], 2)
+            unchanged(cls, path, before, "train --out FILE")
+        kd = os.path.join(work, "kk")
+        assert run([MOW, "keygen", "--out", kd])[0] == 0
+        pub = open(os.path.join(kd, "mow.pub"), "rb").read()
+        judge(tally, "existing outputs", [MOW, "keygen", "--out", kd], 2)
+        unchanged("existing outputs", os.path.join(kd, "mow.pub"), pub, "keygen")
 
         # 7. Keys: all-zero secret, a public key as the secret, wrong lengths.
         kdir = os.path.join(work, "k")

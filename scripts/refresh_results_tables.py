@@ -2,7 +2,7 @@
 """Copies Tables I/II from docs/results/summary.md into docs/RESULTS.md, and the output of
 scripts/check_summary.py beside them, after `mow-train summary` has regenerated summary.md.
 
-    target/release/mow-train summary --results docs/results/matrix --out docs/results/summary.json \\
+    target/release/mow-train summary --force --results docs/results/matrix --out docs/results/summary.json \\
         --markdown docs/results/summary.md --figures docs/results/figures
     python3 scripts/refresh_results_tables.py
 

@@ -365,6 +365,9 @@ enum Command {
         run: Vec<PathBuf>,
         #[arg(long)]
         out: PathBuf,
+        /// Replace an existing output file (without it an existing file is refused, exit 2).
+        #[arg(long)]
+        force: bool,
         /// Sign the blob with this secret key (`mow.key` from `keygen`).
         #[arg(long)]
         sign: Option<PathBuf>,
@@ -397,6 +400,10 @@ enum Command {
     Keygen {
         #[arg(long)]
         out: PathBuf,
+        /// Replace a key pair already in DIR (its blobs then verify only against the old
+        /// mow.pub; without it an existing key is refused, exit 2).
+        #[arg(long)]
+        force: bool,
     },
     /// Replay a Gymnasium-recorded fixture and report the largest relative deviation per field.
     Replay {
@@ -491,6 +498,10 @@ enum Command {
         /// Folder for the figures and table.md.
         #[arg(long, default_value = "report")]
         out: PathBuf,
+        /// Replace the figures and table.md of an earlier report in --out (without it a folder
+        /// holding .png or .md files is refused, exit 2).
+        #[arg(long)]
+        force: bool,
         /// Evaluation episodes per run (seeds --seed + e).
         #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..=10_000))]
         episodes: u64,
@@ -528,6 +539,10 @@ enum Command {
         /// Also write the 2-D projections (PNG) into this folder.
         #[arg(long)]
         figures: Option<PathBuf>,
+        /// Replace existing output files (summary is a regeneration: the refresh scripts pass
+        /// it; without it an existing --out, --markdown or figure is refused, exit 2).
+        #[arg(long)]
+        force: bool,
     },
     /// An experiment matrix from a plan file (docs/SWEEP.md): every cell trained and evaluated,
     /// N at a time locally or as a Slurm job array; resumable; --status and --collect.
@@ -591,6 +606,9 @@ enum Command {
         /// preference weight per objective (a format-3 blob).
         #[arg(long)]
         preference_conditioned: bool,
+        /// Replace an existing output file (without it an existing file is refused, exit 2).
+        #[arg(long)]
+        force: bool,
     },
     /// Roll out random actions for whole episodes and report every objective's episode metric.
     Rollout {
@@ -779,7 +797,8 @@ fn run(cli: Cli) -> Result<(), Failure> {
             }
             Ok(())
         }
-        Command::Report { runs, out, episodes, seed } => {
+        Command::Report { runs, out, episodes, seed, force } => {
+            runs::check_output_dir(&out, &["png", "md"], force)?;
             let mut data = Vec::new();
             for r in &runs {
                 // METHOD=DIR, unless the whole argument is an existing folder.
@@ -816,7 +835,13 @@ fn run(cli: Cli) -> Result<(), Failure> {
             }
             Ok(())
         }
-        Command::Summary { results, out, markdown, figures } => {
+        Command::Summary { results, out, markdown, figures, force } => {
+            for path in std::iter::once(&out).chain(&markdown) {
+                runs::check_output(path, force)?;
+            }
+            if let Some(dir) = &figures {
+                runs::check_output_dir(dir, &["png"], force)?;
+            }
             let written = mow_train::report::summary::write(&results, &out, markdown.as_deref(), figures.as_deref())
                 .map_err(|e| match e {
                     mow_train::report::summary::WriteError::Input(m) => Failure::Input(m),
@@ -861,6 +886,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 ));
             }
             config.validate()?;
+            runs::refuse_existing_run(&args.out)?;
             let steps = (config.num_updates() * config.batch_size()) as u64;
             if steps != config.total_steps {
                 eprintln!(
@@ -932,7 +958,9 @@ fn run(cli: Cli) -> Result<(), Failure> {
             threads,
             format_version,
             format,
+            force,
         } => {
+            runs::check_output(&out, force)?;
             if format == "onnx" && sign.is_some() {
                 return Err(Failure::Input("--sign signs blobs; an ONNX model is not signed".into()));
             }
@@ -976,7 +1004,6 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 }
             }
             let bytes = signed(done.bytes, sign.as_deref())?;
-            runs::refuse_run_file(&out)?;
             runs::write_atomically(&out, &bytes)?;
             match mow_core::signature::split(&bytes) {
                 Some((_, key, _)) => {
@@ -991,8 +1018,8 @@ fn run(cli: Cli) -> Result<(), Failure> {
             }
             Ok(())
         }
-        Command::Keygen { out } => {
-            let (sk, pk) = keys::keygen(&out).map_err(Failure::Input)?;
+        Command::Keygen { out, force } => {
+            let (sk, pk) = keys::keygen(&out, force).map_err(Failure::Input)?;
             let public = keys::read_public(&pk).map_err(Failure::Run)?;
             println!(
                 "wrote {} (secret, mode 0600) and {}; fingerprint {}",
@@ -1034,12 +1061,12 @@ fn run(cli: Cli) -> Result<(), Failure> {
             print!("{table}");
             Ok(())
         }
-        Command::ExportRandom { env, seed, out, sign, preference_conditioned } => {
+        Command::ExportRandom { env, seed, out, sign, preference_conditioned, force } => {
+            runs::check_output(&out, force)?;
             let blob = PolicySnapshot::random_with(env, seed, preference_conditioned)
                 .export(env!("CARGO_PKG_VERSION"))
                 .map_err(|e| Failure::Run(format!("export failed: {e}")))?;
             let blob = signed(blob, sign.as_deref())?;
-            runs::refuse_run_file(&out)?;
             runs::write_atomically(&out, &blob)?;
             println!("wrote {} ({} bytes, random weights)", out.display(), blob.len());
             Ok(())

@@ -381,27 +381,27 @@ fn summary_writes_the_documented_shape_with_hand_computed_fronts_and_dominance()
         o.remove("env_groups");
     }
     std::fs::write(&c2, cfg.to_string()).unwrap();
-    let (code, _, err) = run(bin().args(["summary", "--results"]).arg(&m).arg("--out").arg(&out));
+    let (code, _, err) = run(bin().args(["summary", "--force", "--results"]).arg(&m).arg("--out").arg(&out));
     assert_eq!(code, 0, "{err}");
     // A field only PPO_MW and PPO_CCS read (the row schedule, whose default moved) does not
     // split two seeds of single-objective PPO, but does split two seeds of PPO_MW.
     cfg["row_schedule"] = serde_json::json!("interleaved");
     std::fs::write(&c2, cfg.to_string()).unwrap();
-    let (code, _, err) = run(bin().args(["summary", "--results"]).arg(&m).arg("--out").arg(&out));
+    let (code, _, err) = run(bin().args(["summary", "--force", "--results"]).arg(&m).arg("--out").arg(&out));
     assert_eq!(code, 0, "{err}");
     let mw2 = m.join("humanoid/ppo-mw/config_seed2.json");
     let mw2_text = std::fs::read_to_string(&mw2).unwrap();
     let mut mw: serde_json::Value = serde_json::from_str(&mw2_text).unwrap();
     mw["row_schedule"] = serde_json::json!("interleaved");
     std::fs::write(&mw2, mw.to_string()).unwrap();
-    let (code, _, err) = run(bin().args(["summary", "--results"]).arg(&m).arg("--out").arg(&out));
+    let (code, _, err) = run(bin().args(["summary", "--force", "--results"]).arg(&m).arg("--out").arg(&out));
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("ppo-mw") && err.contains("another configuration"), "{err}");
     std::fs::write(&mw2, mw2_text).unwrap();
     // A method whose seeds were trained with different configurations is refused.
     cfg["total_steps"] = serde_json::json!(300000);
     std::fs::write(&c2, cfg.to_string()).unwrap();
-    let (code, _, err) = run(bin().args(["summary", "--results"]).arg(&m).arg("--out").arg(&out));
+    let (code, _, err) = run(bin().args(["summary", "--force", "--results"]).arg(&m).arg("--out").arg(&out));
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("another configuration"), "{err}");
 }
@@ -434,4 +434,95 @@ fn bench_blob_reports_each_blob_and_refuses_bad_ones() {
         assert_eq!(code, 2, "{err}");
         assert_eq!(err.trim().lines().count(), 1, "{err}");
     }
+}
+
+/// No command replaces an existing file without `--force`, writes into a folder of its own
+/// kind, or into a folder that is not there; each refusal is exit 2, one line, before any work,
+/// and leaves the file as it was (issue 24, item 2).
+#[test]
+fn outputs_are_never_replaced_without_force() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let blob = d.join("a.blob");
+    assert_eq!(run(bin().args(["export-random", "--seed", "1", "--out"]).arg(&blob)).0, 0);
+    let first = std::fs::read(&blob).unwrap();
+    // Another blob over it: refused, the file unchanged; with --force, replaced.
+    let (code, _, err) = run(bin().args(["export-random", "--seed", "2", "--out"]).arg(&blob));
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("exists; pass --force"), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert_eq!(std::fs::read(&blob).unwrap(), first);
+    let (code, _, err) = run(bin().args(["export-random", "--seed", "2", "--force", "--out"]).arg(&blob));
+    assert_eq!(code, 0, "{err}");
+    assert_ne!(std::fs::read(&blob).unwrap(), first);
+    // A folder, or a file in a folder that does not exist: exit 2, not an OS error's exit 1.
+    for (out, says) in [(d.to_path_buf(), "is a folder"), (d.join("no/such/x.blob"), "does not exist")] {
+        let (code, _, err) = run(bin().args(["export-random", "--out"]).arg(&out));
+        assert_eq!(code, 2, "{err}");
+        assert!(err.contains(says), "{err}");
+    }
+    // A device is written through, not replaced: no --force needed.
+    assert_eq!(run(bin().args(["export-random", "--out", "/dev/null"])).0, 0);
+    // export checks its --out before it reads a run (an int8 export calibrates for minutes).
+    let (code, _, err) = run(bin().args(["export", "--run"]).arg(d.join("no-run")).arg("--out").arg(&blob));
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("exists; pass --force"), "{err}");
+
+    // keygen: an existing pair is kept unless --force, which makes a new one.
+    let keys = d.join("keys");
+    assert_eq!(run(bin().args(["keygen", "--out"]).arg(&keys)).0, 0);
+    let public = std::fs::read(keys.join("mow.pub")).unwrap();
+    let (code, _, err) = run(bin().args(["keygen", "--out"]).arg(&keys));
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("already holds a key; pass --force"), "{err}");
+    assert_eq!(std::fs::read(keys.join("mow.pub")).unwrap(), public);
+    let (code, _, err) = run(bin().args(["keygen", "--force", "--out"]).arg(&keys));
+    assert_eq!(code, 0, "{err}");
+    assert_ne!(std::fs::read(keys.join("mow.pub")).unwrap(), public);
+    let (code, _, err) = run(bin().args(["keygen", "--out"]).arg(&blob));
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("is a file"), "{err}");
+
+    // report: a folder holding an earlier report's files is refused before any run is read
+    // (here the run does not even exist); other files in it never count.
+    let rep = d.join("report");
+    std::fs::create_dir(&rep).unwrap();
+    std::fs::write(rep.join("notes.txt"), "mine").unwrap();
+    let (code, _, err) = run(bin().args(["report", "--out"]).arg(&rep).arg(d.join("no-run")));
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("cannot") || err.contains("no-run"), "the run is read when nothing is in the way: {err}");
+    std::fs::write(rep.join("table.md"), "an earlier report").unwrap();
+    let (code, _, err) = run(bin().args(["report", "--out"]).arg(&rep).arg(d.join("no-run")));
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("already holds table.md") && err.contains("--force"), "{err}");
+    assert_eq!(std::fs::read_to_string(rep.join("table.md")).unwrap(), "an earlier report");
+
+    // summary: an existing --out or --markdown is refused before the matrix is read.
+    let sum = d.join("summary.json");
+    std::fs::write(&sum, "{}").unwrap();
+    let (code, _, err) = run(bin().args(["summary", "--results"]).arg(d.join("no-matrix")).arg("--out").arg(&sum));
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("exists; pass --force"), "{err}");
+    assert_eq!(std::fs::read_to_string(&sum).unwrap(), "{}");
+}
+
+/// `train --out` that is a file, or a folder holding a run, is refused before the "training
+/// ..." line, with exit 2, and the folder is left as it was.
+#[test]
+fn train_refuses_a_file_or_a_run_as_out_before_it_starts() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("file");
+    std::fs::write(&file, "x").unwrap();
+    let (code, _, err) = run(bin().args(["train", "--steps", "1024", "--out"]).arg(&file));
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("is a file") && !err.contains("training"), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    let runf = dir.path().join("run");
+    std::fs::create_dir(&runf).unwrap();
+    std::fs::write(runf.join("metrics.jsonl"), "{\"update\":1}\n").unwrap();
+    let (code, _, err) = run(bin().args(["train", "--steps", "1024", "--out"]).arg(&runf));
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("already holds a run") && !err.contains("training"), "{err}");
+    assert_eq!(std::fs::read_to_string(runf.join("metrics.jsonl")).unwrap(), "{\"update\":1}\n");
+    assert!(!runf.join("config.json").exists());
 }

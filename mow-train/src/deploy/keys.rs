@@ -52,11 +52,22 @@ pub fn read_public(path: &Path) -> Result<[u8; 32], String> {
 
 /// Writes a fresh key pair into `dir` (created if missing); refuses to overwrite a key.
 /// Returns the two paths.
-pub fn keygen(dir: &Path) -> Result<(PathBuf, PathBuf), String> {
+pub fn keygen(dir: &Path, force: bool) -> Result<(PathBuf, PathBuf), String> {
     use rand::TryRngCore;
     let (sk, pk) = (dir.join(SECRET_FILE), dir.join(PUBLIC_FILE));
-    if sk.exists() || pk.exists() {
-        return Err(format!("{} already holds a key; keygen does not overwrite keys", dir.display()));
+    if dir.exists() && !dir.is_dir() {
+        return Err(format!("{} is a file; --out names the folder of the key pair", dir.display()));
+    }
+    if (sk.exists() || pk.exists()) && !force {
+        return Err(format!(
+            "{} already holds a key; pass --force to replace it (blobs it signed then verify only against the old mow.pub)",
+            dir.display()
+        ));
+    }
+    for f in [&sk, &pk] {
+        if f.exists() {
+            std::fs::remove_file(f).map_err(|e| format!("{}: {e}", f.display()))?;
+        }
     }
     std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let mut seed = [0u8; 32];
@@ -94,7 +105,7 @@ mod tests {
     #[test]
     fn a_secret_key_that_is_no_secret_key_is_refused_before_signing() {
         let dir = tempfile::tempdir().unwrap();
-        let (sk, pk) = keygen(dir.path()).unwrap();
+        let (sk, pk) = keygen(dir.path(), false).unwrap();
         let seed = read_secret(&sk).unwrap();
         assert_eq!(read_public(&pk).unwrap(), mow_core::signature::public_key(&seed));
         // The public key where the secret belongs: by its name, and as a copy under another name.

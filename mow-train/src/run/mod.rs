@@ -114,6 +114,55 @@ pub fn refuse_run_file(path: &Path) -> Result<(), TrainError> {
     Ok(())
 }
 
+/// The checks of an output file a command is about to write, made before any work or any
+/// write: not one of a run folder's own files ([`refuse_run_file`]), not a folder, in a folder
+/// that exists, and not an existing file unless `force` (`--force`). A device or FIFO
+/// (`/dev/null`, `/dev/stdout`) is written through, not replaced, so it needs no `--force`.
+/// Every refusal is `TrainError::Refused` (exit 2) and names the flag that would change it.
+pub fn check_output(path: &Path, force: bool) -> Result<(), TrainError> {
+    refuse_run_file(path)?;
+    let refused = |what: &str| Err(TrainError::Refused(format!("{}: {what}", path.display())));
+    match std::fs::metadata(path) {
+        Ok(m) if m.is_dir() => return refused("is a folder; --out names the file to write"),
+        Ok(m) if m.is_file() && !force => {
+            return refused("exists; pass --force to replace it, or choose another --out");
+        }
+        Ok(_) => return Ok(()),
+        Err(_) => {}
+    }
+    match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() && !d.is_dir() => {
+            refused(&format!("its folder {} does not exist; create it first", d.display()))
+        }
+        _ => Ok(()),
+    }
+}
+
+/// [`check_output`] for a folder of generated files (`report --out DIR`, `summary
+/// --figures DIR`): refused when it is a file, or when it already holds files of the kinds the
+/// command writes (`extensions`, e.g. `png`, `md`) unless `force`. Other files in it are never
+/// touched.
+pub fn check_output_dir(dir: &Path, extensions: &[&str], force: bool) -> Result<(), TrainError> {
+    let refused = |what: String| Err(TrainError::Refused(format!("{}: {what}", dir.display())));
+    match std::fs::metadata(dir) {
+        Ok(m) if !m.is_dir() => refused("is a file; --out names a folder here".into()),
+        Ok(_) if !force => {
+            let entries = std::fs::read_dir(dir).map_err(|e| io(dir, e))?;
+            let held = entries.filter_map(|e| e.ok()).map(|e| e.path()).find(|p| {
+                p.extension().and_then(|x| x.to_str()).is_some_and(|x| extensions.contains(&x)) && p.is_file()
+            });
+            match held {
+                Some(p) => refused(format!(
+                    "already holds {} (a file this command writes); pass --force to replace them, or choose another folder",
+                    p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default()
+                )),
+                None => Ok(()),
+            }
+        }
+        _ => Ok(()),
+    }
+}
+
 /// Writes `bytes` to `path` through a temporary file and a rename, so that a reader never
 /// sees half a file and a killed writer leaves the old one.
 ///
@@ -274,11 +323,41 @@ fn run_loop(dir: &Path, state: &mut TrainState, progress: Progress) -> Result<()
     result
 }
 
-/// `mow-train train`: a new run in `dir` (which must not hold a run already).
-pub fn start(dir: &Path, config: PpoConfig, progress: Progress) -> Result<TrainState, TrainError> {
-    config.validate()?;
-    let lock = RunLock::take(dir, "mow-train train")?;
-    note_takeover(dir, &lock);
+/// The process holding `dir`'s lock now (as it named itself), without taking the lock or
+/// creating anything; `None` when no process holds it.
+fn live_holder(dir: &Path) -> Option<String> {
+    use std::io::Read;
+    let mut file = std::fs::OpenOptions::new().read(true).write(true).open(dir.join(LOCK)).ok()?;
+    match file.try_lock() {
+        Err(std::fs::TryLockError::WouldBlock) => {
+            let mut holder = String::new();
+            let _ = file.read_to_string(&mut holder);
+            Some(if holder.trim().is_empty() {
+                "a process that has not named itself yet".into()
+            } else {
+                holder.trim().into()
+            })
+        }
+        _ => None, // taken and dropped at once (a file lock of this description ends with it)
+    }
+}
+
+/// Refuses `train --out DIR` where DIR is a file or already holds a run (exit 2, nothing
+/// written): checked before `train` prints its first line, and again under the lock.
+pub fn refuse_existing_run(dir: &Path) -> Result<(), TrainError> {
+    if dir.exists() && !dir.is_dir() {
+        return Err(TrainError::Refused(format!("{} is a file; --out names the run folder", dir.display())));
+    }
+    if let Some(holder) = live_holder(dir) {
+        return Err(TrainError::Refused(format!(
+            "{} is being written by {holder}; wait for it to finish or stop it",
+            dir.display()
+        )));
+    }
+    refuse_run_in(dir)
+}
+
+fn refuse_run_in(dir: &Path) -> Result<(), TrainError> {
     if dir.join(CHECKPOINT).exists() || dir.join(METRICS).exists() {
         return Err(TrainError::Config(format!(
             "{} already holds a run; use `mow-train resume --run {}` or another --out",
@@ -286,6 +365,16 @@ pub fn start(dir: &Path, config: PpoConfig, progress: Progress) -> Result<TrainS
             dir.display()
         )));
     }
+    Ok(())
+}
+
+/// `mow-train train`: a new run in `dir` (which must not hold a run already).
+pub fn start(dir: &Path, config: PpoConfig, progress: Progress) -> Result<TrainState, TrainError> {
+    config.validate()?;
+    refuse_existing_run(dir)?;
+    let lock = RunLock::take(dir, "mow-train train")?;
+    note_takeover(dir, &lock);
+    refuse_run_in(dir)?; // again under the lock: another train may have started it
     std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
     let json = serde_json::to_vec_pretty(&config).map_err(|e| TrainError::Io(e.to_string()))?;
     write_atomically(&dir.join(CONFIG), &json)?;
