@@ -10,6 +10,19 @@
 //! - [`signature`]: the Ed25519 signature trailer of a signed blob and its verification.
 #![no_std]
 #![forbid(unsafe_code)]
+// No panic paths outside tests (issue 23): no indexing or slicing that can fail, no unwrap,
+// expect or panic, no integer arithmetic that can overflow. The kernels (`nn`, `quant`) allow
+// the indexing and arithmetic lints for their module, each with the argument at its top.
+#![cfg_attr(
+    not(test),
+    deny(
+        clippy::indexing_slicing,
+        clippy::unwrap_used,
+        clippy::expect_used,
+        clippy::panic,
+        clippy::arithmetic_side_effects
+    )
+)]
 
 pub mod blob;
 pub mod nn;

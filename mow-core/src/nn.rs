@@ -5,6 +5,20 @@
 //! addition is fixed (each output sums its products in input order, then adds its bias), so
 //! both sides produce the same bits. No FMA is used: `a * b + c` rounds twice on every
 //! IEEE-754 target, which keeps results identical across targets with and without FMA units.
+//!
+//! **Indexing and arithmetic.** The crate denies `indexing_slicing` and
+//! `arithmetic_side_effects`; this module allows both. Its kernels index weight rows and
+//! scratch slices whose lengths the blob decoder has checked once against the layer shapes
+//! (`weight.len() == inputs * outputs`, computed without overflow; every width at most the
+//! caller's scratch, which `mow-policy` checks at load), and every index is below those lengths
+//! by the loop that produces it. Checked forms would sit in the inner loops of every tick
+//! (not measured: left as they are); `mow-policy/tests/fuzz_loader.rs` runs these paths on
+//! every blob the decoder accepts.
+#![allow(
+    clippy::indexing_slicing,
+    clippy::arithmetic_side_effects,
+    reason = "shapes checked once by the decoder; see the module doc"
+)]
 
 /// Activation of the hidden layers (the output layer is linear).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]

@@ -18,6 +18,16 @@
 //! trainer's reference, this crate and a controller agree exactly. The accumulator cannot
 //! overflow: the blob loader bounds `|bias| <= 2^30` and a layer's inputs to `u16`, so
 //! `|acc| <= 2^30 + 65535 * 127 * 127 < 2^31`.
+//!
+//! **Indexing and arithmetic.** As in [`crate::nn`]: the crate denies `indexing_slicing` and
+//! `arithmetic_side_effects`, this module allows them, because every length it indexes was
+//! checked once by the decoder against the layer shapes and the integer bounds above keep the
+//! accumulator and the requantisation in range.
+#![allow(
+    clippy::indexing_slicing,
+    clippy::arithmetic_side_effects,
+    reason = "shapes and integer ranges checked once by the decoder; see the module doc"
+)]
 
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 

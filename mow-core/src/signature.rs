@@ -30,19 +30,18 @@ pub fn fingerprint(public_key: &[u8; 32]) -> [u8; 8] {
 /// Splits `bytes` into the signed body and the trailer's key and signature, if it ends in a
 /// trailer whose body length agrees with the header's declared payload length.
 pub fn split(bytes: &[u8]) -> Option<(&[u8], &[u8; 32], &[u8; 64])> {
-    if bytes.len() < crate::blob::HEADER_LEN + TRAILER_LEN {
+    let (body, trailer) = bytes.split_last_chunk::<TRAILER_LEN>()?;
+    let head = body.first_chunk::<{ crate::blob::HEADER_LEN }>()?;
+    let (magic, rest) = trailer.split_first_chunk::<4>()?;
+    if *magic != TRAILER_MAGIC {
         return None;
     }
-    let (body, trailer) = bytes.split_at(bytes.len() - TRAILER_LEN);
-    if trailer[..4] != TRAILER_MAGIC {
-        return None;
-    }
-    let declared = u32::from_le_bytes([body[8], body[9], body[10], body[11]]) as usize;
+    let declared = u32::from_le_bytes([head[8], head[9], head[10], head[11]]) as usize;
     if declared.checked_add(crate::blob::HEADER_LEN) != Some(body.len()) {
         return None;
     }
-    let key: &[u8; 32] = trailer[4..36].try_into().ok()?;
-    let sig: &[u8; 64] = trailer[36..100].try_into().ok()?;
+    let (key, sig) = rest.split_first_chunk::<32>()?;
+    let sig: &[u8; 64] = sig.try_into().ok()?;
     Some((body, key, sig))
 }
 
@@ -83,8 +82,9 @@ pub fn parse_hex_key(text: &str) -> Option<[u8; 32]> {
     }
     let digit = |c: u8| (c as char).to_digit(16).map(|d| d as u8);
     let mut out = [0u8; 32];
-    for (i, o) in out.iter_mut().enumerate() {
-        *o = digit(t[2 * i])? << 4 | digit(t[2 * i + 1])?;
+    for (o, pair) in out.iter_mut().zip(t.chunks_exact(2)) {
+        let [hi, lo] = *pair else { return None };
+        *o = digit(hi)? << 4 | digit(lo)?;
     }
     Some(out)
 }

@@ -34,6 +34,18 @@
 //! the first bad index); the caller chooses the fallback (firmware-sim holds the last action).
 #![no_std]
 #![forbid(unsafe_code)]
+// No panic paths in the library (issue 23): no indexing or slicing that can fail, no unwrap,
+// expect or panic, no integer arithmetic that can overflow. Tests may use them.
+#![cfg_attr(
+    not(test),
+    deny(
+        clippy::indexing_slicing,
+        clippy::unwrap_used,
+        clippy::expect_used,
+        clippy::panic,
+        clippy::arithmetic_side_effects
+    )
+)]
 
 use core::fmt;
 
@@ -191,7 +203,8 @@ fn check_capacity<const OBS: usize, const ACT: usize, const WIDTH: usize, const 
 }
 
 fn layers<'m, 'a>(m: &'m Mlp<'a>) -> ([LayerRef<'m, LeF32s<'a>>; MAX_LAYERS], usize) {
-    let empty = m.layers[0].weight.source();
+    const NONE: LeF32s<'static> = LeF32s::EMPTY;
+    let empty: &LeF32s<'a> = &NONE;
     let mut out = [LayerRef { inputs: 0, outputs: 0, weight: empty, bias: empty }; MAX_LAYERS];
     for (o, l) in out.iter_mut().zip(m.layers.iter()) {
         *o = LayerRef {
@@ -261,17 +274,21 @@ fn quantizer_of(view: &PolicyView<'_>) -> InputQuantizer {
 /// `tail` (a conditioned policy's preference; else empty) follows `x` as the networks' input.
 fn forward<'s>(net: &Net<'_>, act: Activation, x: &[f32], tail: &[f32], s: Scratch<'s>) -> &'s [f32] {
     match net {
+        // The decoder bounds a network's layer count by MAX_LAYERS and every width by the
+        // scratch's; `get` (never failing then) keeps the function free of panic paths.
         Net::F32(m) => {
             let (ls, count) = layers(m);
+            let ls = ls.get(..count).unwrap_or_default();
             if tail.is_empty() {
-                nn::mlp_forward(&ls[..count], act, x, s.h0, s.h1)
+                nn::mlp_forward(ls, act, x, s.h0, s.h1)
             } else {
-                nn::mlp_forward_tail(&ls[..count], act, x, tail, s.h0, s.h1)
+                nn::mlp_forward_tail(ls, act, x, tail, s.h0, s.h1)
             }
         }
         Net::Int8(m) => {
             let (ls, count) = qlayers(m);
-            let out = ls[count - 1].outputs;
+            let ls = ls.get(..count).unwrap_or_default();
+            let out = ls.last().map_or(0, |l| l.outputs);
             if *s.q_scale != Some(m.input_scale.to_bits()) {
                 if THRESHOLD_QUANTIZER && s.quantizer.is_for(m.input_scale) {
                     for (q, &v) in s.qx.iter_mut().zip(x) {
@@ -283,13 +300,15 @@ fn forward<'s>(net: &Net<'_>, act: Activation, x: &[f32], tail: &[f32], s: Scrat
                 quant::quantize_inputs(tail, m.input_scale, s.qp);
                 *s.q_scale = Some(m.input_scale.to_bits());
             }
+            let qx = s.qx.get(..x.len()).unwrap_or_default();
+            let h = s.h0.get_mut(..out).unwrap_or_default();
             if tail.is_empty() {
-                quant::qmlp_forward_quantized(&ls[..count], &s.qx[..x.len()], s.q0, s.q1, &mut s.h0[..out]);
+                quant::qmlp_forward_quantized(ls, qx, s.q0, s.q1, h);
             } else {
-                let (qx, qp) = (&s.qx[..x.len()], &s.qp[..tail.len()]);
-                quant::qmlp_forward_quantized_tail(&ls[..count], qx, qp, s.q0, s.q1, &mut s.h0[..out]);
+                let qp = s.qp.get(..tail.len()).unwrap_or_default();
+                quant::qmlp_forward_quantized_tail(ls, qx, qp, s.q0, s.q1, h);
             }
-            &s.h0[..out]
+            s.h0.get(..out).unwrap_or_default()
         }
     }
 }
@@ -375,7 +394,7 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
         if i >= self.policy_count() || (self.policy_count() == 1 && self.view.evaluated.is_empty()) {
             return None;
         }
-        Some(&self.vectors[i][..self.num_objectives()])
+        self.vectors.get(i)?.get(..self.num_objectives())
     }
 
     /// Runs policy `index` from now on (its normaliser, actor, critics and W).
@@ -487,7 +506,7 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
         if i >= n || j >= n {
             return None;
         }
-        self.view.w.get(i * n + j)
+        self.view.w.get(i.checked_mul(n)?.checked_add(j)?)
     }
     /// Scale that turns critic `j`'s value into the objective's own units.
     pub fn value_scale(&self, j: usize) -> Option<f32> {
@@ -568,7 +587,10 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
 
     fn critic_values(&mut self) -> Result<(), EvalError> {
         for j in 0..self.num_objectives() {
-            self.v[j] = self.critic_value(j)?;
+            let value = self.critic_value(j)?;
+            if let Some(slot) = self.v.get_mut(j) {
+                *slot = value; // always: the decoder bounds the objective count by OBJ
+            }
         }
         Ok(())
     }
@@ -590,7 +612,8 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
             qp: &mut self.qp,
         };
         let p = self.view.preference_dim as usize;
-        let value = forward(c, activation, &self.x[..n], &self.preference[..p], s)[0];
+        // A network with no output (the decoder refuses one) would read as NaN: refused below.
+        let value = forward(c, activation, &self.x[..n], &self.preference[..p], s).first().copied().unwrap_or(f32::NAN);
         if !value.is_finite() {
             return Err(EvalError::NonFiniteOutput);
         }

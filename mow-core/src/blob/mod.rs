@@ -229,7 +229,7 @@ impl Mlp<'_> {
     }
     /// Multiply-adds of one forward pass.
     pub fn macs(&self) -> usize {
-        self.layers.iter().map(|l| l.inputs as usize * l.outputs as usize).sum()
+        self.layers.iter().fold(0usize, |n, l| n.saturating_add((l.inputs as usize).saturating_mul(l.outputs as usize)))
     }
 }
 
@@ -304,7 +304,7 @@ impl Net<'_> {
     }
     /// Multiply-adds of one forward pass.
     pub fn macs(&self) -> usize {
-        self.widths().map(|(i, o)| i * o).sum()
+        self.widths().fold(0usize, |n, (i, o)| n.saturating_add(i.saturating_mul(o)))
     }
     /// `(inputs, outputs)` of every layer, in order.
     pub fn shape(&self) -> heapless::Vec<(usize, usize), MAX_LAYERS> {
@@ -458,12 +458,14 @@ pub(crate) fn check_normaliser(norm: &Normaliser, obs: usize) -> Result<(), Blob
 
 /// W (I x I, row-stochastic) and the value scales (I, > 0).
 pub(crate) fn check_w_and_scales(w: &Floats, value_scale: &Floats, n_obj: usize) -> Result<(), BlobError> {
-    shape("w", w, n_obj * n_obj)?;
+    let cells = n_obj.checked_mul(n_obj).ok_or(BlobError::BadDims { what: "objective count", value: n_obj })?;
+    shape("w", w, cells)?;
     finite("w", w)?;
     for i in 0..n_obj {
         let mut sum = 0.0f32;
         for j in 0..n_obj {
-            let x = w.0.at(i * n_obj + j);
+            // In range: i, j < n_obj and w holds n_obj^2 entries (checked above).
+            let x = w.0.at(i.saturating_mul(n_obj).saturating_add(j));
             if x < 0.0 {
                 return Err(BlobError::BadValue { what: "w (negative entry)" });
             }
@@ -513,7 +515,7 @@ impl PolicyView<'_> {
     }
     /// Inputs of the actor and of every critic: the observation, then the preference.
     pub fn net_inputs(&self) -> usize {
-        self.obs_dim as usize + self.preference_dim as usize
+        (self.obs_dim as usize).saturating_add(self.preference_dim as usize)
     }
     pub fn num_objectives(&self) -> usize {
         self.objectives.len()
@@ -629,7 +631,7 @@ pub(crate) fn check_net(
             if m.layers.is_empty() {
                 return Err(BlobError::BadDims { what: "layer count", value: 0 });
             }
-            let last = m.layers.len() - 1;
+            let last = m.layers.len().saturating_sub(1); // not empty: checked above
             let mut prev = inputs;
             for (k, l) in m.layers.iter().enumerate() {
                 let (i, o) = (l.inputs as usize, l.outputs as usize);
@@ -639,7 +641,7 @@ pub(crate) fn check_net(
                 if o == 0 {
                     return Err(BlobError::BadDims { what: "layer width", value: 0 });
                 }
-                len("layer weight", l.weight.len(), i * o)?;
+                len("layer weight", l.weight.len(), cells(i, o)?)?;
                 len("layer bias", l.bias.len(), o)?;
                 if l.bias.iter().any(|b| !(-BIAS_LIMIT..=BIAS_LIMIT).contains(&b)) {
                     return Err(BlobError::BadValue { what: "int8 bias (beyond +-2^30)" });
@@ -663,6 +665,12 @@ pub(crate) fn check_net(
             Ok(())
         }
     }
+}
+
+/// `inputs x outputs` weights of a layer; a product beyond `usize` (possible on a 32-bit core:
+/// two u32 widths) is refused, never wrapped into a length that a short array would match.
+fn cells(inputs: usize, outputs: usize) -> Result<usize, BlobError> {
+    inputs.checked_mul(outputs).ok_or(BlobError::BadDims { what: "layer size", value: outputs })
 }
 
 fn len(what: &'static str, found: usize, expected: usize) -> Result<(), BlobError> {
@@ -699,7 +707,7 @@ fn check_mlp(what: &'static str, m: &Mlp, inputs: usize, outputs: usize) -> Resu
         if o == 0 {
             return Err(BlobError::BadDims { what: "layer width", value: 0 });
         }
-        shape("layer weight", &l.weight, i * o)?;
+        shape("layer weight", &l.weight, cells(i, o)?)?;
         shape("layer bias", &l.bias, o)?;
         finite("layer weight", &l.weight)?;
         finite("layer bias", &l.bias)?;
@@ -729,30 +737,37 @@ pub struct Header {
 /// Reads and checks the header: length, magic, version, reserved bytes, payload length and CRC.
 /// On `Ok`, `&bytes[HEADER_LEN..]` is the intact payload.
 pub fn read_header(bytes: &[u8]) -> Result<Header, BlobError> {
-    if bytes.len() < HEADER_LEN {
+    let Some((head, payload)) = bytes.split_first_chunk::<HEADER_LEN>() else {
         return Err(BlobError::TooShort { len: bytes.len() });
-    }
-    if bytes[0..4] != MAGIC {
+    };
+    // Constant indices into the 16-byte array: checked by the compiler.
+    if head[0..4] != MAGIC {
         return Err(BlobError::BadMagic);
     }
-    let version = u16::from_le_bytes([bytes[4], bytes[5]]);
+    let version = u16::from_le_bytes([head[4], head[5]]);
     if !(FORMAT_VERSION..=LATEST_VERSION).contains(&version) {
         return Err(BlobError::UnsupportedVersion { found: version, supported: LATEST_VERSION });
     }
-    if bytes[6] != 0 || bytes[7] != 0 {
+    if head[6] != 0 || head[7] != 0 {
         return Err(BlobError::ReservedNotZero);
     }
-    let payload_len = u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize;
-    let actual = bytes.len() - HEADER_LEN;
+    let payload_len = u32::from_le_bytes([head[8], head[9], head[10], head[11]]) as usize;
+    let actual = payload.len();
     if payload_len != actual {
         return Err(BlobError::LengthMismatch { declared: payload_len, actual });
     }
-    let stored = u32::from_le_bytes([bytes[12], bytes[13], bytes[14], bytes[15]]);
-    let computed = crc32(&bytes[HEADER_LEN..]);
+    let stored = u32::from_le_bytes([head[12], head[13], head[14], head[15]]);
+    let computed = crc32(payload);
     if stored != computed {
         return Err(BlobError::CrcMismatch { stored, computed });
     }
     Ok(Header { version, payload_len, crc32: stored })
+}
+
+/// The payload after the header (empty when `bytes` is shorter than a header; callers have
+/// read the header first).
+pub(crate) fn payload(bytes: &[u8]) -> &[u8] {
+    bytes.get(HEADER_LEN..).unwrap_or_default()
 }
 
 /// Decodes and validates a version-1 blob, borrowing every array in place from `bytes` (a
@@ -766,8 +781,7 @@ pub fn decode(bytes: &[u8]) -> Result<PolicyBlob<'_>, BlobError> {
     if header.version != FORMAT_VERSION {
         return Err(BlobError::UnsupportedVersion { found: header.version, supported: FORMAT_VERSION });
     }
-    let (blob, rest) =
-        postcard::take_from_bytes::<PolicyBlob>(&bytes[HEADER_LEN..]).map_err(|_| BlobError::Malformed)?;
+    let (blob, rest) = postcard::take_from_bytes::<PolicyBlob>(payload(bytes)).map_err(|_| BlobError::Malformed)?;
     if !rest.is_empty() {
         return Err(BlobError::TrailingBytes);
     }
@@ -783,17 +797,37 @@ pub fn encode(blob: &PolicyBlob, out: &mut [u8]) -> Result<usize, BlobError> {
 
 /// Header + postcard payload of `value` into `out`.
 pub(crate) fn write_blob<T: Serialize>(version: u16, value: &T, out: &mut [u8]) -> Result<usize, BlobError> {
-    if out.len() < HEADER_LEN {
-        return Err(BlobError::BufferTooSmall { capacity: out.len() });
-    }
     let capacity = out.len();
-    let (head, body) = out.split_at_mut(HEADER_LEN);
-    let n = postcard::to_slice(value, body).map_err(|_| BlobError::BufferTooSmall { capacity })?.len();
-    head[0..4].copy_from_slice(&MAGIC);
-    head[4..6].copy_from_slice(&version.to_le_bytes());
-    head[6..8].copy_from_slice(&[0, 0]);
-    head[8..12].copy_from_slice(&(n as u32).to_le_bytes());
-    let crc = crc32(&body[..n]);
-    head[12..16].copy_from_slice(&crc.to_le_bytes());
-    Ok(HEADER_LEN + n)
+    let Some((head, body)) = out.split_first_chunk_mut::<HEADER_LEN>() else {
+        return Err(BlobError::BufferTooSmall { capacity });
+    };
+    let payload = postcard::to_slice(value, body).map_err(|_| BlobError::BufferTooSmall { capacity })?;
+    let n = payload.len();
+    let crc = crc32(payload);
+    let mut h = [0u8; HEADER_LEN];
+    for (dst, src) in h.iter_mut().zip(MAGIC.iter().chain(&version.to_le_bytes()).chain(&[0, 0])) {
+        *dst = *src;
+    }
+    for (dst, src) in h.iter_mut().skip(8).zip((n as u32).to_le_bytes().iter().chain(&crc.to_le_bytes())) {
+        *dst = *src;
+    }
+    *head = h;
+    // n <= capacity - HEADER_LEN: postcard wrote n bytes after the header.
+    Ok(n.saturating_add(HEADER_LEN))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_layer_size_beyond_usize_is_refused_not_wrapped() {
+        // On a 32-bit core two u32 widths can multiply past usize; a wrapped product could
+        // equal a short array's length. Here the same at the host's width.
+        assert_eq!(cells(usize::MAX, 2), Err(BlobError::BadDims { what: "layer size", value: 2 }));
+        #[cfg(target_pointer_width = "64")]
+        assert_eq!(cells(1 << 16, (1 << 16) + 1), Ok((1usize << 32) + (1 << 16)));
+        assert_eq!(payload(&[0; 3]), &[] as &[u8]);
+        assert_eq!(payload(&[7; HEADER_LEN + 2]), &[7, 7]);
+    }
 }

@@ -217,7 +217,7 @@ impl PolicyEntry<'_> {
     pub fn validate(&self, set: &PolicySet) -> Result<(), BlobError> {
         let (obs, act, n_obj) = (set.obs_dim as usize, set.act_dim as usize, set.objectives.len());
         // The normaliser covers the observation; the networks see the preference after it.
-        let inputs = obs + set.preference_dim as usize;
+        let inputs = obs.saturating_add(set.preference_dim as usize);
         check_normaliser(&self.obs_norm, obs)?;
         check_net("actor", &self.actor, self.activation, inputs, act)?;
         shape("log_std", &self.log_std, act)?;
