@@ -155,6 +155,10 @@ struct TrainArgs {
     /// The run folder to create.
     #[arg(long)]
     out: PathBuf,
+    /// Also write every metric of metrics.jsonl as TensorBoard scalars into this folder, as
+    /// the run goes (`tensorboard --logdir DIR`; tags in docs/TRAINING.md).
+    #[arg(long)]
+    tensorboard: Option<PathBuf>,
     /// Parallel envs (default: 8 for humanoid, 2 for humanoid-standup).
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1024))]
     num_envs: Option<u64>,
@@ -335,6 +339,18 @@ enum Command {
     Resume {
         #[arg(long)]
         run: PathBuf,
+        /// As train's --tensorboard: the resumed updates go to a new event file there.
+        #[arg(long)]
+        tensorboard: Option<PathBuf>,
+    },
+    /// TensorBoard event files of a run's metrics.jsonl, afterwards (the scalars
+    /// `train --tensorboard` writes as it goes).
+    Tensorboard {
+        #[arg(long)]
+        run: PathBuf,
+        /// The folder for the event file (a new file each time; nothing is replaced).
+        #[arg(long)]
+        out: PathBuf,
     },
     /// Evaluate the deterministic policy of a run (its last checkpoint) or of a blob.
     Eval {
@@ -692,6 +708,32 @@ impl From<FixtureError> for Failure {
 
 use mow_train::run::cores;
 
+use mow_train::report::tensorboard;
+
+/// `--tensorboard DIR` of train and resume: every update's metrics as scalars. A write that
+/// fails (disk full) is said once on stderr and the training goes on: metrics.jsonl has them.
+struct TbSink(Option<tensorboard::EventWriter>);
+
+impl TbSink {
+    fn open(dir: Option<&std::path::Path>) -> Result<TbSink, Failure> {
+        match dir {
+            None => Ok(TbSink(None)),
+            Some(d) => tensorboard::EventWriter::create(d)
+                .map(|w| TbSink(Some(w)))
+                .map_err(|e| Failure::Input(format!("--tensorboard {}: {e}", d.display()))),
+        }
+    }
+
+    fn add(&mut self, m: &mow_train::algo::ppo::UpdateMetrics) {
+        let Some(w) = &mut self.0 else { return };
+        let line = serde_json::to_value(m).unwrap_or_default();
+        if let Err(e) = w.add_line(&line, tensorboard::now_s()) {
+            eprintln!("warning: {}: {e}; no more TensorBoard events (metrics.jsonl has them)", w.path().display());
+            self.0 = None;
+        }
+    }
+}
+
 /// `--sign KEY` of `export` and `export-random`: the blob with its signature trailer appended.
 fn signed(blob: Vec<u8>, key: Option<&std::path::Path>) -> Result<Vec<u8>, Failure> {
     match key {
@@ -908,7 +950,11 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 args.out.display()
             );
             let mut progress = Progress::new();
-            let state = runs::start(&args.out, config, &mut |s, m| progress.update(s, m))?;
+            let mut tb = TbSink::open(args.tensorboard.as_deref())?;
+            let state = runs::start(&args.out, config, &mut |s, m| {
+                tb.add(m);
+                progress.update(s, m)
+            })?;
             println!(
                 "done: {} updates, {} env steps in {:.1} s; run folder {}",
                 state.update,
@@ -918,10 +964,19 @@ fn run(cli: Cli) -> Result<(), Failure> {
             );
             Ok(())
         }
-        Command::Resume { run } => {
+        Command::Resume { run, tensorboard } => {
             let mut progress = Progress::new();
-            let state = runs::resume(&run, &mut |s, m| progress.update(s, m))?;
+            let mut tb = TbSink::open(tensorboard.as_deref())?;
+            let state = runs::resume(&run, &mut |s, m| {
+                tb.add(m);
+                progress.update(s, m)
+            })?;
             println!("done: {} updates, {} env steps; run folder {}", state.update, state.global_step, run.display());
+            Ok(())
+        }
+        Command::Tensorboard { run, out } => {
+            let (file, n) = tensorboard::convert(&run, &out).map_err(Failure::Input)?;
+            println!("wrote {} ({n} updates)", file.display());
             Ok(())
         }
         Command::Eval { run, blob, episodes, seed, threads, json, preference } => {

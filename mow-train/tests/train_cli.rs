@@ -795,3 +795,61 @@ fn row_weights_are_a_preference_over_the_actor_s_rows() {
         assert_eq!(run(&mut c).0, 2, "{algo} {w}");
     }
 }
+
+/// `train --tensorboard DIR` writes one event file: TFRecords whose lengths and CRC-32C
+/// checksums (masked as TensorFlow masks them) hold, one version event and one event per
+/// update, each carrying the line's tags; `tensorboard --run` writes the same events
+/// afterwards. (scripts/tensorboard_check.py reads them with the tensorboard package.)
+#[test]
+fn tensorboard_event_files_frame_every_update() {
+    fn events(dir: &Path) -> Vec<Vec<u8>> {
+        let files: Vec<_> = std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().path()).collect();
+        assert_eq!(files.len(), 1, "{files:?}");
+        let name = files[0].file_name().unwrap().to_string_lossy().into_owned();
+        assert!(name.starts_with("events.out.tfevents."), "{name}");
+        let bytes = std::fs::read(&files[0]).unwrap();
+        // CRC-32C (Castagnoli), bitwise, independent of the crate the writer uses.
+        let crc32c = |data: &[u8]| {
+            let mut c = !0u32;
+            for &b in data {
+                c ^= b as u32;
+                for _ in 0..8 {
+                    c = if c & 1 != 0 { (c >> 1) ^ 0x82F6_3B78 } else { c >> 1 };
+                }
+            }
+            let c = !c;
+            c.rotate_right(15).wrapping_add(0xa282_ead8)
+        };
+        let (mut at, mut out) = (0, Vec::new());
+        while at < bytes.len() {
+            let len_bytes = &bytes[at..at + 8];
+            let len = u64::from_le_bytes(len_bytes.try_into().unwrap()) as usize;
+            assert_eq!(u32::from_le_bytes(bytes[at + 8..at + 12].try_into().unwrap()), crc32c(len_bytes));
+            let data = &bytes[at + 12..at + 12 + len];
+            assert_eq!(u32::from_le_bytes(bytes[at + 12 + len..at + 16 + len].try_into().unwrap()), crc32c(data));
+            out.push(data.to_vec());
+            at += 16 + len;
+        }
+        out
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let (out, tb) = (dir.path().join("run"), dir.path().join("tb"));
+    let (code, _, err) = run(tiny(&out, 1).arg("--tensorboard").arg(&tb));
+    assert_eq!(code, 0, "{err}");
+    let live = events(&tb);
+    assert_eq!(live.len(), 1 + metrics(&out).len());
+    assert!(live[0].windows(13).any(|w| w == b"brain.Event:2"));
+    for e in &live[1..] {
+        for tag in [&b"global_step"[..], b"objectives/mer", b"policy_loss"] {
+            assert!(e.windows(tag.len()).any(|w| w == tag), "{}", String::from_utf8_lossy(tag));
+        }
+    }
+    let after = dir.path().join("tb2");
+    let (code, stdout, err) = run(bin().args(["tensorboard", "--run"]).arg(&out).arg("--out").arg(&after));
+    assert_eq!(code, 0, "{err}");
+    assert!(stdout.contains(&format!("({} updates)", metrics(&out).len())), "{stdout}");
+    assert_eq!(events(&after).len(), live.len());
+    let (code, _, err) =
+        run(bin().args(["tensorboard", "--run"]).arg(dir.path().join("none")).arg("--out").arg(&after));
+    assert_eq!(code, 2, "{err}");
+}

@@ -17,6 +17,7 @@
 pub mod interval;
 pub mod pareto;
 pub mod summary;
+pub mod tensorboard;
 
 use std::path::{Path, PathBuf};
 
