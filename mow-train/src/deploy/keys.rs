@@ -64,28 +64,31 @@ pub fn keygen(dir: &Path, force: bool) -> Result<(PathBuf, PathBuf), String> {
             dir.display()
         ));
     }
-    for f in [&sk, &pk] {
-        if f.exists() {
-            std::fs::remove_file(f).map_err(|e| format!("{}: {e}", f.display()))?;
-        }
-    }
     std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let mut seed = [0u8; 32];
     rand::rngs::OsRng.try_fill_bytes(&mut seed).map_err(|e| format!("no OS randomness for the key: {e}"))?;
     let public = mow_core::signature::public_key(&seed);
-    {
+    // The new pair is written beside the old one and renamed over it: a failure on the way
+    // (a full disk) leaves the old pair as it was.
+    let (sk_tmp, pk_tmp) = (dir.join(format!("{SECRET_FILE}.tmp")), dir.join(format!("{PUBLIC_FILE}.tmp")));
+    let put = |path: &Path, text: String, mode: u32| -> Result<(), String> {
         use std::io::Write;
+        let _ = std::fs::remove_file(path); // a temporary left by a killed keygen
         let mut opts = std::fs::OpenOptions::new();
         opts.write(true).create_new(true);
         #[cfg(unix)]
         {
             use std::os::unix::fs::OpenOptionsExt;
-            opts.mode(0o600);
+            opts.mode(mode);
         }
-        let mut f = opts.open(&sk).map_err(|e| format!("{}: {e}", sk.display()))?;
-        writeln!(f, "{}", hex(&seed)).map_err(|e| format!("{}: {e}", sk.display()))?;
+        let mut f = opts.open(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        f.write_all(text.as_bytes()).and_then(|()| f.sync_all()).map_err(|e| format!("{}: {e}", path.display()))
+    };
+    put(&sk_tmp, format!("{}\n", hex(&seed)), 0o600)?;
+    put(&pk_tmp, format!("{}\n", hex(&public)), 0o644)?;
+    for (tmp, path) in [(&sk_tmp, &sk), (&pk_tmp, &pk)] {
+        std::fs::rename(tmp, path).map_err(|e| format!("{}: {e}", path.display()))?;
     }
-    std::fs::write(&pk, format!("{}\n", hex(&public))).map_err(|e| format!("{}: {e}", pk.display()))?;
     Ok((sk, pk))
 }
 

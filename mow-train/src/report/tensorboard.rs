@@ -96,18 +96,13 @@ impl EventWriter {
     /// Creates `dir/events.out.tfevents.SECONDS.HOST.PID.mow` with its version event.
     pub fn create(dir: &Path) -> std::io::Result<EventWriter> {
         std::fs::create_dir_all(dir)?;
-        let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
-        let name = format!(
-            "events.out.tfevents.{}.{}.{}.mow",
-            now.as_secs(),
-            crate::run::sweep::hostname(),
-            std::process::id()
-        );
+        let now = now_s();
+        let name =
+            format!("events.out.tfevents.{}.{}.{}.mow", now as u64, crate::run::sweep::hostname(), std::process::id());
         let path = dir.join(name);
         let file = std::fs::OpenOptions::new().create_new(true).write(true).open(&path)?;
         let mut w = EventWriter { file, path };
-        let first =
-            Event { wall_time: now.as_secs_f64(), step: 0, file_version: Some("brain.Event:2".into()), summary: None };
+        let first = Event { wall_time: now, step: 0, file_version: Some("brain.Event:2".into()), summary: None };
         w.write(&first)?;
         Ok(w)
     }

@@ -59,15 +59,7 @@ impl RunLock {
         let mut holder = String::new();
         match file.try_lock() {
             Ok(()) => {}
-            Err(std::fs::TryLockError::WouldBlock) => {
-                let _ = file.read_to_string(&mut holder);
-                let holder =
-                    if holder.trim().is_empty() { "a process that has not named itself yet" } else { holder.trim() };
-                return Err(TrainError::Refused(format!(
-                    "{} is being written by {holder}; wait for it to finish or stop it",
-                    dir.display()
-                )));
-            }
+            Err(std::fs::TryLockError::WouldBlock) => return Err(busy(dir, &mut file)),
             Err(std::fs::TryLockError::Error(e)) => return Err(io(&path, e)),
         }
         let _ = file.read_to_string(&mut holder);
@@ -323,22 +315,25 @@ fn run_loop(dir: &Path, state: &mut TrainState, progress: Progress) -> Result<()
     result
 }
 
-/// The process holding `dir`'s lock now (as it named itself), without taking the lock or
-/// creating anything; `None` when no process holds it.
-fn live_holder(dir: &Path) -> Option<String> {
+/// The refusal naming the process that holds `dir`'s lock file `file` (as it named itself).
+fn busy(dir: &Path, file: &mut std::fs::File) -> TrainError {
     use std::io::Read;
-    let mut file = std::fs::OpenOptions::new().read(true).write(true).open(dir.join(LOCK)).ok()?;
+    let mut holder = String::new();
+    let _ = file.read_to_string(&mut holder);
+    let holder = if holder.trim().is_empty() { "a process that has not named itself yet" } else { holder.trim() };
+    TrainError::Refused(format!("{} is being written by {holder}; wait for it to finish or stop it", dir.display()))
+}
+
+/// [`busy`] when a process holds `dir`'s lock now, without creating anything. Testing the lock
+/// takes it for an instant (dropped with the file): a writer starting in that instant is
+/// refused as if this process held the folder.
+fn refuse_if_busy(dir: &Path) -> Result<(), TrainError> {
+    let Ok(mut file) = std::fs::OpenOptions::new().read(true).write(true).open(dir.join(LOCK)) else {
+        return Ok(());
+    };
     match file.try_lock() {
-        Err(std::fs::TryLockError::WouldBlock) => {
-            let mut holder = String::new();
-            let _ = file.read_to_string(&mut holder);
-            Some(if holder.trim().is_empty() {
-                "a process that has not named itself yet".into()
-            } else {
-                holder.trim().into()
-            })
-        }
-        _ => None, // taken and dropped at once (a file lock of this description ends with it)
+        Err(std::fs::TryLockError::WouldBlock) => Err(busy(dir, &mut file)),
+        _ => Ok(()),
     }
 }
 
@@ -348,12 +343,7 @@ pub fn refuse_existing_run(dir: &Path) -> Result<(), TrainError> {
     if dir.exists() && !dir.is_dir() {
         return Err(TrainError::Refused(format!("{} is a file; --out names the run folder", dir.display())));
     }
-    if let Some(holder) = live_holder(dir) {
-        return Err(TrainError::Refused(format!(
-            "{} is being written by {holder}; wait for it to finish or stop it",
-            dir.display()
-        )));
-    }
+    refuse_if_busy(dir)?;
     refuse_run_in(dir)
 }
 
