@@ -270,6 +270,30 @@ fn quantizer_of(view: &PolicyView<'_>) -> InputQuantizer {
     }
 }
 
+/// [`forward`] of `net` on policy `$p`'s normalised observation and preference, in its
+/// scratch (a macro, so that the scratch borrows `$p`'s buffers field by field beside `net`,
+/// which borrows its view).
+macro_rules! forward_on {
+    ($p:ident, $net:expr) => {
+        forward(
+            $net,
+            $p.view.activation,
+            &$p.x[..$p.view.obs_dim as usize],
+            &$p.preference[..$p.view.preference_dim as usize],
+            Scratch {
+                h0: &mut $p.h0,
+                h1: &mut $p.h1,
+                qx: &mut $p.qx,
+                q0: &mut $p.q0,
+                q1: &mut $p.q1,
+                q_scale: &mut $p.q_scale,
+                quantizer: &$p.quantizer,
+                qp: &mut $p.qp,
+            },
+        )
+    };
+}
+
 /// Runs `net` on the normalised observation `x`; returns its output (inside the scratch).
 /// `tail` (a conditioned policy's preference; else empty) follows `x` as the networks' input.
 fn forward<'s>(net: &Net<'_>, act: Activation, x: &[f32], tail: &[f32], s: Scratch<'s>) -> &'s [f32] {
@@ -548,20 +572,7 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
         }
         self.load_obs(obs)?;
         let (lo, hi) = (*self.view.action_low.source(), *self.view.action_high.source());
-        let (actor, activation) = (&self.view.actor, self.view.activation);
-        let n = self.view.obs_dim as usize;
-        let s = Scratch {
-            h0: &mut self.h0,
-            h1: &mut self.h1,
-            qx: &mut self.qx,
-            q0: &mut self.q0,
-            q1: &mut self.q1,
-            q_scale: &mut self.q_scale,
-            quantizer: &self.quantizer,
-            qp: &mut self.qp,
-        };
-        let p = self.view.preference_dim as usize;
-        let mean = forward(actor, activation, &self.x[..n], &self.preference[..p], s);
+        let mean = forward_on!(self, &self.view.actor);
         if mean.iter().any(|x| !x.is_finite()) {
             return Err(EvalError::NonFiniteOutput);
         }
@@ -597,23 +608,10 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
 
     /// Critic `j` on the normalised observation in the scratch (`j` checked by the caller).
     fn critic_value(&mut self, j: usize) -> Result<f32, EvalError> {
-        let n = self.view.obs_dim as usize;
-        let activation = self.view.activation;
         let count = self.num_objectives();
         let c = self.view.critics.get(j).ok_or(EvalError::NoSuchObjective { index: j, count })?;
-        let s = Scratch {
-            h0: &mut self.h0,
-            h1: &mut self.h1,
-            qx: &mut self.qx,
-            q0: &mut self.q0,
-            q1: &mut self.q1,
-            q_scale: &mut self.q_scale,
-            quantizer: &self.quantizer,
-            qp: &mut self.qp,
-        };
-        let p = self.view.preference_dim as usize;
         // A network with no output (the decoder refuses one) would read as NaN: refused below.
-        let value = forward(c, activation, &self.x[..n], &self.preference[..p], s).first().copied().unwrap_or(f32::NAN);
+        let value = forward_on!(self, c).first().copied().unwrap_or(f32::NAN);
         if !value.is_finite() {
             return Err(EvalError::NonFiniteOutput);
         }
