@@ -42,22 +42,27 @@ fn lp_vertex(values: &[Vec<f64>], dir: &[f64]) -> Vec<f64> {
 /// solution, supported on at most I linearly independent visited weights, so trying every
 /// subset of at most I of them finds it. No feasible lambda means `c` is outside the cone of the
 /// visited weights, and then the primal is unbounded (`None`).
-fn brute_optimistic(c: &[f64], visited: &[Visited], eps: f64) -> Option<f64> {
-    let d = c.len();
+///
+/// For every direction of `cs` at once: each subset's decomposition serves them all (the
+/// subsets are most of the suite's time at I = 5 with 30 visited weights).
+fn brute_optimistic_all(cs: &[Vec<f64>], visited: &[Visited], eps: f64) -> Vec<Option<f64>> {
+    let d = cs.first().map_or(0, |c| c.len());
     let m = visited.len();
-    let mut best: Option<f64> = None;
+    let rhs: Vec<DVector<f64>> = cs.iter().map(|c| DVector::from_column_slice(c)).collect();
+    let mut best: Vec<Option<f64>> = vec![None; cs.len()];
     for k in 1..=d.min(m) {
         subsets(m, k, &mut |s| {
             let a = DMatrix::from_fn(d, k, |i, j| visited[s[j]].w[i]);
-            let b = DVector::from_column_slice(c);
             let svd = a.clone().svd(true, true);
             if svd.singular_values.min() < 1e-10 {
                 return; // dependent columns: a smaller subset covers it
             }
-            let Ok(lam) = svd.solve(&b, 1e-12) else { return };
-            if (&a * &lam - &b).norm() < 1e-9 && lam.iter().all(|&l| l >= -1e-12) {
-                let val: f64 = lam.iter().zip(s).map(|(l, &j)| l * (visited[j].u + eps)).sum();
-                best = Some(best.map_or(val, |b: f64| b.min(val)));
+            for (b, best) in rhs.iter().zip(best.iter_mut()) {
+                let Ok(lam) = svd.solve(b, 1e-12) else { continue };
+                if (&a * &lam - b).norm() < 1e-9 && lam.iter().all(|&l| l >= -1e-12) {
+                    let val: f64 = lam.iter().zip(s).map(|(l, &j)| l * (visited[j].u + eps)).sum();
+                    *best = Some(best.map_or(val, |b: f64| b.min(val)));
+                }
             }
         });
     }
@@ -162,8 +167,11 @@ fn check_set(values: &[Vec<f64>], rng: &mut StdRng, label: &str) {
             corners.iter().take(k).map(|w| Visited { w: w.clone(), u: scalarised_max(&u, w).0 }).collect();
         let sup = support(values, &visited, eps).unwrap();
         assert_eq!(sup.undominated, und);
-        for c in &sup.corners {
-            let want = brute_optimistic(&c.w, &visited, eps);
+        // The corners and a random non-corner direction; brute force once for all of them.
+        let directions: Vec<Vec<f64>> =
+            sup.corners.iter().map(|c| c.w.clone()).chain([simplex_point(rng, d)]).collect();
+        let wants = brute_optimistic_all(&directions, &visited, eps);
+        for (c, &want) in sup.corners.iter().zip(&wants) {
             match (c.optimistic, want) {
                 (None, None) => assert!(c.delta.is_infinite()),
                 (Some(g), Some(w)) => {
@@ -174,13 +182,10 @@ fn check_set(values: &[Vec<f64>], rng: &mut StdRng, label: &str) {
                 (g, w) => panic!("{label}: V_US({:?}): LP {g:?}, brute force {w:?}", c.w),
             }
         }
-        // A random non-corner direction too; both solvers.
-        let cdir = simplex_point(rng, d);
-        let directions = sup.corners.iter().map(|c| c.w.clone()).chain([cdir]);
-        for c in directions {
-            let want = brute_optimistic(&c, &visited, eps);
+        // Every direction with both solvers.
+        for (c, &want) in directions.iter().zip(&wants) {
             for solver in [LpSolver::Clarabel, LpSolver::Simplex] {
-                match (optimistic_value_with(&c, &visited, eps, solver).unwrap(), want) {
+                match (optimistic_value_with(c, &visited, eps, solver).unwrap(), want) {
                     (None, None) => {}
                     (Some(g), Some(w)) => {
                         assert!((g - w).abs() < 1e-6, "{label} {solver:?}: V_US({c:?}) = {g}, brute force {w}")
@@ -234,10 +239,11 @@ fn the_simplex_agrees_with_brute_force_and_clarabel_on_large_and_degenerate_boun
         let eps = 1e-3 * scale;
         let mut directions = corner_weights(&values).unwrap();
         directions.push(simplex_point(&mut rng, d));
-        for c in &directions {
+        let brute = if m <= 20 { brute_optimistic_all(&directions, &visited, eps) } else { Vec::new() };
+        for (n, c) in directions.iter().enumerate() {
             let got = optimistic_value_with(c, &visited, eps, LpSolver::Simplex).unwrap();
             let clarabel = optimistic_value_with(c, &visited, eps, LpSolver::Clarabel).unwrap();
-            let want = if m <= 20 { brute_optimistic(c, &visited, eps) } else { clarabel };
+            let want = if m <= 20 { brute[n] } else { clarabel };
             match (got, want) {
                 (Some(g), Some(w)) => {
                     bounded += 1;
