@@ -196,3 +196,90 @@ fn bad_calls_are_refused_with_their_error() {
     assert_eq!(p.value_last_obs(0), Err(EvalError::NoObservation));
     assert_eq!(p.monitor_last_obs(&mut v, &mut y), Err(EvalError::NoObservation));
 }
+
+fn i8s(xs: &[i8]) -> mow_core::quant::I8s<'static> {
+    mow_core::quant::I8s(xs.iter().map(|&x| x as u8).collect::<Vec<u8>>().leak())
+}
+
+fn i32s(xs: &[i32]) -> mow_core::quant::LeI32s<'static> {
+    mow_core::quant::LeI32s::new(xs.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>().leak()).unwrap()
+}
+
+/// An int8 network over 2 inputs (input scale 0.5, so q = round(2 x)): a hidden layer of 2
+/// with weights (1, -1; 0, 1) input-major, biases (0, 2) and requantisation m = 1, n = 1
+/// (h = clamp((acc + 1) >> 1, 0, 127)), then the output layer (`o`, `ob`, `scale`).
+fn qnet(o: &[i8], ob: &[i32], scale: &[f32]) -> Net<'static> {
+    use mow_core::blob::{QDense, QMlp};
+    let l1 = QDense {
+        inputs: 2,
+        outputs: 2,
+        weight: i8s(&[1, -1, 0, 1]),
+        bias: i32s(&[0, 2]),
+        multiplier: i32s(&[1, 1]),
+        shift: i8s(&[1, 1]),
+        out_scale: f(&[]),
+    };
+    let l2 = QDense {
+        inputs: 2,
+        outputs: ob.len() as u16,
+        weight: i8s(o),
+        bias: i32s(ob),
+        multiplier: i32s(&[]),
+        shift: i8s(&[]),
+        out_scale: f(scale),
+    };
+    Net::Int8(QMlp { input_scale: 0.5, layers: heapless::Vec::from_slice(&[l1, l2]).unwrap() })
+}
+
+/// One int8 policy (a set of one), with or without an evaluated vector. Normaliser identity.
+/// Actor: a = ((h0 + 2 h1) / 4, (4 - h1) / 2); critics V0 = 3 h0 + 1, V1 = -2 h1.
+fn int8_blob(evaluated: &[f32]) -> Vec<u8> {
+    let mut e = entry(0.0);
+    e.obs_norm = Normaliser { mean: f(&[0.0, 0.0]), inv_std: f(&[1.0, 1.0]), clip: 10.0 };
+    e.actor = qnet(&[1, 0, 2, -1], &[0, 4], &[0.25, 0.5]);
+    e.critics = heapless::Vec::from_slice(&[qnet(&[3, 0], &[1], &[1.0]), qnet(&[0, -1], &[0], &[2.0])]).unwrap();
+    e.evaluated = f(evaluated);
+    let meta = |name, label| ObjectiveMeta { name, label, direction: Direction::Maximize, metric: EpisodeMetric::Sum };
+    let mut buf = [0u8; 1024];
+    let n = v2::encode_entry(&e, &mut buf).unwrap();
+    let set = PolicySet {
+        obs_dim: 2,
+        act_dim: 2,
+        preference_dim: 0,
+        objectives: heapless::Vec::from_slice(&[meta("speed", "Speed"), meta("energy", "Energy")]).unwrap(),
+        action_low: f(&[-3.0, -1.0]),
+        action_high: f(&[3.0, 1.0]),
+        policies: heapless::Vec::from_slice(&[Nested(&buf[..n])]).unwrap(),
+    };
+    let mut out = vec![0u8; 4096];
+    let n = v2::encode_set(&set, &mut out).unwrap();
+    out.truncate(n);
+    out
+}
+
+#[test]
+fn int8_networks_are_the_hand_computed_integers() {
+    let bytes = int8_blob(&[]);
+    let mut p = Small::from_blob(&bytes).unwrap();
+    let (mut a, mut v, mut y) = ([0.0f32; 2], [0.0f32; 2], [0.0f32; 2]);
+    // obs (1.5, 1): q = (3, 2); hidden acc (3, -3 + 2 + 2 = 1), h = ((3+1)>>1, (1+1)>>1) = (2, 1).
+    // a = ((2 + 2) / 4, (4 - 1) / 2) = (1, 1.5) -> clipped to (1, 1); V = (7, -2);
+    // Y = W V = (5.25 - 0.5, 3.5 - 1).
+    p.act(&[1.5, 1.0], &mut a).unwrap();
+    assert_eq!(a, [1.0, 1.0]);
+    p.monitor_last_obs(&mut v, &mut y).unwrap();
+    assert_eq!((v, y), ([7.0, -2.0], [4.75, 2.5]));
+    // A new observation is quantised again: obs (-2, 0.5): q = (-4, 1); acc (-4, 4 + 1 + 2 = 7),
+    // h = (clamp((-4+1)>>1) = 0, (7+1)>>1 = 4); a = (8 / 4, 0) = (2, 0); V = (1, -8).
+    p.act(&[-2.0, 0.5], &mut a).unwrap();
+    assert_eq!(a, [2.0, 0.0]);
+    p.values(&[-2.0, 0.5], &mut v).unwrap();
+    assert_eq!(v, [1.0, -8.0]);
+    assert_eq!(p.value(0, &[1.5, 1.0]), Ok(7.0));
+    // One policy without an evaluated vector has none; with one, it is there.
+    assert_eq!((p.policy_count(), p.evaluated(0)), (1, None));
+    let with = int8_blob(&[3.0, 4.0]);
+    let q = Small::from_blob(&with).unwrap();
+    assert_eq!(q.evaluated(0), Some(&[3.0, 4.0][..]));
+    assert_eq!(q.evaluated(1), None);
+}
