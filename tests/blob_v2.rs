@@ -109,7 +109,7 @@ fn int8_is_a_quarter_of_the_size_and_close_to_f32_on_held_out_observations() {
 #[test]
 fn a_tanh_policy_is_not_quantised() {
     let mut snap = PolicySnapshot::random(EnvKind::Humanoid, 1);
-    snap.activation = "tanh".into();
+    snap.activation = mow_core::nn::Activation::Tanh;
     let calib = vec![vec![0.0; 348]];
     let e = quantize_policy(&snap, &calib).unwrap_err();
     assert!(e.contains("ReLU"), "{e}");

@@ -22,6 +22,9 @@
 
 /// Activation of the hidden layers (the output layer is linear).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+// The names are config.json's and checkpoint.json's (`"relu"`); postcard, the blob's encoding,
+// writes the variant's index and never the name.
+#[serde(rename_all = "lowercase")]
 pub enum Activation {
     Relu,
     Tanh,

@@ -246,6 +246,9 @@ impl TrainBench {
                 100.0 * self.env_share,
                 100.0 * self.aols_share
             ).unwrap();
+        if let Some(run) = &self.from_run {
+            writeln!(s, "continued from {run}'s checkpoint at update {}", self.from_update).unwrap();
+        }
         if self.aols_history > 0 || self.aols_visited > 0 {
             writeln!(
                 s,
@@ -341,6 +344,10 @@ pub struct TrainBench {
     pub aols_visited: usize,
     /// Median seconds of the AOLS step over the measured updates.
     pub aols_s_median: f64,
+    /// `--from-run`: the run folder whose checkpoint the measured updates continued from, and
+    /// the update it was at (null and 0 for a fresh run).
+    pub from_run: Option<String>,
+    pub from_update: usize,
 }
 
 /// Trains `updates` updates (the first is warm-up and not counted) with `config`, then runs
@@ -355,9 +362,37 @@ pub fn bench_train(
     updates: usize,
     aols_history: usize,
 ) -> Result<TrainBench, crate::algo::ppo::TrainError> {
-    let kind = config.kind()?;
     config.total_steps = (config.batch_size() * (updates + 1)) as u64;
-    let mut state = crate::algo::ppo::TrainState::new(config.clone())?;
+    let state = crate::algo::ppo::TrainState::new(config)?;
+    bench_state(state, aols_history, None)
+}
+
+/// `bench-train --from-run DIR`: [`bench_train`] continuing from a run's checkpoint (its
+/// policy, normalisers, optimiser and AOLS state, its configuration) for `updates` more updates
+/// (plus the warm-up), on `threads` threads when given: the regime a long run spends its time
+/// in, with episodes as long as the trained policy makes them. The checkpoint is read, never
+/// written; the learning rate anneals as if the run were that much longer.
+pub fn bench_train_from_run(
+    dir: &std::path::Path,
+    updates: usize,
+    threads: Option<usize>,
+) -> Result<TrainBench, crate::algo::ppo::TrainError> {
+    let mut state = crate::run::load_checkpoint(dir)?;
+    if let Some(t) = threads {
+        state.config.threads = t;
+    }
+    state.config.total_steps = state.global_step + (state.config.batch_size() * (updates + 1)) as u64;
+    bench_state(state, 0, Some(dir.display().to_string()))
+}
+
+fn bench_state(
+    mut state: crate::algo::ppo::TrainState,
+    aols_history: usize,
+    from_run: Option<String>,
+) -> Result<TrainBench, crate::algo::ppo::TrainError> {
+    let config = state.config.clone();
+    let kind = config.kind()?;
+    let (from_update, from_step) = (state.update, state.global_step);
     if aols_history > 0 {
         let Some(aols) = state.aols.as_mut().filter(|a| !a.exact) else {
             return Err(crate::algo::ppo::TrainError::Config("--aols-history is for --algo ppo-mw".into()));
@@ -366,7 +401,7 @@ pub fn bench_train(
             crate::algo::ols::synthetic_history(aols.objectives, aols_history, config.w_beta, 12, 100.0, config.seed);
         (aols.visited, aols.values) = (visited, values);
     }
-    state.action_log = Some(Vec::with_capacity(config.total_steps as usize * 17));
+    state.action_log = Some(Vec::with_capacity((config.total_steps - from_step) as usize * 17));
     let mut rows: Vec<(f64, f64, f64, f64, f64)> = Vec::new();
     let mut episodes = 0u64;
     crate::algo::ppo::train(&mut state, |_, m| {
@@ -385,7 +420,8 @@ pub fn bench_train(
     let threads = config.threads.min(config.num_envs).max(1);
     let steps_per_thread = (config.batch_size() / threads) as u64;
     let raw = bench_env(kind, &[threads], steps_per_thread, 1, config.seed)?;
-    let (replay_sps, replay_episodes) = replay(&config, state.action_log.as_deref().unwrap_or(&[]), threads)?;
+    let (replay_sps, replay_episodes) =
+        replay(&config, from_update, state.action_log.as_deref().unwrap_or(&[]), threads)?;
     if replay_episodes != episodes {
         return Err(EnvError::ModelMismatch {
             path: kind.xml_file().into(),
@@ -393,16 +429,16 @@ pub fn bench_train(
         }
         .into());
     }
-    let train_total = state.global_step as f64 / all_time;
+    let train_total = (state.global_step - from_step) as f64 / all_time;
     let train_sps = median(&mut sps);
     Ok(TrainBench {
         env: kind.name().into(),
-        algo: config.algo.clone(),
+        algo: config.algo.name().into(),
         threads,
         num_envs: config.num_envs,
         env_groups: config.env_groups,
         updates: measured.len(),
-        env_steps: state.global_step,
+        env_steps: state.global_step - from_step,
         train_steps_per_s: train_sps,
         rollout_share: rollout / total,
         env_share: env / total,
@@ -418,20 +454,28 @@ pub fn bench_train(
         aols_pin_extremes: config.aols_pin_extremes,
         aols_visited: state.aols.as_ref().map_or(0, |a| a.visited.len()),
         aols_s_median: median(&mut aols_each),
+        from_run,
+        from_update,
     })
 }
 
 /// Replays a training run's env actions (`steps x envs x 17`) through the raw physics loop,
 /// env i from the training's reset seed + i, env i on thread i mod `threads`. Returns the
-/// steps/s over all envs and the episodes ended.
-fn replay(config: &crate::algo::ppo::PpoConfig, log: &[f64], threads: usize) -> Result<(f64, u64), EnvError> {
-    let kind = EnvKind::parse(&config.env)?;
+/// steps/s over all envs and the episodes ended. `from_update`: the update the training
+/// started (or resumed) at, whose reset seed its envs took.
+fn replay(
+    config: &crate::algo::ppo::PpoConfig,
+    from_update: usize,
+    log: &[f64],
+    threads: usize,
+) -> Result<(f64, u64), EnvError> {
+    let kind = config.env;
     let model = load_model(kind)?;
     let n = config.num_envs;
     let steps = log.len() / (17 * n);
     let per_env: Vec<Vec<f64>> =
         (0..n).map(|i| (0..steps).flat_map(|t| log[(t * n + i) * 17..][..17].iter().copied()).collect()).collect();
-    let seed = crate::algo::ppo::env_seed(config, 0);
+    let seed = crate::algo::ppo::env_seed(config, from_update);
     let start = Instant::now();
     let episodes: u64 = std::thread::scope(|s| {
         let handles: Vec<_> = (0..threads)

@@ -8,6 +8,9 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+use mow_core::nn::Activation;
+use mow_train::algo::config::{Algo, MarginalRule, Preset, RowSchedule, ValueUnits};
+use mow_train::algo::ols::LpSolver;
 use mow_train::algo::ppo::{PpoConfig, TrainError};
 use mow_train::bench;
 use mow_train::deploy::policy::PolicySnapshot;
@@ -52,23 +55,25 @@ fn parse_threads(s: &str) -> Result<ThreadList, String> {
         .map(ThreadList)
 }
 
-/// Flags of `train`: every hyperparameter of PpoConfig. The defaults are the best measured
-/// configuration (PpoConfig::defaults); `--preset paper` starts from the paper's values
-/// instead; a flag given on the command line wins over either.
+/// The hyperparameter flags of `train` and `bench-train`, one per field of PpoConfig. None has
+/// a default of its own: a flag not given leaves the value of `--preset` (PpoConfig::preset,
+/// the one place each default is written), so a preset can set any field and a given flag
+/// wins. `--help` shows each flag's default, read from the presets ([`help_with_defaults`]).
 #[derive(clap::Args, Debug)]
-struct TrainArgs {
-    /// default (the best measured configuration) or paper (every value as the paper gives
-    /// it, PPO_MW as Algorithm 2 is written; docs/TRAINING.md).
-    #[arg(long, default_value = "default", value_parser = ["default", "paper"])]
-    preset: String,
+struct ConfigFlags {
+    /// The values every flag not given takes: default (the best configuration measured) or
+    /// paper (every value as the paper gives it, PPO_MW as Algorithm 2 is written;
+    /// docs/TRAINING.md).
+    #[arg(long, value_enum, default_value_t = Preset::Default)]
+    preset: Preset,
     /// humanoid, humanoid-standup or mo-humanoid.
     #[arg(long, default_value = "humanoid", value_parser = parse_env)]
     env: EnvKind,
     /// ppo (one objective), ppo-mw (W from AOLS marginal weights), ppo-ccs (W from exact OLS
     /// corner weights), ppo-linear (fixed --weights), ppo-pref (one actor conditioned on a
     /// preference, drawn per episode: every trade-off at once).
-    #[arg(long, default_value = "ppo", value_parser = ["ppo", "ppo-mw", "ppo-ccs", "ppo-linear", "ppo-pref"])]
-    algo: String,
+    #[arg(long, value_enum, default_value_t = Algo::Ppo)]
+    algo: Algo,
     /// ppo-pref: concentration of the symmetric Dirichlet each episode's preference is drawn
     /// from (1: uniform over the simplex).
     #[arg(long)]
@@ -77,15 +82,15 @@ struct TrainArgs {
     #[arg(long, value_parser = parse_weights)]
     weights: Option<Weights>,
     /// ppo-mw: AOLS tolerance eps.
-    #[arg(long, default_value_t = 1e-3)]
-    aols_eps: f64,
-    /// ppo-mw / ppo-ccs: W_i <- (1 - beta) W_i + beta m_i (default 0.2, which lets W settle;
-    /// 1 is the paper's rule and --preset paper's).
+    #[arg(long)]
+    aols_eps: Option<f64>,
+    /// ppo-mw / ppo-ccs: W_i <- (1 - beta) W_i + beta m_i (0.2 lets W settle; 1 is the
+    /// paper's rule).
     #[arg(long)]
     w_beta: Option<f64>,
     /// ppo-mw / ppo-ccs: most value vectors kept in the undominated set S.
-    #[arg(long, default_value_t = 32, value_parser = clap::value_parser!(u64).range(1..=1024))]
-    max_values: u64,
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1024))]
+    max_values: Option<u64>,
     /// ppo-mw / ppo-ccs: train every row of W on the whole batch instead of its 1/I chunk.
     #[arg(long)]
     whole_batch_rows: bool,
@@ -94,126 +99,134 @@ struct TrainArgs {
     #[arg(long, value_parser = parse_weights)]
     row_weights: Option<Weights>,
     /// ppo-mw: stop once Delta_r has stayed below --aols-eps for this many updates (0: never).
-    #[arg(long, default_value_t = 0)]
-    stop_after_converged: u64,
+    #[arg(long)]
+    stop_after_converged: Option<u64>,
     /// ppo-mw / ppo-ccs: interleaved (every minibatch mixes the rows' sequences), sequential
     /// (row after row, Algorithm 2 as written) or mean (every sample carries the mean of the
-    /// rows' standardised advantages, weighted by --row-weights). Default mean (--preset
-    /// paper: sequential).
-    #[arg(long, value_parser = ["interleaved", "sequential", "mean"])]
-    row_schedule: Option<String>,
+    /// rows' standardised advantages, weighted by --row-weights).
+    #[arg(long, value_enum)]
+    row_schedule: Option<RowSchedule>,
     /// ppo-mw: each row's marginal weight is the candidate of its cell with the largest Delta
     /// (delta, the paper's) or with the largest own weight w_i (own-weight, PPO_CCS's rule).
-    #[arg(long, default_value = "delta", value_parser = ["delta", "own-weight"])]
-    marginal_rule: String,
+    #[arg(long, value_enum)]
+    marginal_rule: Option<MarginalRule>,
     /// ppo-mw with --marginal-rule delta: only candidates whose own weight w_i is at least this
     /// floor in [0, 1] compete on Delta (none: the largest w_i). 0 is the paper's rule.
-    #[arg(long, default_value_t = 0.0)]
-    marginal_floor: f64,
+    #[arg(long)]
+    marginal_floor: Option<f64>,
     /// Hold the rate objectives (reported per step: lvel, qctrl, qim) through a termination
     /// (r + gamma V(s_t)) instead of ending them there, so that a fall does not end the costs.
     #[arg(long)]
     rates_continue_at_termination: bool,
     /// ppo-mw / ppo-ccs: the units of W and AOLS's value vectors: original (each objective's
-    /// own units) or normalised (the critics' units). Default original (--preset paper:
-    /// normalised).
-    #[arg(long, value_parser = ["original", "normalised"])]
-    value_units: Option<String>,
-    /// Env groups of the rollout (must divide --num-envs): 1 (default) steps every env together;
+    /// own units) or normalised (the critics' units).
+    #[arg(long, value_enum)]
+    value_units: Option<ValueUnits>,
+    /// Env groups of the rollout (must divide --num-envs): 1 steps every env together;
     /// G > 1 runs G groups on the worker threads with no barrier between their steps
     /// (faster; other numbers, which depend on G and never on --threads; docs/TRAINING.md).
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=1024))]
-    env_groups: u64,
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1024))]
+    env_groups: Option<u64>,
     /// ppo-mw: AOLS keeps the visited weights of the last N updates (the newest N x I), so an
-    /// AOLS step's cost stops growing with the run; 0 keeps all (the paper's unbounded AOLS,
-    /// --preset paper's). Default 20 (docs/TRAINING.md, "Bounded AOLS").
+    /// AOLS step's cost stops growing with the run; 0 keeps all (the paper's unbounded AOLS;
+    /// docs/TRAINING.md, "Bounded AOLS").
     #[arg(long, value_parser = clap::value_parser!(u64).range(0..=1_000_000))]
     aols_window: Option<u64>,
     /// ppo-mw: the solver of AOLS's optimistic bounds: simplex (a dense simplex on the bound's
-    /// dual, the default) or clarabel (the interior-point solver of --preset paper and of
-    /// every run before the choice; docs/TRAINING.md, "Bounded AOLS").
+    /// dual) or clarabel (the interior-point solver of every run before the choice;
+    /// docs/TRAINING.md, "Bounded AOLS").
     #[arg(long, value_enum)]
-    aols_solver: Option<mow_train::algo::ols::LpSolver>,
+    aols_solver: Option<LpSolver>,
     /// ppo-mw with a window: keep the extreme weights e_i (the first visited) beyond it, so
-    /// every optimistic bound stays finite: true (the default) or false (--preset paper's, and
-    /// every run before the flag; docs/TRAINING.md, "Bounded AOLS").
+    /// every optimistic bound stays finite: true or false (every run before the flag;
+    /// docs/TRAINING.md, "Bounded AOLS").
     #[arg(long, action = clap::ArgAction::Set)]
     aols_pin_extremes: Option<bool>,
     /// The objective to maximise (humanoid: mel, mer, lvel, qctrl, qim; humanoid-standup:
     /// standup, qctrl, qim; mo-humanoid: velocity, energy; or the label the tables print, e.g.
-    /// MER, in any case). Default: mer / standup / velocity.
+    /// MER, in any case).
     #[arg(long)]
     objective: Option<String>,
     /// Total env steps.
-    #[arg(long, default_value_t = 1_000_000, value_parser = clap::value_parser!(u64).range(1..))]
-    steps: u64,
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
+    #[arg(long = "steps", value_parser = clap::value_parser!(u64).range(1..))]
+    total_steps: Option<u64>,
+    #[arg(long)]
+    seed: Option<u64>,
     /// Worker threads stepping the envs (default: all cores).
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1024))]
     threads: Option<u64>,
-    /// The run folder to create.
+    /// Parallel envs.
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1024))]
+    num_envs: Option<u64>,
+    /// Steps per env per update.
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
+    num_steps: Option<u64>,
     #[arg(long)]
-    out: PathBuf,
+    gamma: Option<f64>,
+    #[arg(long)]
+    gae_lambda: Option<f64>,
+    #[arg(long)]
+    learning_rate: Option<f32>,
+    /// Keep the learning rate constant instead of annealing it linearly to 0.
+    #[arg(long)]
+    no_anneal_lr: bool,
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1000))]
+    update_epochs: Option<u64>,
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
+    num_minibatches: Option<u64>,
+    #[arg(long)]
+    clip_coef: Option<f32>,
+    /// Clip the value loss around the old values.
+    #[arg(long)]
+    clip_vloss: bool,
+    #[arg(long)]
+    ent_coef: Option<f32>,
+    #[arg(long)]
+    vf_coef: Option<f32>,
+    #[arg(long)]
+    max_grad_norm: Option<f32>,
+    /// Do not standardise advantages per minibatch.
+    #[arg(long)]
+    no_norm_adv: bool,
+    #[arg(long)]
+    obs_clip: Option<f32>,
+    #[arg(long)]
+    reward_clip: Option<f32>,
+    /// Actor hidden sizes, comma-separated.
+    #[arg(long, value_parser = parse_sizes)]
+    actor_hidden: Option<Sizes>,
+    /// Critic hidden sizes, comma-separated.
+    #[arg(long, value_parser = parse_sizes)]
+    critic_hidden: Option<Sizes>,
+    /// relu (paper) or tanh.
+    #[arg(long, value_parser = parse_activation)]
+    activation: Option<Activation>,
+    /// Initial log std of the Gaussian actor.
+    #[arg(long, allow_negative_numbers = true)]
+    init_log_std: Option<f32>,
+    #[arg(long)]
+    adam_eps: Option<f32>,
+    /// Checkpoint every this many updates (and at the end).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
+    checkpoint_every: Option<u64>,
+}
+
+/// Flags of `train`: the hyperparameters, and where the run goes.
+#[derive(clap::Args, Debug)]
+struct TrainArgs {
+    #[command(flatten)]
+    config: ConfigFlags,
+    /// The run folder to create.
+    #[arg(long, required_unless_present = "print_config")]
+    out: Option<PathBuf>,
+    /// Print the configuration this command would train with (config.json's JSON) and stop:
+    /// nothing is trained or written.
+    #[arg(long)]
+    print_config: bool,
     /// Also write every metric of metrics.jsonl as TensorBoard scalars into this folder, as
     /// the run goes (`tensorboard --logdir DIR`; tags in docs/TRAINING.md).
     #[arg(long)]
     tensorboard: Option<PathBuf>,
-    /// Parallel envs (default: 8 for humanoid, 2 for humanoid-standup).
-    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1024))]
-    num_envs: Option<u64>,
-    /// Steps per env per update (default 512 on humanoid, 2048 elsewhere; --preset paper: 2048).
-    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
-    num_steps: Option<u64>,
-    #[arg(long, default_value_t = 0.99)]
-    gamma: f64,
-    #[arg(long, default_value_t = 0.95)]
-    gae_lambda: f64,
-    #[arg(long, default_value_t = 3e-4)]
-    learning_rate: f32,
-    /// Keep the learning rate constant instead of annealing it linearly to 0.
-    #[arg(long)]
-    no_anneal_lr: bool,
-    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..=1000))]
-    update_epochs: u64,
-    #[arg(long, default_value_t = 32, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
-    num_minibatches: u64,
-    #[arg(long, default_value_t = 0.2)]
-    clip_coef: f32,
-    /// Clip the value loss around the old values.
-    #[arg(long)]
-    clip_vloss: bool,
-    #[arg(long, default_value_t = 0.0)]
-    ent_coef: f32,
-    #[arg(long, default_value_t = 0.5)]
-    vf_coef: f32,
-    #[arg(long, default_value_t = 0.5)]
-    max_grad_norm: f32,
-    /// Do not standardise advantages per minibatch.
-    #[arg(long)]
-    no_norm_adv: bool,
-    #[arg(long, default_value_t = 10.0)]
-    obs_clip: f32,
-    #[arg(long, default_value_t = 10.0)]
-    reward_clip: f32,
-    /// Actor hidden sizes, comma-separated.
-    #[arg(long, default_value = "64,64", value_parser = parse_sizes)]
-    actor_hidden: Sizes,
-    /// Critic hidden sizes, comma-separated.
-    #[arg(long, default_value = "64", value_parser = parse_sizes)]
-    critic_hidden: Sizes,
-    /// relu (paper) or tanh.
-    #[arg(long, default_value = "relu")]
-    activation: String,
-    /// Initial log std of the Gaussian actor (default -0.5 on humanoid, 0 elsewhere; --preset
-    /// paper: 0).
-    #[arg(long, allow_negative_numbers = true)]
-    init_log_std: Option<f32>,
-    #[arg(long, default_value_t = 1e-5)]
-    adam_eps: f32,
-    /// Checkpoint every this many updates (and at the end).
-    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
-    checkpoint_every: u64,
 }
 
 #[derive(Clone, Debug)]
@@ -242,10 +255,17 @@ fn parse_sizes(s: &str) -> Result<Sizes, String> {
         .map(Sizes)
 }
 
-impl TrainArgs {
+fn parse_activation(s: &str) -> Result<Activation, String> {
+    [Activation::Relu, Activation::Tanh]
+        .into_iter()
+        .find(|a| a.name() == s)
+        .ok_or_else(|| format!("'{s}' is not an activation (relu or tanh)"))
+}
+
+impl ConfigFlags {
+    /// The preset's configuration for this env and algorithm, with every given flag on it.
     fn config(&self) -> PpoConfig {
-        let mut c = if self.preset == "paper" { PpoConfig::paper(self.env) } else { PpoConfig::defaults(self.env) };
-        c.algo = self.algo.clone();
+        let mut c = PpoConfig::preset(self.preset, self.env, self.algo);
         if let Some(o) = &self.objective {
             // The name or the label the tables print (MER, QCtrl, ...), in any case.
             let known = self
@@ -255,78 +275,122 @@ impl TrainArgs {
                 .find(|k| k.name.eq_ignore_ascii_case(o) || k.label.eq_ignore_ascii_case(o));
             c.objective = known.map_or_else(|| o.clone(), |k| k.name.to_string());
         }
-        c.total_steps = self.steps;
-        c.seed = self.seed;
-        if let Some(t) = self.threads {
-            c.threads = t as usize;
+        // Counts arrive as u64 (clap's ranged parser) and are usize in the configuration.
+        let count = |v: u64| v as usize;
+        macro_rules! given {
+            ($($field:ident),* $(,)?) => {$( if let Some(v) = self.$field { c.$field = v; } )*};
+            ($conv:ident: $($field:ident),* $(,)?) => {$( if let Some(v) = self.$field { c.$field = $conv(v); } )*};
         }
-        if let Some(n) = self.num_envs {
-            c.num_envs = n as usize;
+        given!(total_steps, seed, gamma, gae_lambda, learning_rate, clip_coef, ent_coef, vf_coef, max_grad_norm);
+        given!(obs_clip, reward_clip, activation, init_log_std, adam_eps, aols_eps, w_beta, marginal_rule);
+        given!(marginal_floor, row_schedule, value_units, aols_solver, aols_pin_extremes, pref_alpha);
+        given!(count: threads, num_envs, num_steps, update_epochs, num_minibatches, checkpoint_every, max_values);
+        given!(count: stop_after_converged, env_groups, aols_window);
+        for (flag, field) in [
+            (self.whole_batch_rows, &mut c.whole_batch_rows),
+            (self.clip_vloss, &mut c.clip_vloss),
+            (self.rates_continue_at_termination, &mut c.rates_continue_at_termination),
+        ] {
+            if flag {
+                *field = true;
+            }
         }
-        if let Some(t) = self.num_steps {
-            c.num_steps = t as usize;
+        if self.no_anneal_lr {
+            c.anneal_lr = false;
         }
-        c.gamma = self.gamma;
-        c.gae_lambda = self.gae_lambda;
-        c.learning_rate = self.learning_rate;
-        c.anneal_lr = !self.no_anneal_lr;
-        c.update_epochs = self.update_epochs as usize;
-        c.num_minibatches = self.num_minibatches as usize;
-        c.clip_coef = self.clip_coef;
-        c.clip_vloss = self.clip_vloss;
-        c.ent_coef = self.ent_coef;
-        c.vf_coef = self.vf_coef;
-        c.max_grad_norm = self.max_grad_norm;
-        c.norm_adv = !self.no_norm_adv;
-        c.obs_clip = self.obs_clip;
-        c.reward_clip = self.reward_clip;
-        c.actor_hidden = self.actor_hidden.0.clone();
-        c.critic_hidden = self.critic_hidden.0.clone();
-        c.activation = self.activation.clone();
-        if let Some(x) = self.init_log_std {
-            c.init_log_std = x;
+        if self.no_norm_adv {
+            c.norm_adv = false;
         }
-        c.adam_eps = self.adam_eps;
-        c.checkpoint_every = self.checkpoint_every as usize;
-        c.weights = self.weights.as_ref().map(|w| w.0.clone());
-        c.aols_eps = self.aols_eps;
-        if let Some(b) = self.w_beta {
-            c.w_beta = b;
+        if let Some(h) = &self.actor_hidden {
+            c.actor_hidden = h.0.clone();
         }
-        c.max_values = self.max_values as usize;
-        c.whole_batch_rows = self.whole_batch_rows;
-        c.row_weights = self.row_weights.as_ref().map(|w| w.0.clone());
-        c.stop_after_converged = self.stop_after_converged as usize;
-        c.marginal_rule = self.marginal_rule.clone();
-        c.marginal_floor = self.marginal_floor;
-        if let Some(r) = &self.row_schedule {
-            c.row_schedule = r.clone();
+        if let Some(h) = &self.critic_hidden {
+            c.critic_hidden = h.0.clone();
         }
-        c.rates_continue_at_termination = self.rates_continue_at_termination;
-        if let Some(u) = &self.value_units {
-            c.value_units = u.clone();
+        if let Some(w) = &self.weights {
+            c.weights = Some(w.0.clone());
         }
-        c.env_groups = self.env_groups as usize;
-        // Only PPO_MW solves optimistic bounds: every other algorithm records no window.
-        c.aols_window = match self.aols_window {
-            Some(n) => n as usize,
-            None if c.algo == "ppo-mw" => c.aols_window,
-            None => 0,
-        };
-        c.aols_solver = match self.aols_solver {
-            Some(solver) => solver,
-            None if c.algo == "ppo-mw" => c.aols_solver,
-            None => Default::default(),
-        };
-        if let Some(a) = self.pref_alpha {
-            c.pref_alpha = a;
+        if let Some(w) = &self.row_weights {
+            c.row_weights = Some(w.0.clone());
         }
-        c.aols_pin_extremes = match self.aols_pin_extremes {
-            Some(pin) => pin,
-            None => c.algo == "ppo-mw" && c.aols_pin_extremes,
-        };
         c
     }
+
+    /// The flags that only one algorithm reads, refused for the others (the configuration
+    /// would record a value the run ignores).
+    fn check_algo(&self, config: &PpoConfig) -> Result<(), Failure> {
+        if config.algo != Algo::PpoMw && config.aols_window != 0 {
+            return Err(Failure::Input(
+                "--aols-window is for --algo ppo-mw (no other algorithm solves an optimistic bound)".into(),
+            ));
+        }
+        if config.algo != Algo::PpoPref && self.pref_alpha.is_some() {
+            return Err(Failure::Input(
+                "--pref-alpha is for --algo ppo-pref (no other algorithm draws preferences)".into(),
+            ));
+        }
+        if config.algo != Algo::PpoMw && (self.aols_solver.is_some() || self.aols_pin_extremes.is_some()) {
+            return Err(Failure::Input(
+                "--aols-solver and --aols-pin-extremes are for --algo ppo-mw (no other algorithm solves an optimistic bound)"
+                    .into(),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// `--help` of `train` and `bench-train` with each hyperparameter's default, read from the
+/// presets themselves (PpoConfig::preset), so that help and training cannot disagree: "[default:
+/// 512 on humanoid; 2048 on humanoid-standup, mo-humanoid; --preset paper: 2048]".
+fn help_with_defaults(cmd: clap::Command) -> clap::Command {
+    let shown = |c: &PpoConfig| serde_json::to_value(c).expect("a configuration serialises");
+    // PPO_MW's presets: the only algorithm that reads every field (the AOLS bound included).
+    let default: Vec<(EnvKind, serde_json::Value)> =
+        EnvKind::ALL.iter().map(|&e| (e, shown(&PpoConfig::preset(Preset::Default, e, Algo::PpoMw)))).collect();
+    let paper: Vec<serde_json::Value> =
+        EnvKind::ALL.iter().map(|&e| shown(&PpoConfig::preset(Preset::Paper, e, Algo::PpoMw))).collect();
+    let text = |v: &serde_json::Value| match v {
+        serde_json::Value::Null => "none".to_string(),
+        serde_json::Value::String(s) => s.clone(),
+        serde_json::Value::Array(xs) => xs.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(","),
+        other => other.to_string(),
+    };
+    let decorate = |sub: clap::Command| {
+        let ids: Vec<String> = sub.get_arguments().map(|a| a.get_id().to_string()).collect();
+        ids.into_iter().fold(sub, |sub, id| {
+            let key = id.as_str();
+            // Not a hyperparameter; a choice with clap's own default (env, algo); one whose help
+            // says its default (threads: all cores); or one unset by default (weights).
+            if matches!(key, "threads" | "env" | "algo") || default[0].1.get(key).is_none_or(|v| v.is_null()) {
+                return sub;
+            }
+            let mut groups: Vec<(String, Vec<&str>)> = Vec::new();
+            for (env, cfg) in &default {
+                let v = text(&cfg[key]);
+                match groups.iter_mut().find(|g| g.0 == v) {
+                    Some(g) => g.1.push(env.name()),
+                    None => groups.push((v, vec![env.name()])),
+                }
+            }
+            let mut note = if groups.len() == 1 {
+                groups[0].0.clone()
+            } else {
+                groups.iter().map(|(v, envs)| format!("{v} on {}", envs.join(", "))).collect::<Vec<_>>().join("; ")
+            };
+            let paper_values: Vec<String> = paper.iter().map(|c| text(&c[key])).collect();
+            if paper.iter().zip(&default).any(|(p, d)| p[key] != d.1[key]) {
+                let mut uniq = paper_values.clone();
+                uniq.dedup();
+                note += &format!("; --preset paper: {}", uniq.join(" / "));
+            }
+            sub.mut_arg(key, |a| {
+                let help = a.get_help().map(|h| h.to_string()).unwrap_or_default();
+                let sep = if help.is_empty() { "" } else { " " };
+                a.help(format!("{help}{sep}[default: {note}]"))
+            })
+        })
+    };
+    cmd.mut_subcommand("train", decorate).mut_subcommand("bench-train", decorate)
 }
 
 // TrainArgs is large (every hyperparameter) and parsed once per process: no Box needed.
@@ -469,38 +533,23 @@ enum Command {
     },
     /// Training throughput (rollout + update) beside raw physics on the same cores, one run.
     BenchTrain {
-        #[arg(long, default_value = "humanoid", value_parser = parse_env)]
-        env: EnvKind,
-        /// ppo, ppo-mw, ppo-ccs (ppo-linear needs --weights: use train).
-        #[arg(long, default_value = "ppo")]
-        algo: String,
+        /// The configuration measured: train's flags, the env's training defaults unless told
+        /// otherwise.
+        #[command(flatten)]
+        config: ConfigFlags,
         /// Measured updates (one more runs first as warm-up).
         #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u64).range(1..=1000))]
         updates: u64,
-        #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1024))]
-        threads: Option<u64>,
-        #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1024))]
-        num_envs: Option<u64>,
-        #[arg(long, default_value_t = 2048, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
-        num_steps: u64,
-        #[arg(long, default_value_t = 32, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
-        num_minibatches: u64,
-        /// As train's --env-groups.
-        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=1024))]
-        env_groups: u64,
         /// ppo-mw: fill AOLS with the state of N past updates (N x I visited weights on a walk
         /// of W's rows, and S) before timing, as a run N updates long would have it.
         #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u64).range(0..=100_000))]
         aols_history: u64,
-        /// As train's --aols-window (default: train's).
-        #[arg(long, value_parser = clap::value_parser!(u64).range(0..=1_000_000))]
-        aols_window: Option<u64>,
-        /// As train's --aols-solver (default: train's).
-        #[arg(long, value_enum)]
-        aols_solver: Option<mow_train::algo::ols::LpSolver>,
-        /// As train's --aols-pin-extremes (default: train's).
-        #[arg(long, action = clap::ArgAction::Set)]
-        aols_pin_extremes: Option<bool>,
+        /// Continue from this run's last checkpoint (policy, normalisers, optimiser, AOLS, and
+        /// its configuration) and measure its next updates beside the raw replay of their own
+        /// actions: the regime a long run spends its time in. Only --threads, --updates and
+        /// --json apply; the checkpoint is read, never written.
+        #[arg(long)]
+        from_run: Option<PathBuf>,
         #[arg(long)]
         json: bool,
     },
@@ -793,49 +842,28 @@ fn run(cli: Cli) -> Result<(), Failure> {
             }
             Ok(())
         }
-        Command::BenchTrain {
-            env,
-            algo,
-            updates,
-            threads,
-            num_envs,
-            num_steps,
-            num_minibatches,
-            env_groups,
-            aols_history,
-            aols_window,
-            aols_solver,
-            aols_pin_extremes,
-            json,
-        } => {
-            let mut c = PpoConfig::defaults(env);
-            c.algo = algo;
-            if let Some(t) = threads {
-                c.threads = t as usize;
-            }
-            if let Some(n) = num_envs {
-                c.num_envs = n as usize;
-            }
-            c.num_steps = num_steps as usize;
-            c.num_minibatches = num_minibatches as usize;
-            c.env_groups = env_groups as usize;
-            c.aols_window = match aols_window {
-                Some(n) => n as usize,
-                None if c.algo == "ppo-mw" => c.aols_window,
-                None => 0,
+        Command::BenchTrain { config: flags, updates, aols_history, from_run, json } => {
+            let c = flags.config();
+            flags.check_algo(&c)?;
+            let r = if let Some(dir) = &from_run {
+                // Every other flag would be silently ignored: the run's configuration is measured.
+                let mut plain = PpoConfig::preset(Preset::Default, EnvKind::Humanoid, Algo::Ppo);
+                plain.threads = c.threads;
+                if c != plain || aols_history > 0 {
+                    return Err(Failure::Input(
+                        "--from-run measures the run's own configuration: only --threads, --updates and --json apply"
+                            .into(),
+                    ));
+                }
+                bench::bench_train_from_run(dir, updates as usize, flags.threads.map(|t| t as usize))?
+            } else {
+                c.validate()?;
+                bench::bench_train(c, updates as usize, aols_history as usize)?
             };
-            c.aols_solver = match aols_solver {
-                Some(solver) => solver,
-                None if c.algo == "ppo-mw" => c.aols_solver,
-                None => Default::default(),
-            };
-            c.aols_pin_extremes = aols_pin_extremes.unwrap_or(c.aols_pin_extremes) && c.algo == "ppo-mw";
-            c.validate()?;
-            let r = bench::bench_train(c, updates as usize, aols_history as usize)?;
             if json {
                 println!("{}", serde_json::json!(r));
             } else {
-                print!("{}", r.table(env));
+                print!("{}", r.table(EnvKind::parse(&r.env).map_err(|e| Failure::Run(e.to_string()))?));
             }
             Ok(())
         }
@@ -897,7 +925,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
         Command::Sweep { plan, out, scheduler, jobs, cell, dry_run, sbatch_arg, status, collect, json } => {
             let exe =
                 std::env::current_exe().map_err(|e| Failure::Run(format!("cannot find mow-train's own path: {e}")))?;
-            let parse = |a: &[String]| parse_train(a).map(|t| t.config());
+            let parse = |a: &[String]| parse_train(a).map(|t| t.config.config());
             let args = SweepArgs { plan, out, scheduler, jobs, cell, dry_run, sbatch_arg, status, collect, json };
             Ok(scheduler::sweep(args, &parse, &exe)?)
         }
@@ -910,25 +938,16 @@ fn run(cli: Cli) -> Result<(), Failure> {
             Ok(())
         }
         Command::Train(args) => {
-            let config = args.config();
-            if config.algo != "ppo-mw" && config.aols_window != 0 {
-                return Err(Failure::Input(
-                    "--aols-window is for --algo ppo-mw (no other algorithm solves an optimistic bound)".into(),
-                ));
+            let config = args.config.config();
+            args.config.check_algo(&config)?;
+            if args.print_config {
+                config.validate()?;
+                println!("{}", serde_json::to_string_pretty(&config).expect("a configuration serialises"));
+                return Ok(());
             }
-            if config.algo != "ppo-pref" && args.pref_alpha.is_some() {
-                return Err(Failure::Input(
-                    "--pref-alpha is for --algo ppo-pref (no other algorithm draws preferences)".into(),
-                ));
-            }
-            if config.algo != "ppo-mw" && (args.aols_solver.is_some() || args.aols_pin_extremes.is_some()) {
-                return Err(Failure::Input(
-                    "--aols-solver and --aols-pin-extremes are for --algo ppo-mw (no other algorithm solves an optimistic bound)"
-                        .into(),
-                ));
-            }
+            let out = args.out.clone().expect("clap requires --out without --print-config");
             config.validate()?;
-            runs::refuse_existing_run(&args.out)?;
+            runs::refuse_existing_run(&out)?;
             let steps = (config.num_updates() * config.batch_size()) as u64;
             if steps != config.total_steps {
                 eprintln!(
@@ -947,11 +966,11 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 config.env,
                 config.total_steps,
                 config.seed,
-                args.out.display()
+                out.display()
             );
             let mut progress = Progress::new();
             let mut tb = TbSink::open(args.tensorboard.as_deref())?;
-            let state = runs::start(&args.out, config, &mut |s, m| {
+            let state = runs::start(&out, config, &mut |s, m| {
                 tb.add(m);
                 progress.update(s, m)
             })?;
@@ -960,7 +979,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 state.update,
                 state.global_step,
                 state.elapsed_s,
-                args.out.display()
+                out.display()
             );
             Ok(())
         }
@@ -1152,7 +1171,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
 /// is then refused as a bad value of `--steps`, not as an unknown flag "-1".
 fn parse_cli() -> Cli {
     use clap::{CommandFactory, FromArgMatches};
-    let cmd = Cli::command().mut_subcommands(|c| c.allow_negative_numbers(true));
+    let cmd = help_with_defaults(Cli::command().mut_subcommands(|c| c.allow_negative_numbers(true)));
     Cli::from_arg_matches(&cmd.get_matches()).unwrap_or_else(|e| e.exit())
 }
 

@@ -272,7 +272,12 @@ fn matrix_cell(dir: &std::path::Path, label: &str, seed: u64, algo: &str, weight
     std::fs::create_dir_all(&d).unwrap();
     // A whole config, as `train` writes it.
     let mut c = mow_train::algo::ppo::PpoConfig::defaults(mow_train::env::EnvKind::Humanoid);
-    (c.algo, c.seed, c.threads, c.weights) = (algo.into(), seed, seed as usize, weights.map(|w| w.to_vec()));
+    (c.algo, c.seed, c.threads, c.weights) = (
+        <mow_train::algo::config::Algo as clap::ValueEnum>::from_str(algo, false).unwrap(),
+        seed,
+        seed as usize,
+        weights.map(|w| w.to_vec()),
+    );
     let cfg = serde_json::to_value(&c).unwrap();
     std::fs::write(d.join(format!("config_seed{seed}.json")), cfg.to_string()).unwrap();
     let names = ["mel", "mer", "lvel", "qctrl", "qim"];
@@ -525,4 +530,118 @@ fn train_refuses_a_file_or_a_run_as_out_before_it_starts() {
     assert!(err.contains("already holds a run") && !err.contains("training"), "{err}");
     assert_eq!(std::fs::read_to_string(runf.join("metrics.jsonl")).unwrap(), "{\"update\":1}\n");
     assert!(!runf.join("config.json").exists());
+}
+
+/// `train --print-config`: the configuration a command would train with, nothing written.
+fn printed_config(args: &[&str]) -> serde_json::Value {
+    let (code, out, err) = run(bin().args(["train", "--print-config"]).args(args));
+    assert_eq!(code, 0, "{args:?}: {err}");
+    serde_json::from_str(&out).unwrap()
+}
+
+#[test]
+fn a_preset_sets_every_field_not_given_and_a_given_flag_wins() {
+    // The paper's PPO_MW: Algorithm 2's values, on every field the preset changes.
+    let paper = printed_config(&["--preset", "paper", "--algo", "ppo-mw"]);
+    assert_eq!(
+        (&paper["w_beta"], &paper["row_schedule"], &paper["value_units"], &paper["num_steps"]),
+        (
+            &serde_json::json!(1.0),
+            &serde_json::json!("sequential"),
+            &serde_json::json!("normalised"),
+            &serde_json::json!(2048)
+        )
+    );
+    assert_eq!((&paper["aols_window"], &paper["aols_solver"]), (&serde_json::json!(0), &serde_json::json!("clarabel")));
+    // A flag wins over the preset, and only its own field moves.
+    let mut flagged =
+        printed_config(&["--preset", "paper", "--algo", "ppo-mw", "--w-beta", "0.3", "--num-steps", "64"]);
+    assert_eq!((&flagged["w_beta"], &flagged["num_steps"]), (&serde_json::json!(0.3), &serde_json::json!(64)));
+    flagged["w_beta"] = paper["w_beta"].clone();
+    flagged["num_steps"] = paper["num_steps"].clone();
+    assert_eq!(flagged, paper);
+    // The default preset: the env's own defaults (Humanoid's shorter updates), the bound for PPO_MW
+    // only, and a flag the user gives equal to a default stays given.
+    let h = printed_config(&["--algo", "ppo-mw"]);
+    let s = printed_config(&["--algo", "ppo-mw", "--env", "humanoid-standup"]);
+    assert_eq!((&h["num_steps"], &h["init_log_std"]), (&serde_json::json!(512), &serde_json::json!(-0.5)));
+    assert_eq!((&s["num_steps"], &s["num_envs"]), (&serde_json::json!(2048), &serde_json::json!(2)));
+    assert_eq!((&h["aols_window"], &h["row_schedule"]), (&serde_json::json!(20), &serde_json::json!("mean")));
+    let ppo = printed_config(&["--algo", "ppo"]);
+    assert_eq!((&ppo["aols_window"], &ppo["aols_pin_extremes"]), (&serde_json::json!(0), &serde_json::json!(false)));
+    assert_eq!(printed_config(&["--objective", "MER", "--no-anneal-lr"])["anneal_lr"], serde_json::json!(false));
+    // A bad value is refused by name before anything else (the closed sets are enums).
+    for (flag, bad) in [("--row-schedule", "meen"), ("--algo", "ppo-mvw"), ("--activation", "gelu")] {
+        let (code, _, err) = run(bin().args(["train", "--print-config", flag, bad]));
+        assert_eq!(code, 2, "{flag}: {err}");
+        assert!(err.contains(bad), "{flag}: {err}");
+    }
+    // --out is needed only to train.
+    let (code, _, err) = run(bin().args(["train", "--algo", "ppo"]));
+    assert_eq!(code, 2);
+    assert!(err.contains("--out"), "{err}");
+}
+
+#[test]
+fn help_shows_each_default_as_the_presets_hold_it() {
+    for sub in ["train", "bench-train"] {
+        let (code, out, err) = run(bin().args([sub, "--help"]));
+        assert_eq!(code, 0, "{err}");
+        let flat = out.split_whitespace().collect::<Vec<_>>().join(" ");
+        for want in [
+            "Steps per env per update [default: 512 on humanoid; 2048 on humanoid-standup, mo-humanoid; --preset paper: 2048]",
+            "[default: 20; --preset paper: 0]",
+            "[default: 0.2; --preset paper: 1.0]",
+            "[default: 0.99]",
+        ] {
+            assert!(flat.contains(want), "{sub}: {want}\n{out}");
+        }
+    }
+}
+
+#[test]
+fn bench_train_continues_from_a_runs_checkpoint_and_leaves_it_as_it_was() {
+    let dir = tempfile::tempdir().unwrap();
+    let run_dir = dir.path().join("run");
+    let (code, _, err) = run(bin()
+        .args([
+            "train",
+            "--algo",
+            "ppo-mw",
+            "--steps",
+            "512",
+            "--num-envs",
+            "2",
+            "--num-steps",
+            "128",
+            "--num-minibatches",
+            "4",
+            "--update-epochs",
+            "1",
+            "--threads",
+            "2",
+            "--out",
+        ])
+        .arg(&run_dir));
+    assert_eq!(code, 0, "{err}");
+    let before = std::fs::read(run_dir.join("checkpoint.json")).unwrap();
+    let (code, out, err) =
+        run(bin().args(["bench-train", "--json", "--updates", "2", "--threads", "1", "--from-run"]).arg(&run_dir));
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    // 2 updates were trained; the warm-up and 2 measured ones follow, of the run's own
+    // configuration (PPO_MW, 2 envs x 128 steps), and the replay of their actions, reset as the
+    // resumed envs were, ended as many episodes (or the command would have failed).
+    assert_eq!((v["from_update"].as_u64(), v["updates"].as_u64()), (Some(2), Some(2)), "{v}");
+    assert_eq!((v["algo"].as_str(), v["num_envs"].as_u64(), v["threads"].as_u64()), (Some("ppo-mw"), Some(2), Some(1)));
+    assert_eq!(v["env_steps"], 3 * 2 * 128);
+    assert!(v["from_run"].as_str().unwrap().ends_with("run"));
+    assert!(v["train_over_replay"].as_f64().unwrap().is_finite());
+    assert_eq!(std::fs::read(run_dir.join("checkpoint.json")).unwrap(), before, "the checkpoint is only read");
+    // A flag it would ignore is refused; so is a folder that holds no run.
+    let (code, _, err) = run(bin().args(["bench-train", "--num-steps", "64", "--from-run"]).arg(&run_dir));
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("only --threads"), "{err}");
+    let (code, _, err) = run(bin().args(["bench-train", "--from-run"]).arg(dir.path()));
+    assert_eq!(code, 2, "{err}");
 }

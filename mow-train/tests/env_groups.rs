@@ -11,7 +11,7 @@ use mow_train::env::vector::VecEnv;
 
 fn config(groups: usize, threads: usize, updates: u64) -> PpoConfig {
     let mut c = PpoConfig::defaults(EnvKind::Humanoid);
-    c.algo = "ppo-mw".into();
+    c.algo = mow_train::algo::config::Algo::PpoMw;
     (c.num_envs, c.num_steps, c.num_minibatches, c.update_epochs) = (4, 64, 4, 2);
     (c.threads, c.seed, c.env_groups) = (threads, 5, groups);
     c.total_steps = updates * 256;

@@ -5,6 +5,7 @@
 //! Contract: for a given configuration (seed included) and env count, training is
 //! deterministic on any thread count; every failure is a [`ppo::TrainError`], never a panic.
 
+pub mod config;
 pub mod nn;
 pub mod normalize;
 pub mod ols;

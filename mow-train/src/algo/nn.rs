@@ -55,12 +55,8 @@ pub struct Cache {
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Mlp {
     pub shape: Shape,
-    pub activation: String,
+    pub activation: Activation,
     pub params: Vec<f32>,
-}
-
-fn act_of(name: &str) -> Activation {
-    if name == "tanh" { Activation::Tanh } else { Activation::Relu }
 }
 
 impl Mlp {
@@ -83,11 +79,11 @@ impl Mlp {
                 *p = gain * *v as f32;
             }
         }
-        Mlp { shape, activation: activation.name().to_string(), params }
+        Mlp { shape, activation, params }
     }
 
     pub fn activation(&self) -> Activation {
-        act_of(&self.activation)
+        self.activation
     }
 
     fn w(&self, off: usize, i: usize, o: usize) -> DMatrixView<'_, f32> {
@@ -544,7 +540,10 @@ mod tests {
             off += i * o + o;
             if l + 2 < s.len() {
                 for v in y.iter_mut() {
-                    *v = if net.activation == "tanh" { v.tanh() } else { v.max(0.0) };
+                    *v = match net.activation {
+                        Activation::Tanh => v.tanh(),
+                        Activation::Relu => v.max(0.0),
+                    };
                 }
             }
             cur = y;

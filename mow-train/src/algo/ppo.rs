@@ -23,457 +23,12 @@ use rand_distr::StandardNormal;
 use crate::algo::nn::{Adam, Cache, Mlp, Shape};
 use crate::algo::normalize::RunningMeanStd;
 use crate::deploy::policy::{PolicySnapshot, SnapshotProvenance};
+use crate::env::EnvError;
 use crate::env::vector::{EnvGroup, EnvStep, VecEnv};
-use crate::env::{EnvError, EnvKind};
-use mow_core::nn::Activation;
 
-/// Every hyperparameter, with its default. All are CLI flags of `mow-train train` and saved
-/// in the run folder's `config.json`.
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct PpoConfig {
-    /// `humanoid`, `humanoid-standup` or `mo-humanoid`.
-    pub env: String,
-    /// `ppo` (single objective), `ppo-mw`, `ppo-ccs` or `ppo-linear`.
-    pub algo: String,
-    /// PPO: the objective whose reward is maximised (`mer` is Gymnasium's own reward). The
-    /// multi-objective algorithms train every objective and report this one's return.
-    pub objective: String,
-    /// Total env steps to train for.
-    pub total_steps: u64,
-    pub seed: u64,
-    /// Worker threads stepping the envs.
-    pub threads: usize,
-    /// Parallel environments (paper: 8 for Humanoid, 2 for Standup).
-    pub num_envs: usize,
-    /// Steps per env per update (paper: 2048).
-    pub num_steps: usize,
-    /// Discount (paper: 0.99).
-    pub gamma: f64,
-    /// GAE lambda (paper: 0.95).
-    pub gae_lambda: f64,
-    /// Adam learning rate (paper: 3e-4).
-    pub learning_rate: f32,
-    /// Anneal the learning rate linearly to 0 over the run.
-    pub anneal_lr: bool,
-    /// Epochs over each batch.
-    pub update_epochs: usize,
-    /// Minibatches per epoch (batch / this = minibatch size).
-    pub num_minibatches: usize,
-    /// Surrogate clipping coefficient (paper: 0.2).
-    pub clip_coef: f32,
-    /// Clip the value loss around the old values, as PPO2 does.
-    pub clip_vloss: bool,
-    /// Entropy bonus coefficient.
-    pub ent_coef: f32,
-    /// Value loss coefficient.
-    pub vf_coef: f32,
-    /// Global gradient-norm clip.
-    pub max_grad_norm: f32,
-    /// Standardise advantages per minibatch.
-    pub norm_adv: bool,
-    /// Clip of normalised observations.
-    pub obs_clip: f32,
-    /// Clip of normalised rewards.
-    pub reward_clip: f32,
-    /// Actor hidden sizes (paper: 64, 64).
-    pub actor_hidden: Vec<usize>,
-    /// Critic hidden sizes (paper: 64).
-    pub critic_hidden: Vec<usize>,
-    /// `relu` (paper) or `tanh`.
-    pub activation: String,
-    /// Initial log standard deviation of the Gaussian actor.
-    pub init_log_std: f32,
-    /// Adam epsilon.
-    pub adam_eps: f32,
-    /// Write a checkpoint every this many updates.
-    pub checkpoint_every: usize,
-    /// `ppo-linear`: the fixed objective weights (one per objective of the env, summing to 1).
-    #[serde(default)]
-    pub weights: Option<Vec<f64>>,
-    /// `ppo-mw`: AOLS tolerance eps (candidates need Delta > eps; Delta_r below it may stop).
-    #[serde(default = "default_aols_eps")]
-    pub aols_eps: f64,
-    /// `ppo-mw`/`ppo-ccs`: W_i <- (1 - beta) W_i + beta m_i (1 is the paper's literal rule;
-    /// the default 0.2 lets W settle). Configs written before the default changed read as 1.
-    #[serde(default = "default_w_beta_literal")]
-    pub w_beta: f64,
-    /// `ppo-mw`/`ppo-ccs`: most value vectors kept in S (oldest dropped first).
-    #[serde(default = "default_max_values")]
-    pub max_values: usize,
-    /// `ppo-mw`/`ppo-ccs`: update every row of W on the whole batch instead of its 1/I chunk.
-    #[serde(default)]
-    pub whole_batch_rows: bool,
-    /// `ppo-mw`/`ppo-ccs`: a preference over the actor's rows: row i's advantages are scaled by
-    /// `I * w_i / sum(w)` before the epochs (None: every row weighs the same, the paper's
-    /// reading). Not in the paper; docs/TRAINING.md.
-    #[serde(default)]
-    pub row_weights: Option<Vec<f64>>,
-    /// `ppo-mw`: stop once Delta_r stays below `aols_eps` for this many updates (0: never).
-    #[serde(default)]
-    pub stop_after_converged: usize,
-    /// `ppo-mw`/`ppo-ccs`: how the I rows train the actor. `mean` (the default): every sample
-    /// of the whole batch carries the mean over the I rows of their advantages
-    /// A^i = sum_j w_ij A^j (each standardised over the batch, weighted by `row_weights` when
-    /// given): the expectation of what an interleaved sample carries, without the noise of
-    /// drawing one row per sample. `interleaved` (the default before `mean` was measured):
-    /// every minibatch mixes the rows' sequences, each sample carrying its own row's
-    /// advantage (standardised per row), so the actor takes as many steps as PPO and no row
-    /// has the last word. `sequential`: Algorithm 2 as written, row 1's sequence first, then
-    /// row 2's, and so on. Configs written before this field existed read as `sequential`.
-    #[serde(default = "default_row_schedule_literal")]
-    pub row_schedule: String,
-    /// `ppo-mw`: which candidate of a cell of Q becomes the row's marginal weight. `delta`
-    /// (the paper's, and the default): the largest maximal improvement Delta. `own-weight`:
-    /// the largest own weight w_i, PPO_CCS's rule on AOLS's queue (not in the paper; it keeps
-    /// W nearer the identity).
-    #[serde(default = "default_marginal_rule")]
-    pub marginal_rule: String,
-    /// `ppo-mw` with the `delta` rule: only candidates whose own weight w_i is at least this
-    /// floor compete on Delta (none in the cell: the largest w_i). 0 (the default) is the
-    /// paper's rule; 1 is `own-weight` in effect. Between the two rules; not in the paper.
-    #[serde(default)]
-    pub marginal_floor: f64,
-    /// Objectives reported as a mean per step (LVel, QCtrl, QIm) as rates: when true, a
-    /// termination does not end them; their last rate is held (r + gamma V(s_t)). When false
-    /// (the default, and the paper-literal reading), a fall ends them like every objective, so
-    /// the cost objectives gain from falling; measured, holding them did not help (RESULTS.md).
-    #[serde(default)]
-    pub rates_continue_at_termination: bool,
-    /// `ppo-mw`/`ppo-ccs`: the units W and AOLS work in. `original`: value vectors in each
-    /// objective's own units (critic value x its return scale), so that A^i = sum_j w_ij s_j A^j
-    /// with s_j the scale. `normalised`: the critics' normalised units, whose scales drift as
-    /// the running return std moves. Configs written before this field existed read as
-    /// `normalised`.
-    #[serde(default = "default_value_units_literal")]
-    pub value_units: String,
-    /// Env groups of the rollout (must divide `num_envs`). 1 (the default): every env steps
-    /// together (lockstep) and the running statistics take all envs each step. G > 1: G groups,
-    /// each on its own worker thread with no barrier between the groups' steps (EnvPool-style),
-    /// each normalising with the rollout's starting statistics updated by its own envs and
-    /// sampling from its own generator; the shared statistics take every step of all envs in
-    /// lockstep order at the rollout's end. Faster on several threads; other numbers (depending
-    /// on G, never on the thread count). Not in the paper; docs/TRAINING.md.
-    #[serde(default = "default_env_groups")]
-    pub env_groups: usize,
-    /// `ppo-mw`: AOLS keeps the visited weights of the last this many updates (at most
-    /// `aols_window x I` of them, the newest; docs/TRAINING.md, "Bounded AOLS"). Each optimistic
-    /// bound is an LP with one constraint per visited weight, so unbounded (0: `--preset paper`,
-    /// and configs written before this field) an AOLS step costs more with every update and a
-    /// run's cost grows with the square of its length. Not in the paper, whose loop stops on a
-    /// time-out instead. `ppo-ccs` has no bound to solve and keeps every visited weight.
-    #[serde(default)]
-    pub aols_window: usize,
-    /// `ppo-mw`: the solver of AOLS's optimistic bounds (`--aols-solver`): `simplex`, a dense
-    /// simplex on the bound's dual written for these LPs of I rows (about 50 times faster than
-    /// clarabel at 100 visited weights, docs/RESULTS.md "Bounded AOLS"; the default), or
-    /// `clarabel`, the interior-point solver every run before this field used (`--preset
-    /// paper`, and configs without the field, so that they keep their numbers). Not in the
-    /// paper, which names no solver.
-    #[serde(default)]
-    pub aols_solver: crate::algo::ols::LpSolver,
-    /// `ppo-mw` with `aols_window`: keep the extreme weights e_i (visited at the first update,
-    /// W starting as the identity) beyond the window (`--aols-pin-extremes`; the default, and
-    /// false for `--preset paper` and configs without the field). Without them most bounds of
-    /// a windowed AOLS are infinite and Delta stops ranking the corners (docs/TRAINING.md,
-    /// "Bounded AOLS"). Not in the paper, whose AOLS is unbounded.
-    #[serde(default)]
-    pub aols_pin_extremes: bool,
-    /// `ppo-pref`: the concentration of the symmetric Dirichlet each env draws its episode's
-    /// preference from (1: uniform over the simplex; larger: nearer the centre; smaller: nearer
-    /// the corners). Not in the paper (issue 22).
-    #[serde(default = "default_pref_alpha")]
-    pub pref_alpha: f64,
-}
-
-fn default_pref_alpha() -> f64 {
-    1.0
-}
-
-/// The accepted `init_log_std` (a policy's initial action noise, as log std): outside it a
-/// run either cannot explore (std below 1e-4) or saturates every actuator from the first step.
-pub const INIT_LOG_STD_RANGE: (f32, f32) = (-10.0, 2.0);
-
-/// [`PpoConfig::defaults`]' `aols_window`: measured in docs/RESULTS.md, "Bounded AOLS".
-pub const DEFAULT_AOLS_WINDOW: usize = 20;
-
-fn default_env_groups() -> usize {
-    1
-}
-
-fn default_value_units_literal() -> String {
-    "normalised".into()
-}
-
-fn default_row_schedule_literal() -> String {
-    "sequential".into()
-}
-
-fn default_marginal_rule() -> String {
-    "delta".into()
-}
-
-fn default_aols_eps() -> f64 {
-    1e-3
-}
-fn default_w_beta_literal() -> f64 {
-    1.0
-}
-fn default_max_values() -> usize {
-    32
-}
-
-impl PpoConfig {
-    /// `mow-train train`'s defaults: the best configuration measured on each env
-    /// (docs/RESULTS.md, "Defaults"), shared by every algorithm. On Humanoid they differ from
-    /// [`PpoConfig::paper`]'s PPO values in shorter updates (`num_steps` 512 instead of 2048:
-    /// four times as many updates per million steps) and a smaller initial action noise
-    /// (`init_log_std` -0.5, std 0.61 instead of 1 for actions bounded by +-0.4). On
-    /// HumanoidStandup those two values were measured worse (2 envs x 512 steps is a batch of
-    /// 1,024), so it keeps the paper's; mo-humanoid keeps them too (only they were measured).
-    ///
-    /// On every env, PPO_MW's and PPO_CCS's rows train the actor with `row_schedule` `mean`
-    /// (every sample carries the mean of the rows' standardised advantages), measured better
-    /// than the interleaved rows of the base on both envs, three seeds each (docs/RESULTS.md,
-    /// "The Pareto yardstick").
-    pub fn defaults(env: EnvKind) -> PpoConfig {
-        let base = PpoConfig {
-            row_schedule: "mean".into(),
-            aols_window: DEFAULT_AOLS_WINDOW,
-            aols_solver: crate::algo::ols::LpSolver::Simplex,
-            aols_pin_extremes: true,
-            ..PpoConfig::base(env)
-        };
-        match env {
-            EnvKind::Humanoid => PpoConfig { num_steps: 512, init_log_std: -0.5, ..base },
-            EnvKind::HumanoidStandup | EnvKind::MoHumanoid => base,
-        }
-    }
-
-    /// The paper's values (`--preset paper`): PPO's hyperparameters as the paper gives them
-    /// (8 envs, 2 for Standup, x 2048 steps, initial log-std 0) and PPO_MW as Algorithm 2 is
-    /// written (W_i replaced by the marginal weight, beta 1; rows trained one after the other;
-    /// W in the critics' normalised units). docs/TRAINING.md lists each value.
-    pub fn paper(env: EnvKind) -> PpoConfig {
-        PpoConfig {
-            w_beta: 1.0,
-            row_schedule: "sequential".into(),
-            value_units: "normalised".into(),
-            ..PpoConfig::base(env)
-        }
-    }
-
-    /// The paper's PPO hyperparameters with mow's PPO_MW reading (beta 0.2, interleaved rows,
-    /// W in original units; docs/TRAINING.md): the defaults before issue 10, kept as the base
-    /// both presets are built from.
-    fn base(env: EnvKind) -> PpoConfig {
-        PpoConfig {
-            env: env.name().into(),
-            algo: "ppo".into(),
-            objective: match env {
-                EnvKind::HumanoidStandup => "standup".into(),
-                EnvKind::MoHumanoid => "velocity".into(),
-                EnvKind::Humanoid => "mer".into(),
-            },
-            total_steps: 1_000_000,
-            seed: 1,
-            threads: crate::run::cores(),
-            num_envs: if env == EnvKind::HumanoidStandup { 2 } else { 8 },
-            num_steps: 2048,
-            gamma: 0.99,
-            gae_lambda: 0.95,
-            learning_rate: 3e-4,
-            anneal_lr: true,
-            update_epochs: 10,
-            num_minibatches: 32,
-            clip_coef: 0.2,
-            clip_vloss: false,
-            ent_coef: 0.0,
-            vf_coef: 0.5,
-            max_grad_norm: 0.5,
-            norm_adv: true,
-            obs_clip: 10.0,
-            reward_clip: 10.0,
-            actor_hidden: vec![64, 64],
-            critic_hidden: vec![64],
-            activation: "relu".into(),
-            init_log_std: 0.0,
-            adam_eps: 1e-5,
-            checkpoint_every: 5,
-            weights: None,
-            aols_eps: default_aols_eps(),
-            w_beta: 0.2,
-            max_values: default_max_values(),
-            whole_batch_rows: false,
-            row_weights: None,
-            stop_after_converged: 0,
-            row_schedule: "interleaved".into(),
-            marginal_rule: default_marginal_rule(),
-            marginal_floor: 0.0,
-            rates_continue_at_termination: false,
-            value_units: "original".into(),
-            env_groups: 1,
-            aols_window: 0,
-            aols_solver: crate::algo::ols::LpSolver::Clarabel,
-            aols_pin_extremes: false,
-            pref_alpha: default_pref_alpha(),
-        }
-    }
-
-    /// The algorithms that keep W (one critic per objective).
-    pub fn multi_objective(&self) -> bool {
-        matches!(self.algo.as_str(), "ppo-mw" | "ppo-ccs" | "ppo-linear" | "ppo-pref")
-    }
-
-    /// `ppo-pref`: the actor and the critics take a preference over the objectives (one
-    /// weight each) after the normalised observation.
-    pub fn preference_conditioned(&self) -> bool {
-        self.algo == "ppo-pref"
-    }
-
-    pub fn kind(&self) -> Result<EnvKind, TrainError> {
-        EnvKind::parse(&self.env).map_err(|e| TrainError::Config(e.to_string()))
-    }
-
-    pub fn batch_size(&self) -> usize {
-        self.num_envs * self.num_steps
-    }
-
-    pub fn num_updates(&self) -> usize {
-        (self.total_steps as usize).div_ceil(self.batch_size()).max(1)
-    }
-
-    /// Checks every value; the message names the flag.
-    pub fn validate(&self) -> Result<(), TrainError> {
-        let kind = self.kind()?;
-        let bad = |s: String| Err(TrainError::Config(s));
-        if mow_core::objectives::index_of(kind.objectives(), &self.objective).is_none() {
-            let names: Vec<&str> = kind.objectives().iter().map(|o| o.name).collect();
-            return bad(format!(
-                "--objective {} is not an objective of {}; choose one of {}",
-                self.objective,
-                kind,
-                names.join(", ")
-            ));
-        }
-        match self.algo.as_str() {
-            "ppo" | "ppo-mw" | "ppo-ccs" => {}
-            "ppo-pref" => {
-                if !(self.pref_alpha.is_finite() && self.pref_alpha > 0.0 && self.pref_alpha <= 1e3) {
-                    return bad(format!("--pref-alpha must be a positive number up to 1000, got {}", self.pref_alpha));
-                }
-            }
-            "ppo-linear" => {
-                let n = kind.objectives().len();
-                match &self.weights {
-                    Some(w)
-                        if w.len() == n
-                            && w.iter().all(|&x| x.is_finite() && x >= 0.0)
-                            && (w.iter().sum::<f64>() - 1.0).abs() < 1e-6 => {}
-                    _ => {
-                        return bad(format!(
-                            "--algo ppo-linear needs --weights with {n} non-negative numbers summing to 1"
-                        ));
-                    }
-                }
-            }
-            other => return bad(format!("--algo {other} is not one of ppo, ppo-mw, ppo-ccs, ppo-linear, ppo-pref")),
-        }
-        if self.weights.is_some() && self.algo != "ppo-linear" {
-            return bad(format!(
-                "--weights is for --algo ppo-linear (--algo {} would ignore it; PPO_MW and PPO_CCS take a preference as --row-weights)",
-                self.algo
-            ));
-        }
-        if !(self.init_log_std.is_finite()
-            && (INIT_LOG_STD_RANGE.0..=INIT_LOG_STD_RANGE.1).contains(&self.init_log_std))
-        {
-            return bad(format!(
-                "--init-log-std must lie in [{}, {}] (an action std from 4.5e-5 to 7.4), got {}",
-                INIT_LOG_STD_RANGE.0, INIT_LOG_STD_RANGE.1, self.init_log_std
-            ));
-        }
-        if let Some(w) = &self.row_weights {
-            let n = kind.objectives().len();
-            let ok = w.len() == n && w.iter().all(|&x| x.is_finite() && x >= 0.0) && w.iter().sum::<f64>() > 0.0;
-            if !ok || !matches!(self.algo.as_str(), "ppo-mw" | "ppo-ccs") {
-                return bad(format!("--row-weights is for ppo-mw and ppo-ccs: {n} non-negative numbers, not all zero"));
-            }
-        }
-        let beta_ok = self.w_beta > 0.0 && self.w_beta <= 1.0;
-        let eps_ok = self.aols_eps.is_finite() && self.aols_eps >= 0.0;
-        if !beta_ok || !eps_ok || self.max_values == 0 {
-            return bad("--w-beta must lie in (0, 1], --aols-eps must be >= 0 and --max-values positive".into());
-        }
-        if !matches!(self.marginal_rule.as_str(), "delta" | "own-weight") {
-            return bad(format!("--marginal-rule {} is not delta or own-weight", self.marginal_rule));
-        }
-        let floor_ok = self.marginal_floor == 0.0
-            || (self.marginal_floor > 0.0
-                && self.marginal_floor <= 1.0
-                && self.algo == "ppo-mw"
-                && self.marginal_rule == "delta");
-        if !floor_ok {
-            return bad(format!(
-                "--marginal-floor {} must lie in [0, 1] and is for --algo ppo-mw with --marginal-rule delta",
-                self.marginal_floor
-            ));
-        }
-        if !matches!(self.row_schedule.as_str(), "interleaved" | "sequential" | "mean") {
-            return bad(format!("--row-schedule {} is not interleaved, sequential or mean", self.row_schedule));
-        }
-        if self.value_units != "original" && self.value_units != "normalised" {
-            return bad(format!("--value-units {} is not original or normalised", self.value_units));
-        }
-        if self.num_envs == 0 || self.num_steps == 0 || self.update_epochs == 0 || self.num_minibatches == 0 {
-            return bad("--num-envs, --num-steps, --update-epochs and --num-minibatches must be positive".into());
-        }
-        if !self.batch_size().is_multiple_of(self.num_minibatches) {
-            return bad(format!(
-                "--num-minibatches {} must divide the batch of {} steps",
-                self.num_minibatches,
-                self.batch_size()
-            ));
-        }
-        if !(0.0..=1.0).contains(&self.gamma) || !(0.0..=1.0).contains(&self.gae_lambda) {
-            return bad("--gamma and --gae-lambda must lie in [0, 1]".into());
-        }
-        for (name, v) in [
-            ("--learning-rate", self.learning_rate),
-            ("--clip-coef", self.clip_coef),
-            ("--max-grad-norm", self.max_grad_norm),
-            ("--obs-clip", self.obs_clip),
-            ("--reward-clip", self.reward_clip),
-            ("--adam-eps", self.adam_eps),
-        ] {
-            if !(v.is_finite() && v > 0.0) {
-                return bad(format!("{name} must be a positive number, got {v}"));
-            }
-        }
-        if !(self.ent_coef.is_finite() && self.ent_coef >= 0.0 && self.vf_coef.is_finite() && self.vf_coef >= 0.0) {
-            return bad("--ent-coef and --vf-coef must be non-negative".into());
-        }
-        if self.activation != "relu" && self.activation != "tanh" {
-            return bad(format!("--activation {} is not relu or tanh", self.activation));
-        }
-        if self.actor_hidden.is_empty()
-            || self.actor_hidden.len() > 4
-            || self.critic_hidden.len() > 4
-            || self.actor_hidden.iter().chain(&self.critic_hidden).any(|&h| h == 0 || h > 1024)
-        {
-            return bad("hidden sizes must be 1..=4 layers of 1..=1024 units".into());
-        }
-        if self.env_groups == 0 || !self.num_envs.is_multiple_of(self.env_groups) {
-            return bad(format!(
-                "--env-groups {} must be positive and divide --num-envs {}",
-                self.env_groups, self.num_envs
-            ));
-        }
-        if self.threads == 0 {
-            return bad("--threads must be positive".into());
-        }
-        Ok(())
-    }
-}
+pub use crate::algo::config::{
+    Algo, DEFAULT_AOLS_WINDOW, INIT_LOG_STD_RANGE, MarginalRule, PpoConfig, Preset, RowSchedule, ValueUnits,
+};
 
 #[derive(Debug, thiserror::Error)]
 pub enum TrainError {
@@ -548,7 +103,7 @@ impl TrainState {
         let kind = config.kind()?;
         let obj = mow_core::objectives::index_of(kind.objectives(), &config.objective).unwrap();
         let mut rng = rand::rngs::StdRng::seed_from_u64(config.seed ^ 0xa11ce);
-        let act = if config.activation == "tanh" { Activation::Tanh } else { Activation::Relu };
+        let act = config.activation;
         // The sizes and the action bounds are the env's (348 observations, 17 actuators in
         // +-0.4 for the humanoids with Gymnasium's default arguments).
         let env = crate::env::Env::new(kind)?;
@@ -578,26 +133,26 @@ impl TrainState {
         for i in 0..k {
             w[i * k + i] = 1.0;
         }
-        let adv_weights: Vec<f32> = match (&config.weights, config.algo.as_str()) {
-            (Some(ws), "ppo-linear") => ws.iter().map(|&x| x as f32).collect(),
+        let adv_weights: Vec<f32> = match (&config.weights, config.algo) {
+            (Some(ws), Algo::PpoLinear) => ws.iter().map(|&x| x as f32).collect(),
             _ => vec![1.0; 1].into_iter().chain(std::iter::repeat_n(0.0, k - 1)).collect(),
         };
-        if let (Some(ws), "ppo-linear") = (&config.weights, config.algo.as_str()) {
+        if let (Some(ws), Algo::PpoLinear) = (&config.weights, config.algo) {
             for i in 0..k {
                 w[i * k..(i + 1) * k].copy_from_slice(ws);
             }
         }
-        let aols = match config.algo.as_str() {
-            "ppo-mw" => {
+        let aols = match config.algo {
+            Algo::PpoMw => {
                 let mut a = crate::algo::ols::Aols::new(k, config.aols_eps, config.max_values, false);
-                a.own_weight_rule = config.marginal_rule == "own-weight";
+                a.own_weight_rule = config.marginal_rule == MarginalRule::OwnWeight;
                 a.own_weight_floor = config.marginal_floor;
                 a.max_visited = config.aols_window.saturating_mul(k);
                 a.solver = config.aols_solver;
                 a.pin_extremes = config.aols_pin_extremes;
                 Some(a)
             }
-            "ppo-ccs" => Some(crate::algo::ols::Aols::new(k, 0.0, config.max_values, true)),
+            Algo::PpoCcs => Some(crate::algo::ols::Aols::new(k, 0.0, config.max_values, true)),
             _ => None,
         };
         Ok(TrainState {
@@ -662,7 +217,7 @@ impl TrainState {
                 Some(k) => {
                     let mut c = self.critics[k].to_params();
                     let s = self.ret_rms[k].std(1e-8)[0] as f32;
-                    if self.config.multi_objective() && self.config.value_units == "original" {
+                    if self.config.multi_objective() && self.config.value_units == ValueUnits::Original {
                         // W works in original units: the scale is folded into the critic's
                         // last layer, so that the blob's critics, and Y = W V, read in original
                         // units (and the value scale is 1).
@@ -693,7 +248,7 @@ impl TrainState {
         }
         PolicySnapshot {
             env: kind.name().into(),
-            activation: self.config.activation.clone(),
+            activation: self.config.activation,
             obs_mean: self.obs_rms.mean.iter().map(|&m| m as f32).collect(),
             obs_inv_std: self.obs_rms.var.iter().map(|&v| mow_core::nn::inv_std(v as f32, 1e-8)).collect(),
             obs_clip: self.config.obs_clip,
@@ -706,7 +261,7 @@ impl TrainState {
             value_scale: scale,
             provenance: SnapshotProvenance {
                 env_id: kind.gym_id().into(),
-                algorithm: self.config.algo.clone(),
+                algorithm: self.config.algo.name().into(),
                 seed: self.config.seed,
                 env_steps: self.global_step,
             },
@@ -1440,7 +995,7 @@ pub fn gae(rew: &[f32], val: &[f32], done: &[bool], last_val: &[f32], gamma: f64
 /// the running return std with `--value-units original`, else 1.
 fn value_units(state: &TrainState) -> Vec<f64> {
     (0..state.objectives.len())
-        .map(|j| if state.config.value_units == "original" { state.ret_rms[j].std(1e-8)[0] } else { 1.0 })
+        .map(|j| if state.config.value_units == ValueUnits::Original { state.ret_rms[j].std(1e-8)[0] } else { 1.0 })
         .collect()
 }
 
@@ -1474,7 +1029,7 @@ fn actor_rows(state: &TrainState, buf: &RolloutBuffer, adv: &[Vec<f32>], unit: &
     if state.aols.is_none() {
         return vec![(0..batch).map(|c| (c, (0..k).map(|j| state.adv_weights[j] * adv[j][c]).sum())).collect()];
     }
-    if cfg.row_schedule == "mean" {
+    if cfg.row_schedule == RowSchedule::Mean {
         return vec![mean_row(state, adv, unit)];
     }
     let mut rows = Vec::with_capacity(k);
@@ -1482,7 +1037,7 @@ fn actor_rows(state: &TrainState, buf: &RolloutBuffer, adv: &[Vec<f32>], unit: &
         let cols = if cfg.whole_batch_rows { 0..batch } else { i * batch / k..(i + 1) * batch / k };
         let wi: Vec<f32> = (0..k).map(|j| (state.w[i * k + j] * unit[j]) as f32).collect();
         let mut row: Vec<(usize, f32)> = cols.map(|c| (c, (0..k).map(|j| wi[j] * adv[j][c]).sum())).collect();
-        if cfg.norm_adv && cfg.row_schedule == "interleaved" {
+        if cfg.norm_adv && cfg.row_schedule == RowSchedule::Interleaved {
             // Minibatches mix rows, so each row is standardised over its own sequence.
             let a: Vec<f32> = row.iter().map(|r| r.1).collect();
             let (m, sd) = (a.iter().sum::<f32>() / a.len() as f32, variance(&a).sqrt());
@@ -1495,7 +1050,7 @@ fn actor_rows(state: &TrainState, buf: &RolloutBuffer, adv: &[Vec<f32>], unit: &
         }
         rows.push(row);
     }
-    if cfg.row_schedule == "interleaved" { vec![rows.concat()] } else { rows }
+    if cfg.row_schedule == RowSchedule::Interleaved { vec![rows.concat()] } else { rows }
 }
 
 /// `--row-schedule mean`: one row over the whole batch whose sample c carries
@@ -1909,6 +1464,7 @@ fn variance(xs: &[f32]) -> f32 {
 mod tests {
     use super::*;
     use crate::algo::ols::LpSolver;
+    use crate::env::EnvKind;
 
     /// The minibatch loss `shard_grad` differentiates, written out directly.
     fn loss(state: &TrainState, data: &Batch, chunk: &[usize], adv: &[f32]) -> f64 {
@@ -2047,12 +1603,12 @@ mod tests {
             assert!(o.remove(k).is_some(), "{k}");
         }
         let old: PpoConfig = serde_json::from_value(v).unwrap();
-        assert_eq!(old.row_schedule, "sequential");
+        assert_eq!(old.row_schedule, RowSchedule::Sequential);
         assert!(!old.rates_continue_at_termination);
-        assert_eq!(old.value_units, "normalised");
+        assert_eq!(old.value_units, ValueUnits::Normalised);
         let new = PpoConfig::defaults(EnvKind::Humanoid);
-        assert_eq!(new.row_schedule, "mean");
-        assert_eq!(new.value_units, "original");
+        assert_eq!(new.row_schedule, RowSchedule::Mean);
+        assert_eq!(new.value_units, ValueUnits::Original);
     }
 
     #[test]
@@ -2060,8 +1616,11 @@ mod tests {
         for env in [EnvKind::Humanoid, EnvKind::HumanoidStandup, EnvKind::MoHumanoid] {
             let (d, p) = (PpoConfig::defaults(env), PpoConfig::paper(env));
             assert_eq!((p.num_steps, p.init_log_std), (2048, 0.0), "{env:?}");
-            assert_eq!((p.w_beta, p.row_schedule.as_str(), p.value_units.as_str()), (1.0, "sequential", "normalised"));
-            assert_eq!((d.w_beta, d.row_schedule.as_str(), d.value_units.as_str()), (0.2, "mean", "original"));
+            assert_eq!(
+                (p.w_beta, p.row_schedule, p.value_units),
+                (1.0, RowSchedule::Sequential, ValueUnits::Normalised)
+            );
+            assert_eq!((d.w_beta, d.row_schedule, d.value_units), (0.2, RowSchedule::Mean, ValueUnits::Original));
             assert_eq!((d.aols_window, p.aols_window), (DEFAULT_AOLS_WINDOW, 0), "bounded AOLS, the paper's unbounded");
             assert_eq!(p.num_envs, if env == EnvKind::HumanoidStandup { 2 } else { 8 });
             let tuned = env == EnvKind::Humanoid;
@@ -2069,7 +1628,7 @@ mod tests {
             // Everything else is shared.
             let mut same = d.clone();
             (same.num_steps, same.init_log_std) = (p.num_steps, p.init_log_std);
-            (same.w_beta, same.row_schedule, same.value_units) = (1.0, "sequential".into(), "normalised".into());
+            (same.w_beta, same.row_schedule, same.value_units) = (1.0, RowSchedule::Sequential, ValueUnits::Normalised);
             assert_eq!((d.aols_solver, p.aols_solver), (LpSolver::Simplex, LpSolver::Clarabel), "{env:?}");
             assert!(d.aols_pin_extremes && !p.aols_pin_extremes);
             (same.aols_window, same.aols_solver, same.aols_pin_extremes) = (0, LpSolver::Clarabel, false);
@@ -2082,7 +1641,7 @@ mod tests {
     #[test]
     fn ppo_pref_scalarises_each_sample_by_its_own_preference() {
         let mut cfg = PpoConfig::defaults(EnvKind::HumanoidStandup);
-        cfg.algo = "ppo-pref".into();
+        cfg.algo = Algo::PpoPref;
         (cfg.num_envs, cfg.num_steps, cfg.num_minibatches) = (2, 2, 1);
         let state = TrainState::new(cfg).unwrap();
         let d = state.obs_dim();
@@ -2119,8 +1678,8 @@ mod tests {
     #[test]
     fn the_mean_row_schedule_gives_every_sample_the_weighted_mean_of_the_standardised_rows() {
         let mut cfg = PpoConfig::defaults(EnvKind::HumanoidStandup);
-        cfg.algo = "ppo-mw".into();
-        cfg.row_schedule = "mean".into();
+        cfg.algo = Algo::PpoMw;
+        cfg.row_schedule = RowSchedule::Mean;
         (cfg.num_envs, cfg.num_steps, cfg.num_minibatches) = (2, 2, 1);
         let mut state = TrainState::new(cfg).unwrap();
         // Standardised over the batch (population std): A0' = (-1.5, -0.5, 0.5, 1.5) / sqrt(1.25)
@@ -2153,13 +1712,13 @@ mod tests {
     #[test]
     fn the_aols_window_reaches_ppo_mw_as_a_count_of_visited_weights_and_old_configs_are_unbounded() {
         let mut cfg = PpoConfig::defaults(EnvKind::HumanoidStandup);
-        cfg.algo = "ppo-mw".into();
+        cfg.algo = Algo::PpoMw;
         assert_eq!(TrainState::new(cfg.clone()).unwrap().aols.unwrap().max_visited, 3 * DEFAULT_AOLS_WINDOW);
         cfg.aols_window = 0;
         assert_eq!(TrainState::new(cfg.clone()).unwrap().aols.unwrap().max_visited, 0);
         // PPO_CCS solves no bound: it keeps every visited weight (its corners are never revisited).
         let mut ccs = PpoConfig::defaults(EnvKind::Humanoid);
-        ccs.algo = "ppo-ccs".into();
+        ccs.algo = Algo::PpoCcs;
         assert_eq!(TrainState::new(ccs).unwrap().aols.unwrap().max_visited, 0);
         // A config.json written before the field resumes as it was trained: unbounded.
         let mut v = serde_json::to_value(&cfg).unwrap();
@@ -2170,7 +1729,7 @@ mod tests {
     #[test]
     fn the_aols_solver_reaches_ppo_mw_and_old_configs_and_checkpoints_keep_clarabel() {
         let mut cfg = PpoConfig::defaults(EnvKind::Humanoid);
-        cfg.algo = "ppo-mw".into();
+        cfg.algo = Algo::PpoMw;
         let state = TrainState::new(cfg.clone()).unwrap();
         assert_eq!(state.aols.as_ref().unwrap().solver, LpSolver::Simplex);
         cfg.aols_solver = LpSolver::Clarabel;
@@ -2193,27 +1752,29 @@ mod tests {
 
     #[test]
     fn the_marginal_rule_reaches_the_aols_state_and_is_validated() {
-        for (rule, own) in [("delta", false), ("own-weight", true)] {
+        for (rule, own) in [(MarginalRule::Delta, false), (MarginalRule::OwnWeight, true)] {
             let mut cfg = PpoConfig::defaults(EnvKind::HumanoidStandup);
-            (cfg.algo, cfg.marginal_rule) = ("ppo-mw".into(), rule.into());
+            (cfg.algo, cfg.marginal_rule) = (Algo::PpoMw, rule);
             assert_eq!(TrainState::new(cfg).unwrap().aols.unwrap().own_weight_rule, own, "{rule}");
         }
-        let mut cfg = PpoConfig::defaults(EnvKind::HumanoidStandup);
-        (cfg.algo, cfg.marginal_rule) = ("ppo-mw".into(), "largest".into());
-        assert!(TrainState::new(cfg).is_err());
+        // A rule that is not one of the two does not read (a config.json edited by hand).
+        let mut v = serde_json::to_value(PpoConfig::defaults(EnvKind::HumanoidStandup)).unwrap();
+        v["marginal_rule"] = serde_json::json!("largest");
+        let err = serde_json::from_value::<PpoConfig>(v).unwrap_err().to_string();
+        assert!(err.contains("unknown variant `largest`") && err.contains("own-weight"), "{err}");
         // The floor reaches the state; outside [0, 1], with own-weight or off PPO_MW it is refused.
         let mut cfg = PpoConfig::defaults(EnvKind::HumanoidStandup);
-        (cfg.algo, cfg.marginal_floor) = ("ppo-mw".into(), 0.8);
+        (cfg.algo, cfg.marginal_floor) = (Algo::PpoMw, 0.8);
         assert_eq!(TrainState::new(cfg).unwrap().aols.unwrap().own_weight_floor, 0.8);
         for (algo, rule, floor) in [
-            ("ppo-mw", "delta", 1.5),
-            ("ppo-mw", "delta", -0.1),
-            ("ppo-mw", "delta", f64::NAN),
-            ("ppo-mw", "own-weight", 0.5),
-            ("ppo-ccs", "delta", 0.5),
+            (Algo::PpoMw, MarginalRule::Delta, 1.5),
+            (Algo::PpoMw, MarginalRule::Delta, -0.1),
+            (Algo::PpoMw, MarginalRule::Delta, f64::NAN),
+            (Algo::PpoMw, MarginalRule::OwnWeight, 0.5),
+            (Algo::PpoCcs, MarginalRule::Delta, 0.5),
         ] {
             let mut cfg = PpoConfig::defaults(EnvKind::HumanoidStandup);
-            (cfg.algo, cfg.marginal_rule, cfg.marginal_floor) = (algo.into(), rule.into(), floor);
+            (cfg.algo, cfg.marginal_rule, cfg.marginal_floor) = (algo, rule, floor);
             assert!(TrainState::new(cfg).is_err(), "{algo} {rule} {floor}");
         }
     }
@@ -2221,10 +1782,10 @@ mod tests {
     #[test]
     fn a_blob_in_original_units_carries_the_scales_in_its_critics() {
         let obs: Vec<f32> = (0..348).map(|i| ((i * 37) % 11) as f32 * 0.3 - 1.5).collect();
-        for units in ["original", "normalised"] {
+        for units in [ValueUnits::Original, ValueUnits::Normalised] {
             let mut cfg = PpoConfig::defaults(EnvKind::Humanoid);
-            cfg.algo = "ppo-mw".into();
-            cfg.value_units = units.into();
+            cfg.algo = Algo::PpoMw;
+            cfg.value_units = units;
             let mut state = TrainState::new(cfg).unwrap();
             for (k, r) in state.ret_rms.iter_mut().enumerate() {
                 r.var[0] = [4.0, 100.0, 0.25, 9.0, 0.01][k];
@@ -2237,7 +1798,7 @@ mod tests {
             for (k, &g) in got.iter().enumerate().take(5) {
                 let v = state.critics[k].forward(&xm).output[(0, 0)];
                 let sd = state.ret_rms[k].std(1e-8)[0] as f32;
-                let (want, scale) = if units == "original" { (v * sd, 1.0) } else { (v, sd) };
+                let (want, scale) = if units == ValueUnits::Original { (v * sd, 1.0) } else { (v, sd) };
                 assert!((g - want).abs() <= 1e-5 * want.abs().max(1.0), "{units} {k}: {g} vs {want}");
                 assert_eq!(snap.value_scale[k], scale, "{units} {k}");
             }
@@ -2250,7 +1811,7 @@ mod tests {
         cfg.ent_coef = 0.01;
         cfg.clip_coef = 0.2;
         // tanh keeps the loss smooth in the weights (ReLU kinks would spoil finite differences).
-        cfg.activation = "tanh".into();
+        cfg.activation = mow_core::nn::Activation::Tanh;
         let mut state = TrainState::new(cfg).unwrap();
         let mut rng = rand::rngs::StdRng::seed_from_u64(5);
         for p in state.actor.params.iter_mut().chain(state.critics[0].params.iter_mut()) {

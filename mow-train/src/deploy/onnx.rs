@@ -161,7 +161,10 @@ pub fn actor_onnx(snap: &PolicySnapshot, project_version: &str) -> Vec<u8> {
         node("Mul", &["centred", "obs_inv_std"], "scaled"),
         node("Clip", &["scaled", "obs_clip_low", "obs_clip_high"], "x0"),
     ];
-    let hidden_op = if snap.activation == "tanh" { "Tanh" } else { "Relu" };
+    let hidden_op = match snap.activation {
+        mow_core::nn::Activation::Tanh => "Tanh",
+        mow_core::nn::Activation::Relu => "Relu",
+    };
     let last = snap.actor.layers.len() - 1;
     let mut x = "x0".to_string();
     for (k, l) in snap.actor.layers.iter().enumerate() {

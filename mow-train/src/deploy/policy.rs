@@ -97,7 +97,7 @@ impl SnapshotProvenance {
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PolicySnapshot {
     pub env: String,
-    pub activation: String,
+    pub activation: Activation,
     pub obs_mean: Vec<f32>,
     pub obs_inv_std: Vec<f32>,
     pub obs_clip: f32,
@@ -120,16 +120,9 @@ fn le_bytes(xs: &[f32]) -> Vec<u8> {
     xs.iter().flat_map(|x| x.to_le_bytes()).collect()
 }
 
-fn parse_activation(s: &str) -> Activation {
-    match s {
-        "tanh" => Activation::Tanh,
-        _ => Activation::Relu,
-    }
-}
-
 impl PolicySnapshot {
     pub fn activation(&self) -> Activation {
-        parse_activation(&self.activation)
+        self.activation
     }
 
     pub fn kind(&self) -> Option<EnvKind> {
@@ -159,7 +152,7 @@ impl PolicySnapshot {
         }
         let mut snap = PolicySnapshot {
             env: kind.name().into(),
-            activation: "relu".into(),
+            activation: Activation::Relu,
             obs_mean: (0..obs).map(|_| rng.random_range(-1.0..1.0)).collect(),
             obs_inv_std: (0..obs).map(|_| rng.random_range(0.1..2.0)).collect(),
             obs_clip: 10.0,

@@ -164,7 +164,7 @@ pub fn quantize_policy(snap: &PolicySnapshot, calib: &[Vec<f32>]) -> Result<Quan
     if snap.activation() != Activation::Relu {
         return Err(format!(
             "--quantize int8 needs ReLU hidden layers; this policy uses {} (train with --activation relu)",
-            snap.activation
+            snap.activation.name()
         ));
     }
     if calib.is_empty() {

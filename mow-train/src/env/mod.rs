@@ -93,6 +93,20 @@ impl EnvKind {
     }
 }
 
+/// config.json's `"env"`: the name on the command line (Gymnasium's id is read too).
+impl serde::Serialize for EnvKind {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for EnvKind {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<EnvKind, D::Error> {
+        let name = <std::borrow::Cow<'de, str>>::deserialize(d)?;
+        EnvKind::parse(&name).map_err(serde::de::Error::custom)
+    }
+}
+
 impl std::fmt::Display for EnvKind {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(self.name())

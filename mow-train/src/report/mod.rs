@@ -81,8 +81,8 @@ pub fn load_run(dir: &Path, episodes: usize, seed: u64, threads: usize) -> Resul
     let name = dir.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_else(|| "run".into());
     Ok(RunData {
         name,
-        method: state.config.algo.clone(),
-        algo: state.config.algo.clone(),
+        method: state.config.algo.name().into(),
+        algo: state.config.algo.name().into(),
         env: state.config.kind().map_err(|e| ReportError::Input(e.to_string()))?,
         metrics,
         eval,
