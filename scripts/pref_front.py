@@ -6,10 +6,13 @@ of docs/results/matrix/jobs.txt, 11 on Humanoid, 8 on HumanoidStandup) through
 linear policy of that weight (docs/results/matrix/ENV/LABEL/eval_seed1.json): both objective
 vectors and the scalarised value w . v of each (raw objective means, as the issue states it).
 
-    python3 scripts/pref_front.py RUN_DIR [--episodes 20] [--out DIR] [--bin target/release/mow-train]
+    python3 scripts/pref_front.py RUN_DIR [--episodes 20] [--out DIR] [--matrix LABEL] [--bin target/release/mow-train]
 
 With --out, writes DIR/eval_<label>.json per weight (the eval JSON plus "preference") and
-DIR/front.json (every row of the table). Stdlib only; run by hand.
+DIR/front.json (every row of the table). With --matrix LABEL, writes the run's front as
+docs/results/matrix/ENV/LABEL/front_seedS.json (S the run's seed), which `mow-train summary`
+reads as that seed's front: {"run", "env", "episodes", "points": [{"label", "preference",
+"objectives": {NAME: {"mean", "std"}}}]}. Stdlib only; run by hand.
 """
 import argparse
 import json
@@ -37,6 +40,7 @@ def main():
     ap.add_argument("run")
     ap.add_argument("--episodes", type=int, default=20)
     ap.add_argument("--out")
+    ap.add_argument("--matrix", metavar="LABEL")
     ap.add_argument("--bin", default=str(ROOT / "target/release/mow-train"))
     a = ap.parse_args()
     cfg = json.loads((pathlib.Path(a.run) / "config.json").read_text())
@@ -49,7 +53,7 @@ def main():
     out = pathlib.Path(a.out) if a.out else None
     if out:
         out.mkdir(parents=True, exist_ok=True)
-    rows = []
+    rows, points = [], []
     for label, w in front:
         pref = ",".join(f"{x:g}" for x in w)
         r = subprocess.run(
@@ -70,6 +74,7 @@ def main():
         s_lin = sum(x * y for x, y in zip(w, lin)) if lin else None
         rows.append({"label": label, "preference": w, "objectives": order, "pref": v, "linear": lin,
                      "wv_pref": s_pref, "wv_linear": s_lin})
+        points.append({"label": label, "preference": w, "objectives": ev["objectives"]})
         if out:
             ev["preference"] = w
             (out / f"eval_{label}.json").write_text(json.dumps(ev) + "\n")
@@ -82,6 +87,12 @@ def main():
         print(f"{r['label']:<18} {r['wv_pref']:>14.2f} {lin:>12} {ratio:>7}  {objs}")
     if out:
         (out / "front.json").write_text(json.dumps(rows, indent=1) + "\n")
+    if a.matrix:
+        dest = ROOT / "docs/results/matrix" / env / a.matrix / f"front_seed{cfg['seed']}.json"
+        dest.parent.mkdir(parents=True, exist_ok=True)
+        doc = {"run": str(a.run), "env": env, "episodes": a.episodes, "points": points}
+        dest.write_text(json.dumps(doc) + "\n")
+        print(f"wrote {dest.relative_to(ROOT)}")
 
 
 if __name__ == "__main__":

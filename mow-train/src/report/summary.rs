@@ -23,6 +23,14 @@
 //!   and the hypervolume of those mean vectors.
 //! - `hypervolume`: per method, the hypervolume of its per-seed vectors.
 //! - `dominated_by`: per method, the methods (any algorithm) whose mean vector dominates its own.
+//! - `pref_front` (a `ppo-pref` method whose every seed has a `front_seedS.json`, the run
+//!   evaluated at each weight of the linear front by `scripts/pref_front.py --matrix`): one
+//!   run per seed read as a front of its own: `labels`, `preferences`, `per_seed` (per seed,
+//!   per preference, the vector), `mean`, `hypervolume` (of the mean points, beside `front`'s),
+//!   `per_seed_hv`, `hv_iqm`, `hv_ci95`, and `scalarised` ([{`label`, `one_actor`, `linear`,
+//!   `ratio`}]: per weight w, `w . v` of the mean point and of that weight's `ppo-linear`
+//!   method, raw objective units). The method's own `per_seed` is its `eval_seedS.json`, at the
+//!   uniform preference.
 //!
 //! Every seed of a method must share its configuration apart from the seed and the thread
 //! count (which changes no number); a method that mixes configurations is refused.
@@ -57,6 +65,48 @@ pub struct Method {
     pub per_seed: Vec<Vec<f64>>,
     /// Per seed, the final W (rows: objectives) for the methods that keep one.
     pub final_w: Vec<Option<Vec<Vec<f64>>>>,
+    /// `ppo-pref`: per seed, the one run evaluated at each weight of the env's linear front
+    /// (`front_seedS.json`, written by `scripts/pref_front.py --matrix`); None without the file.
+    pub fronts: Vec<Option<PrefFront>>,
+}
+
+/// One preference-conditioned run evaluated at a list of preferences: a front of its own.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PrefFront {
+    /// The `ppo-linear` label each preference is the weight vector of.
+    pub labels: Vec<String>,
+    pub preferences: Vec<Vec<f64>>,
+    /// Per preference, the evaluated mean per objective (env order).
+    pub points: Vec<Vec<f64>>,
+}
+
+/// `front_seedS.json`: `{"points": [{"label", "preference", "objectives": {NAME: {"mean", ..}}}]}`.
+fn read_front(path: &Path, names: &[&str]) -> Result<Option<PrefFront>, SummaryError> {
+    if !path.is_file() {
+        return Ok(None);
+    }
+    let v = read_json(path)?;
+    let points = v["points"].as_array().filter(|p| !p.is_empty()).ok_or_else(|| bad(path, "needs a list of points"))?;
+    let mut f = PrefFront { labels: Vec::new(), preferences: Vec::new(), points: Vec::new() };
+    for p in points {
+        let label = p["label"].as_str().ok_or_else(|| bad(path, "a point without a label"))?;
+        let w: Option<Vec<f64>> = p["preference"].as_array().map(|w| w.iter().filter_map(|x| x.as_f64()).collect());
+        let row: Option<Vec<f64>> = names.iter().map(|n| p["objectives"][n]["mean"].as_f64()).collect();
+        match (w, row) {
+            (Some(w), Some(row)) if w.len() == names.len() => {
+                f.labels.push(label.to_string());
+                f.preferences.push(w);
+                f.points.push(row);
+            }
+            _ => {
+                return Err(bad(
+                    path,
+                    format!("point {label} needs a preference and objectives {names:?} with a mean each"),
+                ));
+            }
+        }
+    }
+    Ok(Some(f))
 }
 
 impl Method {
@@ -146,6 +196,7 @@ fn method_of(label: String, env: EnvKind, files: Vec<SeedFiles>) -> Result<Optio
     let seeds: Vec<u64> = files.iter().map(|f| f.seed).collect();
     let names: Vec<&str> = env.objectives().iter().map(|o| o.name).collect();
     let (mut per_seed, mut final_w, mut shared) = (Vec::new(), Vec::new(), None::<serde_json::Value>);
+    let mut fronts = Vec::new();
     for f in &files {
         let s = f.seed;
         let cfg_path = f.config.clone();
@@ -201,6 +252,8 @@ fn method_of(label: String, env: EnvKind, files: Vec<SeedFiles>) -> Result<Optio
             serde_json::from_value::<Vec<Vec<f64>>>(last.get("w")?.clone()).ok()
         });
         final_w.push(w);
+        let front = f.eval.with_file_name(format!("front_seed{s}.json"));
+        fronts.push(read_front(&front, &names)?);
     }
     let cfg = shared.expect("at least one seed");
     let algo = cfg["algo"].as_str().unwrap_or("ppo").to_string();
@@ -213,6 +266,7 @@ fn method_of(label: String, env: EnvKind, files: Vec<SeedFiles>) -> Result<Optio
         seeds,
         per_seed,
         final_w,
+        fronts,
     }))
 }
 
@@ -322,6 +376,30 @@ pub struct MethodIntervals {
     /// dominate it with 95% confidence: every objective's interval of their IQM minus its IQM
     /// at or above 0, one above.
     pub dominated_with_confidence: Vec<String>,
+    /// `ppo-pref` with a front for every seed: that front beside the linear one.
+    pub pref_front: Option<PrefFrontSummary>,
+}
+
+/// A `ppo-pref` method's fronts (one per seed, each one run evaluated at the linear front's
+/// weights) summarised beside the separately trained linear policies.
+#[derive(Debug, Clone)]
+pub struct PrefFrontSummary {
+    pub labels: Vec<String>,
+    pub preferences: Vec<Vec<f64>>,
+    /// Per seed, per preference, the evaluated vector.
+    pub per_seed: Vec<Vec<Vec<f64>>>,
+    /// Per preference, the mean over seeds.
+    pub mean: Vec<Vec<f64>>,
+    /// Hypervolume of the mean points: comparable with the linear front's (of its means).
+    pub hypervolume: f64,
+    /// Per seed, the hypervolume of that seed's points; their IQM and its 95% interval.
+    pub per_seed_hv: Vec<f64>,
+    pub hv_iqm: f64,
+    pub hv_ci95: [f64; 2],
+    /// Per preference w, `w . v` of the mean point and of the `ppo-linear` method of that label
+    /// (its mean; None when the matrix has no such method), in raw objective units.
+    pub wv_one_actor: Vec<f64>,
+    pub wv_linear: Vec<Option<f64>>,
 }
 
 /// A comparison of two methods: per objective and on per-seed HV, `P(A > B)` and its interval.
@@ -391,6 +469,7 @@ impl EnvResults {
                     Vec::new()
                 };
                 MethodIntervals {
+                    pref_front: self.pref_front(m, b),
                     iqm: (0..k).map(|j| interval::iqm(&m.per_seed.iter().map(|p| p[j]).collect::<Vec<_>>())).collect(),
                     ci95: b.iqm_ci95(&m.label, &m.per_seed),
                     hv_iqm: interval::iqm(&per_seed_hv),
@@ -417,6 +496,41 @@ impl EnvResults {
             })
             .collect();
         Intervals { bootstrap: *b, methods, improvements }
+    }
+
+    /// A `ppo-pref` method's fronts, when every seed has one at the same preferences.
+    fn pref_front(&self, m: &Method, b: &Bootstrap) -> Option<PrefFrontSummary> {
+        let fronts: Vec<&PrefFront> = m.fronts.iter().map(|f| f.as_ref()).collect::<Option<_>>()?;
+        let first = fronts.first()?;
+        if fronts.iter().any(|f| f.labels != first.labels || f.preferences != first.preferences) {
+            return None;
+        }
+        let per_seed: Vec<Vec<Vec<f64>>> = fronts.iter().map(|f| f.points.clone()).collect();
+        let n = per_seed.len() as f64;
+        let mean: Vec<Vec<f64>> = (0..first.points.len())
+            .map(|j| (0..self.reference.len()).map(|k| per_seed.iter().map(|p| p[j][k]).sum::<f64>() / n).collect())
+            .collect();
+        let per_seed_hv: Vec<f64> = per_seed.iter().map(|p| hypervolume(p, &self.reference)).collect();
+        let dot = |w: &[f64], v: &[f64]| w.iter().zip(v).map(|(a, b)| a * b).sum::<f64>();
+        Some(PrefFrontSummary {
+            labels: first.labels.clone(),
+            preferences: first.preferences.clone(),
+            hypervolume: hypervolume(&mean, &self.reference),
+            hv_iqm: interval::iqm(&per_seed_hv),
+            hv_ci95: b.ci95(&format!("{} front hv", m.label), &per_seed_hv, interval::iqm),
+            per_seed_hv,
+            wv_one_actor: first.preferences.iter().zip(&mean).map(|(w, v)| dot(w, v)).collect(),
+            wv_linear: first
+                .labels
+                .iter()
+                .zip(&first.preferences)
+                .map(|(l, w)| {
+                    self.methods.iter().find(|o| &o.label == l && o.algo == "ppo-linear").map(|o| dot(w, &o.mean()))
+                })
+                .collect(),
+            mean,
+            per_seed,
+        })
     }
 
     /// Labels of the `ppo-linear` methods whose mean no other `ppo-linear` mean dominates.
@@ -451,16 +565,25 @@ impl EnvResults {
         let mut hv = serde_json::Map::new();
         let mut dom = serde_json::Map::new();
         for (m, i) in self.methods.iter().zip(&iv.methods) {
-            methods.insert(
-                m.label.clone(),
-                serde_json::json!({
-                    "algo": m.algo, "objective": m.objective, "weights": m.weights, "steps": m.steps,
-                    "seeds": m.seeds, "per_seed": m.per_seed, "mean": m.mean(), "std": m.std(),
-                    "iqm": i.iqm, "ci95": by_objective(&i.ci95), "per_seed_hv": i.per_seed_hv,
-                    "hv_iqm": i.hv_iqm, "hv_ci95": i.hv_ci95,
-                    "dominated_with_confidence": i.dominated_with_confidence,
-                }),
-            );
+            let mut entry = serde_json::json!({
+                "algo": m.algo, "objective": m.objective, "weights": m.weights, "steps": m.steps,
+                "seeds": m.seeds, "per_seed": m.per_seed, "mean": m.mean(), "std": m.std(),
+                "iqm": i.iqm, "ci95": by_objective(&i.ci95), "per_seed_hv": i.per_seed_hv,
+                "hv_iqm": i.hv_iqm, "hv_ci95": i.hv_ci95,
+                "dominated_with_confidence": i.dominated_with_confidence,
+            });
+            if let Some(f) = &i.pref_front {
+                entry["pref_front"] = serde_json::json!({
+                    "labels": f.labels, "preferences": f.preferences, "per_seed": f.per_seed, "mean": f.mean,
+                    "hypervolume": f.hypervolume, "per_seed_hv": f.per_seed_hv, "hv_iqm": f.hv_iqm,
+                    "hv_ci95": f.hv_ci95,
+                    "scalarised": f.labels.iter().enumerate().map(|(j, l)| serde_json::json!({
+                        "label": l, "one_actor": f.wv_one_actor[j], "linear": f.wv_linear[j],
+                        "ratio": f.wv_linear[j].map(|lin| f.wv_one_actor[j] / lin),
+                    })).collect::<Vec<_>>(),
+                });
+            }
+            methods.insert(m.label.clone(), entry);
             hv.insert(m.label.clone(), serde_json::json!(hypervolume(&m.per_seed, &self.reference)));
             dom.insert(m.label.clone(), serde_json::json!(self.dominated_by(m)));
         }
@@ -618,6 +741,7 @@ pub fn markdown_with(e: &EnvResults, iv: &Intervals) -> String {
         hypervolume(&fm, &e.reference),
         e.normalised_hv(&fm)
     );
+    s += &pref_front_table(e, iv, hypervolume(&fm, &e.reference));
     // W against the front: off-diagonal mass per pair per seed, beside the rank correlation of
     // the two objectives across the linear sweep's policies.
     let sweep: Vec<Vec<f64>> = e.methods.iter().filter(|m| m.algo == "ppo-linear").map(|m| m.mean()).collect();
@@ -694,6 +818,43 @@ pub fn markdown_with(e: &EnvResults, iv: &Intervals) -> String {
                 m.label,
                 mass.len(),
                 agree.map_or("- (too few pairs or no spread)".into(), |r| format!("{r:+.2}"))
+            );
+        }
+    }
+    s
+}
+
+/// Each `ppo-pref` method's front (one run per seed at the linear front's weights) beside the
+/// separately trained linear policies: the HVs, and per weight `w . v` of both.
+fn pref_front_table(e: &EnvResults, iv: &Intervals, linear_hv: f64) -> String {
+    let mut s = String::new();
+    for (m, i) in e.methods.iter().zip(&iv.methods) {
+        let Some(f) = &i.pref_front else { continue };
+        let linear_runs = f.wv_linear.iter().filter(|x| x.is_some()).count();
+        s += &format!(
+            "\n{}: one preference-conditioned run per seed ({} steps each), evaluated at the {} weights of the linear front: \
+             HV of its mean points {:.4e} (normalised {:.4}) against the linear front's {:.4e} ({} runs of their own); \
+             per-seed HV IQM {:.4e}, 95% CI [{:.4e}, {:.4e}] over seeds {:?}.\n\n",
+            m.label,
+            m.steps,
+            f.labels.len(),
+            f.hypervolume,
+            e.normalised_hv(&f.mean),
+            linear_hv,
+            linear_runs,
+            f.hv_iqm,
+            f.hv_ci95[0],
+            f.hv_ci95[1],
+            m.seeds
+        );
+        s += "| weight | w . v, one actor (mean of seeds) | w . v, its linear policy | ratio |\n|---|---|---|---|\n";
+        for (j, l) in f.labels.iter().enumerate() {
+            let (one, lin) = (f.wv_one_actor[j], f.wv_linear[j]);
+            s += &format!(
+                "| {l} | {} | {} | {} |\n",
+                fmt_num(one),
+                lin.map_or("-".into(), fmt_num),
+                lin.map_or("-".into(), |x| format!("{:.3}", one / x))
             );
         }
     }
@@ -1020,8 +1181,58 @@ mod tests {
             steps: 1,
             seeds: (1..=per_seed.len() as u64).collect(),
             final_w: per_seed.iter().map(|_| w.clone()).collect(),
+            fronts: per_seed.iter().map(|_| None).collect(),
             per_seed,
         }
+    }
+
+    #[test]
+    fn a_pref_run_evaluated_at_the_linear_weights_is_a_front_beside_the_linear_one() {
+        // Standup's three objectives, reference (0, -1, -1). Two linear policies at weights
+        // a = (1, 0, 0) and b = (0.5, 0.5, 0); one ppo-pref method with two seeds, each seed's
+        // run evaluated at a and at b.
+        let lin = |l: &str, p: [f64; 3]| method(l, "ppo-linear", vec![p.to_vec()], None);
+        let mut pref = method("ppo-pref", "ppo-pref", vec![vec![1.0, -0.5, -0.5], vec![1.0, -0.5, -0.5]], None);
+        let front = |pa: [f64; 3], pb: [f64; 3]| PrefFront {
+            labels: vec!["a".into(), "b".into()],
+            preferences: vec![vec![1.0, 0.0, 0.0], vec![0.5, 0.5, 0.0]],
+            points: vec![pa.to_vec(), pb.to_vec()],
+        };
+        pref.fronts =
+            vec![Some(front([2.0, -0.6, -0.5], [1.0, -0.2, -0.5])), Some(front([4.0, -0.6, -0.5], [1.0, -0.4, -0.5]))];
+        let e = EnvResults {
+            env: EnvKind::HumanoidStandup,
+            reference: vec![0.0, -1.0, -1.0],
+            methods: vec![lin("a", [4.0, -0.8, -0.5]), lin("b", [2.0, -0.2, -0.5]), pref],
+        };
+        let j = e.to_json();
+        let f = &j["methods"]["ppo-pref"]["pref_front"];
+        // Mean points: a (3, -0.6, -0.5), b (1, -0.3, -0.5). Above the reference they are the
+        // boxes 3 x 0.4 x 0.5 and 1 x 0.7 x 0.5, overlapping in 1 x 0.4 x 0.5: HV 0.6 + 0.35 - 0.2.
+        let close = |v: &serde_json::Value, x: f64| (v.as_f64().unwrap() - x).abs() < 1e-12;
+        assert!(close(&f["hypervolume"], 0.75), "{f}");
+        assert!(close(&f["mean"][0][0], 3.0) && close(&f["mean"][1][1], -0.3), "{f}");
+        // Per seed: seed 1 (2x0.4x0.5 + 1x0.8x0.5 - 1x0.4x0.5 = 0.6), seed 2 (4x0.4x0.5 +
+        // 1x0.6x0.5 - 1x0.4x0.5 = 0.9).
+        assert!(close(&f["per_seed_hv"][0], 0.6) && close(&f["per_seed_hv"][1], 0.9), "{f}");
+        // w . v: at a, 3 (one actor) against 4 (its linear policy); at b, 0.5 - 0.15 = 0.35
+        // against 1 - 0.1 = 0.9.
+        let wv = &f["scalarised"];
+        assert_eq!(wv[0]["label"], "a");
+        assert!(
+            close(&wv[0]["one_actor"], 3.0) && close(&wv[0]["linear"], 4.0) && close(&wv[0]["ratio"], 0.75),
+            "{wv}"
+        );
+        assert!(close(&wv[1]["one_actor"], 0.35) && close(&wv[1]["linear"], 0.9), "{wv}");
+        let md = markdown(&e);
+        assert!(md.contains("ppo-pref: one preference-conditioned run per seed"), "{md}");
+        assert!(md.contains("| a | 3.000 | 4.000 | 0.750 |"), "{md}");
+        // A seed without a front, or fronts at other weights, give no front.
+        let mut partial = e.clone();
+        partial.methods[2].fronts[1] = None;
+        assert!(partial.to_json()["methods"]["ppo-pref"].get("pref_front").is_none());
+        // The linear methods have none.
+        assert!(j["methods"]["a"].get("pref_front").is_none());
     }
 
     #[test]
