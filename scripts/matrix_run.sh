@@ -42,11 +42,13 @@ keys = {"--steps": "total_steps", "--num-steps": "num_steps", "--init-log-std": 
         "--env-groups": "env_groups", "--row-schedule": "row_schedule", "--row-weights": "row_weights",
         "--marginal-rule": "marginal_rule", "--marginal-floor": "marginal_floor",
         "--aols-window": "aols_window", "--aols-solver": "aols_solver",
-        "--aols-pin-extremes": "aols_pin_extremes"}
+        "--aols-pin-extremes": "aols_pin_extremes", "--pref-alpha": "pref_alpha", "--pref-input": "pref_input"}
 # Fields a later build added, as configs written before them read (PpoConfig's serde defaults).
 cfg.setdefault("aols_window", 0)
 cfg.setdefault("aols_solver", "clarabel")
 cfg.setdefault("aols_pin_extremes", False)
+cfg.setdefault("pref_alpha", 1.0)
+cfg.setdefault("pref_input", "raw")
 bad = [] if cfg.get("seed") == seed else [("seed", seed, cfg.get("seed"))]
 for flag, value in zip(args, args[1:]):
     if flag in keys:
@@ -55,7 +57,7 @@ for flag, value in zip(args, args[1:]):
         if flag == "--aols-pin-extremes":
             want = value == "true"
         if flag not in ("--algo", "--objective", "--weights", "--row-weights", "--row-schedule", "--marginal-rule",
-                        "--aols-solver", "--aols-pin-extremes"):
+                        "--aols-solver", "--aols-pin-extremes", "--pref-input"):
             want, have = float(want), float(have)
         if want != have:
             bad.append((flag, want, have))

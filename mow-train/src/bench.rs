@@ -512,7 +512,8 @@ pub struct BlobLatency {
 pub fn bench_blobs(blobs: &[(String, Vec<u8>)], n_obs: usize, rounds: usize) -> Result<Vec<BlobLatency>, String> {
     use crate::deploy::eval::HostPolicy;
     let first = blobs.first().ok_or("bench-blob needs at least one --blob")?;
-    let obs = crate::deploy::quantize::closed_loop_observations(&first.1, n_obs, 1000)?;
+    let obs: Vec<Vec<f32>> =
+        crate::deploy::quantize::closed_loop_observations(&first.1, n_obs, 1000)?.into_iter().map(|(o, _)| o).collect();
     let mut policies: Vec<HostPolicy<'_>> = Vec::new();
     for (name, b) in blobs {
         let p = HostPolicy::from_blob(b).map_err(|e| format!("{name}: {e}"))?;

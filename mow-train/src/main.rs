@@ -9,7 +9,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 use mow_core::nn::Activation;
-use mow_train::algo::config::{Algo, MarginalRule, Preset, RowSchedule, ValueUnits};
+use mow_train::algo::config::{Algo, MarginalRule, PrefInput, Preset, RowSchedule, ValueUnits};
 use mow_train::algo::ols::LpSolver;
 use mow_train::algo::ppo::{PpoConfig, TrainError};
 use mow_train::bench;
@@ -78,6 +78,11 @@ struct ConfigFlags {
     /// from (1: uniform over the simplex).
     #[arg(long)]
     pref_alpha: Option<f64>,
+    /// ppo-pref: the preference as the networks' input: raw (the weights) or standardised
+    /// (each weight minus its mean over its std under the sampling Dirichlet, as observations
+    /// are; folded into the blob's first layers, so controllers pass the raw weights).
+    #[arg(long, value_enum)]
+    pref_input: Option<PrefInput>,
     /// ppo-linear: one weight per objective of the env, comma-separated, summing to 1.
     #[arg(long, value_parser = parse_weights)]
     weights: Option<Weights>,
@@ -283,7 +288,7 @@ impl ConfigFlags {
         }
         given!(total_steps, seed, gamma, gae_lambda, learning_rate, clip_coef, ent_coef, vf_coef, max_grad_norm);
         given!(obs_clip, reward_clip, activation, init_log_std, adam_eps, aols_eps, w_beta, marginal_rule);
-        given!(marginal_floor, row_schedule, value_units, aols_solver, aols_pin_extremes, pref_alpha);
+        given!(marginal_floor, row_schedule, value_units, aols_solver, aols_pin_extremes, pref_alpha, pref_input);
         given!(count: threads, num_envs, num_steps, update_epochs, num_minibatches, checkpoint_every, max_values);
         given!(count: stop_after_converged, env_groups, aols_window);
         for (flag, field) in [
@@ -324,9 +329,9 @@ impl ConfigFlags {
                 "--aols-window is for --algo ppo-mw (no other algorithm solves an optimistic bound)".into(),
             ));
         }
-        if config.algo != Algo::PpoPref && self.pref_alpha.is_some() {
+        if config.algo != Algo::PpoPref && (self.pref_alpha.is_some() || self.pref_input.is_some()) {
             return Err(Failure::Input(
-                "--pref-alpha is for --algo ppo-pref (no other algorithm draws preferences)".into(),
+                "--pref-alpha and --pref-input are for --algo ppo-pref (no other algorithm draws preferences)".into(),
             ));
         }
         if config.algo != Algo::PpoMw && (self.aols_solver.is_some() || self.aols_pin_extremes.is_some()) {

@@ -464,6 +464,30 @@ fn ppo_pref_trains_a_conditioned_actor_evaluated_at_any_preference() {
     let (code, _, err) =
         run(bin().args(["eval", "--blob"]).arg(&blob).args(["--episodes", "1", "--preference", "-1,2,0,0,0"]));
     assert_eq!(code, 2, "{err}");
+    // int8: calibrated at the simplex's corners, centre and edge midpoints; the preference
+    // still reaches the integer actor, and the blob says what it is.
+    let q8 = out.join("p8.blob");
+    let (code, said, err) = run(bin()
+        .args(["export", "--run"])
+        .arg(&out)
+        .args(["--quantize", "int8", "--calibration-steps", "600", "--check-steps", "300", "--out"])
+        .arg(&q8));
+    assert_eq!(code, 0, "{err}");
+    assert!(said.contains("int8 vs f32 action on 300 held-out observations"), "{said}");
+    let (_, js, _) = run(bin().arg("inspect").arg(&q8).arg("--json"));
+    let v: serde_json::Value = serde_json::from_str(&js).unwrap();
+    assert_eq!(
+        (&v["weight_type"], &v["policies"][0]["dims"]["preference"]),
+        (&serde_json::json!("int8"), &serde_json::json!(5))
+    );
+    let eval8 = |pref: &str| {
+        let (code, js, err) =
+            run(bin().args(["eval", "--blob"]).arg(&q8).args(["--episodes", "2", "--json", "--preference", pref]));
+        assert_eq!(code, 0, "{pref}: {err}");
+        serde_json::from_str::<serde_json::Value>(&js).unwrap()["objectives"].clone()
+    };
+    assert_ne!(eval8("1,0,0,0,0"), eval8("0,0,0,0.5,0.5"), "the preference reaches the int8 actor");
+    assert_eq!(eval8("1,0,0,0,0"), eval8("1,0,0,0,0"));
     // The same seed, the same numbers; two resumes of one checkpoint draw the same preferences
     // and give the same numbers.
     let twin = dir.path().join("pref2");
@@ -493,6 +517,24 @@ fn ppo_pref_trains_a_conditioned_actor_evaluated_at_any_preference() {
     assert_eq!(run(c.args(["--pref-alpha", "2"])).0, 2);
     let mut c = tiny(&dir.path().join("y"), 1);
     assert_eq!(run(c.args(["--algo", "ppo-pref", "--pref-alpha", "0"])).0, 2);
+    // --pref-input likewise; standardised trains, and its blob takes the raw preference.
+    let mut c = tiny(&dir.path().join("z"), 1);
+    assert_eq!(run(c.args(["--pref-input", "standardised"])).0, 2);
+    let std_run = dir.path().join("std");
+    let mut c = tiny(&std_run, 1);
+    let (code, _, err) = run(c.args(["--algo", "ppo-pref", "--pref-input", "standardised"]));
+    assert_eq!(code, 0, "{err}");
+    let cfg: serde_json::Value = serde_json::from_slice(&std::fs::read(std_run.join("config.json")).unwrap()).unwrap();
+    assert_eq!(cfg["pref_input"], "standardised");
+    let sb = std_run.join("s.blob");
+    assert_eq!(run(bin().args(["export", "--run"]).arg(&std_run).arg("--out").arg(&sb)).0, 0);
+    let at = |pref: &str| {
+        let (code, js, err) =
+            run(bin().args(["eval", "--blob"]).arg(&sb).args(["--episodes", "1", "--json", "--preference", pref]));
+        assert_eq!(code, 0, "{err}");
+        serde_json::from_str::<serde_json::Value>(&js).unwrap()["objectives"].clone()
+    };
+    assert_ne!(at("1,0,0,0,0"), at("0,0,0,0,1"));
 }
 
 #[test]

@@ -88,6 +88,20 @@ pub enum ValueUnits {
     Normalised,
 }
 
+/// `--pref-input`: how `ppo-pref`'s networks take the preference.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum PrefInput {
+    /// The weights as they are (each in [0, 1], summing to 1): beside 348 observations of
+    /// unit spread, each varies by about 0.16 under Dirichlet(1) over 5 objectives.
+    #[default]
+    Raw,
+    /// Each weight minus its mean 1/I over its standard deviation under the sampling
+    /// Dirichlet, as the observations are standardised; folded into the first layers at
+    /// export, so the blob takes the raw preference.
+    Standardised,
+}
+
 /// `--preset`: the configuration the flags start from.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
 pub enum Preset {
@@ -108,7 +122,7 @@ macro_rules! display_as_name {
         }
     )*};
 }
-display_as_name!(Algo, RowSchedule, MarginalRule, ValueUnits, Preset);
+display_as_name!(Algo, RowSchedule, MarginalRule, ValueUnits, Preset, PrefInput);
 
 /// Every hyperparameter, with its default. All are CLI flags of `mow-train train` and saved
 /// in the run folder's `config.json`.
@@ -266,6 +280,12 @@ pub struct PpoConfig {
     /// the corners). Not in the paper (issue 22).
     #[serde(default = "legacy_pref_alpha")]
     pub pref_alpha: f64,
+    /// `ppo-pref`: the preference as the networks' input (`--pref-input`): `raw`, or
+    /// `standardised` over the sampling Dirichlet (its mean and std per weight; the blob's
+    /// first layers absorb the affine map at export, so a controller passes the raw weights).
+    /// Configs without the field read as `raw`. Not in the paper (issue 22).
+    #[serde(default)]
+    pub pref_input: PrefInput,
 }
 
 /// The accepted `init_log_std` (a policy's initial action noise, as log std): outside it a
@@ -391,6 +411,7 @@ impl PpoConfig {
             aols_solver: crate::algo::ols::LpSolver::Clarabel,
             aols_pin_extremes: false,
             pref_alpha: 1.0,
+            pref_input: PrefInput::Raw,
         }
     }
 
@@ -403,6 +424,20 @@ impl PpoConfig {
     /// weight each) after the normalised observation.
     pub fn preference_conditioned(&self) -> bool {
         self.algo == Algo::PpoPref
+    }
+
+    /// `ppo-pref` over `k` objectives: the preference's input is `(w - shift) * scale` per
+    /// weight: (0, 1) raw; standardised, the Dirichlet(alpha)'s mean 1/k and the inverse of its
+    /// standard deviation `sqrt((k - 1) / (k^2 (k alpha + 1)))`.
+    pub fn pref_affine(&self, k: usize) -> (f32, f32) {
+        match self.pref_input {
+            PrefInput::Raw => (0.0, 1.0),
+            PrefInput::Standardised => {
+                let kf = k as f64;
+                let var = (kf - 1.0) / (kf * kf * (kf * self.pref_alpha + 1.0));
+                ((1.0 / kf) as f32, (1.0 / var.sqrt()) as f32)
+            }
+        }
     }
 
     pub fn kind(&self) -> Result<EnvKind, TrainError> {

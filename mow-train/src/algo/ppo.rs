@@ -27,7 +27,7 @@ use crate::env::EnvError;
 use crate::env::vector::{EnvGroup, EnvStep, VecEnv};
 
 pub use crate::algo::config::{
-    Algo, DEFAULT_AOLS_WINDOW, INIT_LOG_STD_RANGE, MarginalRule, PpoConfig, Preset, RowSchedule, ValueUnits,
+    Algo, DEFAULT_AOLS_WINDOW, INIT_LOG_STD_RANGE, MarginalRule, PpoConfig, PrefInput, Preset, RowSchedule, ValueUnits,
 };
 
 #[derive(Debug, thiserror::Error)]
@@ -238,6 +238,14 @@ impl TrainState {
                 }
             }
         }
+        let mut actor = self.actor.to_params();
+        let (shift, pscale) = self.config.pref_affine(self.pref_dim());
+        if self.pref_dim() > 0 && (shift, pscale) != (0.0, 1.0) {
+            // The networks took the standardised preference; the blob's take it raw.
+            for net in std::iter::once(&mut actor).chain(critics.iter_mut()) {
+                fold_pref_input(net, self.obs_dim(), self.pref_dim(), shift, pscale);
+            }
+        }
         let mut w = vec![0.0f32; n * n];
         if self.w.len() == n * n && self.objectives.len() == n {
             w = self.w.iter().map(|&x| x as f32).collect();
@@ -254,7 +262,7 @@ impl TrainState {
             obs_clip: self.config.obs_clip,
             action_low: self.action_low.clone(),
             action_high: self.action_high.clone(),
-            actor: self.actor.to_params(),
+            actor,
             log_std: self.log_std.clone(),
             critics,
             w,
@@ -434,6 +442,30 @@ struct EnvCursor {
 /// from that checkpoint).
 fn pref_seed(cfg: &PpoConfig, update: usize, i: usize) -> u64 {
     env_seed(cfg, update) ^ 0x7072_6566_0000_0000u64.wrapping_add(i as u64 * 0x9e37_79b9)
+}
+
+/// `--pref-input standardised`: the first layer of a network that took `(w - shift) * scale`
+/// made to take `w` itself (each preference column times `scale`, the bias less `shift` times
+/// the scaled column), so the blob's networks take the raw preference. Column-major weights,
+/// as `Mlp::to_params` writes them: input `c`'s column is `weight[c * outputs..][..outputs]`.
+fn fold_pref_input(net: &mut crate::deploy::policy::MlpParams, obs_dim: usize, k: usize, shift: f32, scale: f32) {
+    let Some(l) = net.layers.first_mut() else { return };
+    let o = l.outputs;
+    for c in obs_dim..obs_dim + k {
+        for r in 0..o {
+            let w = l.weight[c * o + r] * scale;
+            l.weight[c * o + r] = w;
+            l.bias[r] -= w * shift;
+        }
+    }
+}
+
+/// The networks' input of a preference `w` (`--pref-input`, [`PpoConfig::pref_affine`]).
+fn write_pref_input(cfg: &PpoConfig, w: &[f32], out: &mut [f32]) {
+    let (shift, scale) = cfg.pref_affine(w.len());
+    for (o, &x) in out.iter_mut().zip(w) {
+        *o = (x - shift) * scale;
+    }
 }
 
 /// A preference drawn from the symmetric Dirichlet of `alpha` over `k` objectives.
@@ -852,7 +884,7 @@ fn roll_group(
                 &mut norm_obs[i * net_in..i * net_in + obs_dim],
             );
             if pref_dim > 0 {
-                norm_obs[i * net_in + obs_dim..(i + 1) * net_in].copy_from_slice(&cur.pref[i]);
+                write_pref_input(cfg, &cur.pref[i], &mut norm_obs[i * net_in + obs_dim..(i + 1) * net_in]);
             }
         }
         let x = DMatrix::from_column_slice(net_in, n, &norm_obs);
@@ -923,7 +955,7 @@ fn roll_group(
                 );
                 if pref_dim > 0 {
                     // The final observation's value under the episode's own preference.
-                    fin[q * net_in + obs_dim..(q + 1) * net_in].copy_from_slice(&cur.pref[i]);
+                    write_pref_input(cfg, &cur.pref[i], &mut fin[q * net_in + obs_dim..(q + 1) * net_in]);
                 }
             }
             out.truncations.push((t, truncated.iter().map(|i| first + i).collect(), fin));
@@ -952,7 +984,7 @@ fn advantages(state: &TrainState, buf: &RolloutBuffer, cur: &EnvCursor) -> (Vec<
     for i in 0..n {
         state.normalise_obs(&raw_obs[i * obs_dim..(i + 1) * obs_dim], &mut last_norm[i * net_in..i * net_in + obs_dim]);
         if net_in > obs_dim {
-            last_norm[i * net_in + obs_dim..(i + 1) * net_in].copy_from_slice(&cur.pref[i]);
+            write_pref_input(&state.config, &cur.pref[i], &mut last_norm[i * net_in + obs_dim..(i + 1) * net_in]);
         }
     }
     let xl = DMatrix::from_column_slice(net_in, n, &last_norm);
@@ -1023,8 +1055,12 @@ fn actor_rows(state: &TrainState, buf: &RolloutBuffer, adv: &[Vec<f32>], unit: &
         // ppo-pref: each sample's advantage is its own episode's preference over the
         // per-objective GAE, in PPO-linear's units (each objective's reward over its running
         // return std), so a preference means the same in both: sum_k w_k(c) A^k(c).
+        // The buffer holds the networks' input: the weight is recovered from it.
         let d = state.obs_dim();
-        return vec![(0..batch).map(|c| (c, (0..k).map(|j| buf.obs[(d + j, c)] * adv[j][c]).sum())).collect()];
+        let (shift, scale) = cfg.pref_affine(k);
+        let w =
+            |j: usize, c: usize| if scale == 1.0 { buf.obs[(d + j, c)] } else { buf.obs[(d + j, c)] / scale + shift };
+        return vec![(0..batch).map(|c| (c, (0..k).map(|j| w(j, c) * adv[j][c]).sum())).collect()];
     }
     if state.aols.is_none() {
         return vec![(0..batch).map(|c| (c, (0..k).map(|j| state.adv_weights[j] * adv[j][c]).sum())).collect()];
@@ -1673,6 +1709,67 @@ mod tests {
         assert_eq!(slope(&[(0.0, 2.0), (0.5, 3.5), (1.0, 5.0)]), Some(3.0));
         assert_eq!(slope(&[(0.0, 2.0), (1.0, 5.0)]), None);
         assert_eq!(slope(&[(0.3, 2.0), (0.3, 5.0), (0.3, 1.0)]), None);
+    }
+
+    #[test]
+    fn a_standardised_preference_input_is_folded_into_the_blobs_first_layers() {
+        let mut cfg = PpoConfig::defaults(EnvKind::HumanoidStandup);
+        (cfg.algo, cfg.pref_input, cfg.pref_alpha) = (Algo::PpoPref, PrefInput::Standardised, 1.0);
+        (cfg.num_envs, cfg.num_steps, cfg.num_minibatches) = (2, 2, 1);
+        // Dirichlet(1) over 3: mean 1/3, variance 2 / (9 * 4), so the scale is 3 * sqrt(2).
+        let (shift, scale) = cfg.pref_affine(3);
+        assert!((shift - 1.0 / 3.0).abs() < 1e-7 && (scale - 3.0 * 2f32.sqrt()).abs() < 1e-5, "{shift} {scale}");
+        assert_eq!(PpoConfig { pref_input: PrefInput::Raw, ..cfg.clone() }.pref_affine(3), (0.0, 1.0));
+        let mut state = TrainState::new(cfg).unwrap();
+        // A non-trivial normaliser, so that the observation part is exercised too.
+        let d = state.obs_dim();
+        state.obs_rms.mean.iter_mut().enumerate().for_each(|(i, m)| *m = (i % 7) as f64 * 0.1);
+        let snap = state.snapshot();
+        let obs: Vec<f32> = (0..d).map(|i| ((i * 13) % 17) as f32 * 0.2 - 1.5).collect();
+        for w in [[0.2f32, 0.3, 0.5], [1.0, 0.0, 0.0], [0.0, 0.5, 0.5]] {
+            // The trainer's networks on the normalised observation and the standardised weights ...
+            let mut x = vec![0.0f32; d + 3];
+            state.normalise_obs(&obs.iter().map(|&o| o as f64).collect::<Vec<_>>(), &mut x[..d]);
+            write_pref_input(&state.config, &w, &mut x[d..]);
+            assert!((x[d] - (w[0] - shift) * scale).abs() < 1e-6);
+            let xm = DMatrix::from_column_slice(d + 3, 1, &x);
+            let mean = state.actor.forward(&xm).output;
+            // ... are the snapshot's (the blob's) on the raw observation and the raw weights
+            // (`normalised` appends the uniform preference: replaced by w).
+            let input = |w: &[f32]| -> Vec<f32> {
+                let mut n = snap.normalised(&obs);
+                n.truncate(d);
+                n.extend_from_slice(w);
+                n
+            };
+            let got = snap.actor.forward(snap.activation, &input(&w));
+            for (k, g) in got.iter().enumerate() {
+                let want = mean[(k, 0)];
+                assert!((g - want).abs() <= 1e-4 * want.abs().max(1.0), "{w:?} action {k}: {g} vs {want}");
+            }
+            for (k, c) in state.critics.iter().enumerate() {
+                let want = c.forward(&xm).output[(0, 0)];
+                let got = snap.critics[k].forward(snap.activation, &input(&w))[0];
+                // The critics' blob values are in original units: the scale is folded in too.
+                let sd = state.ret_rms[k].std(1e-8)[0] as f32;
+                assert!((got - want * sd).abs() <= 1e-4 * (want * sd).abs().max(1.0), "{w:?} critic {k}");
+            }
+        }
+        // The advantage still weighs each sample by its raw preference, recovered from the input.
+        let mut buf = RolloutBuffer::new(&state, 2, 2);
+        let prefs = [[1.0f32, 0.0, 0.0], [0.0, 1.0, 0.0], [0.5, 0.5, 0.0], [0.2, 0.3, 0.5]];
+        for (c, p) in prefs.iter().enumerate() {
+            let mut z = [0.0f32; 3];
+            write_pref_input(&state.config, p, &mut z);
+            for (j, &v) in z.iter().enumerate() {
+                buf.obs[(d + j, c)] = v;
+            }
+        }
+        let adv = vec![vec![1.0, 2.0, 3.0, 4.0], vec![4.0, 3.0, 2.0, 1.0], vec![0.0, 0.0, 0.0, 8.0]];
+        let want = [1.0, 3.0, 0.5 * 3.0 + 0.5 * 2.0, 0.2 * 4.0 + 0.3 * 1.0 + 0.5 * 8.0];
+        for ((c, a), w) in actor_rows(&state, &buf, &adv, &[1.0; 3])[0].iter().zip(want) {
+            assert!((a - w).abs() < 1e-5, "sample {c}: {a} vs {w}");
+        }
     }
 
     #[test]

@@ -119,7 +119,16 @@ pub fn export(req: &ExportRequest, project_version: &str) -> Result<Exported, Ex
         let f32_blob = snap.export(project_version).map_err(failed("export failed"))?;
         let raw = quantize::closed_loop_observations(&f32_blob, req.calibration_steps, quantize::CALIBRATION_SEED)
             .map_err(failed("calibration"))?;
-        let calib: Vec<Vec<f32>> = raw.iter().map(|o| snap.normalised(o)).collect();
+        // The networks' inputs: the normalised observation, then the preference acted on.
+        let calib: Vec<Vec<f32>> = raw
+            .iter()
+            .map(|(o, pref)| {
+                let mut x = snap.normalised(o);
+                x.truncate(o.len());
+                x.extend_from_slice(pref);
+                x
+            })
+            .collect();
         let q = quantize::quantize_policy(snap, &calib).map_err(ExportError::Input)?;
         let one = [ExportEntry { snapshot: snap, quant: Some(&q), evaluated: None }];
         let int8_blob = export_set(&one, project_version).map_err(failed("export failed"))?;

@@ -413,11 +413,6 @@ pub fn export_set(entries: &[ExportEntry], project_version: &str) -> Result<Vec<
                 what: "policies of a set (preference-conditioned and plain ones cannot share a set)",
             });
         }
-        if s.preference_dim > 0 && e.quant.is_some() {
-            return Err(BlobError::BadValue {
-                what: "int8 export of a preference-conditioned policy (not supported yet: export it as f32)",
-            });
-        }
     }
     let bodies = entries.iter().map(|e| entry_bytes(e, project_version)).collect::<Result<Vec<_>, _>>()?;
     let low = le_bytes(&first.action_low);

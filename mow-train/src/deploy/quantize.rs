@@ -14,7 +14,13 @@
 //!
 //! Calibration observations come from running the f32 policy deterministically (reset seeds
 //! from [`CALIBRATION_SEED`]); they are disjoint from `eval`'s seeds (1000..) and from the
-//! held-out seeds of [`compare_actions`] ([`CHECK_SEED`]).
+//! held-out seeds of [`compare_actions`] ([`CHECK_SEED`]). A preference-conditioned policy's
+//! networks take the preference after the observation: its closed loop runs episode `e` at
+//! preference `e mod P` of [`calibration_preferences`] (the simplex's corners, its centre and
+//! the midpoints of its edges, so every weight spans [0, 1]), and each calibration input is the
+//! normalised observation followed by its episode's preference; the held-out comparison
+//! cycles through the same preferences. `mow-policy` quantises the preference with the
+//! observation's input scale.
 
 use mow_core::nn::Activation;
 use mow_core::quant::{self, BIAS_LIMIT, I8s, LeI32s, Q_MAX, QLayerRef};
@@ -176,10 +182,32 @@ pub fn quantize_policy(snap: &PolicySnapshot, calib: &[Vec<f32>]) -> Result<Quan
     })
 }
 
+/// The preferences a conditioned policy is calibrated and checked at, over `k` objectives:
+/// the corners e_i, the centre, then the midpoints (e_i + e_j) / 2.
+pub fn calibration_preferences(k: usize) -> Vec<Vec<f32>> {
+    let corner = |i: usize| (0..k).map(|j| if i == j { 1.0 } else { 0.0 }).collect::<Vec<f32>>();
+    let mut out: Vec<Vec<f32>> = (0..k).map(corner).collect();
+    out.push(vec![1.0 / k as f32; k]);
+    for i in 0..k {
+        for j in i + 1..k {
+            out.push((0..k).map(|m| if m == i || m == j { 0.5 } else { 0.0 }).collect());
+        }
+    }
+    out
+}
+
+/// One closed-loop step: the raw (f32) observation and the preference the policy acted on
+/// (empty for a policy that takes none).
+pub type Sample = (Vec<f32>, Vec<f32>);
+
 /// Raw (f32) observations of `steps` steps of `blob`'s deterministic closed loop, episodes reset
-/// with seeds `seed, seed + 1, ...` (the last episode is cut at `steps`).
-pub fn closed_loop_observations(blob: &[u8], steps: usize, seed: u64) -> Result<Vec<Vec<f32>>, String> {
+/// with seeds `seed, seed + 1, ...` (the last episode is cut at `steps`); for a
+/// preference-conditioned blob, episode `e` at preference `e mod P` of
+/// [`calibration_preferences`], which each sample carries.
+pub fn closed_loop_observations(blob: &[u8], steps: usize, seed: u64) -> Result<Vec<Sample>, String> {
     let mut policy = HostPolicy::from_blob(blob).map_err(|e| e.to_string())?;
+    let prefs =
+        if policy.is_conditioned() { calibration_preferences(policy.num_objectives()) } else { vec![Vec::new()] };
     let kind = crate::env::EnvKind::parse(policy.provenance().env_id).map_err(|e| e.to_string())?;
     let mut env = Env::new(kind).map_err(|e: EnvError| e.to_string())?;
     let act = policy.act_dim();
@@ -189,11 +217,15 @@ pub fn closed_loop_observations(blob: &[u8], steps: usize, seed: u64) -> Result<
     let mut episode = 0;
     while out.len() < steps {
         env.reset(Some(seed + episode), &mut obs).map_err(|e| e.to_string())?;
+        let pref = &prefs[episode as usize % prefs.len()];
+        if !pref.is_empty() {
+            policy.set_preference(pref).map_err(|e| e.to_string())?;
+        }
         episode += 1;
         loop {
             let o32: Vec<f32> = obs.iter().map(|&x| x as f32).collect();
             policy.act(&o32, &mut action).map_err(|e| e.to_string())?;
-            out.push(o32);
+            out.push((o32, pref.clone()));
             if out.len() >= steps {
                 break;
             }
@@ -218,14 +250,19 @@ pub struct ActionGap {
     pub mean_abs: f64,
 }
 
-/// The actions of blobs `a` and `b` (through `mow-policy`) on `observations`.
-pub fn compare_actions(a: &[u8], b: &[u8], observations: &[Vec<f32>]) -> Result<ActionGap, String> {
+/// The actions of blobs `a` and `b` (through `mow-policy`) on `samples`, each at its own
+/// preference when it carries one.
+pub fn compare_actions(a: &[u8], b: &[u8], samples: &[Sample]) -> Result<ActionGap, String> {
     let mut pa = HostPolicy::from_blob(a).map_err(|e| e.to_string())?;
     let mut pb = HostPolicy::from_blob(b).map_err(|e| e.to_string())?;
     let m = pa.act_dim();
     let (mut ua, mut ub) = (vec![0.0f32; m], vec![0.0f32; m]);
     let (mut max_abs, mut sum, mut n) = (0.0f32, 0.0f64, 0usize);
-    for o in observations {
+    for (o, pref) in samples {
+        if !pref.is_empty() {
+            pa.set_preference(pref).map_err(|e| e.to_string())?;
+            pb.set_preference(pref).map_err(|e| e.to_string())?;
+        }
         pa.act(o, &mut ua).map_err(|e| e.to_string())?;
         pb.act(o, &mut ub).map_err(|e| e.to_string())?;
         for (x, y) in ua.iter().zip(&ub) {
@@ -235,5 +272,5 @@ pub fn compare_actions(a: &[u8], b: &[u8], observations: &[Vec<f32>]) -> Result<
             n += 1;
         }
     }
-    Ok(ActionGap { observations: observations.len(), max_abs, mean_abs: sum / n.max(1) as f64 })
+    Ok(ActionGap { observations: samples.len(), max_abs, mean_abs: sum / n.max(1) as f64 })
 }
