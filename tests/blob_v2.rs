@@ -97,7 +97,7 @@ fn int8_is_a_quarter_of_the_size_and_close_to_f32_on_held_out_observations() {
     let q = quantised(&snap, 5);
     let (f32_blob, int8) = (snap.export("test").unwrap(), int8_blob(&snap, &q));
     assert!(int8.len() * 100 <= f32_blob.len() * 30, "{} vs {}", int8.len(), f32_blob.len());
-    let held_out = observations(500, 123);
+    let held_out: Vec<(Vec<f32>, Vec<f32>)> = observations(500, 123).into_iter().map(|o| (o, Vec::new())).collect();
     let gap = compare_actions(&f32_blob, &int8, &held_out).unwrap();
     assert_eq!(gap.observations, 500);
     // Action range 0.8; min-max int8 keeps the actions within a few percent of it.
