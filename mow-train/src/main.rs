@@ -153,7 +153,7 @@ struct ConfigFlags {
     #[arg(long)]
     objective: Option<String>,
     /// Total env steps.
-    #[arg(long = "steps", value_parser = clap::value_parser!(u64).range(1..))]
+    #[arg(long = "steps", value_name = "STEPS", value_parser = clap::value_parser!(u64).range(1..))]
     total_steps: Option<u64>,
     #[arg(long)]
     seed: Option<u64>,
