@@ -225,51 +225,86 @@ fn for_each_subset(n: usize, k: usize, f: &mut impl FnMut(&[usize])) {
 /// The corner weights of `V*_S` for the vectors `values` (pass the undominated set): every
 /// vertex `(w, y)` of `{(w, y) : w on the simplex, y >= w.v for all v}`, as weights `w`, in a
 /// deterministic order (by the enumeration), without duplicates.
+///
+/// The enumeration solves one small system per `I`-subset of the `|S| + I` planes (C(37, 5) =
+/// 435,897 for a full S of 32 on Humanoid), which is most of a late AOLS step. Called from a
+/// worker thread (training), the subsets are split by their first plane over the pool; each
+/// part keeps its order, the parts are joined in order and only then deduplicated, so the
+/// corners, their order and their bits do not depend on the thread count.
 pub fn corner_weights(values: &[Vec<f64>]) -> Result<Vec<Vec<f64>>, OlsError> {
     let d = check_values(values)?;
     let m = values.len();
     let scale = values.iter().flatten().fold(1.0f64, |s, x| s.max(x.abs()));
-    let mut out: Vec<Vec<f64>> = Vec::new();
-    // Unknowns (w_1..w_d, y). Rows: sum w = 1, then d active constraints chosen among
-    // m value planes (w.v - y = 0) and d faces (w_i = 0).
-    for_each_subset(m + d, d, &mut |active| {
-        if !active.iter().any(|&a| a < m) {
-            return; // y would be undetermined
-        }
-        let mut a = DMatrix::<f64>::zeros(d + 1, d + 1);
-        let mut b = DVector::<f64>::zeros(d + 1);
-        for i in 0..d {
-            a[(0, i)] = 1.0;
-        }
-        b[0] = 1.0;
-        for (r, &c) in active.iter().enumerate() {
-            if c < m {
-                for i in 0..d {
-                    a[(r + 1, i)] = values[c][i];
-                }
-                a[(r + 1, d)] = -1.0;
-            } else {
-                a[(r + 1, c - m)] = 1.0;
+    let n = m + d;
+    // The candidates of the subsets whose first (lowest) plane is `first`, in lexicographic order.
+    let part = |first: usize| -> Vec<Vec<f64>> {
+        let mut found = Vec::new();
+        let mut active = vec![first; d];
+        for_each_subset(n - first - 1, d - 1, &mut |rest| {
+            for (a, &r) in active[1..].iter_mut().zip(rest) {
+                *a = first + 1 + r;
             }
-        }
-        let Some(x) = solve(a, b) else { return };
-        let w: Vec<f64> = x.iter().take(d).copied().collect();
-        let y = x[d];
-        if w.iter().any(|&wi| wi < -1e-9) {
-            return;
-        }
-        if values.iter().any(|v| dot(&w, v) > y + 1e-9 * scale) {
-            return; // below the upper surface: not a vertex of V*_S
-        }
-        // Round-off leaves entries like 1e-17 where a face is active: snap them to 0.
-        let mut w: Vec<f64> = w.into_iter().map(|x| if x < 1e-12 { 0.0 } else { x }).collect();
-        let s: f64 = w.iter().sum();
-        w.iter_mut().for_each(|x| *x /= s);
+            if let Some(w) = corner_of(values, scale, &active) {
+                found.push(w);
+            }
+        });
+        found
+    };
+    let firsts = 0..(n + 1).saturating_sub(d);
+    let parts: Vec<Vec<Vec<f64>>> = if rayon::current_thread_index().is_some() {
+        use rayon::prelude::*;
+        firsts.into_par_iter().map(part).collect()
+    } else {
+        firsts.map(part).collect()
+    };
+    let mut out: Vec<Vec<f64>> = Vec::new();
+    for w in parts.into_iter().flatten() {
         if !out.iter().any(|o| o.iter().zip(&w).all(|(p, q)| (p - q).abs() <= 1e-9)) {
             out.push(w);
         }
-    });
+    }
     Ok(out)
+}
+
+/// The vertex of [`corner_weights`]' polyhedron where the planes `active` (ascending; indices
+/// below `values.len()` are value planes `w.v - y = 0`, the others the faces `w_i = 0`) meet,
+/// as a weight snapped to the simplex, or None when they do not meet in one vertex of it.
+fn corner_of(values: &[Vec<f64>], scale: f64, active: &[usize]) -> Option<Vec<f64>> {
+    let (m, d) = (values.len(), active.len());
+    if !active.iter().any(|&a| a < m) {
+        return None; // y would be undetermined
+    }
+    // Unknowns (w_1..w_d, y). Rows: sum w = 1, then the d active planes.
+    let mut a = DMatrix::<f64>::zeros(d + 1, d + 1);
+    let mut b = DVector::<f64>::zeros(d + 1);
+    for i in 0..d {
+        a[(0, i)] = 1.0;
+    }
+    b[0] = 1.0;
+    for (r, &c) in active.iter().enumerate() {
+        if c < m {
+            for i in 0..d {
+                a[(r + 1, i)] = values[c][i];
+            }
+            a[(r + 1, d)] = -1.0;
+        } else {
+            a[(r + 1, c - m)] = 1.0;
+        }
+    }
+    let x = solve(a, b)?;
+    let w: Vec<f64> = x.iter().take(d).copied().collect();
+    let y = x[d];
+    if w.iter().any(|&wi| wi < -1e-9) {
+        return None;
+    }
+    if values.iter().any(|v| dot(&w, v) > y + 1e-9 * scale) {
+        return None; // below the upper surface: not a vertex of V*_S
+    }
+    // Round-off leaves entries like 1e-17 where a face is active: snap them to 0.
+    let mut w: Vec<f64> = w.into_iter().map(|x| if x < 1e-12 { 0.0 } else { x }).collect();
+    let s: f64 = w.iter().sum();
+    w.iter_mut().for_each(|x| *x /= s);
+    Some(w)
 }
 
 /// A visited weight with the scalarised value it was solved to (`u = w.v` of that policy, or
@@ -871,6 +906,26 @@ mod tests {
         let pooled = pool.install(|| walk(12, 0).0);
         assert!(serial.iter().map(|q| q.len()).sum::<usize>() > 12, "the walk should keep corners in Q");
         assert_eq!(serial, pooled);
+    }
+
+    #[test]
+    fn the_corners_of_a_full_s_are_the_same_in_a_pool_bit_for_bit() {
+        // 32 mutually undominated vectors on a sphere's positive orthant in 5-D (a late run's
+        // S), a fixed pattern instead of a generator.
+        let values: Vec<Vec<f64>> = (0..32)
+            .map(|i| {
+                let x: Vec<f64> = (0..5).map(|j| 0.1 + ((i * 7 + j * 13 + i * j) % 17) as f64).collect();
+                let n = x.iter().map(|v| v * v).sum::<f64>().sqrt();
+                x.iter().map(|v| 100.0 * v / n).collect()
+            })
+            .collect();
+        let serial = corner_weights(&values).unwrap();
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(3).build().unwrap();
+        let pooled = pool.install(|| corner_weights(&values).unwrap());
+        assert!(serial.len() > 50, "{}", serial.len());
+        let bits =
+            |c: &[Vec<f64>]| c.iter().map(|w| w.iter().map(|x| x.to_bits()).collect::<Vec<_>>()).collect::<Vec<_>>();
+        assert_eq!(bits(&serial), bits(&pooled));
     }
 
     /// `max_visited` bounds the LPs: every optimistic bound has one row per visited weight, and
