@@ -12,23 +12,46 @@
 # This machine's speed drifts by up to ~20% over minutes, so single runs mean little; the ratios
 # are taken within a round, and medians over rounds.
 #
-#   bash scripts/bench_speed.sh [ROUNDS] [ENV] [GROUPS]   (default 5 rounds, humanoid, "1";
+#   bash scripts/bench_speed.sh [ROUNDS] [ENV] [GROUPS] [RUN...]   (default 5 rounds, humanoid, "1";
 #                                                          e.g. "1 2" for both)
+#
+# `bench-train` measures the env's training defaults (Humanoid: 8 envs x 512 steps). Each RUN
+# given (a run folder with a checkpoint, e.g. a 1M-step run's) is also measured every round
+# with `bench-train --from-run RUN --updates 2`: its next updates, with the trained policy's
+# long episodes, beside the raw replay of their own actions (lines in
+# docs/results/speed/bench_train_from_run.jsonl), the regime a long run spends its time in.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
-rounds="${1:-5}"; env="${2:-humanoid}"; groups="${3:-1}"
+rounds="${1:-5}"; env="${2:-humanoid}"; groups="${3:-1}"; shift $(( $# < 3 ? $# : 3 )); from_runs=("$@")
 bash scripts/setup.sh >/dev/null
 cargo build --release --locked -p mow-train >/dev/null
 out="docs/results/speed/bench_train_${env}.jsonl"
+from_out="docs/results/speed/bench_train_from_run.jsonl"
 mkdir -p "$(dirname "$out")"
 : > "$out"
+[ "${#from_runs[@]}" -gt 0 ] && : > "$from_out"
 for r in $(seq "$rounds"); do
   for g in $groups; do
     for a in ppo ppo-mw; do
       target/release/mow-train bench-train --env "$env" --algo "$a" --updates 2 --env-groups "$g" --json | tee -a "$out"
     done
   done
+  for run in "${from_runs[@]}"; do
+    target/release/mow-train bench-train --from-run "$run" --updates 2 --json | tee -a "$from_out"
+  done
 done
+if [ "${#from_runs[@]}" -gt 0 ]; then
+  python3 - "$from_out" <<'PY'
+import json, statistics, sys
+rows = [json.loads(l) for l in open(sys.argv[1])]
+for run in dict.fromkeys(r["from_run"] for r in rows):
+    rs = [r for r in rows if r["from_run"] == run]
+    rep = [r["train_over_replay"] for r in rs]
+    print("--from-run %s (%s, update %d): %d rounds, training %.0f env steps/s (median), training / raw replay %.3f (per round: %s), AOLS %.2f%%"
+          % (run, rs[0]["algo"], rs[0]["from_update"], len(rs), statistics.median(r["train_steps_per_s"] for r in rs),
+             statistics.median(rep), ", ".join("%.3f" % x for x in rep), 100 * statistics.median(r["aols_share"] for r in rs)))
+PY
+fi
 python3 - "$out" $groups <<'PY'
 import json, statistics, sys
 rows = [json.loads(l) for l in open(sys.argv[1])]
