@@ -31,6 +31,9 @@ runs=(
   "ppo-mw-8envs|--env humanoid --algo ppo-mw --steps 1536 --num-envs 8 --num-steps 64"
   "ppo-8envs-rates|--env humanoid --algo ppo-mw --rates-continue-at-termination --steps 1536 --num-envs 8 --num-steps 64"
   "standup-truncation|--env humanoid-standup --algo ppo-mw --steps 3072 --num-envs 2 --num-steps 512"
+  # Env groups: two workers, each its own statistics and generator, on the two threads.
+  "ppo-mw-groups|--env humanoid --algo ppo-mw --env-groups 2"
+  "ppo-pref-groups|--env humanoid --algo ppo-pref --env-groups 2"
 )
 strip() {  # metrics without wall-clock fields; the checkpoint without elapsed_s
   python3 - "$1" <<'PY'

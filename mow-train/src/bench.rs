@@ -401,14 +401,15 @@ fn bench_state(
             crate::algo::ols::synthetic_history(aols.objectives, aols_history, config.w_beta, 12, 100.0, config.seed);
         (aols.visited, aols.values) = (visited, values);
     }
-    state.action_log = Some(Vec::with_capacity((config.total_steps - from_step) as usize * 17));
+    let mut log = Vec::with_capacity((config.total_steps - from_step) as usize * 17);
     let mut rows: Vec<(f64, f64, f64, f64, f64)> = Vec::new();
     let mut episodes = 0u64;
-    crate::algo::ppo::train(&mut state, |_, m| {
+    let on_update = |_: &crate::algo::ppo::TrainState, m: &crate::algo::ppo::UpdateMetrics| {
         rows.push((m.sps, m.rollout_s, m.env_s, m.rollout_s + m.update_s, m.aols_s));
         episodes += m.episodes as u64;
         Ok(())
-    })?;
+    };
+    crate::algo::ppo::train_logging_actions(&mut state, on_update, &mut log)?;
     let all_time: f64 = rows.iter().map(|r| r.3).sum();
     let measured = &rows[1..];
     let mut sps: Vec<f64> = measured.iter().map(|r| r.0).collect();
@@ -420,8 +421,7 @@ fn bench_state(
     let threads = config.threads.min(config.num_envs).max(1);
     let steps_per_thread = (config.batch_size() / threads) as u64;
     let raw = bench_env(kind, &[threads], steps_per_thread, 1, config.seed)?;
-    let (replay_sps, replay_episodes) =
-        replay(&config, from_update, state.action_log.as_deref().unwrap_or(&[]), threads)?;
+    let (replay_sps, replay_episodes) = replay(&config, from_update, &log, threads)?;
     if replay_episodes != episodes {
         return Err(EnvError::ModelMismatch {
             path: kind.xml_file().into(),

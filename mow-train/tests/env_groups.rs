@@ -5,7 +5,7 @@
 //! vector env, independently of the trainer's group code).
 
 use mow_train::algo::normalize::RunningMeanStd;
-use mow_train::algo::ppo::{PpoConfig, TrainState, env_seed, train};
+use mow_train::algo::ppo::{PpoConfig, TrainState, env_seed};
 use mow_train::env::EnvKind;
 use mow_train::env::vector::VecEnv;
 
@@ -18,33 +18,35 @@ fn config(groups: usize, threads: usize, updates: u64) -> PpoConfig {
     c
 }
 
-fn trained(c: PpoConfig, log: bool) -> TrainState {
+fn trained(c: PpoConfig) -> TrainState {
+    trained_with_actions(c).0
+}
+
+/// The state after training, and every env action its rollouts sent.
+fn trained_with_actions(c: PpoConfig) -> (TrainState, Vec<f64>) {
     let mut s = TrainState::new(c).unwrap();
-    if log {
-        s.action_log = Some(Vec::new());
-    }
-    train(&mut s, |_, _| Ok(())).unwrap();
+    let mut log = Vec::new();
+    mow_train::algo::ppo::train_logging_actions(&mut s, |_, _| Ok(()), &mut log).unwrap();
     s.elapsed_s = 0.0;
-    s
+    (s, log)
 }
 
 #[test]
 fn groups_give_the_same_numbers_on_one_thread_and_on_two() {
-    let one = trained(config(2, 1, 2), false);
-    let two = trained(config(2, 2, 2), false);
+    let one = trained(config(2, 1, 2));
+    let two = trained(config(2, 2, 2));
     let mut two_cfg = two.clone();
     two_cfg.config.threads = 1;
     assert!(one == two_cfg, "env groups: the state after 2 updates depends on the thread count");
     // And grouping is another rollout than lockstep (else the flag would do nothing).
-    let lockstep = trained(config(1, 2, 2), false);
+    let lockstep = trained(config(1, 2, 2));
     assert_ne!(lockstep.actor.params, two.actor.params);
 }
 
 #[test]
 fn the_shared_statistics_replay_every_step_in_lockstep_order() {
     let c = config(2, 2, 1);
-    let s = trained(c.clone(), true);
-    let actions = s.action_log.clone().unwrap();
+    let (s, actions) = trained_with_actions(c.clone());
     let (n, a) = (c.num_envs, 17);
     assert_eq!(actions.len(), c.num_steps * n * a);
     // The envs' own trajectory, stepped in lockstep from the training's reset seed.

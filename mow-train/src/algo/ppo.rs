@@ -81,10 +81,6 @@ pub struct TrainState {
     pub action_low: Vec<f32>,
     #[serde(default = "humanoid_action_high")]
     pub action_high: Vec<f32>,
-    /// When set, every env action the rollout sends is appended here (steps x envs x 17),
-    /// for the benchmark's replay of the same trajectories through raw physics.
-    #[serde(skip)]
-    pub action_log: Option<Vec<f64>>,
     pub elapsed_s: f64,
 }
 
@@ -172,7 +168,6 @@ impl TrainState {
             converged_for: 0,
             action_low: action_low.to_vec(),
             action_high: action_high.to_vec(),
-            action_log: None,
             elapsed_s: 0.0,
             config,
         })
@@ -346,14 +341,41 @@ pub fn train(
     state: &mut TrainState,
     on_update: impl FnMut(&TrainState, &UpdateMetrics) -> Result<(), TrainError> + Send,
 ) -> Result<(), TrainError> {
+    train_with_log(state, on_update, None)
+}
+
+/// [`train`], appending every env action the rollouts send to `log` (`steps x envs x act_dim`,
+/// after the clip to the env's bounds; the caller sizes it): the benchmark replays them through
+/// raw physics.
+pub fn train_logging_actions(
+    state: &mut TrainState,
+    on_update: impl FnMut(&TrainState, &UpdateMetrics) -> Result<(), TrainError> + Send,
+    log: &mut Vec<f64>,
+) -> Result<(), TrainError> {
+    train_with_log(state, on_update, Some(log))
+}
+
+fn train_with_log(
+    state: &mut TrainState,
+    on_update: impl FnMut(&TrainState, &UpdateMetrics) -> Result<(), TrainError> + Send,
+    log: Option<&mut Vec<f64>>,
+) -> Result<(), TrainError> {
     let cfg = state.config.clone();
     let mut venv = VecEnv::new(cfg.kind()?, cfg.num_envs, cfg.threads)?;
     // The whole loop runs on one of the env workers, so that the rollout's thread steps envs
     // too and the update's two gradient halves go to a waiting worker (no third thread).
     match venv.pool() {
-        Some(pool) => pool.install(|| run_updates(state, &mut venv, on_update)),
-        None => run_updates(state, &mut venv, on_update),
+        Some(pool) => pool.install(|| run_updates(state, &mut venv, on_update, log)),
+        None => run_updates(state, &mut venv, on_update, log),
     }
+}
+
+/// The env side of the loop, carried from one update to the next: the vector env, the cursor
+/// over its envs, and the log of env actions when one is kept.
+struct Envs<'v> {
+    venv: &'v mut VecEnv,
+    cur: EnvCursor,
+    log: Option<&'v mut Vec<f64>>,
 }
 
 /// The loop, one update per turn, each phase a function below in the order it runs.
@@ -361,12 +383,14 @@ fn run_updates(
     state: &mut TrainState,
     venv: &mut VecEnv,
     mut on_update: impl FnMut(&TrainState, &UpdateMetrics) -> Result<(), TrainError>,
+    log: Option<&mut Vec<f64>>,
 ) -> Result<(), TrainError> {
     let cfg = state.config.clone();
     let num_updates = cfg.num_updates();
     venv.reset(env_seed(&cfg, state.update))?;
     let mut rng = rand::rngs::StdRng::seed_from_u64(cfg.seed.wrapping_add(0x9e37_79b9 * (state.update as u64 + 1)));
-    let mut cursor = EnvCursor::new(state, venv);
+    let cur = EnvCursor::new(state, venv);
+    let mut envs = Envs { venv, cur, log };
     let mut buf = RolloutBuffer::new(state, cfg.num_envs, cfg.num_steps);
 
     while state.update < num_updates {
@@ -376,13 +400,13 @@ fn run_updates(
         state.critic_opts.iter_mut().for_each(|o| o.lr = lr);
 
         // 1. Rollout.
-        let rollout = collect_rollout(state, venv, &mut cursor, &mut buf, &mut rng)?;
+        let rollout = collect_rollout(state, &mut envs, &mut buf, &mut rng)?;
         state.global_step += cfg.batch_size() as u64;
         let rollout_s = t0.elapsed().as_secs_f64();
         let t1 = Instant::now();
 
         // 2. Advantages and returns per trained objective.
-        let (adv, ret) = advantages(state, &buf, &cursor);
+        let (adv, ret) = advantages(state, &buf, &envs.cur);
 
         // 3. The actor's rows; PPO_MW and PPO_CCS first move W towards the marginal weights.
         let unit = value_units(state);
@@ -422,6 +446,7 @@ fn learning_rate(cfg: &PpoConfig, update: usize, num_updates: usize) -> f32 {
 }
 
 /// What the loop carries from one update to the next on the env side.
+#[derive(Default)]
 struct EnvCursor {
     /// The envs' current raw observations, `num_envs x obs_dim` row-major.
     raw_obs: Vec<f64>,
@@ -565,6 +590,21 @@ impl RolloutBuffer {
         }
     }
 
+    /// A buffer of no steps (a placeholder while a worker holds the real one).
+    fn empty() -> RolloutBuffer {
+        RolloutBuffer {
+            num_envs: 0,
+            num_steps: 0,
+            obs: DMatrix::zeros(0, 0),
+            act: DMatrix::zeros(0, 0),
+            logp: Vec::new(),
+            rew: Vec::new(),
+            val: Vec::new(),
+            done: Vec::new(),
+            start: Vec::new(),
+        }
+    }
+
     /// Copies a group's buffer (its envs from `first`) into this one's columns.
     fn scatter(&mut self, part: &RolloutBuffer, first: usize) {
         let (n, p) = (self.num_envs, part.num_envs);
@@ -634,6 +674,21 @@ macro_rules! impl_stepper {
 }
 impl_stepper!(VecEnv, EnvGroup<'_>);
 
+impl<T: Stepper> Stepper for &mut T {
+    fn step_all(&mut self, actions: &[f64]) -> Result<(), EnvError> {
+        (**self).step_all(actions)
+    }
+    fn steps(&self) -> &[EnvStep] {
+        (**self).steps()
+    }
+    fn current_obs(&self) -> &[f64] {
+        (**self).current_obs()
+    }
+    fn last_obs(&self) -> &[f64] {
+        (**self).last_obs()
+    }
+}
+
 /// What one group's loop hands back besides its buffer. Env indices are the vector env's.
 #[derive(Default)]
 struct GroupOut {
@@ -687,66 +742,84 @@ fn par_map<T: Send>(n: usize, min_len: usize, f: impl Fn(usize) -> T + Sync + Se
 /// the thread count.
 fn collect_rollout(
     state: &mut TrainState,
-    venv: &mut VecEnv,
-    cur: &mut EnvCursor,
+    envs: &mut Envs<'_>,
     buf: &mut RolloutBuffer,
     rng: &mut rand::rngs::StdRng,
 ) -> Result<RolloutStats, TrainError> {
     let groups = state.config.env_groups.max(1);
     let n = buf.num_envs;
-    let mut log = state.action_log.take();
-    let logging = log.is_some();
+    let log_actions = envs.log.is_some();
     let outs = if groups == 1 {
-        let mut rms = RolloutRms {
-            obs: std::mem::replace(&mut state.obs_rms, RunningMeanStd::new(0)),
-            ret: std::mem::take(&mut state.ret_rms),
+        // Lockstep: one worker over every env, with the state's own statistics, cursor,
+        // buffer and generator (moved in, and back out after).
+        let mut w = Worker {
+            env: &mut *envs.venv,
+            first: 0,
+            cur: std::mem::take(&mut envs.cur),
+            buf: std::mem::replace(buf, RolloutBuffer::empty()),
+            rms: RolloutRms {
+                obs: std::mem::replace(&mut state.obs_rms, RunningMeanStd::new(0)),
+                ret: std::mem::take(&mut state.ret_rms),
+            },
+            rng: rng.clone(),
+            keep_history: false,
+            log_actions,
         };
-        let out = roll_group(state, &mut rms, cur, buf, rng, venv, 0, false, logging);
-        (state.obs_rms, state.ret_rms) = (rms.obs, rms.ret);
-        vec![out?]
+        let out = roll_group(state, &mut w);
+        (state.obs_rms, state.ret_rms) = (w.rms.obs, w.rms.ret);
+        (envs.cur, *buf, *rng) = (w.cur, w.buf, w.rng);
+        let out = out?;
+        if let Some(log) = envs.log.as_mut() {
+            log.extend_from_slice(&out.actions);
+        }
+        vec![out]
     } else {
+        // Env groups: one worker per group, each with its own copy of the statistics and a
+        // generator seeded from the rollout's, on the worker threads.
         let per = n / groups;
         let seeds: Vec<u64> = (0..groups).map(|_| rng.random()).collect();
         let shared = &*state;
-        let jobs: Vec<_> = venv
+        let mut workers: Vec<Worker<EnvGroup<'_>>> = envs
+            .venv
             .groups(groups)?
             .into_iter()
             .zip(seeds)
-            .map(|(g, seed)| {
-                let part = cur.part(g.first, per);
-                let local = RolloutBuffer::new(shared, per, buf.num_steps);
-                let rms = RolloutRms { obs: shared.obs_rms.clone(), ret: shared.ret_rms.clone() };
-                std::sync::Mutex::new(Some((g, part, local, rms, rand::rngs::StdRng::seed_from_u64(seed))))
+            .map(|(g, seed)| Worker {
+                first: g.first,
+                cur: envs.cur.part(g.first, per),
+                buf: RolloutBuffer::new(shared, per, buf.num_steps),
+                rms: RolloutRms { obs: shared.obs_rms.clone(), ret: shared.ret_rms.clone() },
+                rng: rand::rngs::StdRng::seed_from_u64(seed),
+                keep_history: true,
+                log_actions,
+                env: g,
             })
             .collect();
-        let results = par_map(groups, 1, |j| {
-            let (mut g, mut part, mut local, mut rms, mut grng) = jobs[j].lock().unwrap().take().unwrap();
-            let first = g.first;
-            roll_group(shared, &mut rms, &mut part, &mut local, &mut grng, &mut g, first, true, logging)
-                .map(|out| (first, part, local, out))
-        });
+        let results: Vec<Result<GroupOut, TrainError>> = if rayon::current_thread_index().is_some() {
+            use rayon::prelude::*;
+            workers.par_iter_mut().map(|w| roll_group(shared, w)).collect()
+        } else {
+            workers.iter_mut().map(|w| roll_group(shared, w)).collect()
+        };
         let mut outs = Vec::with_capacity(groups);
-        for r in results {
-            let (first, part, local, out) = r?;
-            cur.join(first, &part);
-            buf.scatter(&local, first);
-            outs.push(out);
+        for (w, r) in workers.iter().zip(results) {
+            envs.cur.join(w.first, &w.cur);
+            buf.scatter(&w.buf, w.first);
+            outs.push(r?);
         }
+        drop(workers);
         replay_statistics(state, &outs, buf.num_steps, per);
-        if logging {
+        if let Some(log) = envs.log.as_mut() {
+            // In lockstep order: each step's actions of every group, group order being env order.
             let a = state.act_dim();
             for t in 0..buf.num_steps {
                 for out in &outs {
-                    outs_rows(&mut log, &out.actions[t * per * a..(t + 1) * per * a]);
+                    log.extend_from_slice(&out.actions[t * per * a..(t + 1) * per * a]);
                 }
             }
         }
         outs
     };
-    if groups == 1 && logging {
-        outs_rows(&mut log, &outs[0].actions);
-    }
-    state.action_log = log;
     finish_values(state, buf, &outs);
     let mut finished: Vec<FinishedEpisode> = outs.iter().flat_map(|o| o.finished.clone()).collect();
     finished.sort_by_key(|f| (f.0, f.1));
@@ -756,12 +829,6 @@ fn collect_rollout(
         finished_pref,
         env_s: outs.iter().map(|o| o.env_s).sum::<f64>() / outs.len() as f64,
     })
-}
-
-fn outs_rows(log: &mut Option<Vec<f64>>, rows: &[f64]) {
-    if let Some(log) = log.as_mut() {
-        log.extend_from_slice(rows);
-    }
 }
 
 /// Env groups: the shared statistics take every step's observations, then every step's
@@ -839,20 +906,28 @@ fn finish_values(state: &TrainState, buf: &mut RolloutBuffer, outs: &[GroupOut])
     }
 }
 
-/// The loop of one group of envs (all of them when `env_groups` is 1) for `buf.num_steps`
-/// steps; `buf` and `cur` are the group's, `first` its first env's index in the vector env.
-#[allow(clippy::too_many_arguments)]
-fn roll_group(
-    state: &TrainState,
-    rms: &mut RolloutRms,
-    cur: &mut EnvCursor,
-    buf: &mut RolloutBuffer,
-    rng: &mut rand::rngs::StdRng,
-    env: &mut impl Stepper,
+/// One worker of a rollout: the envs it steps (every env of the vector env in lockstep, or
+/// one group of them), their cursor and buffer, the running statistics it normalises and
+/// scales with, and its generator. Lockstep is the one-worker case of env groups.
+struct Worker<S> {
+    env: S,
+    /// The vector env's index of the worker's first env.
     first: usize,
+    cur: EnvCursor,
+    buf: RolloutBuffer,
+    rms: RolloutRms,
+    rng: rand::rngs::StdRng,
+    /// Keep each step's raw observations and returns (env groups: the shared statistics
+    /// replay them after the rollout).
     keep_history: bool,
-    logging: bool,
-) -> Result<GroupOut, TrainError> {
+    /// Keep the env actions sent (for the benchmark's replay).
+    log_actions: bool,
+}
+
+/// The loop of one worker's envs for `buf.num_steps` steps.
+fn roll_group(state: &TrainState, w: &mut Worker<impl Stepper>) -> Result<GroupOut, TrainError> {
+    let (first, keep_history, logging) = (w.first, w.keep_history, w.log_actions);
+    let (env, cur, buf, rms, rng) = (&mut w.env, &mut w.cur, &mut w.buf, &mut w.rms, &mut w.rng);
     let cfg = &state.config;
     // The networks' input per env: the normalised observation, then the episode's preference.
     // (The normaliser is in `rms` while the rollout runs, so the sizes come from the buffer.)
