@@ -23,6 +23,7 @@ runs=(
   "ppo-ccs|--env humanoid --algo ppo-ccs"
   "ppo-linear|--env humanoid --algo ppo-linear --weights 0,0.8,0,0.1,0.1"
   "ppo-pref|--env humanoid --algo ppo-pref --pref-alpha 0.5"
+  "ppo-pref-raw|--env humanoid --algo ppo-pref --pref-input raw"
   "standup-mw|--env humanoid-standup --algo ppo-mw"
   "mo-humanoid-ppo|--env mo-humanoid --algo ppo --objective velocity"
   # Standup never terminates: 1,536 steps per env cross the 1,000-step time limit (truncation

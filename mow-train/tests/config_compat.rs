@@ -38,6 +38,7 @@ fn legacy(key: &str) -> serde_json::Value {
         "env_groups" => json!(1),
         "aols_solver" => json!("clarabel"),
         "pref_alpha" => json!(1.0),
+        "pref_input" => json!("raw"),
         other => panic!("{other} was in every config.json: it has no legacy value"),
     }
 }

@@ -93,12 +93,14 @@ pub enum ValueUnits {
 #[serde(rename_all = "kebab-case")]
 pub enum PrefInput {
     /// The weights as they are (each in [0, 1], summing to 1): beside 348 observations of
-    /// unit spread, each varies by about 0.16 under Dirichlet(1) over 5 objectives.
+    /// unit spread, each varies by about 0.16 under Dirichlet(1) over 5 objectives. Configs
+    /// without the field (every ppo-pref run before it) read as this.
     #[default]
     Raw,
     /// Each weight minus its mean 1/I over its standard deviation under the sampling
     /// Dirichlet, as the observations are standardised; folded into the first layers at
-    /// export, so the blob takes the raw preference.
+    /// export, so the blob takes the raw preference. The default: measured a larger front
+    /// on both envs (docs/RESULTS.md, "One actor for every trade-off").
     Standardised,
 }
 
@@ -280,10 +282,11 @@ pub struct PpoConfig {
     /// the corners). Not in the paper (issue 22).
     #[serde(default = "legacy_pref_alpha")]
     pub pref_alpha: f64,
-    /// `ppo-pref`: the preference as the networks' input (`--pref-input`): `raw`, or
-    /// `standardised` over the sampling Dirichlet (its mean and std per weight; the blob's
-    /// first layers absorb the affine map at export, so a controller passes the raw weights).
-    /// Configs without the field read as `raw`. Not in the paper (issue 22).
+    /// `ppo-pref`: the preference as the networks' input (`--pref-input`): `standardised` (the
+    /// default) over the sampling Dirichlet (its mean and std per weight; the blob's first
+    /// layers absorb the affine map at export, so a controller passes the raw weights), or
+    /// `raw`. Every other algorithm records `raw`; configs without the field read as `raw`.
+    /// Not in the paper (issue 22).
     #[serde(default)]
     pub pref_input: PrefInput,
 }
@@ -306,7 +309,7 @@ impl PpoConfig {
             Preset::Paper => PpoConfig::paper(env),
         };
         let base = PpoConfig::base(env);
-        match algo {
+        let c = match algo {
             Algo::PpoMw => PpoConfig { algo, ..c },
             _ => PpoConfig {
                 algo,
@@ -315,6 +318,11 @@ impl PpoConfig {
                 aols_pin_extremes: base.aols_pin_extremes,
                 ..c
             },
+        };
+        // Only ppo-pref feeds a preference to its networks.
+        match algo {
+            Algo::PpoPref => c,
+            _ => PpoConfig { pref_input: PrefInput::Raw, ..c },
         }
     }
 
@@ -411,7 +419,7 @@ impl PpoConfig {
             aols_solver: crate::algo::ols::LpSolver::Clarabel,
             aols_pin_extremes: false,
             pref_alpha: 1.0,
-            pref_input: PrefInput::Raw,
+            pref_input: PrefInput::Standardised,
         }
     }
 
