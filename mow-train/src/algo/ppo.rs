@@ -1752,7 +1752,9 @@ mod tests {
     #[test]
     fn ppo_pref_scalarises_each_sample_by_its_own_preference() {
         let mut cfg = PpoConfig::defaults(EnvKind::HumanoidStandup);
-        cfg.algo = Algo::PpoPref;
+        // The raw input: the buffer holds the weights themselves (the standardised input has
+        // its own test below).
+        (cfg.algo, cfg.pref_input) = (Algo::PpoPref, PrefInput::Raw);
         (cfg.num_envs, cfg.num_steps, cfg.num_minibatches) = (2, 2, 1);
         let state = TrainState::new(cfg).unwrap();
         let d = state.obs_dim();
