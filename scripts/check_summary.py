@@ -9,8 +9,9 @@ For every env and method it reads each seed's `eval_seedS.json` (what `mow-train
 printed) and checks, against summary.json: the per-seed vectors (in the env's objective order),
 their mean and sample standard deviation, each method's hypervolume (inclusion-exclusion over
 all subsets of its seeds' points, a different method from mow's slicing recursion), the linear
-front (the `ppo-linear` means no other `ppo-linear` mean dominates) and its hypervolume, and
-`dominated_by`. Then it prints item 6's target as read from the file: whether PPO_MW's mean is
+front (the `ppo-linear` means no other `ppo-linear` mean dominates) and its hypervolume,
+`dominated_by`, and each ppo-pref method's one-run fronts (`front_seedS.json`: the HV of their
+mean points and of each seed's). Then it prints item 6's target as read from the file: whether PPO_MW's mean is
 dominated by any method and whether HV(ppo-mw) >= HV(ppo-ccs). Exits 1 on any mismatch.
 """
 import glob
@@ -64,6 +65,15 @@ def main():
             bad.append(f"{env}: reference {ref} against reference.json {want_ref}")
         labels = sorted(os.path.basename(d) for d in glob.glob(os.path.join(results, env, "*"))
                         if glob.glob(os.path.join(d, "eval_seed*.json")))
+        # One training budget per comparison, as mow's summary keeps: the most common
+        # total_steps over the methods (the smaller on a tie); the 3M-step runs sit apart.
+        steps = {l: json.load(open(sorted(glob.glob(os.path.join(results, env, l, "config_seed*.json")))[0]))["total_steps"]
+                 for l in labels}
+        counts = {}
+        for v in steps.values():
+            counts[v] = counts.get(v, 0) + 1
+        budget = max(sorted(counts), key=lambda v: (counts[v], -v))
+        labels = [l for l in labels if steps[l] == budget]
         if sorted(s["methods"]) != labels:
             bad.append(f"{env}: methods {sorted(s['methods'])} against the folders {labels}")
         means = {}
@@ -101,6 +111,27 @@ def main():
             bad.append(f"{env}: front HV {fhv} against {s['front']['hypervolume']}")
         print(f"{env}: {len(labels)} methods, {sum(len(s['methods'][l]['seeds']) for l in labels)} cells, "
               f"front {len(front)} of {len(linear)} linear weight vectors, front HV {fhv:.6g}")
+        # A ppo-pref method whose every seed has a front_seedS.json: one run per seed evaluated at
+        # the linear front's weights, its HV recomputed from those files.
+        for label in labels:
+            seeds = s["methods"][label]["seeds"]
+            fronts = [os.path.join(results, env, label, f"front_seed{x}.json") for x in seeds]
+            pf = s["methods"][label].get("pref_front")
+            if not all(os.path.exists(f) for f in fronts):
+                if pf is not None:
+                    bad.append(f"{env}/{label}: pref_front without a front file for every seed")
+                continue
+            per_seed = [[[pt["objectives"][o]["mean"] for o in objectives] for pt in json.load(open(f))["points"]]
+                        for f in fronts]
+            mean = [[sum(c) / len(c) for c in zip(*pts)] for pts in zip(*per_seed)]
+            hv = hv_inclusion_exclusion(mean, ref)
+            seed_hv = [hv_inclusion_exclusion(pts, ref) for pts in per_seed]
+            if pf is None or not close(hv, pf["hypervolume"], 1e-9) \
+                    or not all(close(a, b, 1e-9) for a, b in zip(seed_hv, pf["per_seed_hv"])):
+                bad.append(f"{env}/{label}: pref_front HV {hv} / {seed_hv} against "
+                           f"{pf and pf['hypervolume']} / {pf and pf['per_seed_hv']}")
+            print(f"  {label}: one run per seed at {len(mean)} weights, seeds {seeds}: front HV {hv:.6g} "
+                  f"({hv / fhv:.3f} of the linear front's), per seed {', '.join(f'{x:.6g}' for x in seed_hv)}")
         if "ppo-mw" in means and "ppo-ccs" in means:
             by = s["dominated_by"]["ppo-mw"]
             hv_mw, hv_ccs = s["hypervolume"]["ppo-mw"], s["hypervolume"]["ppo-ccs"]
