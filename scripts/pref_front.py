@@ -3,8 +3,10 @@
 run's last checkpoint at each weight vector of the env's linear front (the `ppo-linear` lines
 of docs/results/matrix/jobs.txt, 11 on Humanoid, 8 on HumanoidStandup) through
 `mow-train eval --run RUN --preference W`, and sets each result beside the separately trained
-linear policy of that weight (docs/results/matrix/ENV/LABEL/eval_seed1.json): both objective
-vectors and the scalarised value w . v of each (raw objective means, as the issue states it).
+linear policy of that weight (docs/results/matrix/ENV/LABEL/eval_seed*.json, the mean over its
+seeds, as `summary` takes it): both objective vectors and the scalarised value w . v of each
+(raw objective means, as the issue states it), then the hypervolume of both fronts above
+docs/results/matrix/reference.json (the linear one of its undominated policies).
 
     python3 scripts/pref_front.py RUN_DIR [--episodes 20] [--out DIR] [--matrix LABEL] [--bin target/release/mow-train]
 
@@ -15,12 +17,28 @@ reads as that seed's front: {"run", "env", "episodes", "points": [{"label", "pre
 "objectives": {NAME: {"mean", "std"}}}]}. Stdlib only; run by hand.
 """
 import argparse
+import itertools
 import json
+import math
 import pathlib
 import subprocess
 import sys
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
+
+
+def dominates(p, q):
+    return all(a >= b for a, b in zip(p, q)) and any(a > b for a, b in zip(p, q))
+
+
+def hypervolume(points, ref):
+    """Inclusion-exclusion over the boxes [ref, p] of the points beyond ref (a dozen points)."""
+    pts = [p for p in points if all(a > r for a, r in zip(p, ref))]
+    total = 0.0
+    for k in range(1, len(pts) + 1):
+        for subset in itertools.combinations(pts, k):
+            total += (-1) ** (k + 1) * math.prod(min(c) - r for c, r in zip(zip(*subset), ref))
+    return total
 
 
 def linear_front(env):
@@ -65,11 +83,12 @@ def main():
         names = list(ev["objectives"])
         order = [o for o in ("mel", "mer", "lvel", "qctrl", "qim", "standup") if o in names]
         v = [ev["objectives"][o]["mean"] for o in order]
-        lin_file = ROOT / "docs/results/matrix" / env / label / "eval_seed1.json"
+        # The linear policy of this weight: its cell's mean over seeds, as `summary` takes it.
+        lin_files = sorted((ROOT / "docs/results/matrix" / env / label).glob("eval_seed*.json"))
         lin = None
-        if lin_file.exists():
-            le = json.loads(lin_file.read_text())["objectives"]
-            lin = [le[o]["mean"] for o in order]
+        if lin_files:
+            les = [json.loads(f.read_text())["objectives"] for f in lin_files]
+            lin = [sum(le[o]["mean"] for le in les) / len(les) for o in order]
         s_pref = sum(x * y for x, y in zip(w, v))
         s_lin = sum(x * y for x, y in zip(w, lin)) if lin else None
         rows.append({"label": label, "preference": w, "objectives": order, "pref": v, "linear": lin,
@@ -85,6 +104,13 @@ def main():
         lin = f"{r['wv_linear']:.2f}" if r["wv_linear"] is not None else "-"
         objs = " ".join(f"{o}={x:.3f}" for o, x in zip(r["objectives"], r["pref"]))
         print(f"{r['label']:<18} {r['wv_pref']:>14.2f} {lin:>12} {ratio:>7}  {objs}")
+    ref = json.loads((ROOT / "docs/results/matrix/reference.json").read_text())[env]
+    if ref["objectives"] == rows[0]["objectives"]:
+        lin_points = [r["linear"] for r in rows if r["linear"] is not None]
+        lin_front = [p for p in lin_points if not any(dominates(q, p) for q in lin_points)]
+        hv_one, hv_lin = hypervolume([r["pref"] for r in rows], ref["reference"]), hypervolume(lin_front, ref["reference"])
+        print(f"HV above docs/results/matrix/reference.json: this run's front {hv_one:.6g}; the {len(lin_points)} "
+              f"linear policies' front {hv_lin:.6g}; ratio {hv_one / hv_lin:.3f}")
     if out:
         (out / "front.json").write_text(json.dumps(rows, indent=1) + "\n")
     if a.matrix:
