@@ -1116,6 +1116,35 @@ pub fn figures_with(
                 format!("{}: {} vs {}, IQM over seeds with 95% intervals", e.env.name(), objs[i].label, objs[j].label);
             crate::report::interval_scatter(&path, &title, (objs[i].label, objs[j].label), &points)?;
             written.push(path);
+            // The one-actor fronts (ppo-pref: one run per seed at the linear front's weights,
+            // mean over seeds per weight) beside the separately trained linear policies.
+            let prefs: Vec<(&Method, &PrefFrontSummary)> = e
+                .methods
+                .iter()
+                .zip(&iv.methods)
+                .filter_map(|(m, iv)| iv.pref_front.as_ref().map(|f| (m, f)))
+                .collect();
+            if !prefs.is_empty() {
+                let mut groups: Vec<(String, Vec<(f64, f64)>)> = vec![(
+                    format!("ppo-linear: {} runs, one per weight", linear.len()),
+                    linear.iter().map(|m| m.mean()).map(|p| (p[i], p[j])).collect(),
+                )];
+                for (m, f) in &prefs {
+                    groups.push((
+                        format!("{}: one actor at each weight (mean of {} seeds)", m.label, m.seeds.len()),
+                        f.mean.iter().map(|p| (p[i], p[j])).collect(),
+                    ));
+                }
+                let path = out.join(format!("pref_front_{}_{a}_{b}.png", e.env.name()));
+                let title = format!(
+                    "{}: {} vs {}, one actor for all weights vs one run each",
+                    e.env.name(),
+                    objs[i].label,
+                    objs[j].label
+                );
+                crate::report::scatter(&path, &title, (objs[i].label, objs[j].label), &groups, &front)?;
+                written.push(path);
+            }
         }
     }
     Ok(written)
