@@ -194,6 +194,18 @@ fn solve(a: DMatrix<f64>, b: DVector<f64>) -> Option<DVector<f64>> {
     x.iter().all(|v| v.is_finite()).then_some(x)
 }
 
+/// [`solve`] on a matrix of fixed size `$n` (the same test of singularity, the same LU).
+macro_rules! solve_fixed {
+    ($a:expr, $b:expr, $n:literal) => {{
+        let a: nalgebra::SMatrix<f64, $n, $n> = $a;
+        let scale = a.amax().max(1e-300);
+        let lu = a.lu();
+        let u = lu.u();
+        let min_pivot = (0..$n).map(|i| u[(i, i)].abs()).fold(f64::INFINITY, f64::min);
+        if min_pivot <= 1e-10 * scale { None } else { lu.solve(&$b).filter(|x| x.iter().all(|v| v.is_finite())) }
+    }};
+}
+
 /// Calls `f` with every `k`-subset of `0..n`, in lexicographic order.
 fn for_each_subset(n: usize, k: usize, f: &mut impl FnMut(&[usize])) {
     let mut idx: Vec<usize> = (0..k).collect();
@@ -274,34 +286,63 @@ fn corner_of(values: &[Vec<f64>], scale: f64, active: &[usize]) -> Option<Vec<f6
     if !active.iter().any(|&a| a < m) {
         return None; // y would be undetermined
     }
-    // Unknowns (w_1..w_d, y). Rows: sum w = 1, then the d active planes.
-    let mut a = DMatrix::<f64>::zeros(d + 1, d + 1);
-    let mut b = DVector::<f64>::zeros(d + 1);
-    for i in 0..d {
-        a[(0, i)] = 1.0;
-    }
-    b[0] = 1.0;
-    for (r, &c) in active.iter().enumerate() {
-        if c < m {
-            for i in 0..d {
-                a[(r + 1, i)] = values[c][i];
-            }
-            a[(r + 1, d)] = -1.0;
-        } else {
-            a[(r + 1, c - m)] = 1.0;
+    // Unknowns (w_1..w_d, y). Rows: sum w = 1, then the d active planes. The system is solved
+    // in a matrix of its fixed size on the stack when there is one (up to 8 objectives): the
+    // same LU, the same operations in the same order as the heap matrix, without its
+    // allocations, which were a large part of the enumeration's time.
+    let fill = |a: &mut dyn FnMut(usize, usize, f64)| {
+        for i in 0..d {
+            a(0, i, 1.0);
         }
+        for (r, &c) in active.iter().enumerate() {
+            if c < m {
+                for i in 0..d {
+                    a(r + 1, i, values[c][i]);
+                }
+                a(r + 1, d, -1.0);
+            } else {
+                a(r + 1, c - m, 1.0);
+            }
+        }
+    };
+    macro_rules! fixed {
+        ($($n:literal)*) => {
+            match d + 1 {
+                $($n => {
+                    let mut a = nalgebra::SMatrix::<f64, $n, $n>::zeros();
+                    fill(&mut |r, c, v| a[(r, c)] = v);
+                    let mut b = nalgebra::SVector::<f64, $n>::zeros();
+                    b[0] = 1.0;
+                    let x = solve_fixed!(a, b, $n)?;
+                    vertex(values, scale, x.as_slice())
+                })*
+                _ => {
+                    let mut a = DMatrix::<f64>::zeros(d + 1, d + 1);
+                    fill(&mut |r, c, v| a[(r, c)] = v);
+                    let mut b = DVector::<f64>::zeros(d + 1);
+                    b[0] = 1.0;
+                    let x = solve(a, b)?;
+                    vertex(values, scale, x.as_slice())
+                }
+            }
+        };
     }
-    let x = solve(a, b)?;
-    let w: Vec<f64> = x.iter().take(d).copied().collect();
-    let y = x[d];
+    fixed!(2 3 4 5 6 7 8 9)
+}
+
+/// The solution `x = (w, y)` of [`corner_of`]'s system as a corner weight, if it is one: `w` on
+/// the simplex and no value plane above `y` there.
+fn vertex(values: &[Vec<f64>], scale: f64, x: &[f64]) -> Option<Vec<f64>> {
+    let d = x.len() - 1;
+    let (w, y) = (&x[..d], x[d]);
     if w.iter().any(|&wi| wi < -1e-9) {
         return None;
     }
-    if values.iter().any(|v| dot(&w, v) > y + 1e-9 * scale) {
+    if values.iter().any(|v| dot(w, v) > y + 1e-9 * scale) {
         return None; // below the upper surface: not a vertex of V*_S
     }
     // Round-off leaves entries like 1e-17 where a face is active: snap them to 0.
-    let mut w: Vec<f64> = w.into_iter().map(|x| if x < 1e-12 { 0.0 } else { x }).collect();
+    let mut w: Vec<f64> = w.iter().map(|&x| if x < 1e-12 { 0.0 } else { x }).collect();
     let s: f64 = w.iter().sum();
     w.iter_mut().for_each(|x| *x /= s);
     Some(w)
