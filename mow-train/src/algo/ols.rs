@@ -296,8 +296,8 @@ fn corner_of(values: &[Vec<f64>], scale: f64, active: &[usize]) -> Option<Vec<f6
         }
         for (r, &c) in active.iter().enumerate() {
             if c < m {
-                for i in 0..d {
-                    a(r + 1, i, values[c][i]);
+                for (i, &v) in values[c].iter().enumerate() {
+                    a(r + 1, i, v);
                 }
                 a(r + 1, d, -1.0);
             } else {
