@@ -28,8 +28,9 @@
 //!   run per seed read as a front of its own: `labels`, `preferences`, `per_seed` (per seed,
 //!   per preference, the vector), `mean`, `hypervolume` (of the mean points, beside `front`'s),
 //!   `per_seed_hv`, `hv_iqm`, `hv_ci95`, and `scalarised` ([{`label`, `one_actor`, `linear`,
-//!   `ratio`}]: per weight w, `w . v` of the mean point and of that weight's `ppo-linear`
-//!   method, raw objective units). The method's own `per_seed` is its `eval_seedS.json`, at the
+//!   `ratio`, `relative_gap`}]: per weight w, `w . v` of the mean point and of that weight's
+//!   `ppo-linear` method, raw objective units; `relative_gap` is `(one_actor - linear) /
+//!   |linear|`, which keeps its sign when the values are negative). The method's own `per_seed` is its `eval_seedS.json`, at the
 //!   uniform preference.
 //!
 //! Every seed of a method must share its configuration apart from the seed and the thread
@@ -580,6 +581,7 @@ impl EnvResults {
                     "scalarised": f.labels.iter().enumerate().map(|(j, l)| serde_json::json!({
                         "label": l, "one_actor": f.wv_one_actor[j], "linear": f.wv_linear[j],
                         "ratio": f.wv_linear[j].map(|lin| f.wv_one_actor[j] / lin),
+                        "relative_gap": f.wv_linear[j].map(|lin| (f.wv_one_actor[j] - lin) / lin.abs().max(1e-300)),
                     })).collect::<Vec<_>>(),
                 });
             }
@@ -847,14 +849,14 @@ fn pref_front_table(e: &EnvResults, iv: &Intervals, linear_hv: f64) -> String {
             f.hv_ci95[1],
             m.seeds
         );
-        s += "| weight | w . v, one actor (mean of seeds) | w . v, its linear policy | ratio |\n|---|---|---|---|\n";
+        s += "| weight | w . v, one actor (mean of seeds) | w . v, its linear policy | (one - linear) / abs(linear) |\n|---|---|---|---|\n";
         for (j, l) in f.labels.iter().enumerate() {
             let (one, lin) = (f.wv_one_actor[j], f.wv_linear[j]);
             s += &format!(
                 "| {l} | {} | {} | {} |\n",
                 fmt_num(one),
                 lin.map_or("-".into(), fmt_num),
-                lin.map_or("-".into(), |x| format!("{:.3}", one / x))
+                lin.map_or("-".into(), |x| format!("{:+.3}", (one - x) / x.abs().max(1e-300)))
             );
         }
     }
@@ -1255,7 +1257,8 @@ mod tests {
         assert!(close(&wv[1]["one_actor"], 0.35) && close(&wv[1]["linear"], 0.9), "{wv}");
         let md = markdown(&e);
         assert!(md.contains("ppo-pref: one preference-conditioned run per seed"), "{md}");
-        assert!(md.contains("| a | 3.000 | 4.000 | 0.750 |"), "{md}");
+        assert!(md.contains("| a | 3.000 | 4.000 | -0.250 |"), "{md}");
+        assert!(close(&wv[1]["relative_gap"], (0.35 - 0.9) / 0.9), "{wv}");
         // A seed without a front, or fronts at other weights, give no front.
         let mut partial = e.clone();
         partial.methods[2].fronts[1] = None;
