@@ -10,19 +10,24 @@ use mow_train::deploy::policy::PolicySnapshot;
 use mow_train::env::{Env, EnvKind};
 use tract_onnx::prelude::*;
 
-/// Largest |onnx - mow| over `steps` observations of the policy's own closed loop.
-fn gap(snap: &PolicySnapshot, steps: u64) -> f32 {
-    let model = tract_onnx::onnx()
+/// Largest |onnx - mow| over `steps` observations of the policy's own closed loop (a
+/// preference-conditioned policy at `preference`, given to both as their input).
+fn gap(snap: &PolicySnapshot, steps: u64, preference: &[f32]) -> f32 {
+    let k = snap.preference_dim;
+    let mut model = tract_onnx::onnx()
         .model_for_read(&mut &actor_onnx(snap, "test")[..])
         .unwrap()
         .with_input_fact(0, f32::fact([1, 348]).into())
-        .unwrap()
-        .into_optimized()
-        .unwrap()
-        .into_runnable()
         .unwrap();
+    if k > 0 {
+        model = model.with_input_fact(1, f32::fact([1, k]).into()).unwrap();
+    }
+    let model = model.into_optimized().unwrap().into_runnable().unwrap();
     let bytes = snap.export("test").unwrap();
     let mut policy = Policy::<348, 17, 64, 8>::from_blob(&bytes).unwrap();
+    if k > 0 {
+        policy.set_preference(preference).unwrap();
+    }
     let mut env = Env::new(EnvKind::Humanoid).unwrap();
     let mut obs = vec![0.0f64; 348];
     env.reset(Some(5), &mut obs).unwrap();
@@ -31,7 +36,12 @@ fn gap(snap: &PolicySnapshot, steps: u64) -> f32 {
         let o32: Vec<f32> = obs.iter().map(|&x| x as f32).collect();
         policy.act(&o32, &mut a).unwrap();
         let input: Tensor = tract_ndarray::Array2::from_shape_vec((1, 348), o32).unwrap().into();
-        let out = model.run(tvec!(input.into())).unwrap();
+        let out = if k > 0 {
+            let w: Tensor = tract_ndarray::Array2::from_shape_vec((1, k), preference.to_vec()).unwrap().into();
+            model.run(tvec!(input.into(), w.into())).unwrap()
+        } else {
+            model.run(tvec!(input.into())).unwrap()
+        };
         let got = out[0].to_array_view::<f32>().unwrap();
         assert_eq!(got.shape(), &[1, 17]);
         for (j, (&x, &y)) in got.iter().zip(&a).enumerate() {
@@ -51,9 +61,15 @@ fn gap(snap: &PolicySnapshot, steps: u64) -> f32 {
 #[test]
 fn the_onnx_model_acts_as_the_blob_does() {
     let snap = PolicySnapshot::random(EnvKind::Humanoid, 12);
-    println!("random-weight policy: largest |onnx - mow| over 300 observations: {:e}", gap(&snap, 300));
+    println!("random-weight policy: largest |onnx - mow| over 300 observations: {:e}", gap(&snap, 300, &[]));
+    // Preference-conditioned: the preference is the model's second input.
+    let cond = PolicySnapshot::random_with(EnvKind::Humanoid, 12, true);
+    for w in [[1.0f32, 0.0, 0.0, 0.0, 0.0], [0.1, 0.2, 0.3, 0.2, 0.2]] {
+        println!("conditioned random-weight policy at {w:?}: largest |onnx - mow| over 300: {:e}", gap(&cond, 300, &w));
+    }
     if let Ok(run) = std::env::var("MOW_ONNX_RUN") {
         let snap = mow_train::run::load_checkpoint(std::path::Path::new(&run)).unwrap().snapshot();
-        println!("{run}: largest |onnx - mow| over 2000 observations: {:e}", gap(&snap, 2000));
+        let w = vec![1.0 / snap.num_objectives() as f32; snap.preference_dim];
+        println!("{run}: largest |onnx - mow| over 2000 observations: {:e}", gap(&snap, 2000, &w));
     }
 }

@@ -6,6 +6,10 @@
 //! actor's mean network (`MatMul` + `Add` per layer, `Relu` or `Tanh` between), and the action
 //! bounds `Max(Min(u, high), low)`; output `action` (float, `[batch, act_dim]`). Only the actor:
 //! the critics and W are the controller's monitor, not the policy. ONNX IR version 8, opset 13.
+//! A preference-conditioned policy (`ppo-pref`) has a second input, `preference` (float,
+//! `[batch, objectives]`, the raw weights as `Policy::set_preference` takes them): the first
+//! layer is `obs_part . W_obs + preference . W_pref + b`, its weight split at the observation's
+//! rows (no Concat, so no attribute).
 //!
 //! The messages are the few of `onnx.proto` the graph needs, encoded with prost (field numbers as
 //! in `onnx.proto`; `oneof` members written as the optional fields they are on the wire).
@@ -166,14 +170,25 @@ pub fn actor_onnx(snap: &PolicySnapshot, project_version: &str) -> Vec<u8> {
         mow_core::nn::Activation::Relu => "Relu",
     };
     let last = snap.actor.layers.len() - 1;
+    let pref = snap.preference_dim;
     let mut x = "x0".to_string();
     for (k, l) in snap.actor.layers.iter().enumerate() {
         let (w, b, m, y) =
             (format!("actor_{k}_weight"), format!("actor_{k}_bias"), format!("mm{k}"), format!("pre{k}"));
         // mow's input-major weight[i * outputs + o] is the row-major [inputs, outputs] matrix.
-        init.push(tensor(&w, &[l.inputs, l.outputs], &l.weight));
+        if k == 0 && pref > 0 {
+            // The observation's rows, then the preference's.
+            let split = (l.inputs - pref) * l.outputs;
+            init.push(tensor(&w, &[l.inputs - pref, l.outputs], &l.weight[..split]));
+            init.push(tensor("actor_0_preference_weight", &[pref, l.outputs], &l.weight[split..]));
+            nodes.push(node("MatMul", &[&x, &w], "mm0_obs"));
+            nodes.push(node("MatMul", &["preference", "actor_0_preference_weight"], "mm0_preference"));
+            nodes.push(node("Add", &["mm0_obs", "mm0_preference"], &m));
+        } else {
+            init.push(tensor(&w, &[l.inputs, l.outputs], &l.weight));
+            nodes.push(node("MatMul", &[&x, &w], &m));
+        }
         init.push(tensor(&b, &[l.outputs], &l.bias));
-        nodes.push(node("MatMul", &[&x, &w], &m));
         nodes.push(node("Add", &[&m, &b], &y));
         if k == last {
             x = y;
@@ -198,7 +213,7 @@ pub fn actor_onnx(snap: &PolicySnapshot, project_version: &str) -> Vec<u8> {
             node: nodes,
             name: "mow_policy".into(),
             initializer: init,
-            input: vec![value("obs", obs)],
+            input: if pref > 0 { vec![value("obs", obs), value("preference", pref)] } else { vec![value("obs", obs)] },
             output: vec![value("action", act)],
         }),
         opset_import: vec![OperatorSetIdProto { domain: String::new(), version: 13 }],
