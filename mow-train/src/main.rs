@@ -848,6 +848,11 @@ fn run(cli: Cli) -> Result<(), Failure> {
             Ok(())
         }
         Command::BenchTrain { config: flags, updates, aols_history, from_run, json } => {
+            if flags.total_steps.is_some() || flags.checkpoint_every.is_some() {
+                return Err(Failure::Input(
+                    "bench-train trains --updates (plus one warm-up) and writes no checkpoint: --steps and --checkpoint-every are train's".into(),
+                ));
+            }
             let c = flags.config();
             flags.check_algo(&c)?;
             let r = if let Some(dir) = &from_run {

@@ -638,6 +638,12 @@ fn bench_train_continues_from_a_runs_checkpoint_and_leaves_it_as_it_was() {
     assert!(v["from_run"].as_str().unwrap().ends_with("run"));
     assert!(v["train_over_replay"].as_f64().unwrap().is_finite());
     assert_eq!(std::fs::read(run_dir.join("checkpoint.json")).unwrap(), before, "the checkpoint is only read");
+    // bench-train's own length: --steps and --checkpoint-every are refused.
+    for flag in [["--steps", "1000"], ["--checkpoint-every", "2"]] {
+        let (code, _, err) = run(bin().arg("bench-train").args(flag));
+        assert_eq!(code, 2, "{flag:?}: {err}");
+        assert!(err.contains("--updates"), "{err}");
+    }
     // A flag it would ignore is refused; so is a folder that holds no run.
     let (code, _, err) = run(bin().args(["bench-train", "--num-steps", "64", "--from-run"]).arg(&run_dir));
     assert_eq!(code, 2, "{err}");
