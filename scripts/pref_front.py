@@ -81,7 +81,10 @@ def main():
             sys.exit(f"error: eval at {pref}: {r.stderr.strip()}")
         ev = json.loads(r.stdout)
         names = list(ev["objectives"])
-        order = [o for o in ("mel", "mer", "lvel", "qctrl", "qim", "standup") if o in names]
+        # The env's objective order (reference.json's, as summary's).
+        order = json.loads((ROOT / "docs/results/matrix/reference.json").read_text())[env]["objectives"]
+        if sorted(order) != sorted(names):
+            sys.exit(f"error: eval's objectives {names} are not reference.json's {order}")
         v = [ev["objectives"][o]["mean"] for o in order]
         # The linear policy of this weight: its cell's mean over seeds, as `summary` takes it.
         lin_files = sorted((ROOT / "docs/results/matrix" / env / label).glob("eval_seed*.json"))
