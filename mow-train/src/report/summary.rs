@@ -422,15 +422,15 @@ pub struct Intervals {
 }
 
 impl EnvResults {
-    /// The pairs compared by probability of improvement: each PPO_MW method (`ppo-mw`, today's
-    /// unbounded cells, and `ppo-mw-bounded`) against PPO_CCS and against the env's
+    /// The pairs compared by probability of improvement: each PPO_MW method (`ppo-mw`, the
+    /// unbounded cells, `ppo-mw-bounded`, and `ppo-mw-pinned`, today's default) against PPO_CCS and against the env's
     /// single-objective PPO (the paper's first column), and PPO_CCS against that PPO; those
     /// present.
     pub fn improvement_pairs(&self) -> Vec<(String, String)> {
         let has = |l: &str| self.methods.iter().any(|m| m.label == l);
         let single = paper_labels(self.env).first().map(|(l, _)| *l).unwrap_or("ppo");
         let mut pairs = Vec::new();
-        for a in ["ppo-mw", "ppo-mw-bounded"] {
+        for a in ["ppo-mw", "ppo-mw-bounded", "ppo-mw-pinned"] {
             for b in ["ppo-ccs", single] {
                 if has(a) && has(b) {
                     pairs.push((a.to_string(), b.to_string()));
@@ -1040,8 +1040,11 @@ pub fn figures_with(
         let idx = |n: &str| objs.iter().position(|o| o.name == n).expect("objective of the env");
         // The interval figures: the paper's methods (and the bounded PPO_MW) in colour with
         // their IQMs and 95% intervals, the linear front's members, every other method grey.
-        let paper: Vec<&str> =
-            paper_labels(e.env).iter().map(|(l, _)| *l).chain(["ppo-mw-bounded", "ppo-mw-3m"]).collect();
+        let paper: Vec<&str> = paper_labels(e.env)
+            .iter()
+            .map(|(l, _)| *l)
+            .chain(["ppo-mw-bounded", "ppo-mw-pinned", "ppo-mw-3m"])
+            .collect();
         let front_labels: Vec<&str> = e.front().iter().map(|m| m.label.as_str()).collect();
         let rows: Vec<crate::report::IntervalRow> = e
             .methods
