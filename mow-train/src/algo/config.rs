@@ -100,8 +100,7 @@ pub enum PrefInput {
     /// Each weight minus its mean 1/I over its standard deviation under the sampling
     /// Dirichlet, as the observations are standardised; folded into the first layers at
     /// export, so the blob takes the raw preference. The default: the actor follows the
-    /// preference with it, and its front was larger on HumanoidStandup (docs/RESULTS.md, "One
-    /// actor for every trade-off").
+    /// preference with it (docs/RESULTS.md, "One actor for every trade-off").
     Standardised,
 }
 
