@@ -82,6 +82,32 @@ fn main() {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().expect("pool");
     let (t2, q2) = pool.install(step);
     println!("add_policy: {t1:.3} s on one thread, {t2:.3} s on two; the same Q: {}", q1 == q2);
+    // The step after it, as training takes it: the corner cache is warm (built by the step
+    // before) and S gains one new vector (the last one 0.1% better, so it also drops the old
+    // one), so only the subsets with the new vector are solved. Against a state with an empty
+    // cache (a clone), the same Q.
+    let better: Vec<f64> = v.iter().map(|x| x + 1e-3 * x.abs()).collect();
+    let warm = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("pool");
+        pool.install(|| {
+            let mut a = aols.clone();
+            a.add_policy(v.clone(), &rows).expect("AOLS step");
+            let mut cold = a.clone();
+            let t = Instant::now();
+            a.add_policy(better.clone(), &rows).expect("AOLS step");
+            let warm_s = t.elapsed().as_secs_f64();
+            let t = Instant::now();
+            cold.add_policy(better.clone(), &rows).expect("AOLS step");
+            let cold_s = t.elapsed().as_secs_f64();
+            (warm_s, cold_s, a.corner_cache.last_solved, cold.corner_cache.last_solved, a.queue == cold.queue)
+        })
+    };
+    for threads in [1, 2] {
+        let (w, c, ws, cs, same) = warm(threads);
+        println!(
+            "next step, {threads} thread(s): {w:.3} s with the warm corner cache ({ws} systems solved), {c:.3} s rebuilding it ({cs}); the same Q: {same}"
+        );
+    }
 }
 
 /// One AOLS step (S's last vector again, W's rows as the weights trained on) on the checkpoint's

@@ -20,7 +20,9 @@
 //! With `eps = 0` this is exact OLS (the CCS variant of the paper); with `eps > 0`, AOLS.
 //! Complexity: corner enumeration tries every set of I active constraints among the
 //! undominated vectors and the simplex faces, `C(|U| + I, I)` small linear solves; fine for
-//! I <= 6 and a few dozen undominated vectors, which is what training keeps.
+//! I <= 6 and a few dozen undominated vectors, which is what training keeps. Training's AOLS
+//! step keeps the solved systems between updates ([`CornerCache`]) and solves only the
+//! `C(|U| + I - 1, I - 1)` that hold the new vector, with the same corners bit for bit.
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
@@ -239,38 +241,250 @@ fn for_each_subset(n: usize, k: usize, f: &mut impl FnMut(&[usize])) {
 /// deterministic order (by the enumeration), without duplicates.
 ///
 /// The enumeration solves one small system per `I`-subset of the `|S| + I` planes (C(37, 5) =
-/// 435,897 for a full S of 32 on Humanoid), which is most of a late AOLS step. Called from a
-/// worker thread (training), the subsets are split by their first plane over the pool; each
-/// part keeps its order, the parts are joined in order and only then deduplicated, so the
-/// corners, their order and their bits do not depend on the thread count.
+/// 435,897 for a full S of 32 on Humanoid). Called from a worker thread (training), the
+/// subsets are split by their first plane over the pool; each part keeps its order, the parts
+/// are joined in order and only then deduplicated, so the corners, their order and their bits
+/// do not depend on the thread count. [`corner_weights_cached`] gives the same corners while
+/// solving only the subsets that hold a vector new since its last call.
 pub fn corner_weights(values: &[Vec<f64>]) -> Result<Vec<Vec<f64>>, OlsError> {
+    corner_weights_cached(values, &mut CornerCache::default())
+}
+
+/// The solved systems of [`corner_weights`]' enumeration, kept between AOLS steps.
+///
+/// A subset's system holds only its own planes (the vectors' entries and the faces' indices),
+/// so its solution is the same, bit for bit, whenever the subset comes round again; only the
+/// test against the upper surface (every vector of S, and a tolerance scaled by S's largest
+/// entry) depends on the rest of S. The cache keeps, for every subset whose system is regular
+/// with `w >= -TOL` (the test that needs no other vector), its solution `(w, y)`, keyed by
+/// the ids of its planes and in the enumeration's order. When S gains one vector (at the end,
+/// as [`Aols::add_policy`] appends) and loses any, only the subsets with the new vector are
+/// solved (C(36, 4) = 58,905 of the 435,897 above), merged in order with the kept ones; every
+/// kept one is tested against the current S as the full enumeration tests it. Anything else (a
+/// first call, more than one new vector, another objective count) rebuilds it from scratch.
+/// So the output is the full enumeration's, bit for bit (tested along walks with pruning and
+/// the cap). A cache is never serialised, and a clone starts empty: a resumed or copied state
+/// rebuilds it at its first step.
+#[derive(Default)]
+pub struct CornerCache {
+    /// The vectors the entries were solved with, in S's order, with their ids (increasing).
+    known: Vec<(u32, Vec<f64>)>,
+    next_id: u32,
+    /// Objective count the entries have.
+    d: usize,
+    /// Entry k's plane ids, `keys[k * d..(k + 1) * d]` (ascending; face i is `FACE + i`, above
+    /// every vector's id), in lexicographic order; its solution `xs[k * (d + 1)..]` (w, then y).
+    keys: Vec<u32>,
+    xs: Vec<f64>,
+    /// Entry k's last vector found above its point (an id; [`NO_WITNESS`] for none yet).
+    witness: Vec<u32>,
+    /// Systems the last call solved and kept (all of them on a rebuild).
+    pub last_solved: usize,
+    /// Whether the last call rebuilt the cache from scratch.
+    pub last_rebuilt: bool,
+}
+
+impl Clone for CornerCache {
+    fn clone(&self) -> Self {
+        CornerCache::default()
+    }
+}
+
+impl std::fmt::Debug for CornerCache {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let entries = self.keys.len().checked_div(self.d).unwrap_or(0);
+        write!(f, "CornerCache {{ {} vectors, {entries} solved systems }}", self.known.len())
+    }
+}
+
+/// A cache holds nothing of a state's meaning: two AOLS states are equal whatever their caches.
+impl PartialEq for CornerCache {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
+/// The id of face 0 (`w_0 = 0`) in [`CornerCache`]'s keys; faces 0..8 sit above every vector.
+const FACE: u32 = u32::MAX - 8;
+
+/// No vector has been found above an entry's point yet.
+const NO_WITNESS: u32 = u32::MAX;
+
+/// One part of an enumeration: plane-id keys (stride d) and solutions (stride d + 1).
+type Solved = (Vec<u32>, Vec<f64>);
+
+/// [`corner_weights`] with a [`CornerCache`] carried from the caller's previous call.
+pub fn corner_weights_cached(values: &[Vec<f64>], cache: &mut CornerCache) -> Result<Vec<Vec<f64>>, OlsError> {
     let d = check_values(values)?;
     let m = values.len();
     let scale = values.iter().flatten().fold(1.0f64, |s, x| s.max(x.abs()));
     let n = m + d;
-    // The candidates of the subsets whose first (lowest) plane is `first`, in lexicographic order.
-    let part = |first: usize| -> Vec<Vec<f64>> {
-        let mut found = Vec::new();
+    // Match S against the vectors the cache knows, in order and bit for bit; a vector after the
+    // first unknown one counts as new too.
+    let bits_eq = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits());
+    let mut ids = Vec::with_capacity(m);
+    let mut fresh = 0usize;
+    if cache.d == d && cache.next_id < FACE - 1_000_000 {
+        let mut k = 0;
+        for v in values {
+            let found = if fresh == 0 { cache.known[k..].iter().position(|(_, u)| bits_eq(u, v)) } else { None };
+            match found {
+                Some(p) => {
+                    ids.push(cache.known[k + p].0);
+                    k += p + 1;
+                }
+                None => {
+                    ids.push(cache.next_id + fresh as u32);
+                    fresh += 1;
+                }
+            }
+        }
+    }
+    let incremental = ids.len() == m && fresh <= 1 && !cache.known.is_empty();
+    if !incremental {
+        *cache = CornerCache { d, next_id: m as u32, ..CornerCache::default() };
+        ids = (0..m as u32).collect();
+    } else {
+        cache.next_id += fresh as u32;
+    }
+    let id_of = |plane: usize| if plane < m { ids[plane] } else { FACE + (plane - m) as u32 };
+    // The subsets (plane indices, ascending) whose first plane is `first` and, with `must`, that
+    // hold plane `must` too, in lexicographic order; their regular solutions with `w >= -TOL`.
+    let part = |first: usize, must: Option<usize>| -> Solved {
+        let (mut keys, mut xs) = (Vec::new(), Vec::new());
         let mut active = vec![first; d];
-        for_each_subset(n - first - 1, d - 1, &mut |rest| {
-            for (a, &r) in active[1..].iter_mut().zip(rest) {
-                *a = first + 1 + r;
+        let mut try_subset = |active: &[usize]| {
+            if let Some(x) = corner_system(values, active) {
+                keys.extend(active.iter().map(|&a| id_of(a)));
+                xs.extend_from_slice(&x);
             }
-            if let Some(w) = corner_of(values, scale, &active) {
-                found.push(w);
+        };
+        match must {
+            None => for_each_subset(n - first - 1, d - 1, &mut |rest| {
+                for (a, &r) in active[1..].iter_mut().zip(rest) {
+                    *a = first + 1 + r;
+                }
+                try_subset(&active);
+            }),
+            Some(p) if p == first => for_each_subset(n - first - 1, d - 1, &mut |rest| {
+                for (a, &r) in active[1..].iter_mut().zip(rest) {
+                    *a = first + 1 + r;
+                }
+                try_subset(&active);
+            }),
+            // `p` among the rest: choose d - 2 of the planes after `first` other than `p`
+            // and put `p` in its place (which keeps the lexicographic order).
+            Some(p) if p > first && d >= 2 => for_each_subset(n - first - 2, d - 2, &mut |rest| {
+                let (mut k, mut placed) = (1, false);
+                for &r in rest {
+                    let q = first + 1 + r;
+                    let q = if q >= p { q + 1 } else { q };
+                    if !placed && q > p {
+                        active[k] = p;
+                        (k, placed) = (k + 1, true);
+                    }
+                    active[k] = q;
+                    k += 1;
+                }
+                if !placed {
+                    active[k] = p;
+                }
+                try_subset(&active);
+            }),
+            Some(_) => {}
+        }
+        (keys, xs)
+    };
+    let must = (incremental && fresh == 1).then_some(m - 1);
+    let firsts: Vec<usize> = match must {
+        Some(p) => (0..=p.min(n.saturating_sub(d))).collect(),
+        None if incremental => Vec::new(),
+        None => (0..(n + 1).saturating_sub(d)).collect(),
+    };
+    let parts: Vec<Solved> = if rayon::current_thread_index().is_some() {
+        use rayon::prelude::*;
+        firsts.into_par_iter().map(|f| part(f, must)).collect()
+    } else {
+        firsts.into_iter().map(|f| part(f, must)).collect()
+    };
+    let (mut new_keys, mut new_xs) = (Vec::new(), Vec::new());
+    for (k, x) in parts {
+        new_keys.extend(k);
+        new_xs.extend(x);
+    }
+    cache.last_solved = new_keys.len() / d;
+    cache.last_rebuilt = !incremental;
+    if incremental {
+        // Drop the entries of vectors S no longer holds, then merge in the new ones in order.
+        let alive = |id: u32| id >= FACE || ids.binary_search(&id).is_ok();
+        let (old_keys, old_xs) = (std::mem::take(&mut cache.keys), std::mem::take(&mut cache.xs));
+        let old_witness = std::mem::take(&mut cache.witness);
+        let (mut keys, mut xs) = (Vec::with_capacity(old_keys.len() + new_keys.len()), Vec::new());
+        let mut witness = Vec::with_capacity(old_witness.len() + new_keys.len() / d);
+        let (mut i, mut j) = (0, 0);
+        let (no, nn) = (old_keys.len() / d, new_keys.len() / d);
+        while i < no || j < nn {
+            let ko = (i < no).then(|| &old_keys[i * d..(i + 1) * d]);
+            let kn = (j < nn).then(|| &new_keys[j * d..(j + 1) * d]);
+            let take_old = match (ko, kn) {
+                (Some(a), Some(b)) => a < b,
+                (Some(_), None) => true,
+                _ => false,
+            };
+            if take_old {
+                if old_keys[i * d..(i + 1) * d].iter().all(|&id| alive(id)) {
+                    keys.extend_from_slice(&old_keys[i * d..(i + 1) * d]);
+                    xs.extend_from_slice(&old_xs[i * (d + 1)..(i + 1) * (d + 1)]);
+                    witness.push(old_witness.get(i).copied().unwrap_or(NO_WITNESS));
+                }
+                i += 1;
+            } else {
+                keys.extend_from_slice(&new_keys[j * d..(j + 1) * d]);
+                xs.extend_from_slice(&new_xs[j * (d + 1)..(j + 1) * (d + 1)]);
+                witness.push(NO_WITNESS);
+                j += 1;
             }
-        });
+        }
+        cache.keys = keys;
+        cache.xs = xs;
+        cache.witness = witness;
+    } else {
+        cache.keys = new_keys;
+        cache.xs = new_xs;
+        cache.witness = Vec::new();
+    }
+    cache.known = ids.iter().copied().zip(values.iter().cloned()).collect();
+    // Test every kept solution against the current S, in order (in chunks over the pool).
+    // Test every kept solution against the current S, in order (in chunks over the pool). Each
+    // entry remembers the vector that last put its point below the surface and tries it first:
+    // the same test, usually settled by one product.
+    let (xs, witness) = (&cache.xs, &mut cache.witness);
+    witness.resize(xs.len() / (d + 1), NO_WITNESS);
+    let test = |first: usize, wit: &mut [u32]| -> Vec<Vec<f64>> {
+        let mut found = Vec::new();
+        for (k, wk) in (first..).zip(wit.iter_mut()) {
+            let x = &xs[k * (d + 1)..(k + 1) * (d + 1)];
+            let (w, y) = (&x[..d], x[d]);
+            let above = |v: &Vec<f64>| dot(w, v) > y + 1e-9 * scale;
+            if ids.binary_search(wk).is_ok_and(|i| above(&values[i])) {
+                continue;
+            }
+            match values.iter().position(above) {
+                Some(i) => *wk = ids[i],
+                None => found.push(snapped(w)),
+            }
+        }
         found
     };
-    let firsts = 0..(n + 1).saturating_sub(d);
-    let parts: Vec<Vec<Vec<f64>>> = if rayon::current_thread_index().is_some() {
+    const CHUNK: usize = 8192;
+    let found: Vec<Vec<Vec<f64>>> = if rayon::current_thread_index().is_some() {
         use rayon::prelude::*;
-        firsts.into_par_iter().map(part).collect()
+        witness.par_chunks_mut(CHUNK).enumerate().map(|(c, wit)| test(c * CHUNK, wit)).collect()
     } else {
-        firsts.map(part).collect()
+        vec![test(0, witness)]
     };
     let mut out: Vec<Vec<f64>> = Vec::new();
-    for w in parts.into_iter().flatten() {
+    for w in found.into_iter().flatten() {
         if !out.iter().any(|o| o.iter().zip(&w).all(|(p, q)| (p - q).abs() <= 1e-9)) {
             out.push(w);
         }
@@ -278,10 +492,11 @@ pub fn corner_weights(values: &[Vec<f64>]) -> Result<Vec<Vec<f64>>, OlsError> {
     Ok(out)
 }
 
-/// The vertex of [`corner_weights`]' polyhedron where the planes `active` (ascending; indices
-/// below `values.len()` are value planes `w.v - y = 0`, the others the faces `w_i = 0`) meet,
-/// as a weight snapped to the simplex, or None when they do not meet in one vertex of it.
-fn corner_of(values: &[Vec<f64>], scale: f64, active: &[usize]) -> Option<Vec<f64>> {
+/// The solution `(w, y)` of the system where the planes `active` (ascending; indices below
+/// `values.len()` are value planes `w.v - y = 0`, the others the faces `w_i = 0`) meet on
+/// `sum w = 1`, when it is regular, has a value plane and `w >= -TOL`: a candidate vertex of
+/// [`corner_weights`]' polyhedron, before the test against the other planes.
+fn corner_system(values: &[Vec<f64>], active: &[usize]) -> Option<Vec<f64>> {
     let (m, d) = (values.len(), active.len());
     if !active.iter().any(|&a| a < m) {
         return None; // y would be undetermined
@@ -314,38 +529,29 @@ fn corner_of(values: &[Vec<f64>], scale: f64, active: &[usize]) -> Option<Vec<f6
                     let mut b = nalgebra::SVector::<f64, $n>::zeros();
                     b[0] = 1.0;
                     let x = solve_fixed!(a, b, $n)?;
-                    vertex(values, scale, x.as_slice())
+                    x.as_slice().to_vec()
                 })*
                 _ => {
                     let mut a = DMatrix::<f64>::zeros(d + 1, d + 1);
                     fill(&mut |r, c, v| a[(r, c)] = v);
                     let mut b = DVector::<f64>::zeros(d + 1);
                     b[0] = 1.0;
-                    let x = solve(a, b)?;
-                    vertex(values, scale, x.as_slice())
+                    solve(a, b)?.as_slice().to_vec()
                 }
             }
         };
     }
-    fixed!(2 3 4 5 6 7 8 9)
+    let x = fixed!(2 3 4 5 6 7 8 9);
+    if x[..d].iter().any(|&wi| wi < -1e-9) { None } else { Some(x) }
 }
 
-/// The solution `x = (w, y)` of [`corner_of`]'s system as a corner weight, if it is one: `w` on
-/// the simplex and no value plane above `y` there.
-fn vertex(values: &[Vec<f64>], scale: f64, x: &[f64]) -> Option<Vec<f64>> {
-    let d = x.len() - 1;
-    let (w, y) = (&x[..d], x[d]);
-    if w.iter().any(|&wi| wi < -1e-9) {
-        return None;
-    }
-    if values.iter().any(|v| dot(w, v) > y + 1e-9 * scale) {
-        return None; // below the upper surface: not a vertex of V*_S
-    }
-    // Round-off leaves entries like 1e-17 where a face is active: snap them to 0.
+/// A corner `w` of [`corner_system`] that passed the test against S (no value plane above it),
+/// snapped to the simplex: round-off leaves entries like 1e-17 where a face is active.
+fn snapped(w: &[f64]) -> Vec<f64> {
     let mut w: Vec<f64> = w.iter().map(|&x| if x < 1e-12 { 0.0 } else { x }).collect();
     let s: f64 = w.iter().sum();
     w.iter_mut().for_each(|x| *x /= s);
-    Some(w)
+    w
 }
 
 /// A visited weight with the scalarised value it was solved to (`u = w.v` of that policy, or
@@ -613,6 +819,9 @@ pub struct Aols {
     /// run's checkpoint: 1 corner of 167 with a finite bound; docs/TRAINING.md, "Bounded AOLS").
     #[serde(default)]
     pub pin_extremes: bool,
+    /// The corner enumeration's solved systems from the previous step ([`CornerCache`]).
+    #[serde(skip)]
+    pub corner_cache: CornerCache,
 }
 
 impl Aols {
@@ -639,6 +848,7 @@ impl Aols {
             max_visited: 0,
             solver: LpSolver::Clarabel,
             pin_extremes: false,
+            corner_cache: CornerCache::default(),
         }
     }
 
@@ -690,8 +900,10 @@ impl Aols {
     fn recompute(&mut self) -> Result<(), OlsError> {
         let visited: Vec<Visited> =
             self.visited.iter().map(|w| Visited { w: w.clone(), u: scalarised_max(&self.values, w).0 }).collect();
-        let corners: Vec<Vec<f64>> =
-            corner_weights(&self.values)?.into_iter().filter(|w| !self.is_visited(w)).collect();
+        let corners: Vec<Vec<f64>> = corner_weights_cached(&self.values, &mut self.corner_cache)?
+            .into_iter()
+            .filter(|w| !self.is_visited(w))
+            .collect();
         // One LP per corner, independent of each other: spread over the worker threads when
         // the caller is one of them (training), collected in corner order, so the numbers do
         // not depend on the thread count.
@@ -947,6 +1159,61 @@ mod tests {
         let pooled = pool.install(|| walk(12, 0).0);
         assert!(serial.iter().map(|q| q.len()).sum::<usize>() > 12, "the walk should keep corners in Q");
         assert_eq!(serial, pooled);
+    }
+
+    /// The corner cache gives the full enumeration's corners bit for bit along walks where S
+    /// gains a vector each step and loses some by dominance and by its cap, on one thread and
+    /// in a pool; after the first step it solves only the subsets with the new vector.
+    #[test]
+    fn the_corner_cache_gives_the_full_enumerations_corners_bit_for_bit() {
+        let bits =
+            |c: &[Vec<f64>]| c.iter().map(|w| w.iter().map(|x| x.to_bits()).collect::<Vec<_>>()).collect::<Vec<_>>();
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+        for (d, steps, cap) in [(2, 40, 4), (3, 60, 6), (5, 40, 12)] {
+            let mut seed = 0x9e37_79b9_7f4a_7c15u64 ^ d as u64;
+            let mut uniform = move || {
+                seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                (seed >> 11) as f64 / (1u64 << 53) as f64
+            };
+            let mut a = Aols::new(d, 0.01, cap, false);
+            let rows: Vec<Vec<f64>> =
+                (0..d).map(|i| (0..d).map(|j| if i == j { 1.0 } else { 0.0 }).collect()).collect();
+            let (mut serial, mut pooled) = (CornerCache::default(), CornerCache::default());
+            let (mut incremental, mut dominated, mut capped) = (0, 0, 0);
+            for step in 0..steps {
+                // A front that moves out as training improves, with noise: some new vectors
+                // dominate old ones, most extend S until the cap drops the oldest.
+                let radius = 10.0 + step as f64 * 0.05 + uniform() + if step % 10 == 9 { 4.0 } else { 0.0 };
+                let dir: Vec<f64> = (0..d).map(|_| 0.05 + uniform()).collect();
+                let norm = dir.iter().map(|x| x * x).sum::<f64>().sqrt();
+                let v: Vec<f64> = dir.iter().map(|x| radius * x / norm - 2.0).collect();
+                let before = a.values.len();
+                a.add_policy(v, &rows).unwrap();
+                if a.values.len() < (before + 1).min(cap) {
+                    dominated += 1;
+                }
+                if before == cap {
+                    capped += 1;
+                }
+                let full = corner_weights(&a.values).unwrap();
+                let got = corner_weights_cached(&a.values, &mut serial).unwrap();
+                assert_eq!(bits(&got), bits(&full), "d {d} step {step}");
+                let got = pool.install(|| corner_weights_cached(&a.values, &mut pooled).unwrap());
+                assert_eq!(bits(&got), bits(&full), "d {d} step {step}, in a pool");
+                if step > 0 && !serial.last_rebuilt {
+                    incremental += 1;
+                    let mut fresh = CornerCache::default();
+                    corner_weights_cached(&a.values, &mut fresh).unwrap();
+                    assert!(serial.last_solved < fresh.last_solved, "d {d} step {step}: solved only the new subsets");
+                }
+                // The state's own cache gives the queue a fresh state (an empty cache) gives.
+                let mut fresh = a.clone();
+                fresh.recompute().unwrap();
+                assert_eq!(fresh.queue, a.queue, "d {d} step {step}");
+            }
+            assert!(incremental >= steps * 2 / 3, "d {d}: {incremental} incremental steps of {steps}");
+            assert!(dominated > 0 && capped > 0, "d {d}: the walk prunes ({dominated}) and caps ({capped})");
+        }
     }
 
     #[test]
