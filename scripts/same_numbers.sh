@@ -54,11 +54,15 @@ same() {
   python3 - "$1" "$2" <<'PY'
 import json, sys
 a, b = (open(p).read().splitlines() for p in sys.argv[1:3])
-if a[:-1] != b[:-1]:
-    n = next((i for i, (x, y) in enumerate(zip(a, b)) if x != y), min(len(a), len(b)))
+# A metric only one build writes (a new key) is reported, not compared; every other must match.
+ma, mb = [json.loads(x) for x in a[:-1]], [json.loads(x) for x in b[:-1]]
+new_metrics = sorted({k for x, y in zip(ma, mb) for k in set(x) ^ set(y)})
+shared = lambda m: {k: v for k, v in m.items() if k not in new_metrics}
+if len(ma) != len(mb) or any(shared(x) != shared(y) for x, y in zip(ma, mb)):
+    n = next((i for i, (x, y) in enumerate(zip(ma, mb)) if shared(x) != shared(y)), min(len(ma), len(mb)))
     sys.exit(f"metrics differ from update {n + 1}")
 ca, cb = json.loads(a[-1]), json.loads(b[-1])
-new = sorted(set(ca) ^ set(cb))
+new = [f"metric {k}" for k in new_metrics] + sorted(set(ca) ^ set(cb))
 # A field of the config or the AOLS state only one build knows (a new flag at its default) is
 # reported, not compared.
 for part in ("config", "aols"):

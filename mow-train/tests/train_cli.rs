@@ -511,7 +511,23 @@ fn ppo_pref_trains_a_conditioned_actor_evaluated_at_any_preference() {
     assert_eq!(m1.len(), 4);
     let response = m1[3]["pref_response"].as_object().expect("ppo-pref logs pref_response");
     assert_eq!(response.len(), 5, "{response:?}");
+    // pref_cells: a cell per objective, holding every episode that ended in the update.
+    for m in &m1 {
+        let cells = m["pref_cells"].as_object().expect("ppo-pref logs pref_cells");
+        assert_eq!(cells.len(), 5, "{cells:?}");
+        let n: u64 = cells.values().map(|c| c["episodes"].as_u64().unwrap()).sum();
+        // Episodes ended in this update exactly when it logs an episodic return.
+        assert_eq!(n > 0, m["episodic_return"].is_number(), "{m}");
+    }
     assert_eq!(m1, m2);
+    let figures = dir.path().join("figures");
+    let (code, _, err) = run(bin()
+        .args(["report", "--out"])
+        .arg(&figures)
+        .args(["--episodes", "1"])
+        .arg(format!("pref={}", out.display())));
+    assert_eq!(code, 0, "{err}");
+    assert!(figures.join("pref_cells_pref_mer.png").is_file(), "the learning curve per preference is drawn");
     // --pref-alpha belongs to ppo-pref, and must be positive.
     let mut c = tiny(&dir.path().join("x"), 1);
     assert_eq!(run(c.args(["--pref-alpha", "2"])).0, 2);

@@ -327,6 +327,53 @@ pub struct UpdateMetrics {
     /// the preference steers the actor.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub pref_response: Option<std::collections::BTreeMap<String, Option<f64>>>,
+    /// ppo-pref: the episodes that ended this update grouped by the objective their preference
+    /// weighs most (the paper's cell `D_i = {w : w_i >= w_j}`, named by objective i; ties go to
+    /// the first), each with its count and the mean episode metric of every objective: the
+    /// learning curve per preference. Under Dirichlet(1) each cell holds 1/I of the episodes.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pref_cells: Option<std::collections::BTreeMap<String, PrefCell>>,
+}
+
+/// One cell of [`UpdateMetrics::pref_cells`].
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PrefCell {
+    /// Episodes that ended this update with their preference in the cell.
+    pub episodes: usize,
+    /// Their mean episode metric per objective (as `objectives`); empty with no episode.
+    pub objectives: std::collections::BTreeMap<String, f64>,
+}
+
+/// [`UpdateMetrics::pref_cells`] of finished episodes `(length, per-objective sums)` and their
+/// preferences.
+fn pref_cells(
+    kind: crate::env::EnvKind,
+    finished: &[(u32, Vec<f64>)],
+    prefs: &[Vec<f32>],
+) -> std::collections::BTreeMap<String, PrefCell> {
+    let objectives = kind.objectives();
+    let mut cells: Vec<(PrefCell, Vec<f64>)> =
+        vec![(PrefCell::default(), vec![0.0; objectives.len()]); objectives.len()];
+    for ((l, s), p) in finished.iter().zip(prefs) {
+        let cell = (0..p.len()).fold(0, |best, j| if p[j] > p[best] { j } else { best });
+        let Some((c, sums)) = cells.get_mut(cell) else { continue };
+        c.episodes += 1;
+        for (j, ob) in objectives.iter().enumerate() {
+            sums[j] += ob.metric.summarise(s[j], *l);
+        }
+    }
+    objectives
+        .iter()
+        .zip(cells)
+        .map(|(cell_ob, (mut c, sums))| {
+            if c.episodes > 0 {
+                for (ob, sum) in objectives.iter().zip(sums) {
+                    c.objectives.insert(ob.name.to_string(), sum / c.episodes as f64);
+                }
+            }
+            (cell_ob.name.to_string(), c)
+        })
+        .collect()
 }
 
 /// The seed of the envs' first reset (env i gets this + i). Resumed runs start fresh
@@ -1427,6 +1474,7 @@ fn update_metrics(
             })
             .collect();
         m.pref_response = Some(response);
+        m.pref_cells = Some(pref_cells(kind, finished, prefs));
     }
     m
 }
@@ -1786,6 +1834,29 @@ mod tests {
         assert_eq!(slope(&[(0.0, 2.0), (0.5, 3.5), (1.0, 5.0)]), Some(3.0));
         assert_eq!(slope(&[(0.0, 2.0), (1.0, 5.0)]), None);
         assert_eq!(slope(&[(0.3, 2.0), (0.3, 5.0), (0.3, 1.0)]), None);
+    }
+
+    /// pref_cells by hand: each episode goes to the objective its preference weighs most (a
+    /// tie to the first), and each cell averages every objective's episode metric.
+    #[test]
+    fn pref_cells_group_episodes_by_their_largest_weight() {
+        let finished = vec![
+            (10, vec![100.0, -2.0, -1.0]),
+            (20, vec![300.0, -4.0, -2.0]),
+            (10, vec![50.0, -1.0, -3.0]),
+            (5, vec![10.0, -1.0, -1.0]),
+        ];
+        let prefs = vec![vec![0.6, 0.3, 0.1], vec![0.5, 0.2, 0.3], vec![0.2, 0.5, 0.3], vec![0.2, 0.4, 0.4]];
+        let cells = pref_cells(EnvKind::HumanoidStandup, &finished, &prefs);
+        let get = |c: &str, o: &str| cells[c].objectives[o];
+        assert_eq!((cells["standup"].episodes, cells["qctrl"].episodes, cells["qim"].episodes), (2, 2, 0));
+        // standup is a sum, the costs are means per step.
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-12;
+        assert!(close(get("standup", "standup"), 200.0) && close(get("standup", "qctrl"), -0.2));
+        assert!(close(get("standup", "qim"), -0.1));
+        assert!(close(get("qctrl", "standup"), 30.0) && close(get("qctrl", "qctrl"), -0.15));
+        assert!(close(get("qctrl", "qim"), -0.25));
+        assert!(cells["qim"].objectives.is_empty());
     }
 
     #[test]

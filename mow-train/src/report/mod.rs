@@ -388,6 +388,27 @@ pub fn render(out: &Path, runs: &[RunData]) -> Result<Vec<PathBuf>, ReportError>
         line_chart(&path, &title, &lines, o.label)?;
         written.push(path);
     }
+    // ppo-pref: the learning curve per preference, one figure per run and objective, a line
+    // per cell of the simplex (the episodes whose preference weighs objective i most).
+    for r in runs {
+        if !r.metrics.iter().any(|m| m["pref_cells"].is_object()) {
+            continue;
+        }
+        for o in objectives {
+            let lines: Vec<(String, Vec<(f64, f64)>)> = objectives
+                .iter()
+                .map(|c| {
+                    let pts = series(r, |m| m["pref_cells"][c.name]["objectives"][o.name].as_f64());
+                    (format!("w_{} largest", c.label), pts)
+                })
+                .collect();
+            let path = out.join(format!("pref_cells_{}_{}.png", r.name, o.name));
+            let title =
+                format!("{} of the training episodes per preference cell (stochastic policy), {}", o.label, r.name);
+            line_chart(&path, &title, &lines, o.label)?;
+            written.push(path);
+        }
+    }
     let mut dr_lines = Vec::new();
     for r in runs {
         let Some(last) = r.metrics.last() else { continue };
