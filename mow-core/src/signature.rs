@@ -125,6 +125,25 @@ mod tests {
         assert_eq!(*sig, want);
     }
 
+    /// Key files: the RFC 8032 seed's 64 digits (either case, with surrounding whitespace) read
+    /// as its bytes; any other length or a non-hex digit is no key. The fingerprint is the
+    /// key's first 8 bytes.
+    #[test]
+    fn key_files_parse_to_their_bytes_and_fingerprint() {
+        let digits = "9d61b19deffd5a60ba844af492ec2cc44449c5697b326919703bac031cae7f60";
+        let seed: [u8; 32] = hex(digits);
+        assert_eq!(parse_hex_key(digits), Some(seed));
+        let upper = "  9D61B19DEFFD5A60BA844AF492EC2CC44449C5697B326919703BAC031CAE7F60\n";
+        assert_eq!(parse_hex_key(upper), Some(seed));
+        assert_eq!(seed[..2], [0x9d, 0x61], "high digit first");
+        assert_eq!(parse_hex_key(&digits[..62]), None);
+        assert_eq!(parse_hex_key("9d61b19deffd5a60ba844af492ec2cc44449c5697b326919703bac031cae7f6000"), None);
+        assert_eq!(parse_hex_key("9d61b19deffd5a60ba844af492ec2cc44449c5697b326919703bac031cae7f6g"), None);
+        assert_eq!(parse_hex_key(""), None);
+        let pk = public_key(&seed);
+        assert_eq!(fingerprint(&pk), [0xd7, 0x5a, 0x98, 0x01, 0x82, 0xb1, 0x0a, 0xb7]);
+    }
+
     fn hex<const N: usize>(s: &str) -> [u8; N] {
         let mut out = [0u8; N];
         for (i, o) in out.iter_mut().enumerate() {
