@@ -680,3 +680,36 @@ fn v3_defects_are_refused() {
         assert!(open(&good[..cut]).is_err());
     }
 }
+
+/// The shape accessors read off the layer descriptors: an f32 MLP 3 -> 4 -> 2 and an int8 one
+/// 3 -> 5 -> 2 (inputs, outputs, the widest layer, multiply-adds, layer count, shape).
+#[test]
+fn network_shapes_are_read_off_their_layers() {
+    let none = f(&[]);
+    let dense = |i, o| Dense { inputs: i, outputs: o, weight: none, bias: none };
+    let mut layers = heapless::Vec::new();
+    layers.push(dense(3, 4)).unwrap();
+    layers.push(dense(4, 2)).unwrap();
+    let mlp = Mlp { layers };
+    assert_eq!((mlp.input_dim(), mlp.output_dim(), mlp.max_width(), mlp.macs()), (3, 2, 4, 3 * 4 + 4 * 2));
+    let net = Net::F32(mlp);
+    assert_eq!((net.input_dim(), net.output_dim(), net.max_width(), net.macs(), net.layer_count()), (3, 2, 4, 20, 2));
+    assert_eq!(net.shape().as_slice(), [(3, 4), (4, 2)]);
+    let q = |i, o| QDense {
+        inputs: i,
+        outputs: o,
+        weight: I8s(&[]),
+        bias: LeI32s::new(&[]).unwrap(),
+        multiplier: LeI32s::new(&[]).unwrap(),
+        shift: I8s(&[]),
+        out_scale: none,
+    };
+    let mut layers = heapless::Vec::new();
+    layers.push(q(3, 5)).unwrap();
+    layers.push(q(5, 2)).unwrap();
+    let net = Net::Int8(QMlp { input_scale: 1.0, layers });
+    assert_eq!((net.input_dim(), net.output_dim(), net.max_width(), net.macs(), net.layer_count()), (3, 2, 5, 25, 2));
+    assert_eq!(net.weight_type(), "int8");
+    let empty = Mlp { layers: heapless::Vec::new() };
+    assert_eq!((empty.input_dim(), empty.output_dim(), empty.max_width(), empty.macs()), (0, 0, 0, 0));
+}
