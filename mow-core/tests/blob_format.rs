@@ -713,3 +713,68 @@ fn network_shapes_are_read_off_their_layers() {
     let empty = Mlp { layers: heapless::Vec::new() };
     assert_eq!((empty.input_dim(), empty.output_dim(), empty.max_width(), empty.macs()), (0, 0, 0, 0));
 }
+
+/// `validate` refuses each defect of the shared fields, the normaliser and W with its own
+/// error, and accepts the values at each bound (a name of exactly the longest length, equal
+/// action bounds, the smallest positive clip).
+#[test]
+fn validate_refuses_each_defect_and_accepts_each_bound() {
+    let leaked = |xs: &[f32]| -> &'static [u8] { le(xs).leak() };
+    let a = arrays();
+    assert_eq!(tiny(&a).validate(), Ok(()));
+    let check = |edit: &dyn Fn(&mut PolicyBlob)| {
+        let mut b = tiny(&a);
+        edit(&mut b);
+        b.validate()
+    };
+    let longest: &'static str = "n".repeat(blob::MAX_NAME_LEN).leak();
+    let too_long: &'static str = "n".repeat(blob::MAX_NAME_LEN + 1).leak();
+    assert_eq!(check(&|b| b.objectives[0].name = longest), Ok(()));
+    assert_eq!(check(&|b| b.objectives[0].label = longest), Ok(()));
+    let bad_name = Err(BlobError::BadValue { what: "objective name" });
+    assert_eq!(check(&|b| b.objectives[1].name = too_long), bad_name);
+    assert_eq!(check(&|b| b.objectives[1].label = too_long), bad_name);
+    assert_eq!(check(&|b| b.objectives[0].name = ""), bad_name);
+    assert_eq!(check(&|b| b.obs_dim = 0), Err(BlobError::BadDims { what: "obs_dim", value: 0 }));
+    assert_eq!(check(&|b| b.act_dim = 0), Err(BlobError::BadDims { what: "act_dim", value: 0 }));
+    // Equal bounds are a fixed action; low above high is refused.
+    let (lo, hi, up) = (leaked(&[0.25]), leaked(&[0.25]), leaked(&[0.5]));
+    assert_eq!(check(&|b| (b.action_low, b.action_high) = (f(lo), f(hi))), Ok(()));
+    assert_eq!(
+        check(&|b| (b.action_low, b.action_high) = (f(up), f(hi))),
+        Err(BlobError::BadValue { what: "action bounds (low > high)" })
+    );
+    let nan = leaked(&[f32::NAN]);
+    assert!(check(&|b| b.action_high = f(nan)).is_err());
+    let bad_clip = Err(BlobError::BadValue { what: "obs_norm.clip" });
+    assert_eq!(check(&|b| b.obs_norm.clip = f32::MIN_POSITIVE), Ok(()));
+    for clip in [0.0, -1.0, f32::INFINITY, f32::NAN] {
+        assert_eq!(check(&|b| b.obs_norm.clip = clip), bad_clip, "clip {clip}");
+    }
+    let short = leaked(&[1.0]);
+    assert!(check(&|b| b.obs_norm.inv_std = f(short)).is_err());
+    let inf = leaked(&[0.5, f32::INFINITY]);
+    assert!(check(&|b| b.obs_norm.mean = f(inf)).is_err());
+    // W: a negative entry, a row off 1 by more than the tolerance; scales must be positive.
+    let w_neg = leaked(&[1.25, -0.25, 0.0, 1.0]);
+    assert_eq!(check(&|b| b.w = f(w_neg)), Err(BlobError::BadValue { what: "w (negative entry)" }));
+    let w_off = leaked(&[0.75, 0.2495, 0.0, 1.0]);
+    assert_eq!(check(&|b| b.w = f(w_off)), Err(BlobError::BadValue { what: "w (a row does not sum to 1)" }));
+    let w_near = leaked(&[0.75, 0.24995, 0.0, 1.0]);
+    assert_eq!(check(&|b| b.w = f(w_near)), Ok(()), "within the tolerance");
+    let zero_scale = leaked(&[10.0, 0.0]);
+    assert!(check(&|b| b.value_scale = f(zero_scale)).is_err());
+}
+
+/// What `open` reports of a v1 blob: dims, objective count, the widest layer, and policy 0 only.
+#[test]
+fn an_opened_v1_blob_reports_its_dims() {
+    let a = arrays();
+    let b = tiny(&a);
+    assert_eq!((b.num_objectives(), b.max_width()), (2, 2));
+    let bytes = spec_blob(&a);
+    let opened = blob::open(&bytes).unwrap();
+    assert_eq!((opened.obs_dim(), opened.act_dim(), opened.objectives().len()), (2, 1, 2));
+    assert!(opened.policy(0).is_ok());
+    assert_eq!(opened.policy(1).map(|_| ()), Err(BlobError::BadDims { what: "policy index", value: 1 }));
+}
