@@ -540,6 +540,10 @@ fn v2_defects_are_refused() {
         with_layer(|l| l.multiplier = LeI32s::new(NEG).unwrap()),
         Err(BlobError::BadValue { what: "int8 multiplier (negative)" })
     );
+    // A zero multiplier is allowed (the layer's output is then 0 plus nothing): only negative
+    // ones are refused.
+    const ZERO: &[u8] = &[0, 0, 0, 0, 0, 0, 0, 0x40];
+    assert_eq!(with_layer(|l| l.multiplier = LeI32s::new(ZERO).unwrap()), Ok(()));
     const BIG: &[u8] = &[1, 0, 0, 0x40, 0, 0, 0, 0];
     assert_eq!(
         with_layer(|l| l.bias = LeI32s::new(BIG).unwrap()),
@@ -777,4 +781,16 @@ fn an_opened_v1_blob_reports_its_dims() {
     assert_eq!((opened.obs_dim(), opened.act_dim(), opened.objectives().len()), (2, 1, 2));
     assert!(opened.policy(0).is_ok());
     assert_eq!(opened.policy(1).map(|_| ()), Err(BlobError::BadDims { what: "policy index", value: 1 }));
+    // Two actions: the actor 2 -> 2 -> 2, two bounds and two log-stds.
+    let two = |xs: &[f32]| -> &'static [u8] { le(xs).leak() };
+    let mut wide = tiny(&a);
+    wide.act_dim = 2;
+    wide.actor.layers[1] =
+        Dense { inputs: 2, outputs: 2, weight: f(two(&[1.0, 0.0, 0.0, 1.0])), bias: f(two(&[0.0, 0.0])) };
+    (wide.action_low, wide.action_high) = (f(two(&[-1.0, -1.0])), f(two(&[1.0, 1.0])));
+    wide.log_std = f(two(&[-0.5, -0.5]));
+    let mut buf = [0u8; 1024];
+    let n = encode(&wide, &mut buf).unwrap();
+    let opened = blob::open(&buf[..n]).unwrap();
+    assert_eq!((opened.obs_dim(), opened.act_dim()), (2, 2));
 }
