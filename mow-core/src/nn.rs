@@ -420,6 +420,21 @@ mod tests {
         out
     }
 
+    /// ReLU gives +0 for every input at or below 0 (never -0), tanh is libm's; names are the
+    /// config's; a slice source reports its own length.
+    #[test]
+    fn activations_names_and_slice_sources() {
+        assert_eq!(Activation::Relu.apply(-0.0).to_bits(), 0.0f32.to_bits());
+        assert_eq!((Activation::Relu.apply(-2.0), Activation::Relu.apply(1.5)), (0.0, 1.5));
+        assert_eq!(Activation::Tanh.apply(0.5), libm::tanhf(0.5));
+        assert_eq!((Activation::Relu.name(), Activation::Tanh.name()), ("relu", "tanh"));
+        let three = [1.0f32, 2.0, 3.0];
+        assert_eq!(F32Source::len(&three[..]), 3);
+        assert!(!F32Source::is_empty(&three[..]));
+        assert!(F32Source::is_empty(&three[..0]));
+        assert_eq!(F32Source::at_n::<2>(&three[..], 1), [2.0, 3.0]);
+    }
+
     #[test]
     fn dense_follows_its_documented_order_and_sources_agree() {
         for (rows, cols) in [(1, 1), (3, 7), (4, 8), (5, 17), (9, 12), (16, 33), (40, 5), (33, 9)] {
