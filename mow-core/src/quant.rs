@@ -452,6 +452,24 @@ pub fn multiplier_of(m: f64) -> (i32, u8) {
 mod tests {
     use super::*;
 
+    /// The in-place readers: bytes as i8s (two's complement) and as little-endian i32s.
+    #[test]
+    fn byte_readers_read_their_values_in_place() {
+        let bytes = [0x7f, 0x80, 0xff, 0x01];
+        let q = I8s(&bytes);
+        assert_eq!((q.len(), q.is_empty(), q.at(0), q.at(1), q.at(2), q.at(3)), (4, false, 127, -128, -1, 1));
+        assert!(q.iter().eq([127i8, -128, -1, 1]));
+        assert_eq!(q.bytes(), &bytes);
+        assert!(I8s(&[]).is_empty());
+        let le = [0x01, 0x00, 0x00, 0x00, 0xfe, 0xff, 0xff, 0xff, 0x00, 0x00, 0x00, 0x40];
+        let v = LeI32s::new(&le).unwrap();
+        assert_eq!((v.len(), v.is_empty(), v.at(0), v.at(1), v.at(2)), (3, false, 1, -2, 1 << 30));
+        assert!(v.iter().eq([1, -2, 1 << 30]));
+        assert_eq!(v.bytes(), &le);
+        assert!(LeI32s::EMPTY.is_empty() && LeI32s::EMPTY.is_empty() == (LeI32s::EMPTY.len() == 0));
+        assert_eq!(LeI32s::new(&le[..5]), None);
+    }
+
     #[test]
     fn input_quantisation_rounds_half_away_and_saturates() {
         assert_eq!(quantize_input(0.0, 0.1), 0);
