@@ -466,7 +466,8 @@ mod tests {
         assert_eq!((v.len(), v.is_empty(), v.at(0), v.at(1), v.at(2)), (3, false, 1, -2, 1 << 30));
         assert!(v.iter().eq([1, -2, 1 << 30]));
         assert_eq!(v.bytes(), &le);
-        assert!(LeI32s::EMPTY.is_empty() && LeI32s::EMPTY.is_empty() == (LeI32s::EMPTY.len() == 0));
+        assert!(LeI32s::EMPTY.is_empty());
+        assert_eq!(LeI32s::EMPTY.len(), 0);
         assert_eq!(LeI32s::new(&le[..5]), None);
     }
 
