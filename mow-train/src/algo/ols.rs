@@ -360,13 +360,8 @@ pub fn corner_weights_cached(values: &[Vec<f64>], cache: &mut CornerCache) -> Re
             }
         };
         match must {
-            None => for_each_subset(n - first - 1, d - 1, &mut |rest| {
-                for (a, &r) in active[1..].iter_mut().zip(rest) {
-                    *a = first + 1 + r;
-                }
-                try_subset(&active);
-            }),
-            Some(p) if p == first => for_each_subset(n - first - 1, d - 1, &mut |rest| {
+            // Every subset after `first` (with `must`, `first` is that plane).
+            _ if must.is_none_or(|p| p == first) => for_each_subset(n - first - 1, d - 1, &mut |rest| {
                 for (a, &r) in active[1..].iter_mut().zip(rest) {
                     *a = first + 1 + r;
                 }
@@ -391,7 +386,7 @@ pub fn corner_weights_cached(values: &[Vec<f64>], cache: &mut CornerCache) -> Re
                 }
                 try_subset(&active);
             }),
-            Some(_) => {}
+            _ => {}
         }
         (keys, xs)
     };
