@@ -226,3 +226,191 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
         &self.y[..k]
     }
 }
+
+#[cfg(test)]
+mod tests {
+    //! The loop's own behaviour on the small blobs of `fuzz/seeds` (4 sensors, 2 actuators, a
+    //! hidden layer of 3, HumanoidStandup's 3 objectives; `mow-train --example fuzz_seeds`),
+    //! checked against the policy run directly: no MuJoCo, so these run under the mutation
+    //! tests of the core (docs/results/mutants/README.md).
+    use super::*;
+    extern crate std;
+
+    const F32: &[u8] = include_bytes!("../../fuzz/seeds/tiny_v1_f32.blob");
+    const SET: &[u8] = include_bytes!("../../fuzz/seeds/tiny_v2_set.blob");
+    const PREF: &[u8] = include_bytes!("../../fuzz/seeds/tiny_v3_f32.blob");
+    type Loop<'a> = ControlLoop<'a, 4, 2, 8, 3>;
+    type Direct<'a> = Policy<'a, 4, 2, 8, 3>;
+
+    /// A few sensor frames of different sizes and signs.
+    fn frames() -> [[f32; 4]; 5] {
+        [[0.1, -0.2, 0.3, 0.05], [1.5, 0.7, -2.0, 0.4], [-0.3, 0.0, 0.9, -1.1], [3.0, -3.0, 0.2, 0.0], [0.0; 4]]
+    }
+
+    #[test]
+    fn schedule_names_parse_back_and_nothing_else_parses() {
+        for s in [MonitorSchedule::EveryTick, MonitorSchedule::RoundRobin] {
+            assert_eq!(MonitorSchedule::parse(s.name()), Some(s));
+        }
+        assert_eq!(MonitorSchedule::EveryTick.name(), "every-tick");
+        assert_eq!(MonitorSchedule::RoundRobin.name(), "round-robin");
+        assert_eq!(MonitorSchedule::parse("every_tick"), None);
+        assert_eq!(MonitorSchedule::parse(""), None);
+    }
+
+    #[test]
+    fn boot_refuses_other_sensor_or_actuator_counts_and_keeps_the_blobs_dims() {
+        match ControlLoop::<5, 2, 8, 3>::boot(F32) {
+            Err(BlobError::Shape { expected: 5, found: 4, .. }) => {}
+            other => panic!("{:?}", other.err()),
+        }
+        match ControlLoop::<4, 3, 8, 3>::boot(F32) {
+            Err(BlobError::Shape { expected: 3, found: 2, .. }) => {}
+            other => panic!("{:?}", other.err()),
+        }
+        assert!(Loop::boot(&F32[..F32.len() - 1]).is_err());
+        let l = Loop::boot(F32).unwrap();
+        assert_eq!((l.policy().obs_dim(), l.policy().act_dim(), l.num_objectives()), (4, 2, 3));
+        assert_eq!(l.monitor_schedule(), MonitorSchedule::EveryTick);
+        // An unsigned blob is refused by the signed boot.
+        assert!(Loop::boot_signed(F32, &[7; 32]).is_err());
+    }
+
+    #[test]
+    fn each_tick_acts_and_monitors_as_the_policy_does_and_counts_its_statistics() {
+        let mut l = Loop::boot(F32).unwrap();
+        let mut p = Direct::from_blob(F32).unwrap();
+        let view = Direct::from_blob(F32).unwrap();
+        let lo = [view.view().action_low.get(0).unwrap(), view.view().action_low.get(1).unwrap()];
+        let hi = [view.view().action_high.get(0).unwrap(), view.view().action_high.get(1).unwrap()];
+        let (mut sum, mut min, mut sat) = ([0.0f64; 3], [f32::INFINITY; 3], [0u64; 2]);
+        for (t, f) in frames().iter().enumerate() {
+            let mut a = [0.0f32; 2];
+            let y = l.tick(f, &mut a).to_vec();
+            let (mut want_a, mut v, mut want_y) = ([0.0f32; 2], [0.0f32; 3], [0.0f32; 3]);
+            p.act(f, &mut want_a).unwrap();
+            p.monitor(f, &mut v, &mut want_y).unwrap();
+            assert_eq!(a, want_a, "tick {t}");
+            assert_eq!(y, want_y, "tick {t}");
+            for i in 0..3 {
+                sum[i] += want_y[i] as f64;
+                min[i] = min[i].min(want_y[i]);
+            }
+            for j in 0..2 {
+                sat[j] += u64::from(a[j] <= lo[j] || a[j] >= hi[j]);
+            }
+        }
+        assert_eq!(l.stats.ticks, 5);
+        assert_eq!((l.stats.rejected_inputs, l.stats.held_actions), (0, 0));
+        assert_eq!(l.stats.monitor_sum, sum);
+        assert_eq!(l.stats.monitor_min, min);
+        assert_eq!(l.stats.saturated, sat);
+        // The frames drive some actuator to a bound and leave some inside: both branches count.
+        let total: u64 = sat.iter().sum();
+        assert!(total > 0 && total < 10, "saturated {sat:?}");
+    }
+
+    #[test]
+    fn a_non_finite_sensor_holds_its_last_good_value_until_reset_forgets_it() {
+        let mut l = Loop::boot(F32).unwrap();
+        let mut p = Direct::from_blob(F32).unwrap();
+        let good = [1.5, 0.7, -2.0, 0.4];
+        let mut a = [0.0f32; 2];
+        l.tick(&good, &mut a);
+        let broken = [f32::NAN, 0.1, f32::INFINITY, 0.2];
+        l.tick(&broken, &mut a);
+        let (mut want, mut want_y, mut v) = ([0.0f32; 2], [0.0f32; 3], [0.0f32; 3]);
+        let held = [1.5, 0.1, -2.0, 0.2];
+        p.act(&held, &mut want).unwrap();
+        assert_eq!(a, want);
+        assert_eq!(l.stats.rejected_inputs, 2);
+        // Still held on the next broken frame (the held value is not overwritten by NaN).
+        let y = l.tick(&broken, &mut a).to_vec();
+        p.monitor(&held, &mut v, &mut want_y).unwrap();
+        assert_eq!((a, y.as_slice()), (want, &want_y[..]));
+        assert_eq!(l.stats.rejected_inputs, 4);
+        // After reset a missing entry reads as 0.
+        l.reset();
+        l.tick(&broken, &mut a);
+        p.act(&[0.0, 0.1, 0.0, 0.2], &mut want).unwrap();
+        assert_eq!(a, want);
+        assert_eq!((l.stats.rejected_inputs, l.stats.ticks), (6, 4));
+    }
+
+    #[test]
+    fn the_round_robin_monitor_refreshes_critic_t_mod_i_and_never_changes_an_action() {
+        let mut every = Loop::boot(F32).unwrap();
+        let mut rr = Loop::boot(F32).unwrap();
+        rr.set_monitor(MonitorSchedule::RoundRobin);
+        assert_eq!(rr.monitor_schedule(), MonitorSchedule::RoundRobin);
+        let mut p = Direct::from_blob(F32).unwrap();
+        let mut v = [0.0f32; 3];
+        for (t, f) in frames().iter().cycle().take(8).enumerate() {
+            let (mut a, mut b) = ([0.0f32; 2], [0.0f32; 2]);
+            every.tick(f, &mut a);
+            let y = rr.tick(f, &mut b).to_vec();
+            assert_eq!(a, b, "tick {t}");
+            // The first tick fills every critic; tick t then refreshes critic t mod 3.
+            let mut all = [0.0f32; 3];
+            p.values(f, &mut all).unwrap();
+            if t == 0 {
+                v = all;
+            } else {
+                v[t % 3] = all[t % 3];
+            }
+            let mut want = [0.0f32; 3];
+            p.mix(&v, &mut want).unwrap();
+            assert_eq!(y, want, "tick {t}");
+        }
+        // Changing the schedule refills every critic on the next tick.
+        rr.set_monitor(MonitorSchedule::RoundRobin);
+        let f = [0.4, -0.4, 0.4, -0.4];
+        let mut a = [0.0f32; 2];
+        let y = rr.tick(&f, &mut a).to_vec();
+        let (mut v, mut want) = ([0.0f32; 3], [0.0f32; 3]);
+        p.monitor(&f, &mut v, &mut want).unwrap();
+        assert_eq!(y, want);
+    }
+
+    #[test]
+    fn select_switches_a_sets_policy_or_a_conditioned_preference_and_a_refusal_changes_nothing() {
+        let mut l = Loop::boot(SET).unwrap();
+        let n = l.policy().policy_count();
+        assert!(n >= 2, "the set seed has {n} policies");
+        // Each one-hot preference selects the policy whose evaluated vector maximises it.
+        let mut seen = [false; 8];
+        for i in 0..3 {
+            let mut w = [0.0f32; 3];
+            w[i] = 1.0;
+            let want = (0..n)
+                .max_by(|&a, &b| {
+                    let (ea, eb) = (l.policy().evaluated(a).unwrap()[i], l.policy().evaluated(b).unwrap()[i]);
+                    ea.partial_cmp(&eb).unwrap().then(b.cmp(&a))
+                })
+                .unwrap();
+            assert_eq!(l.select(&w).unwrap(), want);
+            assert_eq!(l.policy().selected(), want);
+            seen[want] = true;
+        }
+        assert!(seen.iter().filter(|s| **s).count() >= 2, "the one-hot preferences pick one policy only");
+        let before = l.policy().selected();
+        assert!(l.select(&[0.5, 0.5]).is_err());
+        assert!(l.select(&[f32::NAN, 0.5, 0.5]).is_err());
+        assert_eq!(l.policy().selected(), before);
+
+        let mut c = Loop::boot(PREF).unwrap();
+        assert!(c.policy().is_conditioned());
+        assert_eq!(c.select(&[0.2, 0.3, 0.5]).unwrap(), 0);
+        assert_eq!(c.policy().preference().unwrap(), &[0.2, 0.3, 0.5]);
+        assert!(c.select(&[0.2, 0.3, 0.6]).is_err());
+        assert_eq!(c.policy().preference().unwrap(), &[0.2, 0.3, 0.5]);
+        // The next tick runs on the new preference: its action is the direct policy's with it.
+        let mut p = Direct::from_blob(PREF).unwrap();
+        p.set_preference(&[0.2, 0.3, 0.5]).unwrap();
+        let f = [0.1, -0.2, 0.3, 0.05];
+        let (mut a, mut want) = ([0.0f32; 2], [0.0f32; 2]);
+        c.tick(&f, &mut a);
+        p.act(&f, &mut want).unwrap();
+        assert_eq!(a, want);
+    }
+}
