@@ -42,22 +42,27 @@ keys = {"--steps": "total_steps", "--num-steps": "num_steps", "--init-log-std": 
         "--env-groups": "env_groups", "--row-schedule": "row_schedule", "--row-weights": "row_weights",
         "--marginal-rule": "marginal_rule", "--marginal-floor": "marginal_floor",
         "--aols-window": "aols_window", "--aols-solver": "aols_solver",
-        "--aols-pin-extremes": "aols_pin_extremes", "--pref-alpha": "pref_alpha", "--pref-input": "pref_input"}
+        "--aols-pin-extremes": "aols_pin_extremes", "--pref-alpha": "pref_alpha", "--pref-input": "pref_input",
+        "--pref-mix": "pref_mix", "--pref-anchors": "pref_anchors"}
 # Fields a later build added, as configs written before them read (PpoConfig's serde defaults).
 cfg.setdefault("aols_window", 0)
 cfg.setdefault("aols_solver", "clarabel")
 cfg.setdefault("aols_pin_extremes", False)
 cfg.setdefault("pref_alpha", 1.0)
 cfg.setdefault("pref_input", "raw")
+cfg.setdefault("pref_mix", 0.0)
+cfg.setdefault("pref_anchors", None)
 bad = [] if cfg.get("seed") == seed else [("seed", seed, cfg.get("seed"))]
 for flag, value in zip(args, args[1:]):
     if flag in keys:
         have = cfg.get(keys[flag])
         want = [float(x) for x in value.split(",")] if flag in ("--weights", "--row-weights") else value
+        if flag == "--pref-anchors":
+            want = [[float(x) for x in w.split(",")] for w in value.split(";") if w.strip()]
         if flag == "--aols-pin-extremes":
             want = value == "true"
         if flag not in ("--algo", "--objective", "--weights", "--row-weights", "--row-schedule", "--marginal-rule",
-                        "--aols-solver", "--aols-pin-extremes", "--pref-input"):
+                        "--aols-solver", "--aols-pin-extremes", "--pref-input", "--pref-anchors"):
             want, have = float(want), float(have)
         if want != have:
             bad.append((flag, want, have))

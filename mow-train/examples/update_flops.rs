@@ -20,7 +20,8 @@ fn main() {
     let rows = nets * hidden;
     let mb = samples / minibatches;
     let half = mb.div_ceil(2);
-    let fill = |r: usize, c: usize, s: f32| DMatrix::<f32>::from_fn(r, c, |i, j| ((i * 31 + j * 17) % 97) as f32 * s - 0.5);
+    let fill =
+        |r: usize, c: usize, s: f32| DMatrix::<f32>::from_fn(r, c, |i, j| ((i * 31 + j * 17) % 97) as f32 * s - 0.5);
     let w_all = fill(rows, obs, 0.01);
     let x = fill(obs, half, 0.02);
     let d_all = fill(rows, half, 0.001);

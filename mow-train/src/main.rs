@@ -83,6 +83,14 @@ struct ConfigFlags {
     /// are; folded into the blob's first layers, so controllers pass the raw weights).
     #[arg(long, value_enum)]
     pref_input: Option<PrefInput>,
+    /// ppo-pref: the share of episodes (0 to 1) whose preference is one of --pref-anchors
+    /// instead of a Dirichlet draw (default 0: every preference from the Dirichlet).
+    #[arg(long)]
+    pref_mix: Option<f64>,
+    /// ppo-pref with --pref-mix: the preferences to mix in, each one weight per objective
+    /// (comma-separated, summing to 1), separated by ';', e.g. the linear front's weights.
+    #[arg(long, value_parser = parse_anchors)]
+    pref_anchors: Option<Anchors>,
     /// ppo-linear: one weight per objective of the env, comma-separated, summing to 1.
     #[arg(long, value_parser = parse_weights)]
     weights: Option<Weights>,
@@ -250,6 +258,17 @@ fn parse_weights(s: &str) -> Result<Weights, String> {
         .map(Weights)
 }
 
+#[derive(Clone, Debug)]
+struct Anchors(Vec<Vec<f64>>);
+
+fn parse_anchors(s: &str) -> Result<Anchors, String> {
+    s.split(';')
+        .filter(|w| !w.trim().is_empty())
+        .map(|w| parse_weights(w).map(|w| w.0))
+        .collect::<Result<_, _>>()
+        .map(Anchors)
+}
+
 fn parse_sizes(s: &str) -> Result<Sizes, String> {
     s.split(',')
         .map(|t| match t.trim().parse::<usize>() {
@@ -289,6 +308,7 @@ impl ConfigFlags {
         given!(total_steps, seed, gamma, gae_lambda, learning_rate, clip_coef, ent_coef, vf_coef, max_grad_norm);
         given!(obs_clip, reward_clip, activation, init_log_std, adam_eps, aols_eps, w_beta, marginal_rule);
         given!(marginal_floor, row_schedule, value_units, aols_solver, aols_pin_extremes, pref_alpha, pref_input);
+        given!(pref_mix);
         given!(count: threads, num_envs, num_steps, update_epochs, num_minibatches, checkpoint_every, max_values);
         given!(count: stop_after_converged, env_groups, aols_window);
         for (flag, field) in [
@@ -318,6 +338,9 @@ impl ConfigFlags {
         if let Some(w) = &self.row_weights {
             c.row_weights = Some(w.0.clone());
         }
+        if let Some(a) = &self.pref_anchors {
+            c.pref_anchors = Some(a.0.clone());
+        }
         c
     }
 
@@ -329,9 +352,15 @@ impl ConfigFlags {
                 "--aols-window is for --algo ppo-mw (no other algorithm solves an optimistic bound)".into(),
             ));
         }
-        if config.algo != Algo::PpoPref && (self.pref_alpha.is_some() || self.pref_input.is_some()) {
+        if config.algo != Algo::PpoPref
+            && (self.pref_alpha.is_some()
+                || self.pref_input.is_some()
+                || self.pref_mix.is_some()
+                || self.pref_anchors.is_some())
+        {
             return Err(Failure::Input(
-                "--pref-alpha and --pref-input are for --algo ppo-pref (no other algorithm draws preferences)".into(),
+                "--pref-alpha, --pref-input, --pref-mix and --pref-anchors are for --algo ppo-pref (no other algorithm draws preferences)"
+                    .into(),
             ));
         }
         if config.algo != Algo::PpoMw && (self.aols_solver.is_some() || self.aols_pin_extremes.is_some()) {

@@ -289,6 +289,17 @@ pub struct PpoConfig {
     /// Not in the paper (issue 22).
     #[serde(default)]
     pub pref_input: PrefInput,
+    /// `ppo-pref`: the share of episodes whose preference is one of `pref_anchors` (chosen
+    /// uniformly) instead of a Dirichlet(`pref_alpha`) draw (`--pref-mix`; 0, the default and
+    /// the value of configs without the field: every preference from the Dirichlet). The
+    /// standardised input keeps the Dirichlet's mean and spread. Not in the paper (issue 22:
+    /// "mixed with the linear front's weights").
+    #[serde(default)]
+    pub pref_mix: f64,
+    /// `ppo-pref` with `pref_mix` above 0: the preferences episodes are anchored at, each one
+    /// weight per objective summing to 1 (`--pref-anchors`, e.g. the linear front's weights).
+    #[serde(default)]
+    pub pref_anchors: Option<Vec<Vec<f64>>>,
 }
 
 /// The accepted `init_log_std` (a policy's initial action noise, as log std): outside it a
@@ -420,6 +431,8 @@ impl PpoConfig {
             aols_pin_extremes: false,
             pref_alpha: 1.0,
             pref_input: PrefInput::Standardised,
+            pref_mix: 0.0,
+            pref_anchors: None,
         }
     }
 
@@ -478,6 +491,31 @@ impl PpoConfig {
             Algo::PpoPref => {
                 if !(self.pref_alpha.is_finite() && self.pref_alpha > 0.0 && self.pref_alpha <= 1e3) {
                     return bad(format!("--pref-alpha must be a positive number up to 1000, got {}", self.pref_alpha));
+                }
+                if !(self.pref_mix.is_finite() && (0.0..=1.0).contains(&self.pref_mix)) {
+                    return bad(format!("--pref-mix must be a share between 0 and 1, got {}", self.pref_mix));
+                }
+                let n = kind.objectives().len();
+                match (&self.pref_anchors, self.pref_mix > 0.0) {
+                    (None, false) => {}
+                    (None, true) => {
+                        return bad("--pref-mix above 0 needs --pref-anchors (the preferences to mix in)".into());
+                    }
+                    (Some(_), false) => {
+                        return bad("--pref-anchors needs --pref-mix above 0 (with 0 no episode is anchored)".into());
+                    }
+                    (Some(a), true) => {
+                        let good = |w: &Vec<f64>| {
+                            w.len() == n
+                                && w.iter().all(|&x| x.is_finite() && x >= 0.0)
+                                && (w.iter().sum::<f64>() - 1.0).abs() < 1e-6
+                        };
+                        if a.is_empty() || !a.iter().all(good) {
+                            return bad(format!(
+                                "--pref-anchors needs one or more preferences of {n} non-negative numbers summing to 1, separated by ';'"
+                            ));
+                        }
+                    }
                 }
             }
             Algo::PpoLinear => {

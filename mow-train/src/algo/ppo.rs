@@ -540,8 +540,22 @@ fn write_pref_input(cfg: &PpoConfig, w: &[f32], out: &mut [f32]) {
     }
 }
 
+/// An episode's preference (`ppo-pref`): with probability `pref_mix` one of `pref_anchors`,
+/// chosen uniformly, otherwise a draw of the symmetric Dirichlet of `pref_alpha` over `k`
+/// objectives. With `pref_mix` 0 no number is drawn for the choice, so the preferences are
+/// those of a run before the mix existed.
+fn draw_preference(rng: &mut rand::rngs::StdRng, k: usize, cfg: &PpoConfig) -> Vec<f32> {
+    if cfg.pref_mix > 0.0
+        && let Some(anchors) = cfg.pref_anchors.as_ref().filter(|a| !a.is_empty())
+        && rng.random::<f64>() < cfg.pref_mix
+    {
+        return anchors[rng.random_range(0..anchors.len())].iter().map(|&x| x as f32).collect();
+    }
+    draw_dirichlet(rng, k, cfg.pref_alpha)
+}
+
 /// A preference drawn from the symmetric Dirichlet of `alpha` over `k` objectives.
-fn draw_preference(rng: &mut rand::rngs::StdRng, k: usize, alpha: f64) -> Vec<f32> {
+fn draw_dirichlet(rng: &mut rand::rngs::StdRng, k: usize, alpha: f64) -> Vec<f32> {
     // Normalised Gamma(alpha, 1) draws: the Dirichlet (rand_distr's Dirichlet wants k >= 2).
     let g = rand_distr::Gamma::new(alpha, 1.0).expect("validated alpha");
     let x: Vec<f64> = (0..k).map(|_| rng.sample(g)).collect();
@@ -553,13 +567,13 @@ impl EnvCursor {
     fn new(state: &TrainState, venv: &VecEnv) -> EnvCursor {
         let n = venv.num_envs();
         let n_env_obj = venv.kind().objectives().len();
-        let (k, alpha) = (state.pref_dim(), state.config.pref_alpha);
+        let k = state.pref_dim();
         let mut pref_rng: Vec<rand::rngs::StdRng> = if k > 0 {
             (0..n).map(|i| rand::rngs::StdRng::seed_from_u64(pref_seed(&state.config, state.update, i))).collect()
         } else {
             Vec::new()
         };
-        let pref = pref_rng.iter_mut().map(|r| draw_preference(r, k, alpha)).collect();
+        let pref = pref_rng.iter_mut().map(|r| draw_preference(r, k, &state.config)).collect();
         EnvCursor {
             raw_obs: venv.obs().to_vec(),
             disc_return: vec![vec![0.0; state.objectives.len()]; n],
@@ -1088,7 +1102,7 @@ fn roll_group(state: &TrainState, w: &mut Worker<impl Stepper>) -> Result<GroupO
                 cur.disc_return[i].iter_mut().for_each(|r| *r = 0.0);
                 if pref_dim > 0 {
                     // The next episode's preference.
-                    cur.pref[i] = draw_preference(&mut cur.pref_rng[i], pref_dim, cfg.pref_alpha);
+                    cur.pref[i] = draw_preference(&mut cur.pref_rng[i], pref_dim, cfg);
                 }
             }
             cur.ep_start[i] = s.done();
@@ -1824,16 +1838,61 @@ mod tests {
         }
         // The sampler: on the simplex, reproducible from its seed, different per env.
         let mut r = rand::rngs::StdRng::seed_from_u64(pref_seed(&state.config, 0, 0));
-        let a = draw_preference(&mut r, 3, 1.0);
+        let a = draw_preference(&mut r, 3, &state.config);
         assert!(a.iter().all(|&x| x >= 0.0) && (a.iter().sum::<f32>() - 1.0).abs() < 1e-5, "{a:?}");
         let mut r2 = rand::rngs::StdRng::seed_from_u64(pref_seed(&state.config, 0, 0));
-        assert_eq!(a, draw_preference(&mut r2, 3, 1.0));
+        assert_eq!(a, draw_preference(&mut r2, 3, &state.config));
         assert_ne!(pref_seed(&state.config, 0, 0), pref_seed(&state.config, 0, 1));
         assert_ne!(pref_seed(&state.config, 0, 0), pref_seed(&state.config, 5, 0));
         // pref_response's slope: y = 2 + 3x exactly; too few points or no spread: none.
         assert_eq!(slope(&[(0.0, 2.0), (0.5, 3.5), (1.0, 5.0)]), Some(3.0));
         assert_eq!(slope(&[(0.0, 2.0), (1.0, 5.0)]), None);
         assert_eq!(slope(&[(0.3, 2.0), (0.3, 5.0), (0.3, 1.0)]), None);
+    }
+
+    /// `--pref-mix`: with 0 the draws are the Dirichlet's, number for number (no extra draw);
+    /// with 1 every preference is an anchor, each anchor drawn; in between, about that share.
+    #[test]
+    fn the_preference_mix_draws_anchors_at_its_share_and_nothing_extra_at_zero() {
+        let mut cfg = PpoConfig::defaults(EnvKind::HumanoidStandup);
+        cfg.algo = Algo::PpoPref;
+        let anchors = vec![vec![1.0, 0.0, 0.0], vec![0.8, 0.1, 0.1], vec![0.2, 0.4, 0.4]];
+        let draws = |cfg: &PpoConfig, n: usize| {
+            let mut r = rand::rngs::StdRng::seed_from_u64(11);
+            (0..n).map(|_| draw_preference(&mut r, 3, cfg)).collect::<Vec<_>>()
+        };
+        let mut r = rand::rngs::StdRng::seed_from_u64(11);
+        let dirichlet: Vec<Vec<f32>> = (0..50).map(|_| draw_dirichlet(&mut r, 3, 1.0)).collect();
+        assert_eq!(draws(&cfg, 50), dirichlet);
+        // Anchors given but a share of 0 (validate refuses it; the sampler ignores them).
+        assert_eq!(draws(&PpoConfig { pref_anchors: Some(anchors.clone()), ..cfg.clone() }, 50), dirichlet);
+        let is_anchor = |w: &Vec<f32>| anchors.iter().position(|a| a.iter().zip(w).all(|(x, y)| *x as f32 == *y));
+        let all = draws(&PpoConfig { pref_mix: 1.0, pref_anchors: Some(anchors.clone()), ..cfg.clone() }, 300);
+        let mut count = [0usize; 3];
+        for w in &all {
+            count[is_anchor(w).expect("an anchor")] += 1;
+        }
+        assert!(count.iter().all(|&c| c > 60), "{count:?}");
+        let half = draws(&PpoConfig { pref_mix: 0.5, pref_anchors: Some(anchors.clone()), ..cfg.clone() }, 1000);
+        let anchored = half.iter().filter(|w| is_anchor(w).is_some()).count();
+        assert!((420..=580).contains(&anchored), "{anchored} of 1000 anchored at a share of 0.5");
+        assert!(half.iter().all(|w| w.iter().all(|&x| x >= 0.0) && (w.iter().sum::<f32>() - 1.0).abs() < 1e-5));
+        // Validation: a share outside [0, 1], a share without anchors, anchors without a share,
+        // an anchor of the wrong length or off the simplex.
+        let ok = PpoConfig { pref_mix: 0.5, pref_anchors: Some(anchors.clone()), ..cfg.clone() };
+        assert!(ok.validate().is_ok());
+        for bad in [
+            PpoConfig { pref_mix: 1.5, ..ok.clone() },
+            PpoConfig { pref_mix: f64::NAN, ..ok.clone() },
+            PpoConfig { pref_anchors: None, ..ok.clone() },
+            PpoConfig { pref_mix: 0.0, ..ok.clone() },
+            PpoConfig { pref_anchors: Some(vec![vec![0.5, 0.5]]), ..ok.clone() },
+            PpoConfig { pref_anchors: Some(vec![vec![0.5, 0.6, -0.1]]), ..ok.clone() },
+            PpoConfig { pref_anchors: Some(vec![vec![0.5, 0.2, 0.2]]), ..ok.clone() },
+            PpoConfig { pref_anchors: Some(vec![]), ..ok.clone() },
+        ] {
+            assert!(bad.validate().is_err(), "{:?} {:?}", bad.pref_mix, bad.pref_anchors);
+        }
     }
 
     /// pref_cells by hand: each episode goes to the objective its preference weighs most (a
