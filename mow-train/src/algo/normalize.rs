@@ -75,4 +75,31 @@ mod tests {
             assert!((a.mean[j] - m).abs() < 1e-5);
         }
     }
+
+    /// The statistics by hand: two batches of one dimension, Gymnasium's starting count of
+    /// 1e-4 (mean 0, var 1) included, and `std` as `sqrt(var + eps)`.
+    #[test]
+    fn mean_var_and_std_match_a_hand_computation() {
+        let mut r = RunningMeanStd::new(1);
+        r.update(&[1.0, 3.0]);
+        r.update(&[5.0]);
+        // Pooled over the prior (count 1e-4, mean 0, var 1) and the samples 1, 3, 5.
+        let (c0, n) = (1e-4, 3.0);
+        let tot: f64 = c0 + n;
+        let mean = 9.0 / tot;
+        let m2 = c0 * 1.0 + c0 * mean * mean + [1.0f64, 3.0, 5.0].iter().map(|x| (x - mean) * (x - mean)).sum::<f64>();
+        assert!((r.count - tot).abs() < 1e-12);
+        assert!((r.mean[0] - mean).abs() < 1e-9, "{} vs {mean}", r.mean[0]);
+        assert!((r.var[0] - m2 / tot).abs() < 1e-9, "{} vs {}", r.var[0], m2 / tot);
+        let s = RunningMeanStd { mean: vec![0.0, 2.0], var: vec![4.0, 0.25], count: 5.0 };
+        assert_eq!(s.std(0.0), vec![2.0, 0.5]);
+        let e = s.std(1e-8);
+        assert_eq!(e.len(), 2);
+        assert!(e[0] > 2.0 && (e[0] - (4.0f64 + 1e-8).sqrt()).abs() < 1e-15);
+        assert!((e[1] - (0.25f64 + 1e-8).sqrt()).abs() < 1e-15);
+        // An empty batch changes nothing.
+        let before = r.clone();
+        r.update(&[]);
+        assert_eq!(r, before);
+    }
 }
