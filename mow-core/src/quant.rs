@@ -596,4 +596,94 @@ mod tests {
         assert!(!InputQuantizer::new(0.0).is_for(0.0));
         assert_eq!(InputQuantizer::new(f32::NAN), InputQuantizer::NONE);
     }
+
+    fn le_i32<const N: usize>(v: &[i32]) -> heapless::Vec<u8, N> {
+        v.iter().flat_map(|x| x.to_le_bytes()).collect()
+    }
+
+    fn le_f32<const N: usize>(v: &[f32]) -> heapless::Vec<u8, N> {
+        v.iter().flat_map(|x| x.to_le_bytes()).collect()
+    }
+
+    /// A 3 -> 2 (ReLU) -> 2 int8 network worked out by hand, through `qmlp_forward`, and the
+    /// same network with its input split into an observation and a tail (a conditioned
+    /// network's preference) through `qmlp_forward_quantized_tail`.
+    #[test]
+    fn an_int8_mlp_by_hand_and_with_its_input_split_into_a_tail() {
+        // Input-major weights: w(i, o) = w[i * outputs + o].
+        let w0 = [1i8, -1, 2, 0, -1, 3].map(|v| v as u8);
+        let w1 = [1i8, 2, -3, 1].map(|v| v as u8);
+        let (b0, b1) = (le_i32::<8>(&[10, 4]), le_i32::<8>(&[5, -3]));
+        let (m, n) = multiplier_of(0.5);
+        let (mult, shift) = (le_i32::<8>(&[m, m]), [n, n]);
+        let scale = le_f32::<8>(&[0.1, 0.2]);
+        let none = le_f32::<8>(&[]);
+        let layers = [
+            QLayerRef {
+                inputs: 3,
+                outputs: 2,
+                weight: I8s(&w0),
+                bias: LeI32s::new(&b0).unwrap(),
+                multiplier: LeI32s::new(&mult).unwrap(),
+                shift: I8s(&shift),
+                out_scale: crate::nn::LeF32s::new(&none).unwrap(),
+            },
+            QLayerRef {
+                inputs: 2,
+                outputs: 2,
+                weight: I8s(&w1),
+                bias: LeI32s::new(&b1).unwrap(),
+                multiplier: LeI32s::EMPTY,
+                shift: I8s(&[]),
+                out_scale: crate::nn::LeF32s::new(&scale).unwrap(),
+            },
+        ];
+        // x / 0.1 = [3, -2, 1]. Hidden: 10 + 3 - 4 - 1 = 8 and 4 - 3 + 0 + 3 = 4, times 0.5:
+        // [4, 2]. Output: 5 + 4 - 6 = 3 and -3 + 8 + 2 = 7, times [0.1, 0.2].
+        let want = [3.0f32 * 0.1, 7.0f32 * 0.2];
+        let (mut qx, mut a, mut b, mut out) = ([0i8; 3], [0i8; 2], [0i8; 2], [0f32; 2]);
+        qmlp_forward(&layers, 0.1, &[0.3, -0.2, 0.1], &mut qx, &mut a, &mut b, &mut out);
+        assert_eq!(qx, [3, -2, 1]);
+        assert_eq!(out, want);
+        let mut out2 = [0f32; 2];
+        qmlp_forward_quantized(&layers, &qx, &mut a, &mut b, &mut out2);
+        assert_eq!(out2, want);
+        for split in [1, 2, 3] {
+            let (mut a, mut b, mut out3) = ([9i8; 2], [9i8; 2], [0f32; 2]);
+            qmlp_forward_quantized_tail(&layers, &qx[..split], &qx[split..], &mut a, &mut b, &mut out3);
+            assert_eq!(out3, want, "observation of {split} inputs");
+        }
+    }
+
+    /// `multiplier_of` at its edges: not a positive finite number; the saturation at 2^30 and
+    /// above; the largest shift below 2^-31; a mantissa that rounds up to 2^31; values just
+    /// below a power of two, where `log2` may round up. Every result is in range.
+    #[test]
+    fn the_multiplier_at_its_edges() {
+        for x in [0.0, -0.0, -1.0, f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            assert_eq!(multiplier_of(x), (0, 1), "{x}");
+        }
+        assert_eq!(multiplier_of(2f64.powi(30)), (i32::MAX, 1));
+        assert_eq!(multiplier_of(2f64.powi(31)), (i32::MAX, 1));
+        // Shift 1, the smallest kept: 1.5 * 2^29 = 0.75 * 2^31 / 2^1.
+        assert_eq!(multiplier_of(1.5 * 2f64.powi(29)), (3 << 29, 1));
+        // A mantissa of 1 - 2^-40 rounds to 2^31: halved, one shift less.
+        assert_eq!(multiplier_of(1.0 - 2f64.powi(-40)), (1 << 30, 30));
+        // Below 2^-31 the shift stays 62 and the multiplier shrinks; 0 far below.
+        assert_eq!(multiplier_of(2f64.powi(-33)), (1 << 29, MAX_SHIFT));
+        assert_eq!(multiplier_of(2f64.powi(-32)), (1 << 30, MAX_SHIFT));
+        assert_eq!(multiplier_of(1e-300).0, 0);
+        let below = |x: f64| f64::from_bits(x.to_bits() - 1);
+        let mut xs = [0f64; 24];
+        for (k, x) in xs.iter_mut().enumerate() {
+            *x = below(2f64.powi(k as i32 - 12));
+        }
+        for &x in xs.iter().chain(&[0.3, 1.0, 0.999, 1e-9, 12345.678]) {
+            let (m, n) = multiplier_of(x);
+            assert!((1..=MAX_SHIFT).contains(&n), "{x}: shift {n}");
+            assert!((1 << 30..=i32::MAX).contains(&m), "{x}: multiplier {m}");
+            let back = m as f64 / 2f64.powi(n as i32);
+            assert!((back - x).abs() <= x * 1e-9, "{x}: {m} >> {n} = {back}");
+        }
+    }
 }
