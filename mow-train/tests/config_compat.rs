@@ -39,6 +39,8 @@ fn legacy(key: &str) -> serde_json::Value {
         "aols_solver" => json!("clarabel"),
         "pref_alpha" => json!(1.0),
         "pref_input" => json!("raw"),
+        "pref_mix" => json!(0.0),
+        "pref_anchors" => json!(null),
         other => panic!("{other} was in every config.json: it has no legacy value"),
     }
 }
