@@ -375,6 +375,13 @@ fn invalid_training_flags_exit_2() {
         &["--algo", "ppo-ccs", "--aols-pin-extremes", "true"],
         &["--algo", "ppo-mw", "--aols-solver", "glpk"],
         &["--algo", "ppo-mw", "--aols-pin-extremes", "maybe"],
+        &["--algo", "ppo-pref", "--pref-mix", "0.5"],
+        &["--algo", "ppo-pref", "--pref-anchors", "0.2,0.2,0.2,0.2,0.2"],
+        &["--algo", "ppo-pref", "--pref-mix", "2", "--pref-anchors", "0.2,0.2,0.2,0.2,0.2"],
+        &["--algo", "ppo-pref", "--pref-mix", "0.5", "--pref-anchors", "0.5,0.5"],
+        &["--algo", "ppo-pref", "--pref-mix", "0.5", "--pref-anchors", "0.2,0.2,0.2,0.2,0.2;0.5,x,0,0,0.5"],
+        &["--algo", "ppo-pref", "--pref-mix", "0.5", "--pref-anchors", "0.2,0.2,0.2,0.2,0.3"],
+        &["--algo", "ppo", "--pref-mix", "0.5", "--pref-anchors", "0.2,0.2,0.2,0.2,0.2"],
     ] {
         let mut c = tiny(&out, 1);
         c.args(extra);
