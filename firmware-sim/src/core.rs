@@ -229,16 +229,17 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
 
 #[cfg(test)]
 mod tests {
-    //! The loop's own behaviour on the small blobs of `fuzz/seeds` (4 sensors, 2 actuators, a
-    //! hidden layer of 3, HumanoidStandup's 3 objectives; `mow-train --example fuzz_seeds`),
+    //! The loop's own behaviour on small blobs (4 sensors, 2 actuators, a hidden layer of 3,
+    //! HumanoidStandup's 3 objectives), copies in `firmware-sim/testdata/` of what
+    //! `cargo run --release -p mow-train --example fuzz_seeds -- DIR` writes,
     //! checked against the policy run directly: no MuJoCo, so these run under the mutation
     //! tests of the core (docs/results/mutants/README.md).
     use super::*;
     extern crate std;
 
-    const F32: &[u8] = include_bytes!("../../fuzz/seeds/tiny_v1_f32.blob");
-    const SET: &[u8] = include_bytes!("../../fuzz/seeds/tiny_v2_set.blob");
-    const PREF: &[u8] = include_bytes!("../../fuzz/seeds/tiny_v3_f32.blob");
+    const F32: &[u8] = include_bytes!("../testdata/tiny_v1_f32.blob");
+    const SET: &[u8] = include_bytes!("../testdata/tiny_v2_set.blob");
+    const PREF: &[u8] = include_bytes!("../testdata/tiny_v3_f32.blob");
     type Loop<'a> = ControlLoop<'a, 4, 2, 8, 3>;
     type Direct<'a> = Policy<'a, 4, 2, 8, 3>;
 
