@@ -1850,6 +1850,68 @@ mod tests {
         assert_eq!(slope(&[(0.3, 2.0), (0.3, 5.0), (0.3, 1.0)]), None);
     }
 
+    /// The rollout's bootstrap: each env's last value is its critic's value of its current
+    /// observation, normalised by the running statistics and followed by its preference's
+    /// input, and each objective's advantages are GAE over that objective's rewards. Computed
+    /// here by hand from the raw numbers (two envs with different observations and
+    /// preferences, observation statistics away from 0 and 1, one value clipped).
+    #[test]
+    fn advantages_bootstrap_each_env_from_its_own_observation_and_preference() {
+        let mut cfg = PpoConfig::defaults(EnvKind::HumanoidStandup);
+        cfg.algo = Algo::PpoPref;
+        (cfg.num_envs, cfg.num_steps, cfg.num_minibatches) = (2, 3, 1);
+        let mut state = TrainState::new(cfg).unwrap();
+        let (d, n, k) = (state.obs_dim(), 2usize, state.pref_dim());
+        for j in 0..d {
+            state.obs_rms.mean[j] = 0.01 * j as f64 - 0.5;
+            state.obs_rms.var[j] = 0.25 + 0.001 * j as f64;
+        }
+        let raw: Vec<f64> = (0..n * d).map(|i| ((i * 37 % 101) as f64 - 50.0) * 0.03).collect();
+        let mut raw = raw;
+        raw[d + 5] = 1e3; // clipped to obs_clip
+        let prefs = vec![vec![0.2f32, 0.3, 0.5], vec![1.0, 0.0, 0.0]];
+        let cur = EnvCursor {
+            raw_obs: raw.clone(),
+            disc_return: vec![vec![0.0; k]; n],
+            ep_sums: vec![vec![0.0; k]; n],
+            ep_start: vec![false; n],
+            pref: prefs.clone(),
+            pref_rng: Vec::new(),
+        };
+        let mut buf = RolloutBuffer::new(&state, n, 3);
+        for obj in 0..k {
+            for c in 0..n * 3 {
+                buf.rew[obj][c] = 0.1 * (c as f32 + 1.0) - 0.2 * obj as f32;
+                buf.val[obj][c] = 0.05 * c as f32 + 0.3 * obj as f32;
+            }
+        }
+        buf.done[2] = true; // env 0 ends an episode at its second step
+        let (adv, ret) = advantages(&state, &buf, &cur);
+        let (shift, scale) = state.config.pref_affine(k);
+        let clip = state.config.obs_clip as f64;
+        for (obj, critic) in state.critics.iter().enumerate() {
+            let mut last = Vec::new();
+            for i in 0..n {
+                let mut x: Vec<f32> = (0..d)
+                    .map(|j| {
+                        let z = (raw[i * d + j] - (0.01 * j as f64 - 0.5)) / (0.25 + 0.001 * j as f64 + 1e-8).sqrt();
+                        z.clamp(-clip, clip) as f32
+                    })
+                    .collect();
+                x.extend(prefs[i].iter().map(|w| (w - shift) * scale));
+                last.push(critic.forward(&DMatrix::from_vec(d + k, 1, x)).output[(0, 0)]);
+            }
+            let (a, r) =
+                gae(&buf.rew[obj], &buf.val[obj], &buf.done, &last, state.config.gamma, state.config.gae_lambda);
+            for c in 0..n * 3 {
+                assert!((adv[obj][c] - a[c]).abs() < 1e-5, "objective {obj} sample {c}: {} vs {}", adv[obj][c], a[c]);
+                assert!((ret[obj][c] - r[c]).abs() < 1e-5);
+            }
+            // The two envs' bootstraps differ (so a mixed-up env index would show).
+            assert!((last[0] - last[1]).abs() > 1e-4, "{last:?}");
+        }
+    }
+
     /// `--pref-mix`: with 0 the draws are the Dirichlet's, number for number (no extra draw);
     /// with 1 every preference is an anchor, each anchor drawn; in between, about that share.
     #[test]
