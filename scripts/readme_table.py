@@ -1,24 +1,25 @@
 #!/usr/bin/env python3
 """Print the README's results table (the paper's methods) from docs/results/summary.json.
 
-    python3 scripts/readme_table.py [docs/results/summary.json]
+    python3 scripts/readme_table.py [--pairs] [docs/results/summary.json]
 
 One row per env and paper method: its seed count, the main objective's interquartile mean with
 its 95% bootstrap interval, the per-seed hypervolume's IQM and interval, and the probability that
-a seed of the default PPO_MW (`ppo-mw-pinned`) beats a seed of the row's method on per-seed HV.
+a seed of each PPO_MW (the default `ppo-mw-pinned`, the paper's unbounded `ppo-mw`) beats a seed
+of the row's method on per-seed HV. With --pairs instead: each PPO_MW against PPO_CCS and
+against single-objective PPO, the probability of improvement on HV (with its 95% interval) and
+per objective (docs/RESULTS.md, "The verdict with every paper cell at 5 seeds").
 Every number is read from summary.json as `mow-train summary` wrote it; nothing is recomputed.
 """
 import json
 import sys
 
-ROWS = {
-    "humanoid": ("Humanoid", "mer", "MER", [("ppo-mer", "PPO on MER"), ("ppo-ccs", "PPO_CCS"),
-                                             ("ppo-mw", "PPO_MW (unbounded)"), ("ppo-mw-pinned", "PPO_MW (default)")]),
-    "humanoid-standup": ("Standup", "standup", "", [("ppo-standup", "PPO on Standup"), ("ppo-ccs", "PPO_CCS"),
-                                                    ("ppo-mw", "PPO_MW (unbounded)"),
-                                                    ("ppo-mw-pinned", "PPO_MW (default)")]),
+ENVS = {
+    "humanoid": ("Humanoid", "mer", "MER ", "ppo-mer", "PPO on MER"),
+    "humanoid-standup": ("Standup", "standup", "", "ppo-standup", "PPO on Standup"),
 }
-DEFAULT = "ppo-mw-pinned"
+MW = [("ppo-mw", "PPO_MW (unbounded)"), ("ppo-mw-pinned", "PPO_MW (default)")]
+LABELS = {"mel": "MEL", "mer": "MER", "lvel": "LVel", "qctrl": "QCtrl", "qim": "QIm", "standup": "Standup"}
 
 
 def num(x):
@@ -26,24 +27,43 @@ def num(x):
     return f"{x:,.0f}" if abs(x) >= 1000 else f"{x:.1f}"
 
 
-def main():
-    path = sys.argv[1] if len(sys.argv) > 1 else "docs/results/summary.json"
-    summary = json.load(open(path))
-    print("| env | method | seeds | main objective | per-seed HV | P(PPO_MW default's seed beats it on HV) |")
-    print("|---|---|---|---|---|---|")
-    for env, (name, obj, prefix, rows) in ROWS.items():
+def table(summary):
+    print("| env | method | seeds | main objective | per-seed HV | P(default PPO_MW's seed beats it on HV) "
+          "| P(unbounded PPO_MW's seed beats it) |")
+    print("|---|---|---|---|---|---|---|")
+    for env, (name, obj, prefix, single, single_title) in ENVS.items():
         e = summary[env]
-        for label, title in rows:
+        for label, title in [(single, single_title), ("ppo-ccs", "PPO_CCS")] + MW:
             m = e["methods"].get(label)
             if m is None:
                 continue
             lo, hi = m["ci95"][obj]
             hlo, hhi = m["hv_ci95"]
-            pre = f"{prefix} " if prefix else ""
-            p = e["probability_of_improvement"].get(f"{DEFAULT} vs {label}", {}).get("hv")
-            ptxt = f" {p:.2f} " if p is not None else " "
-            print(f"| {name} | {title} | {len(m['seeds'])} | {pre}{num(m['iqm'][e['objectives'].index(obj)])} [{num(lo)}, {num(hi)}] "
-                  f"| {m['hv_iqm']:,.0f} [{hlo:,.0f}, {hhi:,.0f}] |{ptxt}|")
+            cells = []
+            for a, _ in reversed(MW):
+                p = e["probability_of_improvement"].get(f"{a} vs {label}", {}).get("hv")
+                cells.append(f" {p:.2f} " if p is not None else " ")
+            print(f"| {name} | {title} | {len(m['seeds'])} | {prefix}{num(m['iqm'][e['objectives'].index(obj)])} "
+                  f"[{num(lo)}, {num(hi)}] | {m['hv_iqm']:,.0f} [{hlo:,.0f}, {hhi:,.0f}] |{'|'.join(cells)}|")
+
+
+def pairs(summary):
+    print("| env | A vs B | per-seed HV | per objective |")
+    print("|---|---|---|---|")
+    for env, (name, _, _, single, single_title) in ENVS.items():
+        e = summary[env]
+        for b, b_title in [("ppo-ccs", "PPO_CCS"), (single, single_title)]:
+            for a, a_title in reversed(MW):
+                key = f"{a} vs {b}"
+                p, ci = e["probability_of_improvement"][key], e["probability_of_improvement_ci95"][key]
+                objs = ", ".join(f"{LABELS[o]} {p[o]:.2f}" for o in e["objectives"])
+                print(f"| {name} | {a_title} vs {b_title} | {p['hv']:.2f} [{ci['hv'][0]:.2f}, {ci['hv'][1]:.2f}] | {objs} |")
+
+
+def main():
+    args = [a for a in sys.argv[1:] if a != "--pairs"]
+    summary = json.load(open(args[0] if args else "docs/results/summary.json"))
+    (pairs if "--pairs" in sys.argv[1:] else table)(summary)
 
 
 if __name__ == "__main__":
