@@ -505,12 +505,7 @@ impl PpoConfig {
                         return bad("--pref-anchors needs --pref-mix above 0 (with 0 no episode is anchored)".into());
                     }
                     (Some(a), true) => {
-                        let good = |w: &Vec<f64>| {
-                            w.len() == n
-                                && w.iter().all(|&x| x.is_finite() && x >= 0.0)
-                                && (w.iter().sum::<f64>() - 1.0).abs() < 1e-6
-                        };
-                        if a.is_empty() || !a.iter().all(good) {
+                        if a.is_empty() || !a.iter().all(|w| on_simplex(w, n)) {
                             return bad(format!(
                                 "--pref-anchors needs one or more preferences of {n} non-negative numbers summing to 1, separated by ';'"
                             ));
@@ -521,10 +516,7 @@ impl PpoConfig {
             Algo::PpoLinear => {
                 let n = kind.objectives().len();
                 match &self.weights {
-                    Some(w)
-                        if w.len() == n
-                            && w.iter().all(|&x| x.is_finite() && x >= 0.0)
-                            && (w.iter().sum::<f64>() - 1.0).abs() < 1e-6 => {}
+                    Some(w) if on_simplex(w, n) => {}
                     _ => {
                         return bad(format!(
                             "--algo ppo-linear needs --weights with {n} non-negative numbers summing to 1"
@@ -651,6 +643,12 @@ fn legacy_max_values() -> usize {
 fn legacy_env_groups() -> usize {
     1
 }
+/// `w` is a weight per objective of `n`: finite, non-negative, summing to 1 (within 1e-6), as
+/// `--weights` and each of `--pref-anchors` must be.
+fn on_simplex(w: &[f64], n: usize) -> bool {
+    w.len() == n && w.iter().all(|&x| x.is_finite() && x >= 0.0) && (w.iter().sum::<f64>() - 1.0).abs() < 1e-6
+}
+
 /// `pref_alpha`: uniform over the simplex (no ppo-pref run predates the field; kept alike).
 fn legacy_pref_alpha() -> f64 {
     1.0

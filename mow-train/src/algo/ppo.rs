@@ -1866,8 +1866,7 @@ mod tests {
             state.obs_rms.mean[j] = 0.01 * j as f64 - 0.5;
             state.obs_rms.var[j] = 0.25 + 0.001 * j as f64;
         }
-        let raw: Vec<f64> = (0..n * d).map(|i| ((i * 37 % 101) as f64 - 50.0) * 0.03).collect();
-        let mut raw = raw;
+        let mut raw: Vec<f64> = (0..n * d).map(|i| ((i * 37 % 101) as f64 - 50.0) * 0.03).collect();
         raw[d + 5] = 1e3; // clipped to obs_clip
         let prefs = vec![vec![0.2f32, 0.3, 0.5], vec![1.0, 0.0, 0.0]];
         let cur = EnvCursor {
