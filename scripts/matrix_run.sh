@@ -32,46 +32,16 @@ cell() {
   local start; start=$(date -u +%FT%TZ)
   echo "start $env/$label seed $seed: train --env $env --seed $seed $* --threads 1 --out $run"
   # A killed or failed training must not be evaluated and copied as a result: stop the cell.
-  if [ -f "$run/checkpoint.json" ] && ! python3 - "$run/config.json" "$seed" "$@" <<'PY'
-# The checkpoint must be of this cell's configuration (a folder left by another experiment at
-# the same path once resumed as a matrix cell): seed and every flag of the job line.
-import json, sys
-cfg = json.load(open(sys.argv[1])); seed = int(sys.argv[2]); args = sys.argv[3:]
-keys = {"--steps": "total_steps", "--num-steps": "num_steps", "--init-log-std": "init_log_std",
-        "--algo": "algo", "--objective": "objective", "--w-beta": "w_beta", "--weights": "weights",
-        "--env-groups": "env_groups", "--row-schedule": "row_schedule", "--row-weights": "row_weights",
-        "--marginal-rule": "marginal_rule", "--marginal-floor": "marginal_floor",
-        "--aols-window": "aols_window", "--aols-solver": "aols_solver",
-        "--aols-pin-extremes": "aols_pin_extremes", "--pref-alpha": "pref_alpha", "--pref-input": "pref_input",
-        "--pref-mix": "pref_mix", "--pref-anchors": "pref_anchors"}
-# Fields a later build added, as configs written before them read (PpoConfig's serde defaults).
-cfg.setdefault("aols_window", 0)
-cfg.setdefault("aols_solver", "clarabel")
-cfg.setdefault("aols_pin_extremes", False)
-cfg.setdefault("pref_alpha", 1.0)
-cfg.setdefault("pref_input", "raw")
-cfg.setdefault("pref_mix", 0.0)
-cfg.setdefault("pref_anchors", None)
-bad = [] if cfg.get("seed") == seed else [("seed", seed, cfg.get("seed"))]
-for flag, value in zip(args, args[1:]):
-    if flag in keys:
-        have = cfg.get(keys[flag])
-        want = [float(x) for x in value.split(",")] if flag in ("--weights", "--row-weights") else value
-        if flag == "--pref-anchors":
-            want = [[float(x) for x in w.split(",")] for w in value.split(";") if w.strip()]
-        if flag == "--aols-pin-extremes":
-            want = value == "true"
-        if flag not in ("--algo", "--objective", "--weights", "--row-weights", "--row-schedule", "--marginal-rule",
-                        "--aols-solver", "--aols-pin-extremes", "--pref-input", "--pref-anchors"):
-            want, have = float(want), float(have)
-        if want != have:
-            bad.append((flag, want, have))
-if bad:
-    print("checkpoint of another configuration:", bad, file=sys.stderr)
-sys.exit(1 if bad else 0)
-PY
-  then
-    echo "FAILED $env/$label seed $seed (its checkpoint folder $run holds another configuration)"; return 1
+  # A checkpoint must be of this cell's configuration (a folder left by another experiment at
+  # the same path once resumed as a matrix cell), and a new seed of a label must train the
+  # configuration of the label's committed seeds (two seeds once took different defaults).
+  # The trainer compares, as it reads configurations (`train --print-config --same-as`).
+  local same=()
+  if [ -f "$run/checkpoint.json" ]; then same=(--same-as "$run/config.json"); fi
+  for c in "$out"/config_seed*.json; do [ -f "$c" ] && same+=(--same-method-as "$c"); done
+  if [ ${#same[@]} -gt 0 ] && ! "$MOW" train --env "$env" --seed "$seed" "$@" --threads 1 --print-config "${same[@]}" \
+      >/dev/null 2>>"$run.log"; then
+    echo "FAILED $env/$label seed $seed (another configuration than its checkpoint or the label's seeds; $run.log)"; return 1
   fi
   if [ -f "$run/checkpoint.json" ]; then
     "$MOW" resume --run "$run" 2>>"$run.log" || { echo "FAILED $env/$label seed $seed (resume; $run.log)"; return 1; }

@@ -236,6 +236,16 @@ struct TrainArgs {
     /// nothing is trained or written.
     #[arg(long)]
     print_config: bool,
+    /// With --print-config: fail (exit 1, naming each differing field) unless FILE, a
+    /// config.json, is of this configuration. Compared as `summary` compares the seeds of one
+    /// method (FILE read as the trainer reads it, the thread count and the fields this
+    /// algorithm never reads left out), the seed included. The matrix runner's resume check.
+    #[arg(long, value_name = "FILE", requires = "print_config")]
+    same_as: Vec<PathBuf>,
+    /// As --same-as, the seed left out: FILE is another seed of this method (the matrix
+    /// runner's check before it trains a new seed of a label).
+    #[arg(long, value_name = "FILE", requires = "print_config")]
+    same_method_as: Vec<PathBuf>,
     /// Also write every metric of metrics.jsonl as TensorBoard scalars into this folder, as
     /// the run goes (`tensorboard --logdir DIR`; tags in docs/TRAINING.md).
     #[arg(long)]
@@ -791,7 +801,7 @@ impl From<FixtureError> for Failure {
 
 use mow_train::run::cores;
 
-use mow_train::report::tensorboard;
+use mow_train::report::{summary, tensorboard};
 
 /// `--tensorboard DIR` of train and resume: every update's metrics as scalars. A write that
 /// fails (disk full) is said once on stderr and the training goes on: metrics.jsonl has them.
@@ -981,6 +991,22 @@ fn run(cli: Cli) -> Result<(), Failure> {
             args.config.check_algo(&config)?;
             if args.print_config {
                 config.validate()?;
+                let this = serde_json::to_value(&config).expect("a configuration serialises");
+                let files = args.same_as.iter().map(|f| (f, true)).chain(args.same_method_as.iter().map(|f| (f, false)));
+                for (file, with_seed) in files {
+                    let text = std::fs::read_to_string(file)
+                        .map_err(|e| Failure::Input(format!("cannot read {}: {e}; check the path", file.display())))?;
+                    let other: serde_json::Value = serde_json::from_str(&text)
+                        .map_err(|e| Failure::Input(format!("{}: not a configuration: {e}", file.display())))?;
+                    let diff = summary::config_difference(&this, &other, with_seed);
+                    if !diff.is_empty() {
+                        return Err(Failure::Run(format!(
+                            "{} is of another configuration ({}; this command's value first)",
+                            file.display(),
+                            summary::differing(&diff)
+                        )));
+                    }
+                }
                 println!("{}", serde_json::to_string_pretty(&config).expect("a configuration serialises"));
                 return Ok(());
             }

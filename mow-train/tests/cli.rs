@@ -651,3 +651,101 @@ fn bench_train_continues_from_a_runs_checkpoint_and_leaves_it_as_it_was() {
     let (code, _, err) = run(bin().args(["bench-train", "--from-run"]).arg(dir.path()));
     assert_eq!(code, 2, "{err}");
 }
+
+/// `train --print-config --same-as FILE`: exit 1 naming each field in which FILE's
+/// configuration differs, read as the trainer reads config.json; `--same-method-as` leaves the
+/// seed out. The matrix runner's resume and label checks.
+#[test]
+fn same_as_names_each_differing_field_as_the_trainer_reads_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let args = ["--algo", "ppo-mw", "--seed", "3", "--threads", "1"];
+    let mine = printed_config(&args);
+    let check = |flag: &str, file: &serde_json::Value| {
+        let path = dir.path().join("config.json");
+        std::fs::write(&path, serde_json::to_string_pretty(file).unwrap()).unwrap();
+        let (code, out, err) = run(bin().args(["train", "--print-config"]).args(args).arg(flag).arg(&path));
+        (code, out, err)
+    };
+    // The same configuration, another thread count: the same.
+    let mut file = mine.clone();
+    file["threads"] = serde_json::json!(2);
+    let (code, out, err) = check("--same-as", &file);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(serde_json::from_str::<serde_json::Value>(&out).unwrap(), mine);
+    // A file from before `pref_mix` and `pref_anchors` existed reads them as their documented
+    // values, which are today's defaults: the same configuration.
+    let mut legacy = mine.clone();
+    legacy.as_object_mut().unwrap().remove("pref_mix");
+    legacy.as_object_mut().unwrap().remove("pref_anchors");
+    assert_eq!(check("--same-as", &legacy).0, 0);
+    // Another seed and another beta: both named by --same-as, only beta by --same-method-as;
+    // nothing is printed.
+    file["seed"] = serde_json::json!(4);
+    file["w_beta"] = serde_json::json!(0.5);
+    let (code, out, err) = check("--same-as", &file);
+    assert_eq!(code, 1, "{err}");
+    assert!(out.is_empty(), "{out}");
+    assert!(err.contains("seed: 3 vs 4") && err.contains("w_beta: 0.2 vs 0.5"), "{err}");
+    let (code, _, err) = check("--same-method-as", &file);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("w_beta") && !err.contains("seed"), "{err}");
+    // A file whose solver field predates the solver (read as clarabel) differs from today's
+    // default (simplex): the mistake two cells of the matrix once made.
+    let mut old = mine.clone();
+    for k in ["aols_solver", "aols_pin_extremes"] {
+        old.as_object_mut().unwrap().remove(k);
+    }
+    let (code, _, err) = check("--same-method-as", &old);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("aols_solver: \"simplex\" vs \"clarabel\""), "{err}");
+    // A field single-objective PPO never reads does not split two PPO runs.
+    let ppo = ["--algo", "ppo", "--seed", "3"];
+    let mut p = printed_config(&ppo);
+    p["w_beta"] = serde_json::json!(0.9);
+    let path = dir.path().join("ppo.json");
+    std::fs::write(&path, p.to_string()).unwrap();
+    let (code, _, err) = run(bin().args(["train", "--print-config"]).args(ppo).arg("--same-as").arg(&path));
+    assert_eq!(code, 0, "{err}");
+    // Bad input: a missing file, a file that is not JSON (exit 2), the flag without --print-config.
+    let (code, _, err) = run(bin().args(["train", "--print-config", "--same-as", "/nonexistent/config.json"]));
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("/nonexistent/config.json"), "{err}");
+    std::fs::write(&path, "{not json").unwrap();
+    let (code, _, err) = run(bin().args(["train", "--print-config", "--same-as"]).arg(&path));
+    assert_eq!(code, 2, "{err}");
+    let (code, _, err) = run(bin().args(["train", "--out", "x", "--same-as"]).arg(&path));
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--print-config"), "{err}");
+}
+
+/// docs/results/matrix/jobs.txt is the record of how each committed cell was trained: every
+/// line, run today, trains exactly the configuration committed for its seed and the one of
+/// every other seed of its label. A default that moves fails here until the lines that relied
+/// on the old value spell it out.
+#[test]
+fn every_matrix_job_line_trains_its_committed_configuration() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let jobs = std::fs::read_to_string(root.join("docs/results/matrix/jobs.txt")).unwrap();
+    let mut checked = 0;
+    for line in jobs.lines().filter(|l| !l.trim().is_empty() && !l.starts_with('#')) {
+        let words: Vec<&str> = line.split_whitespace().collect();
+        let (env, label, seed) = (words[0], words[1], words[2]);
+        let dir = root.join("docs/results/matrix").join(env).join(label);
+        let mut cmd = bin();
+        cmd.args(["train", "--env", env, "--seed", seed]).args(&words[3..]).args(["--threads", "1", "--print-config"]);
+        let mut any = false;
+        for entry in std::fs::read_dir(&dir).into_iter().flatten().flatten() {
+            let name = entry.file_name().into_string().unwrap();
+            let Some(s) = name.strip_prefix("config_seed").and_then(|n| n.strip_suffix(".json")) else { continue };
+            cmd.arg(if s == seed { "--same-as" } else { "--same-method-as" }).arg(entry.path());
+            any = true;
+        }
+        if !any {
+            continue; // a line not trained yet, with no other seed committed
+        }
+        let (code, _, err) = run(&mut cmd);
+        assert_eq!(code, 0, "jobs.txt line `{line}`: {err}");
+        checked += 1;
+    }
+    assert!(checked > 100, "only {checked} job lines have committed cells");
+}

@@ -144,8 +144,6 @@ fn read_json(path: &Path) -> Result<serde_json::Value, SummaryError> {
     serde_json::from_str(&text).map_err(|e| bad(path, e.to_string()))
 }
 
-/// The configuration keys that may differ between the seeds of one method.
-const PER_SEED_KEYS: [&str; 2] = ["seed", "threads"];
 /// Configuration fields that only PPO_MW and PPO_CCS read (ppo.rs: the W step, AOLS, the
 /// actor's rows).
 const W_ONLY_KEYS: [&str; 9] = [
@@ -159,6 +157,63 @@ const W_ONLY_KEYS: [&str; 9] = [
     "row_weights",
     "stop_after_converged",
 ];
+
+/// A configuration as the seeds of one method are compared: `cfg` (a config.json's JSON) read
+/// through [`PpoConfig`], so that a field a later build added reads as its documented value for
+/// configs without it, without the thread count (which changes no number) and without the
+/// fields that `cfg`'s algorithm never reads. The seed stays. Two runs whose `method_config`s
+/// are equal trained the same configuration; `train --same-as` and the matrix runner use it too.
+pub fn method_config(mut cfg: serde_json::Value) -> serde_json::Value {
+    if let Ok(c) = serde_json::from_value::<crate::algo::ppo::PpoConfig>(cfg.clone()) {
+        cfg = serde_json::to_value(c).expect("a config serialises");
+    }
+    let Some(o) = cfg.as_object_mut() else { return cfg };
+    o.remove("threads");
+    // Fields only PPO_MW and PPO_CCS read (their W, AOLS and rows; for single-objective
+    // PPO also the units of W) change no number of the other algorithms: a default that
+    // moved between two seeds of PPO does not split them.
+    let algo = o.get("algo").and_then(|a| a.as_str()).unwrap_or("ppo").to_string();
+    if !matches!(algo.as_str(), "ppo-mw" | "ppo-ccs") {
+        // `value_units` is read by PPO-linear's export too, by single-objective PPO never.
+        let units: &[&str] = if algo == "ppo" { &["value_units"] } else { &[] };
+        for k in W_ONLY_KEYS.iter().chain(units) {
+            o.remove(*k);
+        }
+    }
+    // The AOLS window and solver concern PPO_MW's optimistic bounds only: PPO_CCS solves none.
+    if algo != "ppo-mw" {
+        for k in ["aols_window", "aols_solver", "aols_pin_extremes"] {
+            o.remove(k);
+        }
+    }
+    cfg
+}
+
+/// `key: a vs b` for each differing field, as the refusals print them.
+pub fn differing(diff: &[(String, String, String)]) -> String {
+    diff.iter().map(|(k, a, b)| format!("{k}: {a} vs {b}")).collect::<Vec<_>>().join(", ")
+}
+
+/// The fields in which two configurations differ after [`method_config`] (and without the
+/// seed unless `with_seed`), with each side's value: empty when they are the same configuration.
+pub fn config_difference(a: &serde_json::Value, b: &serde_json::Value, with_seed: bool) -> Vec<(String, String, String)> {
+    let (mut a, mut b) = (method_config(a.clone()), method_config(b.clone()));
+    if !with_seed {
+        for c in [&mut a, &mut b] {
+            c.as_object_mut().map(|o| o.remove("seed"));
+        }
+    }
+    let empty = serde_json::Map::new();
+    let (ao, bo) = (a.as_object().unwrap_or(&empty), b.as_object().unwrap_or(&empty));
+    let mut keys: Vec<&String> = ao.keys().chain(bo.keys()).collect();
+    keys.sort();
+    keys.dedup();
+    let show = |v: Option<&serde_json::Value>| v.map_or("missing".to_string(), |v| v.to_string());
+    keys.into_iter()
+        .filter(|k| ao.get(*k) != bo.get(*k))
+        .map(|k| (k.clone(), show(ao.get(k)), show(bo.get(k))))
+        .collect()
+}
 
 /// One seed's files: its configuration, its evaluation and its metrics.
 struct SeedFiles {
@@ -201,44 +256,25 @@ fn method_of(label: String, env: EnvKind, files: Vec<SeedFiles>) -> Result<Optio
     for f in &files {
         let s = f.seed;
         let cfg_path = f.config.clone();
-        let mut cfg = read_json(&cfg_path)?;
+        let cfg = read_json(&cfg_path)?;
         if cfg["env"].as_str() != Some(env.name()) {
             return Err(bad(&cfg_path, format!("a run of {} in the folder of {}", cfg["env"], env.name())));
         }
         if cfg["seed"].as_u64() != Some(s) {
             return Err(bad(&cfg_path, format!("seed {} in the file of seed {s}", cfg["seed"])));
         }
-        // Read through PpoConfig, so that a field a later build added (with its documented
-        // default for configs without it) does not make two seeds of one configuration differ.
-        if let Ok(c) = serde_json::from_value::<crate::algo::ppo::PpoConfig>(cfg.clone()) {
-            cfg = serde_json::to_value(c).expect("a config serialises");
-        }
-        for k in PER_SEED_KEYS {
-            cfg.as_object_mut().map(|o| o.remove(k));
-        }
-        // Fields only PPO_MW and PPO_CCS read (their W, AOLS and rows; for single-objective
-        // PPO also the units of W) change no number of the other algorithms: a default that
-        // moved between two seeds of PPO does not split them.
-        let algo = cfg["algo"].as_str().unwrap_or("ppo").to_string();
-        if !matches!(algo.as_str(), "ppo-mw" | "ppo-ccs") {
-            // `value_units` is read by PPO-linear's export too, by single-objective PPO never.
-            let units: &[&str] = if algo == "ppo" { &["value_units"] } else { &[] };
-            for k in W_ONLY_KEYS.iter().chain(units) {
-                cfg.as_object_mut().map(|o| o.remove(*k));
-            }
-        }
-        // The AOLS window and solver concern PPO_MW's optimistic bounds only: PPO_CCS solves none.
-        if algo != "ppo-mw" {
-            cfg.as_object_mut().map(|o| o.remove("aols_window"));
-            cfg.as_object_mut().map(|o| o.remove("aols_solver"));
-            cfg.as_object_mut().map(|o| o.remove("aols_pin_extremes"));
-        }
+        let mut cfg = method_config(cfg);
+        cfg.as_object_mut().map(|o| o.remove("seed"));
         match &shared {
             None => shared = Some(cfg),
             Some(first) if *first != cfg => {
                 return Err(bad(
                     &cfg_path,
-                    format!("seed {s} of {label} was trained with another configuration than seed {}", seeds[0]),
+                    format!(
+                        "seed {s} of {label} was trained with another configuration than seed {} ({})",
+                        seeds[0],
+                        differing(&config_difference(first, &cfg, false))
+                    ),
                 ));
             }
             Some(_) => {}
