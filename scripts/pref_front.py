@@ -9,6 +9,12 @@ seeds, as `summary` takes it): both objective vectors and the scalarised value w
 docs/results/matrix/reference.json (the linear one of its undominated policies).
 
     python3 scripts/pref_front.py RUN_DIR [--episodes 20] [--out DIR] [--matrix LABEL] [--bin target/release/mow-train]
+    python3 scripts/pref_front.py --table LABEL
+
+--table LABEL evaluates nothing: it reads the committed front_seedS.json files of LABEL on each
+env and prints, per seed and for the front of the seeds' mean points, the HV and its ratio to
+the linear front's, and how many weights have w . v more than 10% below the linear policy's
+(relative gap (one - linear) / |linear| under -0.1, as summary's `relative_gap`).
 
 With --out, writes DIR/eval_<label>.json per weight (the eval JSON plus "preference") and
 DIR/front.json (every row of the table). With --matrix LABEL, writes the run's front as
@@ -53,14 +59,70 @@ def linear_front(env):
     return list(seen.items())
 
 
+def linear_means(env, label, order):
+    """The mean over seeds of a linear cell's eval means, in `order` (None if not trained)."""
+    files = sorted((ROOT / "docs/results/matrix" / env / label).glob("eval_seed*.json"))
+    if not files:
+        return None
+    les = [json.loads(f.read_text())["objectives"] for f in files]
+    return [sum(le[o]["mean"] for le in les) / len(les) for o in order]
+
+
+def table(label):
+    """The committed fronts of LABEL, per env: per seed and for the mean points."""
+    refs = json.loads((ROOT / "docs/results/matrix/reference.json").read_text())
+    for env, ref in refs.items():
+        files = sorted((ROOT / "docs/results/matrix" / env / label).glob("front_seed*.json"),
+                       key=lambda f: int(f.stem.removeprefix("front_seed")))
+        if not files:
+            continue
+        order = ref["objectives"]
+        lin = {l: linear_means(env, l, order) for l, _ in linear_front(env)}
+        lin_points = [p for p in lin.values() if p is not None]
+        lin_front = [p for p in lin_points if not any(dominates(q, p) for q in lin_points)]
+        hv_lin = hypervolume(lin_front, ref["reference"])
+        print(f"{env} {label}: the {len(lin_points)} linear policies' front HV {hv_lin:.6g}")
+        print(f"{'seed':<6} {'HV':>10} {'of linear':>10} {'weights >10% below':>20}")
+        per_seed = []
+        for f in files:
+            doc = json.loads(f.read_text())
+            pts = {p["label"]: [p["objectives"][o]["mean"] for o in order] for p in doc["points"]}
+            per_seed.append(pts)
+            hv = hypervolume(list(pts.values()), ref["reference"])
+            below = gaps_below(pts, lin, dict(linear_front(env)))
+            print(f"{f.stem.removeprefix('front_'):<6} {hv:>10.6g} {hv / hv_lin:>10.3f} "
+                  f"{len(below):>3} of {len(pts)}: {' '.join(below)}")
+        mean = {l: [sum(s[l][k] for s in per_seed) / len(per_seed) for k in range(len(order))] for l in per_seed[0]}
+        hv = hypervolume(list(mean.values()), ref["reference"])
+        below = gaps_below(mean, lin, dict(linear_front(env)))
+        print(f"{'mean':<6} {hv:>10.6g} {hv / hv_lin:>10.3f} {len(below):>3} of {len(mean)}: {' '.join(below)}")
+
+
+def gaps_below(points, lin, weights):
+    """The labels whose w . v is more than 10% below the linear policy's."""
+    out = []
+    for l, v in points.items():
+        if lin.get(l) is None:
+            continue
+        one, other = (sum(a * b for a, b in zip(weights[l], x)) for x in (v, lin[l]))
+        if (one - other) / abs(other) < -0.1:
+            out.append(l)
+    return out
+
+
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("run")
+    ap.add_argument("run", nargs="?")
+    ap.add_argument("--table", metavar="LABEL")
     ap.add_argument("--episodes", type=int, default=20)
     ap.add_argument("--out")
     ap.add_argument("--matrix", metavar="LABEL")
     ap.add_argument("--bin", default=str(ROOT / "target/release/mow-train"))
     a = ap.parse_args()
+    if a.table:
+        return table(a.table)
+    if not a.run:
+        ap.error("give a run folder, or --table LABEL")
     cfg = json.loads((pathlib.Path(a.run) / "config.json").read_text())
     if cfg.get("algo") != "ppo-pref":
         sys.exit(f"error: {a.run} is a {cfg.get('algo')} run, not ppo-pref")
