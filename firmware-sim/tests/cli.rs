@@ -278,6 +278,21 @@ fn a_conditioned_blob_takes_its_preference_at_boot_and_between_ticks() {
     let v = sums(&["--preference", "1,0,0,0,0", "--preference-at", "5:0.5,0.6,0,0,0"]);
     assert!(v["policy_switches"][0]["error"].as_str().unwrap().contains("sum"), "{v}");
     assert_eq!(v["objectives"], a["objectives"]);
+    // Whole episodes at a preference: the controller loop and `mow-train eval` play the same
+    // episodes (reset seeds 1000, 1001) and report the same objective means to the bit.
+    for pref in ["1,0,0,0,0", "0.1,0.2,0.3,0.2,0.2"] {
+        let (code, out, err) = run(&["--episodes", "2", "--json", "--preference", pref], &blob);
+        assert_eq!(code, 0, "{err}");
+        let fw: serde_json::Value = serde_json::from_str(&out).unwrap();
+        let o = Command::new(&mt)
+            .args(["eval", "--episodes", "2", "--seed", "1000", "--threads", "1", "--json", "--preference", pref, "--blob"])
+            .arg(&blob)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let ev: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(fw["objectives"], ev["objectives"], "{pref}");
+    }
 }
 
 #[test]
