@@ -285,7 +285,8 @@ fn a_conditioned_blob_takes_its_preference_at_boot_and_between_ticks() {
         assert_eq!(code, 0, "{err}");
         let fw: serde_json::Value = serde_json::from_str(&out).unwrap();
         let o = Command::new(&mt)
-            .args(["eval", "--episodes", "2", "--seed", "1000", "--threads", "1", "--json", "--preference", pref, "--blob"])
+            .args(["eval", "--episodes", "2", "--seed", "1000", "--threads", "1", "--json"])
+            .args(["--preference", pref, "--blob"])
             .arg(&blob)
             .output()
             .unwrap();

@@ -992,7 +992,8 @@ fn run(cli: Cli) -> Result<(), Failure> {
             if args.print_config {
                 config.validate()?;
                 let this = serde_json::to_value(&config).expect("a configuration serialises");
-                let files = args.same_as.iter().map(|f| (f, true)).chain(args.same_method_as.iter().map(|f| (f, false)));
+                let files =
+                    args.same_as.iter().map(|f| (f, true)).chain(args.same_method_as.iter().map(|f| (f, false)));
                 for (file, with_seed) in files {
                     let text = std::fs::read_to_string(file)
                         .map_err(|e| Failure::Input(format!("cannot read {}: {e}; check the path", file.display())))?;

@@ -196,7 +196,11 @@ pub fn differing(diff: &[(String, String, String)]) -> String {
 
 /// The fields in which two configurations differ after [`method_config`] (and without the
 /// seed unless `with_seed`), with each side's value: empty when they are the same configuration.
-pub fn config_difference(a: &serde_json::Value, b: &serde_json::Value, with_seed: bool) -> Vec<(String, String, String)> {
+pub fn config_difference(
+    a: &serde_json::Value,
+    b: &serde_json::Value,
+    with_seed: bool,
+) -> Vec<(String, String, String)> {
     let (mut a, mut b) = (method_config(a.clone()), method_config(b.clone()));
     if !with_seed {
         for c in [&mut a, &mut b] {
