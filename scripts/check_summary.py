@@ -73,6 +73,7 @@ def main():
         for v in steps.values():
             counts[v] = counts.get(v, 0) + 1
         budget = max(sorted(counts), key=lambda v: (counts[v], -v))
+        all_steps = steps
         labels = [l for l in labels if steps[l] == budget]
         if sorted(s["methods"]) != labels:
             bad.append(f"{env}: methods {sorted(s['methods'])} against the folders {labels}")
@@ -113,14 +114,12 @@ def main():
               f"front {len(front)} of {len(linear)} linear weight vectors, front HV {fhv:.6g}")
         # A ppo-pref method whose every seed has a front_seedS.json: one run per seed evaluated at
         # the linear front's weights, its HV recomputed from those files.
-        for label in labels:
-            seeds = s["methods"][label]["seeds"]
+        def check_pref(label, seeds, pf, where):
             fronts = [os.path.join(results, env, label, f"front_seed{x}.json") for x in seeds]
-            pf = s["methods"][label].get("pref_front")
             if not all(os.path.exists(f) for f in fronts):
                 if pf is not None:
-                    bad.append(f"{env}/{label}: pref_front without a front file for every seed")
-                continue
+                    bad.append(f"{env}/{label}: {where} without a front file for every seed")
+                return
             per_seed = [[[pt["objectives"][o]["mean"] for o in objectives] for pt in json.load(open(f))["points"]]
                         for f in fronts]
             mean = [[sum(c) / len(c) for c in zip(*pts)] for pts in zip(*per_seed)]
@@ -128,10 +127,29 @@ def main():
             seed_hv = [hv_inclusion_exclusion(pts, ref) for pts in per_seed]
             if pf is None or not close(hv, pf["hypervolume"], 1e-9) \
                     or not all(close(a, b, 1e-9) for a, b in zip(seed_hv, pf["per_seed_hv"])):
-                bad.append(f"{env}/{label}: pref_front HV {hv} / {seed_hv} against "
+                bad.append(f"{env}/{label}: {where} HV {hv} / {seed_hv} against "
                            f"{pf and pf['hypervolume']} / {pf and pf['per_seed_hv']}")
             print(f"  {label}: one run per seed at {len(mean)} weights, seeds {seeds}: front HV {hv:.6g} "
-                  f"({hv / fhv:.3f} of the linear front's), per seed {', '.join(f'{x:.6g}' for x in seed_hv)}")
+                  f"({hv / fhv:.3f} of the linear front's), per seed {', '.join(f'{x:.6g}' for x in seed_hv)}"
+                  + (f" [{steps[label]} steps]" if steps[label] != budget else ""))
+        for label in labels:
+            check_pref(label, s["methods"][label]["seeds"], s["methods"][label].get("pref_front"), "pref_front")
+        # The ppo-pref methods of another budget: only their fronts, under pref_fronts_other_budget.
+        other = s.get("pref_fronts_other_budget", {})
+        for label in sorted(all_steps):
+            if all_steps[label] == budget:
+                continue
+            cfg = json.load(open(sorted(glob.glob(os.path.join(results, env, label, "config_seed*.json")))[0]))
+            files = glob.glob(os.path.join(results, env, label, "eval_seed*.json"))
+            seeds = sorted(int(re.search(r"seed(\d+)", f).group(1)) for f in files)
+            has_fronts = all(os.path.exists(os.path.join(results, env, label, f"front_seed{x}.json")) for x in seeds)
+            if cfg.get("algo") != "ppo-pref" or not has_fronts:
+                if label in other:
+                    bad.append(f"{env}/{label}: in pref_fronts_other_budget without being a ppo-pref with fronts")
+                continue
+            if other.get(label, {}).get("seeds") != seeds:
+                bad.append(f"{env}/{label}: pref_fronts_other_budget seeds {other.get(label, {}).get('seeds')} against {seeds}")
+            check_pref(label, seeds, other.get(label, {}).get("pref_front"), "pref_fronts_other_budget")
         if "ppo-mw" in means and "ppo-ccs" in means:
             by = s["dominated_by"]["ppo-mw"]
             hv_mw, hv_ccs = s["hypervolume"]["ppo-mw"], s["hypervolume"]["ppo-ccs"]

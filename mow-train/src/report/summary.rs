@@ -32,6 +32,11 @@
 //!   `ppo-linear` method, raw objective units; `relative_gap` is `(one_actor - linear) /
 //!   |linear|`, which keeps its sign when the values are negative). The method's own `per_seed` is its `eval_seedS.json`, at the
 //!   uniform preference.
+//! - `pref_fronts_other_budget` (per env, {LABEL: {"steps", "seeds", "pref_front"}}): the
+//!   `ppo-pref` methods of another training budget than the env's methods (one budget per
+//!   comparison, the most common `total_steps`), whose every seed has a front. They are in no
+//!   table, front or dominance, only beside the linear front, which is the comparison their
+//!   budget was chosen for (a 3M-step conditioned run against 11 linear runs of 1M).
 //!
 //! Every seed of a method must share its configuration apart from the seed and the thread
 //! count (which changes no number); a method that mixes configurations is refused.
@@ -137,6 +142,12 @@ pub struct EnvResults {
     pub env: EnvKind,
     pub reference: Vec<f64>,
     pub methods: Vec<Method>,
+    /// `ppo-pref` methods of another training budget than `methods` (the 3M-step runs beside
+    /// the 1M-step matrix) whose every seed has a front: they stay out of the tables, the front
+    /// and the dominance, and appear only where one conditioned run is set beside the linear
+    /// front (the `pref_front` table and figures, summary.json's `pref_fronts_other_budget`),
+    /// which compares a run's own budget with the linear front's runs by design (issue 22).
+    pub pref_other_budget: Vec<Method>,
 }
 
 fn read_json(path: &Path) -> Result<serde_json::Value, SummaryError> {
@@ -347,10 +358,14 @@ pub fn load(results: &Path) -> Result<Vec<EnvResults>, SummaryError> {
         for m in &methods {
             *counts.entry(m.steps).or_default() += 1;
         }
+        let mut pref_other_budget = Vec::new();
         if let Some(budget) = counts.iter().max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(a.0))).map(|(s, _)| *s) {
-            methods.retain(|m| m.steps == budget);
+            let (kept, other): (Vec<Method>, Vec<Method>) = methods.into_iter().partition(|m| m.steps == budget);
+            methods = kept;
+            pref_other_budget =
+                other.into_iter().filter(|m| m.algo == "ppo-pref" && m.fronts.iter().all(Option::is_some)).collect();
         }
-        out.push(EnvResults { env, reference, methods });
+        out.push(EnvResults { env, reference, methods, pref_other_budget });
     }
     Ok(out)
 }
@@ -396,7 +411,7 @@ fn load_sweep(dir: &Path, refs: &serde_json::Value, ref_path: &Path) -> Result<V
             methods.push(m);
         }
     }
-    Ok(vec![EnvResults { env, reference, methods }])
+    Ok(vec![EnvResults { env, reference, methods, pref_other_budget: Vec::new() }])
 }
 
 /// The fewest seeds a method needs to be compared "with 95% confidence" (fewer give intervals
@@ -443,6 +458,22 @@ pub struct PrefFrontSummary {
     pub wv_linear: Vec<Option<f64>>,
 }
 
+impl PrefFrontSummary {
+    /// summary.json's `pref_front` object (module doc).
+    pub fn to_json(&self) -> serde_json::Value {
+        serde_json::json!({
+            "labels": self.labels, "preferences": self.preferences, "per_seed": self.per_seed, "mean": self.mean,
+            "hypervolume": self.hypervolume, "per_seed_hv": self.per_seed_hv, "hv_iqm": self.hv_iqm,
+            "hv_ci95": self.hv_ci95,
+            "scalarised": self.labels.iter().enumerate().map(|(j, l)| serde_json::json!({
+                "label": l, "one_actor": self.wv_one_actor[j], "linear": self.wv_linear[j],
+                "ratio": self.wv_linear[j].map(|lin| self.wv_one_actor[j] / lin),
+                "relative_gap": self.wv_linear[j].map(|lin| (self.wv_one_actor[j] - lin) / lin.abs().max(1e-300)),
+            })).collect::<Vec<_>>(),
+        })
+    }
+}
+
 /// A comparison of two methods: per objective and on per-seed HV, `P(A > B)` and its interval.
 #[derive(Debug, Clone)]
 pub struct Improvement {
@@ -459,6 +490,9 @@ pub struct Intervals {
     pub bootstrap: Bootstrap,
     pub methods: Vec<MethodIntervals>,
     pub improvements: Vec<Improvement>,
+    /// [`EnvResults::pref_other_budget`]'s fronts, in its order (None where its seeds' fronts
+    /// are not at the same preferences).
+    pub pref_other_budget: Vec<Option<PrefFrontSummary>>,
 }
 
 impl EnvResults {
@@ -536,7 +570,8 @@ impl EnvResults {
                 Improvement { a, b: bl, probability, ci95 }
             })
             .collect();
-        Intervals { bootstrap: *b, methods, improvements }
+        let pref_other_budget = self.pref_other_budget.iter().map(|m| self.pref_front(m, b)).collect();
+        Intervals { bootstrap: *b, methods, improvements, pref_other_budget }
     }
 
     /// A `ppo-pref` method's fronts, when every seed has one at the same preferences.
@@ -614,16 +649,7 @@ impl EnvResults {
                 "dominated_with_confidence": i.dominated_with_confidence,
             });
             if let Some(f) = &i.pref_front {
-                entry["pref_front"] = serde_json::json!({
-                    "labels": f.labels, "preferences": f.preferences, "per_seed": f.per_seed, "mean": f.mean,
-                    "hypervolume": f.hypervolume, "per_seed_hv": f.per_seed_hv, "hv_iqm": f.hv_iqm,
-                    "hv_ci95": f.hv_ci95,
-                    "scalarised": f.labels.iter().enumerate().map(|(j, l)| serde_json::json!({
-                        "label": l, "one_actor": f.wv_one_actor[j], "linear": f.wv_linear[j],
-                        "ratio": f.wv_linear[j].map(|lin| f.wv_one_actor[j] / lin),
-                        "relative_gap": f.wv_linear[j].map(|lin| (f.wv_one_actor[j] - lin) / lin.abs().max(1e-300)),
-                    })).collect::<Vec<_>>(),
-                });
+                entry["pref_front"] = f.to_json();
             }
             methods.insert(m.label.clone(), entry);
             hv.insert(m.label.clone(), serde_json::json!(hypervolume(&m.per_seed, &self.reference)));
@@ -642,6 +668,18 @@ impl EnvResults {
         }
         let front = self.front();
         let front_means: Vec<Vec<f64>> = front.iter().map(|m| m.mean()).collect();
+        let other: serde_json::Map<String, serde_json::Value> = self
+            .pref_other_budget
+            .iter()
+            .zip(&iv.pref_other_budget)
+            .filter_map(|(m, f)| {
+                let f = f.as_ref()?;
+                Some((
+                    m.label.clone(),
+                    serde_json::json!({"steps": m.steps, "seeds": m.seeds, "pref_front": f.to_json()}),
+                ))
+            })
+            .collect();
         serde_json::json!({
             "objectives": names,
             "reference": self.reference,
@@ -655,7 +693,17 @@ impl EnvResults {
             "probability_of_improvement": poi,
             "probability_of_improvement_ci95": poi_ci,
             "bootstrap": iv.bootstrap,
+            "pref_fronts_other_budget": other,
         })
+    }
+
+    /// Every one-actor front of this env: the methods' (`pref_front`) and then those of
+    /// another budget, each with its method.
+    pub fn pref_fronts<'a>(&'a self, iv: &'a Intervals) -> Vec<(&'a Method, &'a PrefFrontSummary)> {
+        let own = self.methods.iter().zip(&iv.methods).filter_map(|(m, i)| i.pref_front.as_ref().map(|f| (m, f)));
+        let other =
+            self.pref_other_budget.iter().zip(&iv.pref_other_budget).filter_map(|(m, f)| Some((m, f.as_ref()?)));
+        own.chain(other).collect()
     }
 
     /// Hypervolume of `points` with each objective mapped to [0, 1] between the reference and
@@ -870,8 +918,7 @@ pub fn markdown_with(e: &EnvResults, iv: &Intervals) -> String {
 /// separately trained linear policies: the HVs, and per weight `w . v` of both.
 fn pref_front_table(e: &EnvResults, iv: &Intervals, linear_hv: f64) -> String {
     let mut s = String::new();
-    for (m, i) in e.methods.iter().zip(&iv.methods) {
-        let Some(f) = &i.pref_front else { continue };
+    for (m, f) in e.pref_fronts(iv) {
         let linear_runs = f.wv_linear.iter().filter(|x| x.is_some()).count();
         s += &format!(
             "\n{}: one preference-conditioned run per seed ({} steps each), evaluated at the {} weights of the linear front: \
@@ -1163,12 +1210,7 @@ pub fn figures_with(
             written.push(path);
             // The one-actor fronts (ppo-pref: one run per seed at the linear front's weights,
             // mean over seeds per weight) beside the separately trained linear policies.
-            let prefs: Vec<(&Method, &PrefFrontSummary)> = e
-                .methods
-                .iter()
-                .zip(&iv.methods)
-                .filter_map(|(m, iv)| iv.pref_front.as_ref().map(|f| (m, f)))
-                .collect();
+            let prefs = e.pref_fronts(iv);
             if !prefs.is_empty() {
                 let mut groups: Vec<(String, Vec<(f64, f64)>)> = vec![(
                     format!("ppo-linear: {} runs, one per weight", linear.len()),
@@ -1176,7 +1218,12 @@ pub fn figures_with(
                 )];
                 for (m, f) in &prefs {
                     groups.push((
-                        format!("{}: one actor at each weight (mean of {} seeds)", m.label, m.seeds.len()),
+                        format!(
+                            "{}: one actor at each weight ({}M steps, mean of {} seeds)",
+                            m.label,
+                            m.steps as f64 / 1e6,
+                            m.seeds.len()
+                        ),
                         f.mean.iter().map(|p| (p[i], p[j])).collect(),
                     ));
                 }
@@ -1277,6 +1324,7 @@ mod tests {
         let e = EnvResults {
             env: EnvKind::HumanoidStandup,
             reference: vec![0.0, -1.0, -1.0],
+            pref_other_budget: Vec::new(),
             methods: vec![lin("a", [4.0, -0.8, -0.5]), lin("b", [2.0, -0.2, -0.5]), pref],
         };
         let j = e.to_json();
@@ -1308,6 +1356,21 @@ mod tests {
         assert!(partial.to_json()["methods"]["ppo-pref"].get("pref_front").is_none());
         // The linear methods have none.
         assert!(j["methods"]["a"].get("pref_front").is_none());
+        // The same method trained on another budget: out of the methods, the front and the
+        // dominance, but its front is the same beside the linear one, in the JSON and the table.
+        let mut other = e.clone();
+        let mut longer = other.methods.pop().unwrap();
+        longer.steps = 3;
+        other.pref_other_budget = vec![longer];
+        let jo = other.to_json();
+        assert!(jo["methods"].get("ppo-pref").is_none() && jo["hypervolume"].get("ppo-pref").is_none());
+        let fo = &jo["pref_fronts_other_budget"]["ppo-pref"];
+        assert_eq!((&fo["steps"], &fo["seeds"]), (&serde_json::json!(3), &serde_json::json!([1, 2])));
+        assert_eq!(fo["pref_front"], *f);
+        let md = markdown(&other);
+        assert!(md.contains("ppo-pref: one preference-conditioned run per seed (3 steps each)"), "{md}");
+        assert!(md.contains("| a | 3.000 | 4.000 | -0.250 |"), "{md}");
+        assert!(e.to_json()["pref_fronts_other_budget"].as_object().unwrap().is_empty());
     }
 
     #[test]
@@ -1320,6 +1383,7 @@ mod tests {
         let e = EnvResults {
             env: EnvKind::HumanoidStandup,
             reference: vec![0.0, -1.0, -1.0],
+            pref_other_budget: Vec::new(),
             methods: vec![
                 lin("a", [1.0, -0.1, -0.3]),
                 lin("b", [2.0, -0.2, -0.2]),
@@ -1346,6 +1410,7 @@ mod tests {
         let e = EnvResults {
             env: EnvKind::HumanoidStandup,
             reference: vec![0.0, -1.0, -1.0],
+            pref_other_budget: Vec::new(),
             methods: vec![
                 method("ppo-mw", "ppo-mw", mw.clone(), None),
                 method("ppo-ccs", "ppo-ccs", ccs, None),
@@ -1384,6 +1449,7 @@ mod tests {
         let e = EnvResults {
             env: EnvKind::HumanoidStandup,
             reference: vec![0.0, -1.0, -1.0],
+            pref_other_budget: Vec::new(),
             methods: vec![
                 method("linear-x", "ppo-linear", vec![vec![9.0, -0.1, -0.1]], None),
                 method("ppo-mw", "ppo-mw", vec![vec![2.0, -0.2, -0.4], vec![4.0, -0.4, -0.2]], None),
