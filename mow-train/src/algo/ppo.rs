@@ -770,6 +770,9 @@ struct GroupOut {
 }
 
 fn normalise_with(rms: &RunningMeanStd, clip: f32, raw: &[f64], out: &mut [f32]) {
+    // One output per observation entry: a slice off by the preference's width would otherwise
+    // pass unnoticed (the zip below stops at the shorter).
+    debug_assert_eq!(out.len(), raw.len(), "normalise: {} outputs for {} observation entries", out.len(), raw.len());
     let clip = clip as f64;
     for (j, (o, &x)) in out.iter_mut().zip(raw).enumerate() {
         let z = (x - rms.mean[j]) / (rms.var[j] + 1e-8).sqrt();
