@@ -1914,6 +1914,73 @@ mod tests {
         }
     }
 
+    /// `optimise` (phase 4): with `norm_adv` each minibatch's advantages are standardised (mean
+    /// 0, sample std 1) before the surrogate, so one whole-batch minibatch of advantages `a`
+    /// moves every parameter exactly as `--no-norm-adv` does on `a` standardised by hand;
+    /// without it a shift of the advantages moves the actor elsewhere; a minibatch of one sample
+    /// is left as it is (its std is undefined); and each epoch takes one Adam step per minibatch
+    /// of `batch / num_minibatches` samples.
+    #[test]
+    fn optimise_standardises_each_minibatch_and_steps_once_per_minibatch() {
+        let mut cfg = PpoConfig::defaults(EnvKind::HumanoidStandup);
+        cfg.algo = Algo::Ppo;
+        (cfg.num_envs, cfg.num_steps, cfg.num_minibatches, cfg.update_epochs, cfg.threads) = (2, 6, 1, 2, 1);
+        let state0 = TrainState::new(cfg).unwrap();
+        let (d, m, batch) = (state0.obs_dim(), state0.act_dim(), 12usize);
+        let mut buf = RolloutBuffer::new(&state0, 2, 6);
+        for c in 0..batch {
+            for j in 0..d {
+                buf.obs[(j, c)] = ((c * 31 + j * 7) % 23) as f32 / 23.0 - 0.5;
+            }
+        }
+        // Actions near the actor's mean, with their log-probability under it (ratio 1 at the
+        // first step, so no sample starts clipped).
+        let mean = state0.actor.forward(&buf.obs).output;
+        let std: Vec<f32> = state0.log_std.iter().map(|l| l.exp()).collect();
+        for c in 0..batch {
+            let mut logp = -state0.log_std.iter().sum::<f32>() - 0.5 * m as f32 * LOG_2PI;
+            for j in 0..m {
+                let z = ((c * 13 + j * 5) % 11) as f32 / 11.0 - 0.5;
+                buf.act[(j, c)] = mean[(j, c)] + std[j] * z;
+                logp -= 0.5 * z * z;
+            }
+            buf.logp[c] = logp;
+        }
+        let ret = vec![(0..batch).map(|c| 0.1 * c as f32).collect::<Vec<f32>>()];
+        let adv: Vec<f32> = (0..batch).map(|c| ((c * 7) % 5) as f32 - 1.7).collect();
+        let row = |f: &dyn Fn(f32) -> f32| vec![(0..batch).map(|c| (c, f(adv[c]))).collect::<Vec<_>>()];
+        let run = |norm: bool, minibatches: usize, rows: &[Vec<(usize, f32)>]| {
+            let mut s = state0.clone();
+            (s.config.norm_adv, s.config.num_minibatches) = (norm, minibatches);
+            let mut rng = rand::rngs::StdRng::seed_from_u64(5);
+            let sums = optimise(&mut s, &buf, &ret, rows, &mut rng).unwrap();
+            (s, sums)
+        };
+        let params = |s: &TrainState| [s.actor.params.clone(), s.log_std.clone()].concat();
+        let gap = |a: &TrainState, b: &TrainState| {
+            params(a).iter().zip(params(b)).map(|(x, y)| (x - y).abs()).fold(0.0f32, f32::max)
+        };
+        // Standardised by hand over the whole batch (one minibatch).
+        let mu = adv.iter().sum::<f32>() / batch as f32;
+        let sd = (adv.iter().map(|a| (a - mu) * (a - mu)).sum::<f32>() / (batch - 1) as f32).sqrt();
+        let (normed, _) = run(true, 1, &row(&|a| a));
+        let (by_hand, _) = run(false, 1, &row(&|a| (a - mu) / (sd + 1e-8)));
+        let moved = gap(&normed, &state0);
+        assert!(moved > 1e-4, "the update moved the actor by {moved}");
+        assert!(gap(&normed, &by_hand) < 1e-6, "{} against a move of {moved}", gap(&normed, &by_hand));
+        // Without normalisation a shift of the advantages is not undone.
+        let (plain, _) = run(false, 1, &row(&|a| a));
+        let (shifted, _) = run(false, 1, &row(&|a| a + 2.0));
+        assert!(gap(&plain, &shifted) > 1e-4, "{}", gap(&plain, &shifted));
+        // Minibatches of one sample: nothing to standardise by, and no NaN either.
+        let (single, sums) = run(true, batch, &row(&|a| a));
+        assert!(params(&single).iter().all(|x| x.is_finite()));
+        assert_eq!((sums.minibatches, single.actor_opt.t), (2 * batch, 2 * batch as u64));
+        // Three minibatches of 4 in each of the two epochs.
+        let (_, sums) = run(true, 3, &row(&|a| a));
+        assert_eq!((sums.minibatches, sums.samples), (6, 2 * batch));
+    }
+
     /// `--pref-mix`: with 0 the draws are the Dirichlet's, number for number (no extra draw);
     /// with 1 every preference is an anchor, each anchor drawn; in between, about that share.
     #[test]
