@@ -1920,8 +1920,10 @@ mod tests {
     /// without it a shift of the advantages moves the actor elsewhere; a minibatch of one sample
     /// is left as it is (its std is undefined); and each epoch takes one Adam step per minibatch
     /// of `batch / num_minibatches` samples.
-    #[test]
-    fn optimise_standardises_each_minibatch_and_steps_once_per_minibatch() {
+    /// A Standup PPO state with a batch of 2 envs x 6 steps for `optimise`: observations,
+    /// actions near the actor's mean with their log-probability under it (plus `logp_offset(c)`:
+    /// ratio 1 at the first step with none, so no sample starts clipped), returns and advantages.
+    fn small_batch(logp_offset: impl Fn(usize) -> f32) -> (TrainState, RolloutBuffer, Vec<Vec<f32>>, Vec<f32>) {
         let mut cfg = PpoConfig::defaults(EnvKind::HumanoidStandup);
         cfg.algo = Algo::Ppo;
         (cfg.num_envs, cfg.num_steps, cfg.num_minibatches, cfg.update_epochs, cfg.threads) = (2, 6, 1, 2, 1);
@@ -1933,8 +1935,6 @@ mod tests {
                 buf.obs[(j, c)] = ((c * 31 + j * 7) % 23) as f32 / 23.0 - 0.5;
             }
         }
-        // Actions near the actor's mean, with their log-probability under it (ratio 1 at the
-        // first step, so no sample starts clipped).
         let mean = state0.actor.forward(&buf.obs).output;
         let std: Vec<f32> = state0.log_std.iter().map(|l| l.exp()).collect();
         for c in 0..batch {
@@ -1944,10 +1944,17 @@ mod tests {
                 buf.act[(j, c)] = mean[(j, c)] + std[j] * z;
                 logp -= 0.5 * z * z;
             }
-            buf.logp[c] = logp;
+            buf.logp[c] = logp + logp_offset(c);
         }
         let ret = vec![(0..batch).map(|c| 0.1 * c as f32).collect::<Vec<f32>>()];
         let adv: Vec<f32> = (0..batch).map(|c| ((c * 7) % 5) as f32 - 1.7).collect();
+        (state0, buf, ret, adv)
+    }
+
+    #[test]
+    fn optimise_standardises_each_minibatch_and_steps_once_per_minibatch() {
+        let (state0, buf, ret, adv) = small_batch(|_| 0.0);
+        let batch = adv.len();
         let row = |f: &dyn Fn(f32) -> f32| vec![(0..batch).map(|c| (c, f(adv[c]))).collect::<Vec<_>>()];
         let run = |norm: bool, minibatches: usize, rows: &[Vec<(usize, f32)>]| {
             let mut s = state0.clone();
@@ -1979,6 +1986,46 @@ mod tests {
         // Three minibatches of 4 in each of the two epochs.
         let (_, sums) = run(true, 3, &row(&|a| a));
         assert_eq!((sums.minibatches, sums.samples), (6, 2 * batch));
+    }
+
+    /// One minibatch step follows the whole minibatch's gradient: the two halves' gradients
+    /// and losses are summed into the actor's and each critic's Adam moments (after the global
+    /// norm clip) and into the reported loss sums, as one pass over the whole minibatch gives
+    /// them (up to the order of the sums).
+    #[test]
+    fn a_minibatch_step_follows_the_whole_minibatch_gradient() {
+        // Log-probabilities a little off the current policy's, so the KL term is not 0.
+        let (mut state0, buf, ret, adv) = small_batch(|c| 0.05 * ((c % 3) as f32 - 1.0));
+        (state0.config.update_epochs, state0.config.norm_adv) = (1, false);
+        let batch = adv.len();
+        let mut s = state0.clone();
+        let rows = vec![(0..batch).map(|c| (c, adv[c])).collect::<Vec<_>>()];
+        let sums = optimise(&mut s, &buf, &ret, &rows, &mut rand::rngs::StdRng::seed_from_u64(5)).unwrap();
+        let data = Batch { obs: &buf.obs, act: &buf.act, logp: &buf.logp, ret: &ret, val: &buf.val };
+        let nets: Vec<&Mlp> = std::iter::once(&state0.actor).chain(&state0.critics).collect();
+        let stacked = crate::algo::nn::stack(&nets);
+        let chunk: Vec<usize> = (0..batch).collect();
+        let g = shard_grad(&state0, stacked.as_ref(), &data, &chunk, &adv, batch);
+        let all: Vec<&[f32]> =
+            std::iter::once(g.actor.as_slice()).chain(g.critics.iter().map(|c| c.as_slice())).collect();
+        let norm = global_norm(&all);
+        let max = state0.config.max_grad_norm;
+        let scale = if norm > max { max / (norm + 1e-6) } else { 1.0 };
+        // Adam's first step: m = (1 - beta1) * g.
+        let agree = |m: &[f32], beta1: f32, want: &[f32]| {
+            let top = want.iter().fold(0.0f32, |a, x| a.max(x.abs()));
+            assert!(top > 0.0);
+            for (i, (m, w)) in m.iter().zip(want).enumerate() {
+                assert!((m / (1.0 - beta1) - scale * w).abs() <= 1e-4 * scale * top, "entry {i}: {m} vs {w}");
+            }
+        };
+        agree(&s.actor_opt.m, s.actor_opt.beta1, &g.actor);
+        agree(&s.critic_opts[0].m, s.critic_opts[0].beta1, &g.critics[0]);
+        let near = |a: f64, b: f64| (a - b).abs() <= 1e-4 * b.abs().max(1e-3);
+        assert!(near(sums.policy, (g.pl / batch as f32) as f64), "{} vs {}", sums.policy, g.pl);
+        assert!(near(sums.value, (g.vl / batch as f32) as f64), "{} vs {}", sums.value, g.vl);
+        assert!(g.kl.abs() > 1e-4 && near(sums.kl, g.kl), "{} vs {}", sums.kl, g.kl);
+        assert!(near(sums.grad_norm, norm as f64) && sums.clipped == g.cf);
     }
 
     /// `--pref-mix`: with 0 the draws are the Dirichlet's, number for number (no extra draw);
