@@ -1663,8 +1663,17 @@ mod tests {
             let a = adv[q] as f64;
             let clip = ratio.clamp(1.0 - cfg.clip_coef as f64, 1.0 + cfg.clip_coef as f64);
             total += (-a * ratio).max(-a * clip) / b as f64;
-            let d = (v[(0, q)] - data.ret[0][c]) as f64;
-            total += cfg.vf_coef as f64 * 0.5 * d * d / b as f64;
+            let (vv, r) = (v[(0, q)] as f64, data.ret[0][c] as f64);
+            let sq = if cfg.clip_vloss {
+                // The clipped value loss: the larger of the squared errors of the new value and
+                // of the old value moved by at most clip_coef towards it.
+                let old = data.val[0][c] as f64;
+                let vc = old + (vv - old).clamp(-cfg.clip_coef as f64, cfg.clip_coef as f64);
+                ((vv - r) * (vv - r)).max((vc - r) * (vc - r))
+            } else {
+                (vv - r) * (vv - r)
+            };
+            total += cfg.vf_coef as f64 * 0.5 * sq / b as f64;
         }
         let entropy: f64 = state.log_std.iter().map(|&l| l as f64 + 0.5 * (LOG_2PI as f64 + 1.0)).sum();
         total - cfg.ent_coef as f64 * entropy
@@ -2289,7 +2298,19 @@ mod tests {
 
     #[test]
     fn the_ppo_gradient_matches_finite_differences() {
+        ppo_gradient_matches_finite_differences(false);
+    }
+
+    /// The same with the clipped value loss (`--clip-vloss`), the old values set so that some
+    /// samples' new values are inside the clip range and some beyond it.
+    #[test]
+    fn the_ppo_gradient_with_the_clipped_value_loss_matches_finite_differences() {
+        ppo_gradient_matches_finite_differences(true);
+    }
+
+    fn ppo_gradient_matches_finite_differences(clip_vloss: bool) {
         let mut cfg = PpoConfig::defaults(EnvKind::Humanoid);
+        cfg.clip_vloss = clip_vloss;
         cfg.ent_coef = 0.01;
         cfg.clip_coef = 0.2;
         // tanh keeps the loss smooth in the weights (ReLU kinks would spoil finite differences).
@@ -2304,7 +2325,14 @@ mod tests {
         let obs = DMatrix::<f32>::from_fn(348, b, |_, _| rng.random_range(-2.0..2.0));
         let act = DMatrix::<f32>::from_fn(17, b, |_, _| rng.random_range(-1.0..1.0));
         let ret = vec![(0..b).map(|_| rng.random_range(-1.0..1.0)).collect::<Vec<f32>>()];
-        let val = vec![vec![0.0f32; b]];
+        // Old values 0.05 and 0.1 from the new ones (inside clip_coef 0.2, the unclipped error
+        // counts), and 0.5 and 0.6 (beyond it: the larger of the two errors counts).
+        let v_now = state.critics[0].forward(&obs).output;
+        let val = if clip_vloss {
+            vec![(0..b).map(|c| v_now[(0, c)] + [0.05, -0.1, 0.5, -0.6][c % 4]).collect::<Vec<f32>>()]
+        } else {
+            vec![vec![0.0f32; b]]
+        };
         // Old log-probabilities set so that the ratios are 1.02, 0.97 (inside the clip range),
         // 1.82 and 0.50 (outside it), away from the clip's kinks.
         let mean = state.actor.forward(&obs).output;
@@ -2363,6 +2391,6 @@ mod tests {
             checked += 1;
         }
         assert!(checked > 40);
-        assert!(worst < 5e-3, "worst relative error {worst}");
+        assert!(worst < 5e-3, "clip_vloss {clip_vloss}: worst relative error {worst}");
     }
 }
