@@ -1644,6 +1644,22 @@ mod tests {
 
     /// The minibatch loss `shard_grad` differentiates, written out directly.
     fn loss(state: &TrainState, data: &Batch, chunk: &[usize], adv: &[f32]) -> f64 {
+        loss_parts(state, data, chunk, adv).total
+    }
+
+    /// [`loss`] and the sums `shard_grad` reports beside its gradient: the policy and value
+    /// losses summed over the samples (not divided by the minibatch size, the value loss
+    /// without `vf_coef`), the KL estimate `(r - 1) - ln r` and the count of ratios beyond the
+    /// clip range.
+    struct LossParts {
+        total: f64,
+        pl: f64,
+        vl: f64,
+        kl: f64,
+        clipped: f64,
+    }
+
+    fn loss_parts(state: &TrainState, data: &Batch, chunk: &[usize], adv: &[f32]) -> LossParts {
         let cfg = &state.config;
         let b = chunk.len();
         let mut x = DMatrix::<f32>::zeros(348, b);
@@ -1652,7 +1668,7 @@ mod tests {
         }
         let mean = state.actor.forward(&x).output;
         let v = state.critics[0].forward(&x).output;
-        let mut total = 0.0f64;
+        let (mut total, mut pl, mut vl, mut kl, mut clipped) = (0.0f64, 0.0, 0.0, 0.0, 0.0);
         for (q, &c) in chunk.iter().enumerate() {
             let mut logp = -(state.log_std.iter().sum::<f32>() as f64) - 0.5 * 17.0 * LOG_2PI as f64;
             for j in 0..17 {
@@ -1662,7 +1678,10 @@ mod tests {
             let ratio = (logp - data.logp[c] as f64).exp();
             let a = adv[q] as f64;
             let clip = ratio.clamp(1.0 - cfg.clip_coef as f64, 1.0 + cfg.clip_coef as f64);
-            total += (-a * ratio).max(-a * clip) / b as f64;
+            let l = (-a * ratio).max(-a * clip);
+            (pl, total) = (pl + l, total + l / b as f64);
+            kl += (ratio - 1.0) - ratio.ln();
+            clipped += f64::from(u8::from((ratio - 1.0).abs() > cfg.clip_coef as f64));
             let (vv, r) = (v[(0, q)] as f64, data.ret[0][c] as f64);
             let sq = if cfg.clip_vloss {
                 // The clipped value loss: the larger of the squared errors of the new value and
@@ -1674,9 +1693,10 @@ mod tests {
                 (vv - r) * (vv - r)
             };
             total += cfg.vf_coef as f64 * 0.5 * sq / b as f64;
+            vl += 0.5 * sq;
         }
         let entropy: f64 = state.log_std.iter().map(|&l| l as f64 + 0.5 * (LOG_2PI as f64 + 1.0)).sum();
-        total - cfg.ent_coef as f64 * entropy
+        LossParts { total: total - cfg.ent_coef as f64 * entropy, pl, vl, kl, clipped }
     }
 
     /// GAE written as its definition, a finite sum per step up to the episode's end or the
@@ -2392,5 +2412,12 @@ mod tests {
         }
         assert!(checked > 40);
         assert!(worst < 5e-3, "clip_vloss {clip_vloss}: worst relative error {worst}");
+        // The sums reported beside the gradient: the two halves' add up to the whole's.
+        let want = loss_parts(&state, &data, &chunk, &adv);
+        let got = [(g0.pl + g1.pl) as f64, (g0.vl + g1.vl) as f64, g0.kl + g1.kl, g0.cf + g1.cf];
+        for (name, g, w) in [("pl", got[0], want.pl), ("vl", got[1], want.vl), ("kl", got[2], want.kl)] {
+            assert!((g - w).abs() <= 1e-4 * w.abs().max(1e-2), "{name}: {g} vs {w}");
+        }
+        assert_eq!((got[3], want.clipped), (6.0, 6.0), "the ratios 1.82 and 0.50 are clipped");
     }
 }
