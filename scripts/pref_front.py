@@ -149,11 +149,7 @@ def main():
             sys.exit(f"error: eval's objectives {names} are not reference.json's {order}")
         v = [ev["objectives"][o]["mean"] for o in order]
         # The linear policy of this weight: its cell's mean over seeds, as `summary` takes it.
-        lin_files = sorted((ROOT / "docs/results/matrix" / env / label).glob("eval_seed*.json"))
-        lin = None
-        if lin_files:
-            les = [json.loads(f.read_text())["objectives"] for f in lin_files]
-            lin = [sum(le[o]["mean"] for le in les) / len(les) for o in order]
+        lin = linear_means(env, label, order)
         s_pref = sum(x * y for x, y in zip(w, v))
         s_lin = sum(x * y for x, y in zip(w, lin)) if lin else None
         rows.append({"label": label, "preference": w, "objectives": order, "pref": v, "linear": lin,
