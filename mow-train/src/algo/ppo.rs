@@ -2420,4 +2420,57 @@ mod tests {
         }
         assert_eq!((got[3], want.clipped), (6.0, 6.0), "the ratios 1.82 and 0.50 are clipped");
     }
+
+    /// Phase 6 by hand: every metric of an update from made-up loss sums, timings, values,
+    /// returns and two finished episodes, each worked out here from its definition in
+    /// docs/TRAINING.md (means over minibatches or samples, the explained variance of the
+    /// first critic, the Gaussian's entropy, each objective's episode metric).
+    #[test]
+    fn update_metrics_reports_each_sum_time_and_episode_by_hand() {
+        let mut cfg = PpoConfig::defaults(EnvKind::Humanoid);
+        (cfg.num_envs, cfg.num_steps, cfg.num_minibatches) = (2, 2, 1);
+        let mut state = TrainState::new(cfg).unwrap();
+        (state.update, state.global_step, state.elapsed_s) = (7, 4096, 12.5);
+        state.log_std.iter_mut().for_each(|l| *l = -0.5);
+        let mut buf = RolloutBuffer::new(&state, 2, 2);
+        let k = state.objectives.len();
+        buf.val[0] = vec![1.0, 2.0, 3.0, 4.0];
+        let ret = vec![vec![1.5f32, 2.0, 2.5, 5.0]; k];
+        // Objectives in the env's order: MEL, MER, LVel, QCtrl, QIm.
+        let rollout = RolloutStats {
+            finished: vec![(10, vec![10.0, 50.0, 2.0, -1.0, -0.5]), (20, vec![20.0, 150.0, 6.0, -4.0, -1.0])],
+            finished_pref: Vec::new(),
+            env_s: 0.3,
+        };
+        let losses =
+            LossSums { policy: 3.0, value: 5.0, kl: 0.2, clipped: 1.0, grad_norm: 6.0, minibatches: 2, samples: 4 };
+        let timing = Timing { rollout_s: 0.5, env_s: 0.3, update_s: 0.25, aols_s: 0.05 };
+        let m = update_metrics(&state, &buf, &ret, &rollout, &losses, None, timing, 3e-4);
+        assert_eq!((m.update, m.global_step, m.time_s, m.episodes), (7, 4096, 12.5, 2));
+        assert_eq!((m.rollout_s, m.env_s, m.update_s, m.aols_s), (0.5, 0.3, 0.25, 0.05));
+        assert!((m.sps - 4.0 / 0.75).abs() < 1e-9, "4 samples in 0.5 + 0.25 s: {}", m.sps);
+        assert_eq!(m.learning_rate, 3e-4);
+        let near = |a: f32, b: f64| (a as f64 - b).abs() < 1e-6 * b.abs().max(1.0);
+        assert!(near(m.policy_loss, 1.5) && near(m.value_loss, 2.5) && near(m.grad_norm, 3.0), "{m:?}");
+        assert!(near(m.approx_kl, 0.05) && near(m.clipfrac, 0.25), "{m:?}");
+        let entropy = 17.0 * (-0.5 + 0.5 * ((2.0 * std::f64::consts::PI).ln() + 1.0));
+        assert!(near(m.entropy, entropy), "{} vs {entropy}", m.entropy);
+        // Residuals 0.5, 0, -0.5, 1: variance 0.3125; returns' variance 1.8125.
+        assert!(near(m.explained_variance, 1.0 - 0.3125 / 1.8125), "{}", m.explained_variance);
+        assert_eq!((m.episodic_return, m.episodic_length), (Some(100.0), Some(15.0)));
+        let want = [("lvel", 0.25), ("mel", 15.0), ("mer", 100.0), ("qctrl", -0.15), ("qim", -0.05)];
+        assert_eq!(m.objectives.len(), 5);
+        for (name, w) in want {
+            assert!((m.objectives[name] - w).abs() < 1e-12, "{name}: {} vs {w}", m.objectives[name]);
+        }
+        assert!(m.w.is_none() && m.undominated.is_none() && m.pref_cells.is_none());
+        // Returns without spread: no explained variance; no episode: no return.
+        let flat = vec![vec![2.0f32; 4]; k];
+        let none = RolloutStats { finished: Vec::new(), finished_pref: Vec::new(), env_s: 0.0 };
+        let timing = Timing { rollout_s: 0.5, env_s: 0.3, update_s: 0.25, aols_s: 0.0 };
+        let m = update_metrics(&state, &buf, &flat, &none, &losses, None, timing, 3e-4);
+        assert!(m.explained_variance.is_nan());
+        assert_eq!((m.episodes, m.episodic_return, m.episodic_length), (0, None, None));
+        assert!(m.objectives.is_empty());
+    }
 }
