@@ -26,7 +26,6 @@
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
-use nalgebra::{DMatrix, DVector};
 
 /// Numerical tolerance of every comparison here.
 pub const TOL: f64 = 1e-9;
@@ -181,22 +180,10 @@ pub fn undominated(values: &[Vec<f64>]) -> Result<Vec<usize>, OlsError> {
     Ok(keep)
 }
 
-/// Solves the square system `a x = b`; `None` when it is (numerically) singular. LU with
-/// partial pivoting, singularity judged by the smallest pivot relative to the largest entry
-/// (an SVD would be more exact and about ten times slower; this runs C(|S| + I, I) times).
-fn solve(a: DMatrix<f64>, b: DVector<f64>) -> Option<DVector<f64>> {
-    let scale = a.amax().max(1e-300);
-    let lu = a.lu();
-    let u = lu.u();
-    let min_pivot = (0..u.nrows()).map(|i| u[(i, i)].abs()).fold(f64::INFINITY, f64::min);
-    if min_pivot <= 1e-10 * scale {
-        return None;
-    }
-    let x = lu.solve(&b)?;
-    x.iter().all(|v| v.is_finite()).then_some(x)
-}
-
-/// [`solve`] on a matrix of fixed size `$n` (the same test of singularity, the same LU).
+/// Solves the square system `a x = b` of fixed size `$n`; `None` when it is (numerically)
+/// singular. LU with partial pivoting, singularity judged by the smallest pivot relative to the
+/// largest entry (an SVD would be more exact and about ten times slower; this runs C(|S| + I, I)
+/// times).
 macro_rules! solve_fixed {
     ($a:expr, $b:expr, $n:literal) => {{
         let a: nalgebra::SMatrix<f64, $n, $n> = $a;
@@ -497,9 +484,8 @@ fn corner_system(values: &[Vec<f64>], active: &[usize]) -> Option<Vec<f64>> {
         return None; // y would be undetermined
     }
     // Unknowns (w_1..w_d, y). Rows: sum w = 1, then the d active planes. The system is solved
-    // in a matrix of its fixed size on the stack when there is one (up to 8 objectives): the
-    // same LU, the same operations in the same order as the heap matrix, without its
-    // allocations, which were a large part of the enumeration's time.
+    // in a matrix of its fixed size on the stack (up to 8 objectives): a heap matrix's
+    // allocations were a large part of the enumeration's time.
     let fill = |a: &mut dyn FnMut(usize, usize, f64)| {
         for i in 0..d {
             a(0, i, 1.0);
@@ -526,13 +512,8 @@ fn corner_system(values: &[Vec<f64>], active: &[usize]) -> Option<Vec<f64>> {
                     let x = solve_fixed!(a, b, $n)?;
                     x.as_slice().to_vec()
                 })*
-                _ => {
-                    let mut a = DMatrix::<f64>::zeros(d + 1, d + 1);
-                    fill(&mut |r, c, v| a[(r, c)] = v);
-                    let mut b = DVector::<f64>::zeros(d + 1);
-                    b[0] = 1.0;
-                    solve(a, b)?.as_slice().to_vec()
-                }
+                // check_values bounds the objective count to 8.
+                _ => return None,
             }
         };
     }
@@ -711,7 +692,12 @@ pub fn support(values: &[Vec<f64>], visited: &[Visited], eps: f64) -> Result<Sup
     let mut corners = Vec::new();
     for w in corner_weights(&u)? {
         let (value, _) = scalarised_max(&u, &w);
-        let optimistic = optimistic_value(&w, visited, eps)?;
+        // clarabel gives up on some nearly unbounded bounds (a visited weight within 1e-6 of
+        // the simplex but not on it, almost parallel to the corner); the simplex decides them.
+        let optimistic = match optimistic_value(&w, visited, eps) {
+            Err(OlsError::Solver(_)) => optimistic_value_with(&w, visited, eps, LpSolver::Simplex)?,
+            other => other?,
+        };
         let delta = optimistic.map_or(f64::INFINITY, |o| o - value);
         corners.push(Corner { w, value, optimistic, delta });
     }
@@ -1385,5 +1371,190 @@ mod tests {
         let mut m = 0;
         for_each_subset(3, 3, &mut |_| m += 1);
         assert_eq!(m, 1);
+    }
+
+    /// Bad input to every entry point is a typed error, named by what is wrong.
+    #[test]
+    fn bad_value_sets_and_visited_weights_are_typed_errors() {
+        assert_eq!(undominated(&[]), Err(OlsError::Empty));
+        assert_eq!(corner_weights(&[vec![]]), Err(OlsError::Dims(0)));
+        assert_eq!(corner_weights(&[vec![1.0; 9]]), Err(OlsError::Dims(9)));
+        assert_eq!(undominated(&[vec![1.0, 2.0], vec![1.0]]), Err(OlsError::Ragged { index: 1, expected: 2, got: 1 }));
+        assert_eq!(undominated(&[vec![1.0, f64::NAN]]), Err(OlsError::NonFinite { what: "values" }));
+        let s = vec![vec![1.0, 0.0], vec![0.0, 1.0]];
+        let vis = |w: Vec<f64>, u: f64| vec![Visited { w, u }];
+        assert_eq!(support(&s, &[], -0.1), Err(OlsError::Eps(-0.1)));
+        assert!(matches!(support(&s, &[], f64::INFINITY), Err(OlsError::Eps(_))));
+        assert_eq!(support(&s, &vis(vec![0.5, 0.6], 1.0), 0.0), Err(OlsError::NotOnSimplex { index: 0 }));
+        assert_eq!(support(&s, &vis(vec![1.5, -0.5], 1.0), 0.0), Err(OlsError::NotOnSimplex { index: 0 }));
+        assert_eq!(support(&s, &vis(vec![1.0], 1.0), 0.0), Err(OlsError::NotOnSimplex { index: 0 }));
+        assert_eq!(support(&s, &vis(vec![1.0, 0.0], f64::NAN), 0.0), Err(OlsError::NonFinite { what: "visited" }));
+        // A weight within 1e-6 of the simplex is on it.
+        // A weight within 1e-6 of the simplex is on it. Alone, it leaves the bound at the
+        // corner (0.5, 0.5) nearly unbounded, where clarabel gives up: the simplex decides it.
+        let near = vis(vec![0.5, 0.5 + 1e-8], 1.0);
+        assert!(matches!(optimistic_value(&[0.5, 0.5], &near, 0.0), Err(OlsError::Solver(_))));
+        let sup = support(&s, &near, 0.0).unwrap();
+        assert_eq!(sup.corners.len(), 3);
+        assert!(sup.corners.iter().filter(|c| c.w != [0.5, 0.5]).all(|c| c.optimistic.is_none()), "{sup:?}");
+        let mut a = Aols::new(2, 0.0, 8, false);
+        assert_eq!(a.add_policy(vec![1.0], &[]), Err(OlsError::NonFinite { what: "policy value vector" }));
+        assert_eq!(
+            a.add_policy(vec![1.0, f64::INFINITY], &[]),
+            Err(OlsError::NonFinite { what: "policy value vector" })
+        );
+        assert!(a.values.is_empty() && a.visited.is_empty(), "a refused policy changes nothing");
+        assert_eq!(OlsError::Dims(9).to_string(), "objective count 9 is outside 1..=8");
+    }
+
+    /// `support` on the two-objective example with e1 and e2 visited at u = 1: the corners,
+    /// their values, bounds and Delta by hand, Delta_r, and the same as `ccs`'s JSON.
+    #[test]
+    fn the_support_of_the_two_objective_example_by_hand() {
+        let s = vec![vec![1.0, 0.0], vec![0.0, 1.0], vec![0.6, 0.6]];
+        let vis = vec![Visited { w: vec![1.0, 0.0], u: 1.0 }, Visited { w: vec![0.0, 1.0], u: 1.0 }];
+        let sup = support(&s, &vis, 0.0).unwrap();
+        assert_eq!(sup.undominated, vec![0, 1, 2]);
+        let mut c = sup.corners.clone();
+        c.sort_by(|a, b| a.w[0].partial_cmp(&b.w[0]).unwrap());
+        // At (0.4, 0.6): V* = max(0.4, 0.6, 0.6) = 0.6 and V_US = 0.4 + 0.6 = 1, Delta 0.4.
+        let want = [([0.0, 1.0], 1.0), ([0.4, 0.6], 0.6), ([0.6, 0.4], 0.6), ([1.0, 0.0], 1.0)];
+        assert_eq!(c.len(), 4);
+        for (got, (w, value)) in c.iter().zip(want) {
+            assert!((got.w[0] - w[0]).abs() < 1e-9 && (got.w[1] - w[1]).abs() < 1e-9, "{got:?}");
+            assert!((got.value - value).abs() < 1e-9, "{got:?}");
+            let o = got.optimistic.unwrap();
+            assert!((o - 1.0).abs() < 1e-7 && (got.delta - (1.0 - value)).abs() < 1e-7, "{got:?}");
+        }
+        assert!((sup.delta_r() - 0.4).abs() < 1e-7, "{}", sup.delta_r());
+        // Only e1 visited: the bound at e2 and at the inner corners is unbounded.
+        let open = support(&s, &vis[..1], 0.0).unwrap();
+        assert!(open.delta_r().is_infinite());
+        assert_eq!(open.corners.iter().filter(|c| c.optimistic.is_none()).count(), 3);
+        // Support::delta_r divides by |V_US|: with negative values too.
+        let neg = Support {
+            undominated: vec![0],
+            corners: vec![Corner { w: vec![1.0], value: -3.0, optimistic: Some(-2.0), delta: 1.0 }],
+        };
+        assert_eq!(neg.delta_r(), 0.5);
+        // `mow-train ccs` prints the same support.
+        let j = support_json(
+            r#"{"values": [[1, 0], [0, 1], [0.6, 0.6]], "visited": [{"w": [1, 0], "u": 1}, {"w": [0, 1], "u": 1}]}"#,
+        )
+        .unwrap();
+        assert_eq!(j["objectives"], 2);
+        assert_eq!(j["eps"], 0.0);
+        assert_eq!(j["undominated"], serde_json::json!([0, 1, 2]));
+        assert_eq!(j["corners"].as_array().unwrap().len(), 4);
+        assert!((j["delta_r"].as_f64().unwrap() - 0.4).abs() < 1e-7);
+        assert!(j["corners"].as_array().unwrap().iter().all(|c| c["unbounded"] == false));
+        let j = support_json(r#"{"values": [[1, 0], [0, 1]]}"#).unwrap();
+        assert_eq!(j["delta_r"], serde_json::Value::Null, "unbounded without visited weights");
+        assert!(j["corners"].as_array().unwrap().iter().all(|c| c["unbounded"] == true && c["delta"].is_null()));
+        assert!(support_json("{").unwrap_err().contains("expected {\"values\""));
+        assert_eq!(support_json(r#"{"values": []}"#).unwrap_err(), "no value vectors given");
+    }
+
+    /// The bounds by microlp (the simplex's fallback and check) equal clarabel's, at values
+    /// other than 1.
+    #[test]
+    fn microlp_and_clarabel_give_the_same_bounds() {
+        let vis = vec![
+            Visited { w: vec![1.0, 0.0, 0.0], u: 3.0 },
+            Visited { w: vec![0.0, 1.0, 0.0], u: -2.0 },
+            Visited { w: vec![0.0, 0.0, 1.0], u: 5.0 },
+            Visited { w: vec![0.2, 0.5, 0.3], u: 0.5 },
+        ];
+        for c in [[0.3, 0.3, 0.4], [0.6, 0.2, 0.2], [0.0, 0.5, 0.5]] {
+            let a = optimistic_value(&c, &vis, 0.25).unwrap().unwrap();
+            let b = optimistic_value_microlp(&c, &vis, 0.25).unwrap().unwrap();
+            let s = optimistic_value_with(&c, &vis, 0.25, LpSolver::Simplex).unwrap().unwrap();
+            assert!((a - b).abs() < 1e-6 && (a - s).abs() < 1e-6, "{c:?}: {a} {b} {s}");
+            assert!(a.abs() > 0.1 && (a - 1.0).abs() > 0.1, "{c:?}: {a}");
+        }
+        // Outside the cone of the visited weights: unbounded for all three.
+        let e1 = &vis[..1];
+        assert_eq!(optimistic_value_microlp(&[0.5, 0.5, 0.0], e1, 0.0).unwrap(), None);
+        assert_eq!(optimistic_value_with(&[0.5, 0.5, 0.0], e1, 0.0, LpSolver::Simplex).unwrap(), None);
+        assert_eq!(optimistic_value_with(&[0.5, 0.5, 0.0], &[], 0.0, LpSolver::Simplex).unwrap(), None);
+        // lp_weights zeroes only entries within TOL of 0.
+        let w = lp_weights(&[Visited { w: vec![1e-12, 0.3, 1e-8], u: 0.0 }]);
+        assert_eq!(w, vec![vec![0.0, 0.3, 1e-8]]);
+    }
+
+    /// Infinite Delta is written as "inf" (JSON has no infinity) and read back; a checkpoint
+    /// with another string is refused.
+    #[test]
+    fn candidates_write_infinite_delta_as_a_string_and_read_it_back() {
+        for (delta, text) in [(f64::INFINITY, "\"inf\""), (f64::NEG_INFINITY, "\"-inf\""), (2.5, "2.5")] {
+            let c = Candidate { w: vec![0.5, 0.5], delta, optimistic: None };
+            let j = serde_json::to_string(&c).unwrap();
+            assert!(j.contains(&format!("\"delta\":{text}")), "{j}");
+            assert_eq!(serde_json::from_str::<Candidate>(&j).unwrap(), c);
+        }
+        let bad = r#"{"w": [1.0], "delta": "infinity"}"#;
+        assert!(serde_json::from_str::<Candidate>(bad).unwrap_err().to_string().contains("'infinity' is not a number"));
+    }
+
+    /// The cache holds nothing of a state's meaning: a clone starts empty, two states with
+    /// different caches are equal, and its Debug line counts what it holds.
+    #[test]
+    fn the_corner_cache_is_not_part_of_a_states_meaning() {
+        let mut a = Aols::new(2, 1e-6, 32, false);
+        a.add_policy(vec![1.0, 0.0], &[vec![1.0, 0.0]]).unwrap();
+        a.add_policy(vec![0.0, 1.0], &[vec![0.0, 1.0]]).unwrap();
+        assert_eq!(format!("{:?}", a.corner_cache), "CornerCache { 2 vectors, 5 solved systems }");
+        let b = a.clone();
+        assert_eq!(format!("{:?}", b.corner_cache), "CornerCache { 0 vectors, 0 solved systems }");
+        assert_eq!(a, b, "equal whatever their caches");
+        let mut c = b.clone();
+        c.recompute().unwrap();
+        assert_eq!(c.queue, a.queue);
+        assert!(c.corner_cache.last_rebuilt && c.corner_cache.last_solved == 5);
+        // Visited weights match within 1e-9.
+        assert!(a.is_visited(&[1.0, 1e-10]) && !a.is_visited(&[0.5, 0.5]));
+    }
+
+    /// The synthetic history of `bench-train --aols-history`: I rows per update, each a row of
+    /// W under the W step from the identity (on the simplex, its own entry largest), S of
+    /// mutually undominated vectors of norm `scale`, the same for the same seed.
+    #[test]
+    fn the_synthetic_history_follows_the_w_step_and_gives_an_undominated_s() {
+        let (visited, s) = synthetic_history(3, 4, 0.2, 5, 100.0, 7);
+        assert_eq!((visited.len(), s.len()), (12, 5));
+        for (t, row) in visited.iter().enumerate() {
+            let i = t % 3;
+            assert!((row.iter().sum::<f64>() - 1.0).abs() < 1e-12 && row.iter().all(|&x| x > 0.0), "{row:?}");
+            assert!(row.iter().all(|&x| x <= row[i]), "row {i} keeps its own entry largest: {row:?}");
+        }
+        // The first rows are (1 - beta) e_i + beta m_i with m_i in D_i: own entry >= 0.8 + 0.2 / 3.
+        for (i, row) in visited[..3].iter().enumerate() {
+            assert!(row[i] >= 0.8 + 0.2 / 3.0 - 1e-12 && row[i] < 1.0, "{row:?}");
+        }
+        // Each row moves by beta from the previous update's.
+        for t in 3..12 {
+            let step: f64 = visited[t].iter().zip(&visited[t - 3]).map(|(a, b)| (a - b).abs()).sum();
+            assert!(step > 0.0 && step <= 2.0 * 0.2 + 1e-12, "{step}");
+        }
+        for v in &s {
+            let n = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+            assert!((n - 100.0).abs() < 1e-9 && v.iter().all(|&x| x > 0.0), "{v:?}");
+        }
+        assert_eq!(undominated(&s).unwrap(), vec![0, 1, 2, 3, 4]);
+        assert_eq!(synthetic_history(3, 4, 0.2, 5, 100.0, 7), (visited.clone(), s.clone()));
+        assert_ne!(synthetic_history(3, 4, 0.2, 5, 100.0, 8).0, visited);
+    }
+
+    /// The W step by hand: `(1 - beta) row + beta m`, renormalised.
+    #[test]
+    fn update_row_by_hand() {
+        let mut row = vec![0.5, 0.3, 0.2];
+        update_row(&mut row, &[0.0, 0.0, 1.0], 0.25);
+        let want = [0.375, 0.225, 0.4];
+        assert!(row.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-15), "{row:?}");
+        // Off the simplex by rounding: the sum is put back to 1.
+        let mut row = vec![2.0, 2.0];
+        update_row(&mut row, &[2.0, 6.0], 0.5);
+        assert!((row[0] - 1.0 / 3.0).abs() < 1e-15 && (row[1] - 2.0 / 3.0).abs() < 1e-15, "{row:?}");
     }
 }
