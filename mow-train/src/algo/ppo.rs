@@ -2023,8 +2023,9 @@ mod tests {
     /// them (up to the order of the sums).
     #[test]
     fn a_minibatch_step_follows_the_whole_minibatch_gradient() {
-        // Log-probabilities a little off the current policy's, so the KL term is not 0.
-        let (mut state0, buf, ret, adv) = small_batch(|c| 0.05 * ((c % 3) as f32 - 1.0));
+        // Log-probabilities off the current policy's, so the KL term is not 0 and two thirds
+        // of the ratios (e^0.3, e^-0.3) are beyond the clip range.
+        let (mut state0, buf, ret, adv) = small_batch(|c| 0.3 * ((c % 3) as f32 - 1.0));
         (state0.config.update_epochs, state0.config.norm_adv) = (1, false);
         let batch = adv.len();
         let mut s = state0.clone();
@@ -2055,6 +2056,28 @@ mod tests {
         assert!(near(sums.value, (g.vl / batch as f32) as f64), "{} vs {}", sums.value, g.vl);
         assert!(g.kl.abs() > 1e-4 && near(sums.kl, g.kl), "{} vs {}", sums.kl, g.kl);
         assert!(near(sums.grad_norm, norm as f64) && sums.clipped == g.cf);
+        assert_eq!(g.cf, 8.0, "the ratios e^0.3 and e^-0.3 are clipped");
+    }
+
+    /// A non-finite loss or gradient stops the update with an error that names the update
+    /// (one past the last finished): a value loss that overflows while the gradient's norm (in
+    /// f64) stays finite, and a NaN return.
+    #[test]
+    fn optimise_refuses_a_non_finite_loss_naming_the_update() {
+        let (mut state0, buf, ret, adv) = small_batch(|_| 0.0);
+        state0.update = 4;
+        let rows = vec![(0..adv.len()).map(|c| (c, adv[c])).collect::<Vec<_>>()];
+        for bad in [1e30f32, f32::NAN] {
+            let mut ret = ret.clone();
+            ret[0][3] = bad;
+            let mut s = state0.clone();
+            let got = optimise(&mut s, &buf, &ret, &rows, &mut rand::rngs::StdRng::seed_from_u64(5));
+            assert!(
+                matches!(got, Err(TrainError::NonFinite { update: 5, what: "a loss or gradient" })),
+                "return {bad}: {:?}",
+                got.map(|_| ())
+            );
+        }
     }
 
     /// `--pref-mix`: with 0 the draws are the Dirichlet's, number for number (no extra draw);
