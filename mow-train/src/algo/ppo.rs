@@ -2369,10 +2369,13 @@ mod tests {
         let act = DMatrix::<f32>::from_fn(17, b, |_, _| rng.random_range(-1.0..1.0));
         let ret = vec![(0..b).map(|_| rng.random_range(-1.0..1.0)).collect::<Vec<f32>>()];
         // Old values 0.05 and 0.1 from the new ones (inside clip_coef 0.2, the unclipped error
-        // counts), and 0.5 and 0.6 (beyond it: the larger of the two errors counts).
+        // counts), 0.5 and 0.6 (beyond it: the larger of the two errors counts), and 5 (the
+        // clipped error is the larger: the loss is flat in the new value; the new value is
+        // also less than a fifth of the old, which a ratio in place of the difference would
+        // take for inside the clip).
         let v_now = state.critics[0].forward(&obs).output;
         let val = if clip_vloss {
-            vec![(0..b).map(|c| v_now[(0, c)] + [0.05, -0.1, 0.5, -0.6][c % 4]).collect::<Vec<f32>>()]
+            vec![(0..b).map(|c| v_now[(0, c)] + [0.05, -0.1, 0.5, -0.6, 5.0][c % 5]).collect::<Vec<f32>>()]
         } else {
             vec![vec![0.0f32; b]]
         };
