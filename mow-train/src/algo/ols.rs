@@ -124,9 +124,9 @@ fn lp_min(q: &[f64], eq: &[(Vec<f64>, f64)], le: &[(Vec<f64>, f64)]) -> Result<L
 /// `max delta s.t. w.(v_k - v_j) >= delta for all j != k, w on the simplex`.
 fn best_margin(values: &[Vec<f64>], k: usize) -> Result<f64, OlsError> {
     let d = values[k].len();
-    // Variables (w_1..w_d, delta); minimise -delta. Retried with the differences scaled to
-    // about 1 when the solver gives up (delta scales with them; see `optimistic_value`).
-    let solve = |scale: f64| {
+    // Variables (w_1..w_d, delta); minimise -delta, with objective i read in units of
+    // `unit[i]` and the margin scaled back by `big`.
+    let solve = |unit: &[f64], big: f64| {
         let mut q = vec![0.0; d + 1];
         q[d] = -1.0;
         let eq = vec![([vec![1.0; d], vec![0.0]].concat(), 1.0)];
@@ -138,18 +138,30 @@ fn best_margin(values: &[Vec<f64>], k: usize) -> Result<f64, OlsError> {
         }
         for (j, u) in values.iter().enumerate() {
             if j != k {
-                let mut r: Vec<f64> = (0..d).map(|i| (u[i] - values[k][i]) / scale).collect();
+                let mut r: Vec<f64> = (0..d).map(|i| (u[i] - values[k][i]) / unit[i]).collect();
                 r.push(1.0);
                 le.push((r, 0.0));
             }
         }
         match lp_min(&q, &eq, &le)? {
-            Lp::Optimal(obj) => Ok(-obj * scale),
-            Lp::Unbounded => Err(OlsError::Solver("the margin LP is bounded on the simplex".into())),
+            Lp::Optimal(obj) => Ok(-obj * big),
+            Lp::Unbounded => {
+                Err(OlsError::Solver("the margin LP came out unbounded (it is bounded on the simplex)".into()))
+            }
         }
     };
-    match solve(1.0) {
-        Err(OlsError::Solver(_)) => solve(values.iter().flatten().fold(1.0f64, |m, x| m.max(x.abs()))),
+    match solve(&vec![1.0; d], 1.0) {
+        // The solver gives up when the objectives' scales lie many orders apart (1e9 against
+        // 0.01): solved again with each objective divided by its largest magnitude. Which
+        // vectors are strictly best for some weight does not change under a positive scaling
+        // of each objective (it maps the simplex onto itself); the margin, now relative to
+        // each objective's scale, is multiplied by the largest magnitude of all, so that
+        // [`undominated`]'s threshold `1e-7 * scale` reads it as a relative margin of 1e-7.
+        Err(OlsError::Solver(_)) => {
+            let magnitude = |i: usize| values.iter().fold(0.0f64, |m, v| m.max(v[i].abs()));
+            let unit: Vec<f64> = (0..d).map(|i| if magnitude(i) > 0.0 { magnitude(i) } else { 1.0 }).collect();
+            solve(&unit, values.iter().flatten().fold(1.0f64, |m, x| m.max(x.abs())))
+        }
         other => other,
     }
 }
@@ -1556,5 +1568,43 @@ mod tests {
         let mut row = vec![2.0, 2.0];
         update_row(&mut row, &[2.0, 6.0], 0.5);
         assert!((row[0] - 1.0 / 3.0).abs() < 1e-15 && (row[1] - 2.0 / 3.0).abs() < 1e-15, "{row:?}");
+    }
+
+    /// Ties within the tolerance go to the first vector, at every scale of the values.
+    #[test]
+    fn scalarised_max_gives_ties_within_the_tolerance_to_the_first() {
+        for big in [1.0, 1e3, 1e6] {
+            let s = vec![vec![big, 0.0], vec![big * (1.0 + 1e-11), 0.0], vec![0.0, big]];
+            assert_eq!(scalarised_max(&s, &[1.0, 0.0]), (big, 0), "at {big}");
+            assert_eq!(scalarised_max(&s, &[0.0, 1.0]), (big, 2), "at {big}");
+            let clear = vec![vec![big, 0.0], vec![big * 1.001, 0.0]];
+            assert_eq!(scalarised_max(&clear, &[1.0, 0.0]).1, 1, "at {big}");
+        }
+    }
+
+    /// Objectives whose scales lie eleven orders apart: clarabel gives up on the margin LP of
+    /// vector 2, and the retry with each objective in its own units keeps it, as the same
+    /// values at 1e3 do (a retry with the differences divided by the largest value, as before,
+    /// read them below the solver's tolerance and gave a negative margin). Vectors 1 and 3 win
+    /// only by 0.05 and 0.005 in the small objectives, below `undominated`'s threshold of 1e-7
+    /// of the largest value at 1e9: they count as ties there, as the threshold intends.
+    #[test]
+    fn the_undominated_set_survives_objectives_on_very_different_scales() {
+        let set = |big: f64| {
+            vec![
+                vec![1.2 * big, -0.1, -0.2],
+                vec![1.0 * big, -0.05, -0.1],
+                vec![0.9 * big, -0.01, -0.3],
+                vec![1.1 * big, -0.07, -0.15],
+            ]
+        };
+        assert_eq!(undominated(&set(1e3)).unwrap(), vec![0, 1, 2, 3]);
+        let m = best_margin(&set(1e9), 2).unwrap();
+        assert!(m > 1e-7 * 1.2e9, "{m}");
+        assert_eq!(undominated(&set(1e9)).unwrap(), vec![0, 2]);
+        // A dominated vector stays out.
+        let mut s = set(1e9);
+        s.push(vec![0.8e9, -0.2, -0.4]);
+        assert_eq!(undominated(&s).unwrap(), vec![0, 2]);
     }
 }
