@@ -1607,4 +1607,44 @@ mod tests {
         s.push(vec![0.8e9, -0.2, -0.4]);
         assert_eq!(undominated(&s).unwrap(), vec![0, 2]);
     }
+
+    /// The cache rebuilds wherever it cannot follow S (another objective count, ids near the
+    /// faces' range) and follows it through one objective and through duplicates (left in S
+    /// when a pruning LP fails): every call gives the full enumeration's corners bit for bit.
+    #[test]
+    fn the_corner_cache_rebuilds_where_it_cannot_follow_and_follows_the_edge_cases() {
+        let bits =
+            |c: &[Vec<f64>]| c.iter().map(|w| w.iter().map(|x| x.to_bits()).collect::<Vec<_>>()).collect::<Vec<_>>();
+        let check = |cache: &mut CornerCache, values: &[Vec<f64>]| {
+            let got = corner_weights_cached(values, cache).unwrap();
+            assert_eq!(bits(&got), bits(&corner_weights(values).unwrap()), "{values:?}");
+        };
+        // Two objectives, then three with the same cache: a rebuild.
+        let mut cache = CornerCache::default();
+        let two = vec![vec![1.0, 0.0], vec![0.0, 1.0]];
+        check(&mut cache, &two);
+        let three = vec![vec![1.0, 0.0, 0.0], vec![0.0, 1.0, 0.0], vec![0.0, 0.0, 1.0], vec![0.5, 0.5, 0.5]];
+        check(&mut cache, &three[..3]);
+        assert!(cache.last_rebuilt);
+        check(&mut cache, &three);
+        assert!(!cache.last_rebuilt, "one new vector: incremental");
+        // Ids about to reach the faces' range: a rebuild, which starts the ids again.
+        cache.next_id = FACE - 1_000_000;
+        check(&mut cache, &[three.clone(), vec![vec![0.6, 0.6, 0.1]]].concat());
+        assert!(cache.last_rebuilt && cache.next_id == 5);
+        // One objective: the new vector's subsets hold no face beside it.
+        let mut one = CornerCache::default();
+        check(&mut one, &[vec![1.0]]);
+        check(&mut one, &[vec![1.0], vec![2.0]]);
+        assert!(!one.last_rebuilt);
+        check(&mut one, &[vec![2.0], vec![3.0]]);
+        // Duplicates: each copy is matched to its own known vector.
+        let mut dup = CornerCache::default();
+        let a = vec![vec![1.0, 0.0], vec![1.0, 0.0], vec![0.0, 1.0]];
+        check(&mut dup, &a[..2]);
+        check(&mut dup, &a);
+        assert!(!dup.last_rebuilt);
+        check(&mut dup, &[a.clone(), vec![vec![0.6, 0.6]]].concat());
+        assert!(!dup.last_rebuilt);
+    }
 }
