@@ -521,8 +521,25 @@ fn corner_system(values: &[Vec<f64>], active: &[usize]) -> Option<Vec<f64>> {
                     fill(&mut |r, c, v| a[(r, c)] = v);
                     let mut b = nalgebra::SVector::<f64, $n>::zeros();
                     b[0] = 1.0;
-                    let x = solve_fixed!(a, b, $n)?;
-                    x.as_slice().to_vec()
+                    match solve_fixed!(a, b, $n) {
+                        Some(x) => x.as_slice().to_vec(),
+                        None => {
+                            // Judged singular. With values far above 1 the y column (-1) is
+                            // what makes the smallest pivot small (1e-5 at values of 1e5, at
+                            // the singularity test's bound): solved again for y in units of
+                            // the largest entry, which a truly singular system stays.
+                            let big = a.amax();
+                            if big <= 1.0 {
+                                return None;
+                            }
+                            for r in 1..=d {
+                                a[(r, d)] *= big;
+                            }
+                            let mut x = solve_fixed!(a, b, $n)?;
+                            x[d] *= big;
+                            x.as_slice().to_vec()
+                        }
+                    }
                 })*
                 // check_values bounds the objective count to 8.
                 _ => return None,
@@ -1646,5 +1663,26 @@ mod tests {
         assert!(!dup.last_rebuilt);
         check(&mut dup, &[a.clone(), vec![vec![0.6, 0.6]]].concat());
         assert!(!dup.last_rebuilt);
+    }
+
+    /// A vertex where more planes meet than the objective count: (0.5, 0.5) only ties with the
+    /// extremes, so three planes meet at the corner (0.5, 0.5) and several subsets solve to
+    /// it. It is kept once (the rounding of one subset's solution must not put a plane above
+    /// it, at any scale), and corners on a face have their entry snapped to exactly 0.
+    #[test]
+    fn a_corner_where_more_planes_meet_is_kept_once_at_every_scale() {
+        for big in [1.0, 1e5, 1e8] {
+            let s = vec![vec![big, 0.0], vec![0.0, big], vec![0.5 * big, 0.5 * big]];
+            let mut c = corner_weights(&s).unwrap();
+            c.sort_by(|a, b| a[0].partial_cmp(&b[0]).unwrap());
+            assert_eq!(c.len(), 3, "at {big}: {c:?}");
+            assert_eq!((c[0][0], c[2][1]), (0.0, 0.0), "at {big}: {c:?}");
+            assert!((c[1][0] - 0.5).abs() < 1e-12, "at {big}: {c:?}");
+            let t = vec![vec![big, 0.0, 0.0], vec![0.0, big, 0.0], vec![0.0, 0.0, big], vec![big / 3.0; 3]];
+            let c = corner_weights(&t).unwrap();
+            // The centre, where all four planes meet, the edges' midpoints and the vertices.
+            assert_eq!(c.len(), 7, "at {big}: {c:?}");
+            assert!(c.iter().flatten().all(|&x| x == 0.0 || x > 1e-6), "at {big}: {c:?}");
+        }
     }
 }
