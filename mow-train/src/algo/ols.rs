@@ -1318,6 +1318,8 @@ mod tests {
             Candidate { w: vec![0.9, 0.1], delta: 1.0, optimistic: Some(2.0) },
             Candidate { w: vec![0.2, 0.8], delta: 3.0, optimistic: Some(4.0) },
         ];
+        // Delta_r: the largest Delta / |V_US| over Q, 5 / 6.
+        assert!((a.delta_r() - 5.0 / 6.0).abs() < 1e-15, "{}", a.delta_r());
         // PPO_MW's rule: the largest Delta in each cell.
         assert_eq!(a.marginal_weight(0), Some(vec![0.6, 0.4]));
         assert_eq!(a.marginal_weight(1), Some(vec![0.2, 0.8]));
@@ -1684,5 +1686,20 @@ mod tests {
             assert_eq!(c.len(), 7, "at {big}: {c:?}");
             assert!(c.iter().flatten().all(|&x| x == 0.0 || x > 1e-6), "at {big}: {c:?}");
         }
+    }
+
+    /// A bound clarabel gives up on (a visited weight just off the simplex, alone) is counted
+    /// in `lp_failures` and its corner left out of Q; the step goes on.
+    #[test]
+    fn a_bound_the_solver_gives_up_on_is_counted_and_left_out() {
+        let mut a = Aols::new(2, 0.0, 8, false);
+        a.add_policy(vec![1.0, 0.0], &[vec![0.5, 0.5 + 1e-8]]).unwrap();
+        assert_eq!(a.lp_failures, 0);
+        // S = {e1, e2}: the corner (0.5, 0.5) is 1e-8 from the visited weight, not on it.
+        a.add_policy(vec![0.0, 1.0], &[]).unwrap();
+        assert_eq!(a.lp_failures, 1);
+        assert!(a.queue.iter().all(|c| c.w != [0.5, 0.5]), "{:?}", a.queue);
+        a.add_policy(vec![0.2, 0.2], &[]).unwrap();
+        assert_eq!(a.lp_failures, 2, "counted again at the next step");
     }
 }
