@@ -23,9 +23,14 @@ RUNS = [
     ("firmware-sim: core.rs (no host)", ["firmware-sim_core"]),
     ("mow-train: algo/normalize.rs", ["mow-train_normalize"]),
     ("mow-train: algo/ppo.rs (GAE, the update, its gradient, the metrics)", ["mow-train_ppo"]),
-    ("mow-train: algo/ols.rs", ["mow-train_ols"]),
-    ("**mow-train: algo/, every run**", ["mow-train_normalize", "mow-train_ppo", "mow-train_ols"]),
+    # ols.rs runs in three round-robin shards (`--shard k/3 --sharding round-robin`), one a
+    # session; a row counts the shards whose lists exist and says which.
+    ("mow-train: algo/ols.rs", ["mow-train_ols_s0", "mow-train_ols_s1", "mow-train_ols_s2"]),
+    ("**mow-train: algo/, every run**",
+     ["mow-train_normalize", "mow-train_ppo", "mow-train_ols_s0", "mow-train_ols_s1", "mow-train_ols_s2"]),
 ]
+
+SHARDS = {"mow-train_ols_s0": "shard 0/3", "mow-train_ols_s1": "shard 1/3", "mow-train_ols_s2": "shard 2/3"}
 
 
 def lines(path):
@@ -63,9 +68,13 @@ def main():
           "| missed after the new tests | caught of viable after |")
     print("|---|---:|---:|---:|---:|---:|---:|---:|")
     for label, prefixes in RUNS:
-        parts = [counts(a.dir, p) for p in prefixes]
-        if any(p is None for p in parts):
+        found = [(p, counts(a.dir, p)) for p in prefixes]
+        parts = [c for p, c in found if c is not None]
+        if not parts:
             continue
+        shards = [SHARDS[p] for p, c in found if c is not None and p in SHARDS]
+        if shards and len(shards) < 3:
+            label += " (ols.rs: " + ", ".join(shards) + ")"
         s = {k: sum(p[k] for p in parts) for k in parts[0]}
         viable = s["total"] - s["unviable"]
         before = (s["caught"] + s["timeout"]) / viable
