@@ -1501,6 +1501,10 @@ mod tests {
             let b = optimistic_value_microlp(&c, &vis, 0.25).unwrap().unwrap();
             let s = optimistic_value_with(&c, &vis, 0.25, LpSolver::Simplex).unwrap().unwrap();
             assert!((a - b).abs() < 1e-6 && (a - s).abs() < 1e-6, "{c:?}: {a} {b} {s}");
+            // The chosen solver is the one that runs: clarabel's bits, not the simplex's.
+            let chosen = optimistic_value_with(&c, &vis, 0.25, LpSolver::Clarabel).unwrap().unwrap();
+            assert_eq!(chosen.to_bits(), a.to_bits(), "{c:?}");
+            assert_ne!(a.to_bits(), s.to_bits(), "{c:?}: the two solvers' last digits differ");
             assert!(a.abs() > 0.1 && (a - 1.0).abs() > 0.1, "{c:?}: {a}");
         }
         // Outside the cone of the visited weights: unbounded for all three.
