@@ -159,7 +159,7 @@ fn best_margin(values: &[Vec<f64>], k: usize) -> Result<f64, OlsError> {
         // [`undominated`]'s threshold `1e-7 * scale` reads it as a relative margin of 1e-7.
         Err(OlsError::Solver(_)) => {
             let magnitude = |i: usize| values.iter().fold(0.0f64, |m, v| m.max(v[i].abs()));
-            let unit: Vec<f64> = (0..d).map(|i| if magnitude(i) > 0.0 { magnitude(i) } else { 1.0 }).collect();
+            let unit: Vec<f64> = (0..d).map(magnitude).map(|m| if m > 0.0 { m } else { 1.0 }).collect();
             solve(&unit, values.iter().flatten().fold(1.0f64, |m, x| m.max(x.abs())))
         }
         other => other,
@@ -192,8 +192,8 @@ pub fn undominated(values: &[Vec<f64>]) -> Result<Vec<usize>, OlsError> {
     Ok(keep)
 }
 
-/// Solves the square system `a x = b` of fixed size `$n`; `None` when it is (numerically)
-/// singular. LU with partial pivoting, singularity judged by the smallest pivot relative to the
+/// Solves the square system `a x = b` of fixed size `$n`; `Err(smallest pivot)` when it is
+/// (numerically) singular. LU with partial pivoting, singularity judged by the smallest pivot relative to the
 /// largest entry (an SVD would be more exact and about ten times slower; this runs C(|S| + I, I)
 /// times).
 macro_rules! solve_fixed {
@@ -203,7 +203,11 @@ macro_rules! solve_fixed {
         let lu = a.lu();
         let u = lu.u();
         let min_pivot = (0..$n).map(|i| u[(i, i)].abs()).fold(f64::INFINITY, f64::min);
-        if min_pivot <= 1e-10 * scale { None } else { lu.solve(&$b).filter(|x| x.iter().all(|v| v.is_finite())) }
+        if min_pivot <= 1e-10 * scale {
+            Err(min_pivot)
+        } else {
+            lu.solve(&$b).filter(|x| x.iter().all(|v| v.is_finite())).ok_or(0.0)
+        }
     }};
 }
 
@@ -522,20 +526,23 @@ fn corner_system(values: &[Vec<f64>], active: &[usize]) -> Option<Vec<f64>> {
                     let mut b = nalgebra::SVector::<f64, $n>::zeros();
                     b[0] = 1.0;
                     match solve_fixed!(a, b, $n) {
-                        Some(x) => x.as_slice().to_vec(),
-                        None => {
-                            // Judged singular. With values far above 1 the y column (-1) is
-                            // what makes the smallest pivot small (1e-5 at values of 1e5, at
-                            // the singularity test's bound): solved again for y in units of
-                            // the largest entry, which a truly singular system stays.
+                        Ok(x) => x.as_slice().to_vec(),
+                        Err(pivot) => {
+                            // Judged singular. With values far above 1 the y column (-1) can
+                            // be what makes the smallest pivot small (1e-5 at values of 1e5,
+                            // at the singularity test's bound): solved again for y in units of
+                            // the largest entry, which a truly singular system stays. A pivot
+                            // below the bound the test has for entries of 1 (the y column's)
+                            // is rounding: no second solve (most singular subsets, on the
+                            // enumeration's hot path).
                             let big = a.amax();
-                            if big <= 1.0 {
+                            if big <= 1.0 || pivot <= 1e-10 {
                                 return None;
                             }
                             for r in 1..=d {
                                 a[(r, d)] *= big;
                             }
-                            let mut x = solve_fixed!(a, b, $n)?;
+                            let mut x = solve_fixed!(a, b, $n).ok()?;
                             x[d] *= big;
                             x.as_slice().to_vec()
                         }
