@@ -49,7 +49,11 @@ jobs() {
   # dropped, those of a runner still at work are kept, so a second runner may join it.
   for c in "$claims"/*; do
     [ -d "$c" ] || continue
-    kill -0 "$(cat "$c/pid" 2>/dev/null || echo 0)" 2>/dev/null || rm -rf "$c"
+    # An empty or missing pid (a worker stopped between mkdir and echo) is stale too: `kill -0 0`
+    # would succeed on the runner's own process group.
+    pid="$(cat "$c/pid" 2>/dev/null || true)"
+    case "$pid" in ''|*[!0-9]*|0) rm -rf "$c"; continue ;; esac
+    kill -0 "$pid" 2>/dev/null || rm -rf "$c"
   done
   worker() {
     while true; do
