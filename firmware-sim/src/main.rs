@@ -175,7 +175,10 @@ fn main() -> ExitCode {
     };
     let key = match &public_key {
         None => None,
-        Some(p) => match std::fs::read_to_string(p).ok().and_then(|t| mow_core::signature::parse_hex_key(&t)) {
+        Some(p) => match mow_train::text::read_text(p, mow_train::text::MAX_NOTE_BYTES)
+            .ok()
+            .and_then(|t| mow_core::signature::parse_hex_key(&t))
+        {
             Some(k) => Some(k),
             None => {
                 eprintln!(

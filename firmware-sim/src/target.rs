@@ -251,7 +251,8 @@ pub fn build(target: Target, blob: &Path) -> Result<PathBuf, TargetError> {
     let spec = target.spec();
     qemu(&spec)?;
     let tc = toolchain()?;
-    let bytes = std::fs::read(blob).map_err(|e| TargetError::Build(format!("cannot read {}: {e}", blob.display())))?;
+    let bytes = mow_train::text::read_bounded(blob, mow_train::text::MAX_BLOB_BYTES)
+        .map_err(|e| TargetError::Build(format!("cannot read {}: {e}", blob.display())))?;
     let blob = std::fs::canonicalize(blob).map_err(|e| TargetError::Build(format!("{}: {e}", blob.display())))?;
     let cache = cache_dir();
     std::fs::create_dir_all(cache.join("elf")).map_err(|e| TargetError::Build(format!("{}: {e}", cache.display())))?;

@@ -281,7 +281,8 @@ type PickMembers = Vec<(String, Option<Vec<f64>>)>;
 /// non-negative and finite, at least one preference.
 fn read_preferences(file: &Path) -> Result<Vec<Vec<f64>>, Failure> {
     let bad = |m: String| Failure::Input(format!("--preferences {}: {m}", file.display()));
-    let text = std::fs::read_to_string(file).map_err(|e| bad(format!("cannot read it: {e}")))?;
+    let text = mow_train::text::read_text(file, mow_train::text::MAX_INPUT_BYTES)
+        .map_err(|e| bad(format!("cannot read it: {e}")))?;
     let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| bad(format!("not JSON: {e}")))?;
     let rows = v.get("weights").unwrap_or(&v);
     let list: Vec<Vec<f64>> = serde_json::from_value(rows.clone())
@@ -1129,7 +1130,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             Ok(())
         }
         Command::Pareto { input, json } => {
-            let text = std::fs::read_to_string(&input)
+            let text = mow_train::text::read_text(&input, mow_train::text::MAX_INPUT_BYTES)
                 .map_err(|e| Failure::Input(format!("cannot read {}: {e}; check the path", input.display())))?;
             let inp = mow_train::report::pareto::ParetoInput::parse(&text)
                 .map_err(|e| Failure::Input(format!("{}: {e}", input.display())))?;
@@ -1190,7 +1191,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             Ok(scheduler::sweep(args, &parse, &exe)?)
         }
         Command::Ccs { input } => {
-            let text = std::fs::read_to_string(&input)
+            let text = mow_train::text::read_text(&input, mow_train::text::MAX_INPUT_BYTES)
                 .map_err(|e| Failure::Input(format!("cannot read {}: {e}; check the path", input.display())))?;
             let report = mow_train::algo::ols::support_json(&text)
                 .map_err(|e| Failure::Input(format!("{}: {e}", input.display())))?;
@@ -1206,7 +1207,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 let files =
                     args.same_as.iter().map(|f| (f, true)).chain(args.same_method_as.iter().map(|f| (f, false)));
                 for (file, with_seed) in files {
-                    let text = std::fs::read_to_string(file)
+                    let text = mow_train::text::read_text(file, mow_train::text::MAX_INPUT_BYTES)
                         .map_err(|e| Failure::Input(format!("cannot read {}: {e}; check the path", file.display())))?;
                     let other: serde_json::Value = serde_json::from_str(&text)
                         .map_err(|e| Failure::Input(format!("{}: not a configuration: {e}", file.display())))?;

@@ -41,6 +41,34 @@ pub fn read_bounded(path: &std::path::Path, limit: u64) -> std::io::Result<Vec<u
     Ok(out)
 }
 
+/// The largest text input other than a blob or a run's own state: a configuration, a sweep plan,
+/// a front, a preference list, an evaluation report, a fixture, a key (64 MiB; the largest
+/// committed one, a Gymnasium fixture, is 3 MB).
+pub const MAX_INPUT_BYTES: u64 = 64 << 20;
+
+/// The largest `checkpoint.json` or `metrics.jsonl` a command reads: 1 GiB (a 1,024-wide policy
+/// with eight critics and its Adam moments is about 110 MB of checkpoint; a million updates of
+/// metrics about 1 GB).
+pub const MAX_STATE_BYTES: u64 = 1 << 30;
+
+/// A small file mow writes for itself and reads back (a lock's holder, a cell's `running.json`).
+pub const MAX_NOTE_BYTES: u64 = 64 << 10;
+
+/// [`read_bounded`] for text: a file that is not UTF-8 is refused (`InvalidData`).
+pub fn read_text(path: &std::path::Path, limit: u64) -> std::io::Result<String> {
+    String::from_utf8(read_bounded(path, limit)?)
+        .map_err(|_| std::io::Error::new(std::io::ErrorKind::InvalidData, "not UTF-8 text"))
+}
+
+/// A string from outside, cut for an error line: at most `max` characters, the cut said.
+/// A 50 MB field name never lands whole on a terminal.
+pub fn clipped(text: &str, max: usize) -> String {
+    match text.char_indices().nth(max) {
+        None => text.to_string(),
+        Some((i, _)) => format!("{}... ({} bytes in all)", &text[..i], text.len()),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -54,6 +82,15 @@ mod tests {
         std::fs::write(&dir, [7u8; 100]).unwrap();
         assert_eq!(read_bounded(&dir, 100).unwrap().len(), 100);
         assert!(read_bounded(&dir, 99).unwrap_err().to_string().contains("above the limit of 99"));
+        std::fs::write(&dir, [0xffu8, 0xfe]).unwrap();
+        assert_eq!(read_text(&dir, 100).unwrap_err().kind(), std::io::ErrorKind::InvalidData);
         std::fs::remove_file(&dir).unwrap();
+    }
+
+    #[test]
+    fn clipped_strings_say_their_length() {
+        assert_eq!(clipped("abc", 3), "abc");
+        assert_eq!(clipped("abcdef", 3), "abc... (6 bytes in all)");
+        assert_eq!(clipped("ééé", 2), "éé... (6 bytes in all)");
     }
 }

@@ -862,6 +862,52 @@ fn summary_refuses_one_file_for_two_outputs_and_an_output_onto_its_input() {
     assert_eq!(std::fs::read_to_string(results.join("reference.json")).unwrap(), "{}");
 }
 
+/// summary counts what is there: one committed method copied in, then a stray eval file, a
+/// second spelling of a seed, an evaluation too large for a hypervolume, and an empty folder,
+/// each refused with exit 2 naming the file, and no output written.
+#[test]
+fn summary_refuses_stray_duplicate_and_overflowing_evaluations_and_an_empty_folder() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().join("docs/results/matrix");
+    let dir = tempfile::tempdir().unwrap();
+    let results = dir.path().join("m");
+    let method = results.join("humanoid/ppo-mw");
+    std::fs::create_dir_all(&method).unwrap();
+    std::fs::copy(root.join("reference.json"), results.join("reference.json")).unwrap();
+    for s in 1..=3 {
+        for f in [format!("config_seed{s}.json"), format!("eval_seed{s}.json"), format!("metrics_seed{s}.jsonl")] {
+            std::fs::copy(root.join("humanoid/ppo-mw").join(&f), method.join(&f)).unwrap();
+        }
+    }
+    let out = dir.path().join("summary.json");
+    let summary = || run(bin().args(["summary", "--force", "--results"]).arg(&results).arg("--out").arg(&out));
+    let (code, _, err) = summary();
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    assert_eq!(v["humanoid"]["methods"]["ppo-mw"]["seeds"], serde_json::json!([1, 2, 3]), "{v}");
+    std::fs::remove_file(&out).unwrap();
+    let eval1 = std::fs::read_to_string(method.join("eval_seed1.json")).unwrap();
+    for (name, body, says) in [
+        ("eval_seed1.json.bak", eval1.clone(), "not a seed's evaluation"),
+        ("eval_seed01.json", eval1.clone(), "not a seed's evaluation"),
+        ("eval_seed3.json", eval1.replacen("\"mean\":", "\"mean\":1e308,\"was\":", 1), "above the 1e15"),
+    ] {
+        let path = method.join(name);
+        let old = std::fs::read_to_string(&path).ok();
+        std::fs::write(&path, &body).unwrap();
+        let (code, _, err) = summary();
+        assert_eq!(code, 2, "{name}: {err}");
+        assert!(err.contains(name) && err.contains(says) && !out.exists(), "{name}: {err}");
+        match old {
+            Some(o) => std::fs::write(&path, o).unwrap(),
+            None => std::fs::remove_file(&path).unwrap(),
+        }
+    }
+    std::fs::remove_dir_all(results.join("humanoid")).unwrap();
+    let (code, _, err) = summary();
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("no evaluated method") && !out.exists(), "{err}");
+}
+
 #[test]
 fn a_checkpoint_whose_shapes_disagree_with_its_configuration_is_refused_naming_the_field() {
     let dir = tempfile::tempdir().unwrap();

@@ -119,6 +119,28 @@ fn the_local_scheduler_runs_every_cell_skips_done_ones_and_matches_a_single_cell
         objectives(&out.join("cells/algo=ppo,seed=2/eval.json"))
     );
     assert!(!other.join("cells/algo=ppo,seed=1").exists());
+    // A torn eval.json is not done, and a running.json naming a live process that is not the
+    // one that wrote it (pid 1 here, with another start identity, or of an earlier build's
+    // format and not a mow-train) holds nothing: the next sweep evaluates the cell again.
+    let host = std::fs::read_to_string("/proc/sys/kernel/hostname").unwrap().trim().to_string();
+    let cell1 = out.join("cells/algo=ppo,seed=1");
+    let cell2 = out.join("cells/algo=ppo,seed=2");
+    let before = objectives(&cell1.join("eval.json"));
+    for (cell, lock) in [
+        (&cell1, serde_json::json!({"pid": 1, "host": host, "start": "another-boot:1"})),
+        (&cell2, serde_json::json!({"pid": 1, "host": host})),
+    ] {
+        std::fs::write(cell.join("eval.json"), "{\"objectives\": {\"mel").unwrap();
+        std::fs::write(cell.join("running.json"), lock.to_string()).unwrap();
+    }
+    let (code, stdout, _) = sweep(None, &out, &["--status", "--json"]);
+    assert_eq!(code, 0);
+    let st: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!((st["done"].as_u64(), st["running"].as_u64()), (Some(0), Some(0)), "{st}");
+    let (code, stdout, err) = sweep(Some(&plan), &out, &[]);
+    assert_eq!(code, 0, "{stdout}{err}");
+    assert!(stdout.contains("2 cells: 0 done, 2 to run"), "{stdout}");
+    assert_eq!(objectives(&cell1.join("eval.json")), before, "the same run, evaluated again");
     // Another plan for the same folder is refused.
     let plan2 = tiny_plan(&dir.path().join("p2").tap_mkdir(), 256, &[7]);
     let (code, _, err) = sweep(Some(&plan2), &out, &[]);

@@ -23,7 +23,8 @@ pub fn fingerprint(public_key: &[u8; 32]) -> String {
 }
 
 fn read_hex32(path: &Path, what: &str) -> Result<[u8; 32], String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {what} {}: {e}", path.display()))?;
+    let text = crate::text::read_text(path, crate::text::MAX_NOTE_BYTES)
+        .map_err(|e| format!("cannot read {what} {}: {e}", path.display()))?;
     mow_core::signature::parse_hex_key(&text)
         .ok_or_else(|| format!("{} is not a mow {what} (64 hex digits, as `mow-train keygen` writes)", path.display()))
 }

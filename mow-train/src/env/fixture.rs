@@ -326,7 +326,8 @@ fn compare_info(
 /// Replays the fixture at `path`. Structural problems (unreadable file, missing fields, an
 /// env or argument mow does not have) are errors; numeric disagreement is in the report.
 pub fn replay(path: &Path) -> Result<ReplayReport, FixtureError> {
-    let text = std::fs::read_to_string(path).map_err(|source| FixtureError::Io { path: path.to_path_buf(), source })?;
+    let text = crate::text::read_text(path, crate::text::MAX_INPUT_BYTES)
+        .map_err(|source| FixtureError::Io { path: path.to_path_buf(), source })?;
     let root: Value =
         serde_json::from_str(&text).map_err(|source| FixtureError::Json { path: path.to_path_buf(), source })?;
     replay_value(path, &root)

@@ -929,7 +929,7 @@ fn load_mjcf(label: &str, path: &Path, pin: Option<&str>, asset: bool) -> Result
 }
 
 fn sha256_file(p: &Path) -> Result<String, std::io::Error> {
-    Ok(hex(&Sha256::digest(std::fs::read(p)?)))
+    Ok(hex(&Sha256::digest(crate::text::read_bounded(p, crate::text::MAX_INPUT_BYTES)?)))
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1650,8 +1650,11 @@ fn compile(
         (p, false, pin)
     };
     let mjmodel = load_mjcf(file, &mjcf, pin, asset)?;
-    let mjcf_sha256: [u8; 32] =
-        Sha256::digest(std::fs::read(&mjcf).map_err(|source| RobotError::Io { path: mjcf.clone(), source })?).into();
+    let mjcf_sha256: [u8; 32] = Sha256::digest(
+        crate::text::read_bounded(&mjcf, crate::text::MAX_INPUT_BYTES)
+            .map_err(|source| RobotError::Io { path: mjcf.clone(), source })?,
+    )
+    .into();
     let fm = mjmodel.ffi();
     let (nq, nv, nu, nbody) = (fm.nq as usize, fm.nv as usize, fm.nu as usize, fm.nbody as usize);
     if nu == 0 {

@@ -50,7 +50,8 @@ fn bad(path: &Path, message: impl Into<String>) -> BenchmarkError {
 }
 
 fn read_json(path: &Path) -> Result<serde_json::Value, BenchmarkError> {
-    let text = std::fs::read_to_string(path).map_err(|e| bad(path, format!("cannot read it: {e}")))?;
+    let text = crate::text::read_text(path, crate::text::MAX_BLOB_BYTES)
+        .map_err(|e| bad(path, format!("cannot read it: {e}")))?;
     serde_json::from_str(&text).map_err(|e| bad(path, format!("not JSON: {e}")))
 }
 
@@ -128,7 +129,8 @@ fn eval_point(v: &serde_json::Value, keys: &[String], path: &Path) -> Result<(Ve
 /// A mow cell's training cost: (last global_step, wall seconds, cpu seconds).
 fn cell_cost(dir: &Path, seed: u64) -> Result<(u64, f64, Option<f64>), BenchmarkError> {
     let metrics = dir.join(format!("metrics_seed{seed}.jsonl"));
-    let text = std::fs::read_to_string(&metrics).map_err(|e| bad(&metrics, format!("cannot read it: {e}")))?;
+    let text = crate::text::read_text(&metrics, crate::text::MAX_STATE_BYTES)
+        .map_err(|e| bad(&metrics, format!("cannot read it: {e}")))?;
     let last = text.lines().rev().find(|l| !l.trim().is_empty()).ok_or_else(|| bad(&metrics, "empty"))?;
     let last: serde_json::Value =
         serde_json::from_str(last).map_err(|e| bad(&metrics, format!("not JSON lines: {e}")))?;
@@ -254,7 +256,8 @@ fn load_method(root: &Path, env: &str, spec: &MethodSpec, keys: &[String]) -> Re
                 let points = |name: &str| -> Result<Vec<Vec<f64>>, BenchmarkError> {
                     let path = cell_dir.join(name);
                     let inp = crate::report::pareto::ParetoInput::parse(
-                        &std::fs::read_to_string(&path).map_err(|e| bad(&path, format!("cannot read it: {e}")))?,
+                        &crate::text::read_text(&path, crate::text::MAX_BLOB_BYTES)
+                            .map_err(|e| bad(&path, format!("cannot read it: {e}")))?,
                     )
                     .map_err(|e| bad(&path, e.to_string()))?;
                     if inp.reference.len() != keys.len() {

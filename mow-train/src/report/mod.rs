@@ -83,7 +83,7 @@ fn draw_err(path: &Path, e: impl std::fmt::Display) -> ReportError {
 /// Reads a run folder: its metrics, and an evaluation of its last checkpoint.
 pub fn load_run(dir: &Path, episodes: usize, seed: u64, threads: usize) -> Result<RunData, ReportError> {
     let state = crate::run::load_checkpoint(dir).map_err(|e| ReportError::Input(e.to_string()))?;
-    let text = std::fs::read_to_string(dir.join(crate::run::METRICS))
+    let text = crate::text::read_text(&dir.join(crate::run::METRICS), crate::text::MAX_STATE_BYTES)
         .map_err(|e| ReportError::Input(format!("{}: {e}", dir.display())))?;
     let metrics = text.lines().filter(|l| !l.trim().is_empty()).filter_map(|l| serde_json::from_str(l).ok()).collect();
     let blob = state.snapshot().export(env!("CARGO_PKG_VERSION")).map_err(|e| ReportError::Input(e.to_string()))?;

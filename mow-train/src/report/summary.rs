@@ -100,6 +100,7 @@ fn read_front(path: &Path, names: &[&str]) -> Result<Option<PrefFront>, SummaryE
         let row: Option<Vec<f64>> = names.iter().map(|n| p["objectives"][n]["mean"].as_f64()).collect();
         match (w, row) {
             (Some(w), Some(row)) if w.len() == names.len() => {
+                check_magnitude(path, &row)?;
                 f.labels.push(label.to_string());
                 f.preferences.push(w);
                 f.points.push(row);
@@ -150,8 +151,23 @@ pub struct EnvResults {
     pub pref_other_budget: Vec<Method>,
 }
 
+/// The largest magnitude an evaluated objective may have: 1e15, far above any episode's return
+/// (Humanoid's are below 1e6), and low enough that no hypervolume, mean or interval over it can
+/// overflow to infinity and drop a seed out of the tables.
+pub const MAX_OBJECTIVE_MAGNITUDE: f64 = 1e15;
+
+fn check_magnitude(path: &Path, row: &[f64]) -> Result<(), SummaryError> {
+    match row.iter().find(|v| !v.is_finite() || v.abs() > MAX_OBJECTIVE_MAGNITUDE) {
+        Some(v) => Err(bad(
+            path,
+            format!("an objective of {v:e}, above the {MAX_OBJECTIVE_MAGNITUDE:e} an evaluation can hold"),
+        )),
+        None => Ok(()),
+    }
+}
+
 fn read_json(path: &Path) -> Result<serde_json::Value, SummaryError> {
-    let text = std::fs::read_to_string(path).map_err(|e| bad(path, e.to_string()))?;
+    let text = crate::text::read_text(path, crate::text::MAX_BLOB_BYTES).map_err(|e| bad(path, e.to_string()))?;
     serde_json::from_str(&text).map_err(|e| bad(path, e.to_string()))
 }
 
@@ -240,13 +256,24 @@ struct SeedFiles {
 
 fn load_method(dir: &Path, env: Robot) -> Result<Option<Method>, SummaryError> {
     let label = dir.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
-    let mut seeds: Vec<u64> = std::fs::read_dir(dir)
-        .map_err(|e| bad(dir, e.to_string()))?
-        .filter_map(|e| {
-            let name = e.ok()?.file_name().to_string_lossy().to_string();
-            name.strip_prefix("eval_seed")?.strip_suffix(".json")?.parse().ok()
-        })
-        .collect();
+    // Every `eval_seed*` file is one seed, named as mow names it (`eval_seed12.json`): a stray
+    // one (`eval_seed1.json.bak`, `eval_seedX.json`) or a second spelling of a seed
+    // (`eval_seed01.json` beside `eval_seed1.json`) is refused, never skipped or counted twice.
+    let mut seeds: Vec<u64> = Vec::new();
+    for e in std::fs::read_dir(dir).map_err(|e| bad(dir, e.to_string()))? {
+        let name = e.map_err(|e| bad(dir, e.to_string()))?.file_name().to_string_lossy().to_string();
+        let Some(rest) = name.strip_prefix("eval_seed") else { continue };
+        let seed = rest.strip_suffix(".json").and_then(|s| s.parse::<u64>().ok().filter(|n| n.to_string() == s));
+        match seed {
+            Some(s) => seeds.push(s),
+            None => {
+                return Err(bad(
+                    &dir.join(&name),
+                    "not a seed's evaluation (eval_seedN.json, N a seed as written in its config); move it away",
+                ));
+            }
+        }
+    }
     seeds.sort_unstable();
     let files = seeds
         .iter()
@@ -297,9 +324,11 @@ fn method_of(label: String, env: Robot, files: Vec<SeedFiles>) -> Result<Option<
         let ev_path = f.eval.clone();
         let ev = read_json(&ev_path)?;
         let row: Option<Vec<f64>> = names.iter().map(|n| ev["objectives"][n]["mean"].as_f64()).collect();
-        per_seed.push(row.ok_or_else(|| bad(&ev_path, format!("needs objectives {names:?} with a mean each")))?);
+        let row = row.ok_or_else(|| bad(&ev_path, format!("needs objectives {names:?} with a mean each")))?;
+        check_magnitude(&ev_path, &row)?;
+        per_seed.push(row);
         let metrics = f.metrics.clone();
-        let w = std::fs::read_to_string(&metrics).ok().and_then(|t| {
+        let w = crate::text::read_text(&metrics, crate::text::MAX_STATE_BYTES).ok().and_then(|t| {
             let last: serde_json::Value = serde_json::from_str(t.lines().rev().find(|l| !l.trim().is_empty())?).ok()?;
             serde_json::from_value::<Vec<Vec<f64>>>(last.get("w")?.clone()).ok()
         });
@@ -374,6 +403,12 @@ pub fn load(results: &Path) -> Result<Vec<EnvResults>, SummaryError> {
         }
         out.push(EnvResults { env, reference, methods, pref_other_budget });
     }
+    if out.iter().all(|e| e.methods.is_empty()) {
+        return Err(bad(
+            results,
+            "no evaluated method in it (expected ROBOT/METHOD/eval_seedS.json beside reference.json, or a sweep folder)",
+        ));
+    }
     Ok(out)
 }
 
@@ -397,7 +432,7 @@ fn load_sweep(dir: &Path, refs: &serde_json::Value, ref_path: &Path) -> Result<V
     let reference = reference_of(refs, ref_path, env)?;
     let mut groups: std::collections::BTreeMap<String, Vec<SeedFiles>> = std::collections::BTreeMap::new();
     for c in plan.cells() {
-        if !sweep.eval(&c.name).is_file() {
+        if !sweep.finished(&c.name) {
             continue;
         }
         let run = sweep.run(&c.name);
@@ -414,9 +449,18 @@ fn load_sweep(dir: &Path, refs: &serde_json::Value, ref_path: &Path) -> Result<V
     let mut methods = Vec::new();
     for (label, mut files) in groups {
         files.sort_by_key(|f| f.seed);
+        if let Some(w) = files.windows(2).find(|w| w[0].seed == w[1].seed) {
+            return Err(bad(
+                &w[1].config,
+                format!("seed {} of {label} is in two cells; a seed counts once", w[1].seed),
+            ));
+        }
         if let Some(m) = method_of(label, env, files)? {
             methods.push(m);
         }
+    }
+    if methods.is_empty() {
+        return Err(bad(dir, "no cell of the sweep is evaluated yet (`mow-train sweep --status` says why)"));
     }
     Ok(vec![EnvResults { env, reference, methods, pref_other_budget: Vec::new() }])
 }

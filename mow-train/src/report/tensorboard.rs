@@ -135,7 +135,7 @@ pub fn now_s() -> f64 {
 /// last line is skipped). Returns the file and the number of updates written.
 pub fn convert(run: &Path, out: &Path) -> Result<(PathBuf, usize), String> {
     let path = run.join(crate::run::METRICS);
-    let text = std::fs::read_to_string(&path)
+    let text = crate::text::read_text(&path, crate::text::MAX_STATE_BYTES)
         .map_err(|e| format!("{}: {e}; is this a run folder written by `mow-train train`?", path.display()))?;
     let mut w = EventWriter::create(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let lines: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).collect();

@@ -65,7 +65,7 @@ impl RunLock {
             Err(std::fs::TryLockError::WouldBlock) => return Err(busy(dir, &mut file)),
             Err(std::fs::TryLockError::Error(e)) => return Err(io(&path, e)),
         }
-        let _ = file.read_to_string(&mut holder);
+        let _ = (&mut file).take(crate::text::MAX_NOTE_BYTES).read_to_string(&mut holder);
         let took_over = Some(holder.trim().to_string()).filter(|h| !h.is_empty());
         let me = format!("pid {} on {} ({command})", std::process::id(), crate::run::sweep::hostname());
         file.set_len(0).map_err(|e| io(&path, e))?;
@@ -219,7 +219,7 @@ fn open_lock(path: &Path, create: bool) -> std::io::Result<std::fs::File> {
 pub fn load_checkpoint(dir: &Path) -> Result<TrainState, TrainError> {
     let path = dir.join(CHECKPOINT);
     let refused = |what: String| TrainError::Refused(format!("{}: {what}", path.display()));
-    let text = std::fs::read_to_string(&path)
+    let text = crate::text::read_text(&path, crate::text::MAX_STATE_BYTES)
         .map_err(|e| refused(format!("{e}; is this a run folder written by `mow-train train`?")))?;
     let state: TrainState = serde_json::from_str(&text).map_err(|e| refused(format!("not a valid checkpoint: {e}")))?;
     check_identity(dir, &state)?;
@@ -238,8 +238,10 @@ fn save_checkpoint(dir: &Path, state: &TrainState) -> Result<(), TrainError> {
 /// differing field. A folder without `config.json` (written by hand) is not checked.
 fn check_identity(dir: &Path, state: &TrainState) -> Result<(), TrainError> {
     let path = dir.join(CONFIG);
-    let Ok(text) = std::fs::read_to_string(&path) else {
-        return Ok(());
+    let text = match crate::text::read_text(&path, crate::text::MAX_INPUT_BYTES) {
+        Ok(text) => text,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => return Err(TrainError::Refused(format!("{}: {e}", path.display()))),
     };
     let folder: PpoConfig = serde_json::from_str(&text)
         .map_err(|e| TrainError::Refused(format!("{}: not a run configuration: {e}", path.display())))?;
@@ -280,9 +282,10 @@ fn cut_metrics(dir: &Path, updates: usize) -> Result<(), TrainError> {
             path.display()
         ))
     };
-    let text = match std::fs::read(&path) {
+    let text = match crate::text::read_bounded(&path, crate::text::MAX_STATE_BYTES) {
         Ok(bytes) => String::from_utf8(bytes).map_err(|_| unreadable("is not UTF-8 text".into()))?,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Err(unreadable("is missing".into())),
+        Err(e) if e.kind() == std::io::ErrorKind::InvalidInput => return Err(unreadable(e.to_string())),
         Err(e) => return Err(io(&path, e)),
     };
     // An empty file is the documented way to resume without the history.
@@ -357,7 +360,8 @@ fn run_loop(dir: &Path, state: &mut TrainState, progress: Progress) -> Result<()
 fn busy(dir: &Path, file: &mut std::fs::File) -> TrainError {
     use std::io::Read;
     let mut holder = String::new();
-    let _ = file.read_to_string(&mut holder);
+    let _ = file.take(crate::text::MAX_NOTE_BYTES).read_to_string(&mut holder);
+    let holder = crate::text::shown(&crate::text::clipped(&holder, 200));
     let holder = if holder.trim().is_empty() { "a process that has not named itself yet" } else { holder.trim() };
     TrainError::Refused(format!("{} is being written by {holder}; wait for it to finish or stop it", dir.display()))
 }

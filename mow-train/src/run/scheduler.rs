@@ -67,7 +67,7 @@ fn check_plan(plan: &Plan, out: &Path, parse: TrainParser) -> Result<Vec<(Cell, 
 /// Train or resume one cell, then evaluate it into eval.json.
 fn run_cell(dir: &SweepDir, plan: &Plan, cell: &Cell, cfg: PpoConfig) -> Result<(), SweepError> {
     let name = &cell.name;
-    if dir.eval(name).is_file() {
+    if dir.finished(name) {
         println!("{name}: done (eval.json exists)");
         return Ok(());
     }
@@ -119,7 +119,7 @@ pub fn sweep(a: SweepArgs, parse: TrainParser, exe: &Path) -> Result<(), SweepEr
     // Every cell is checked before the plan is adopted, so a refused plan creates nothing.
     let (plan, cells) = match &a.plan {
         Some(p) => {
-            let text = std::fs::read_to_string(p)
+            let text = crate::text::read_text(p, crate::text::MAX_INPUT_BYTES)
                 .map_err(|e| SweepError::Plan(format!("cannot read plan {}: {e}; check the path", p.display())))?;
             let plan = Plan::parse(&text)?;
             let cells = check_plan(&plan, &a.out, parse)?;
@@ -172,7 +172,10 @@ pub fn sweep(a: SweepArgs, parse: TrainParser, exe: &Path) -> Result<(), SweepEr
     if a.collect {
         let mut list = Vec::new();
         for (c, _) in &cells {
-            if let Ok(text) = std::fs::read_to_string(dir.eval(&c.name)) {
+            if !dir.finished(&c.name) {
+                continue;
+            }
+            if let Ok(text) = crate::text::read_text(&dir.eval(&c.name), crate::text::MAX_INPUT_BYTES) {
                 let ev: serde_json::Value = serde_json::from_str(&text)
                     .map_err(|e| SweepError::Failed(format!("{}: {e}", dir.eval(&c.name).display())))?;
                 list.push(serde_json::json!({"name": c.name, "params": c.params, "eval": ev}));
@@ -193,7 +196,7 @@ pub fn sweep(a: SweepArgs, parse: TrainParser, exe: &Path) -> Result<(), SweepEr
         })?;
         return run_cell(&dir, &plan, c, cfg.clone());
     }
-    let pending: Vec<&Cell> = cells.iter().map(|(c, _)| c).filter(|c| !dir.eval(&c.name).is_file()).collect();
+    let pending: Vec<&Cell> = cells.iter().map(|(c, _)| c).filter(|c| !dir.finished(&c.name)).collect();
     let abs = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
     std::fs::create_dir_all(a.out.join("logs")).map_err(|e| SweepError::Failed(format!("{}: {e}", a.out.display())))?;
     if a.scheduler == "slurm" {
@@ -260,7 +263,7 @@ pub fn sweep(a: SweepArgs, parse: TrainParser, exe: &Path) -> Result<(), SweepEr
         })
         .collect();
     let jobs = a.jobs.map(|j| j as usize).unwrap_or_else(|| (super::cores() / plan.threads as usize).max(1));
-    let done = cells.iter().filter(|(c, _)| dir.eval(&c.name).is_file()).count();
+    let done = cells.iter().filter(|(c, _)| dir.finished(&c.name)).count();
     println!("{} cells: {done} done, {} to run, {jobs} at a time", cells.len(), pending.len());
     let plan_abs = abs(&dir.plan());
     let mut queue = pending.into_iter();

@@ -238,7 +238,7 @@ impl SweepDir {
     pub fn adopt(&self, plan: &Plan) -> Result<(), SweepError> {
         let path = self.plan();
         let text = serde_json::to_string_pretty(plan).expect("a plan serialises");
-        match std::fs::read_to_string(&path) {
+        match crate::text::read_text(&path, crate::text::MAX_INPUT_BYTES) {
             Ok(old) => {
                 let held = Plan::parse(&old)?;
                 if held != *plan {
@@ -250,6 +250,7 @@ impl SweepDir {
                 }
                 Ok(())
             }
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(io(&path, e)),
             Err(_) => {
                 std::fs::create_dir_all(&self.0).map_err(|e| io(&self.0, e))?;
                 crate::run::write_atomically(&path, text.as_bytes()).map_err(|e| io(&path, e))
@@ -257,10 +258,18 @@ impl SweepDir {
         }
     }
 
+    /// Whether the cell's `eval.json` is an evaluation report (a JSON object with objectives).
+    pub fn finished(&self, name: &str) -> bool {
+        crate::text::read_text(&self.eval(name), crate::text::MAX_INPUT_BYTES)
+            .ok()
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+            .is_some_and(|v| v.get("objectives").is_some_and(|o| o.is_object()))
+    }
+
     /// The plan OUT holds.
     pub fn held_plan(&self) -> Result<Plan, SweepError> {
         let path = self.plan();
-        let text = std::fs::read_to_string(&path).map_err(|e| {
+        let text = crate::text::read_text(&path, crate::text::MAX_INPUT_BYTES).map_err(|e| {
             SweepError::Plan(format!("{}: {e}; is {} a sweep folder?", path.display(), self.0.display()))
         })?;
         Plan::parse(&text)
@@ -268,12 +277,21 @@ impl SweepDir {
 
     /// A cell's state and, for a failed one, the last line of its log.
     pub fn state(&self, name: &str) -> (CellState, Option<String>) {
-        if self.eval(name).is_file() {
-            return (CellState::Done, None);
+        // Done only with an evaluation report that reads as one: a truncated or planted
+        // `eval.json` leaves the cell to be trained again.
+        if self.eval(name).exists() {
+            if self.finished(name) {
+                return (CellState::Done, None);
+            }
+            return (
+                CellState::Failed,
+                Some(format!("{} is not an evaluation report; the cell is trained again", self.eval(name).display())),
+            );
         }
         let last_line = || {
-            let log = std::fs::read_to_string(self.log(name)).unwrap_or_default();
-            let from_file = std::fs::read_to_string(self.cell(name).join("failed.txt")).ok();
+            let log = crate::text::read_text(&self.log(name), crate::text::MAX_STATE_BYTES).unwrap_or_default();
+            let from_file =
+                crate::text::read_text(&self.cell(name).join("failed.txt"), crate::text::MAX_NOTE_BYTES).ok();
             from_file
                 .or_else(|| log.lines().rev().find(|l| !l.trim().is_empty()).map(str::to_string))
                 .map(|s| s.trim().to_string())
@@ -316,6 +334,20 @@ impl CellState {
 pub struct Lock {
     pub pid: u32,
     pub host: String,
+    /// The process's identity beside its pid ([`process_identity`]): a pid the kernel has since
+    /// given to another process does not hold the cell. Absent in locks of earlier builds.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start: Option<String>,
+}
+
+/// A process's identity on this host: the boot's id and the process's start time in clock ticks
+/// since boot (`/proc/PID/stat`, field 22). Two processes with the same pid differ in it.
+pub fn process_identity(pid: u32) -> Option<String> {
+    let stat = crate::text::read_text(Path::new(&format!("/proc/{pid}/stat")), crate::text::MAX_NOTE_BYTES).ok()?;
+    // The command name (field 2) is in parentheses and may hold spaces; fields after it split.
+    let start = stat.rsplit_once(')')?.1.split_whitespace().nth(19)?.to_string();
+    let boot = std::fs::read_to_string("/proc/sys/kernel/random/boot_id").unwrap_or_default();
+    Some(format!("{}:{start}", boot.trim()))
 }
 
 pub fn hostname() -> String {
@@ -324,7 +356,8 @@ pub fn hostname() -> String {
 
 impl Lock {
     pub fn read(cell: &Path) -> Option<Lock> {
-        serde_json::from_str(&std::fs::read_to_string(cell.join("running.json")).ok()?).ok()
+        serde_json::from_str(&crate::text::read_text(&cell.join("running.json"), crate::text::MAX_NOTE_BYTES).ok()?)
+            .ok()
     }
 
     /// Whether the process still runs. A lock from another host is taken as alive only by
@@ -333,16 +366,26 @@ impl Lock {
         if self.host != hostname() {
             return true;
         }
-        Path::new(&format!("/proc/{}", self.pid)).exists()
+        self.alive_here()
     }
 
+    /// Whether the process runs on this host: its pid exists and is the same process (its start
+    /// identity; for a lock of an earlier build, a process whose command is mow-train's).
     pub fn alive_here(&self) -> bool {
-        self.host == hostname() && Path::new(&format!("/proc/{}", self.pid)).exists()
+        if self.host != hostname() {
+            return false;
+        }
+        match &self.start {
+            Some(start) => process_identity(self.pid).as_ref() == Some(start),
+            None => std::fs::read(format!("/proc/{}/cmdline", self.pid))
+                .is_ok_and(|c| String::from_utf8_lossy(&c).contains("mow-train")),
+        }
     }
 
     pub fn take(cell: &Path) -> Result<(), SweepError> {
         std::fs::create_dir_all(cell).map_err(|e| io(cell, e))?;
-        let me = Lock { pid: std::process::id(), host: hostname() };
+        let pid = std::process::id();
+        let me = Lock { pid, host: hostname(), start: process_identity(pid) };
         let path = cell.join("running.json");
         crate::run::write_atomically(&path, serde_json::to_string(&me).expect("serialises").as_bytes())
             .map_err(|e| io(&path, e))
