@@ -997,3 +997,27 @@ fn no_planted_link_redirects_a_write() {
     assert!(err.contains("symbolic link"), "{err}");
     assert_eq!(std::fs::read(d("b/checkpoint.json")).unwrap(), checkpoint);
 }
+
+/// A device, a FIFO or a folder given as any input file is refused before a byte is read (a
+/// `/dev/zero` would never end), exit 2 naming it.
+#[test]
+fn devices_given_as_input_files_are_refused_at_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("o");
+    let cases: Vec<Vec<&str>> = vec![
+        vec!["pareto", "--input", "/dev/zero"],
+        vec!["ccs", "--input", "/dev/zero"],
+        vec!["replay", "--fixture", "/dev/zero"],
+        vec!["sweep", "--plan", "/dev/zero", "--out", out.to_str().unwrap()],
+        vec!["train", "--print-config", "--same-as", "/dev/zero"],
+        vec!["pick", "--weights", "1,0", "--front", "/dev/zero"],
+        vec!["eval", "--blob", "/dev/zero"],
+        vec!["inspect", "/"],
+    ];
+    for args in cases {
+        let (code, _, err) = run(bin().args(&args));
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(err.contains("not a regular file"), "{args:?}: {err}");
+    }
+    assert!(!out.exists());
+}

@@ -53,6 +53,11 @@ fn bad_plans_exit_2_naming_the_key_before_anything_runs() {
         (serde_json::json!({"grid": {}}), "grid is empty"),
         (serde_json::json!({"grid": {"algo": ["ppo-linear"]}}), "cell algo=ppo-linear"),
         (serde_json::json!({"env": "cheetah"}), "plan: env: unknown environment 'cheetah'"),
+        // A million cells: refused at once, before any is built.
+        (
+            serde_json::json!({"grid": {"seed": (1..=1000).collect::<Vec<u64>>(), "lr": (1..=1000).collect::<Vec<u64>>()}}),
+            "more than 10000 cells",
+        ),
     ];
     for (i, (patch, key)) in cases.into_iter().enumerate() {
         let mut plan = base.clone();

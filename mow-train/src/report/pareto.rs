@@ -10,8 +10,10 @@
 //!   over the points strictly beyond the reference in every coordinate (the others add
 //!   nothing). It uses WFG (While, Bradstreet and Barone 2012: the sum of each point's exclusive
 //!   contribution against the points after it, each through the hypervolume of the "limit set")
-//!   with a 2-D sweep as the base case; 200 mutually undominated points in 8 objectives take well
-//!   under a second (the test `two_hundred_points_in_eight_objectives_are_fast` times it).
+//!   with a 2-D sweep as the base case. Its cost grows exponentially with the objectives, so
+//!   [`hypervolume_within`] counts its work: `pareto` computes exactly up to [`EXACT_HV_BUDGET`]
+//!   (200 mutually undominated points in 8 objectives fit) and past it reports a seeded Monte
+//!   Carlo estimate with its standard error, saying so (`hypervolume_method`).
 //! - [`eum`] (Zintgraf et al. 2015, as MORL-Baselines computes it): the mean over the utility
 //!   weights `w` of `max_p w . p`.
 //! - [`ParetoInput::parse`] refuses ragged rows, wrong lengths, non-finite numbers and text that
@@ -37,6 +39,8 @@ pub enum ParetoError {
     NoPoints,
     #[error("utility weight {row} has a negative entry: weights are preferences, each >= 0")]
     NegativeWeight { row: usize },
+    #[error("{0} points, more than the {MAX_POINTS} `pareto` compares (every pair is checked for dominance)")]
+    TooMany(usize),
     #[error(
         "the hypervolume would overflow a 64-bit float (the box from the reference to the points' best values \
          exceeds 1.8e308); rescale the objectives"
@@ -60,6 +64,14 @@ pub struct ParetoReport {
     /// Indices of the undominated points, ascending.
     pub undominated: Vec<usize>,
     pub hypervolume: f64,
+    /// `exact` (WFG), or `monte-carlo` when the exact computation needed more than
+    /// [`EXACT_HV_BUDGET`] (many objectives and points): then `hypervolume` is an estimate over
+    /// `hypervolume_samples` points with standard error `hypervolume_stderr`.
+    pub hypervolume_method: &'static str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub hypervolume_samples: Option<u64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub hypervolume_stderr: Option<f64>,
     /// Expected utility over `utility_weights`; `None` when none were given.
     pub eum: Option<f64>,
 }
@@ -69,6 +81,9 @@ impl ParetoInput {
     pub fn parse(text: &str) -> Result<ParetoInput, ParetoError> {
         let inp: ParetoInput = serde_json::from_str(text).map_err(|e| ParetoError::Json(e.to_string()))?;
         let m = inp.reference.len();
+        if inp.points.len() > MAX_POINTS {
+            return Err(ParetoError::TooMany(inp.points.len()));
+        }
         if m == 0 {
             return Err(ParetoError::EmptyReference);
         }
@@ -104,9 +119,25 @@ impl ParetoInput {
 
     /// Undominated set, hypervolume and EUM of the input.
     pub fn report(&self) -> ParetoReport {
+        let work = (self.points.len() * self.reference.len()).max(1) as u64;
+        self.report_within(EXACT_HV_BUDGET, (4_000_000_000 / work).clamp(10_000, HV_SAMPLES))
+    }
+
+    /// [`Self::report`] with the exact hypervolume's budget and the estimate's samples given.
+    pub fn report_within(&self, budget: u64, samples: u64) -> ParetoReport {
+        let (hypervolume, method, n, stderr) = match hypervolume_within(&self.points, &self.reference, budget) {
+            Some(hv) => (hv, "exact", None, None),
+            None => {
+                let (hv, se) = hypervolume_estimate(&self.points, &self.reference, samples);
+                (hv, "monte-carlo", Some(samples), Some(se))
+            }
+        };
         ParetoReport {
             undominated: undominated(&self.points),
-            hypervolume: hypervolume(&self.points, &self.reference),
+            hypervolume,
+            hypervolume_method: method,
+            hypervolume_samples: n,
+            hypervolume_stderr: stderr,
             eum: self.utility_weights.as_ref().map(|w| eum(&self.points, w)),
         }
     }
@@ -142,17 +173,7 @@ pub fn eum(points: &[Vec<f64>], weights: &[Vec<f64>]) -> f64 {
 
 /// The exact hypervolume of `points` above `reference` (module doc).
 pub fn hypervolume(points: &[Vec<f64>], reference: &[f64]) -> f64 {
-    let m = reference.len();
-    // Shift to the reference (so every box starts at 0), keep points strictly beyond it.
-    let shifted: Vec<Vec<f64>> = points
-        .iter()
-        .filter(|p| p.len() == m && p.iter().zip(reference).all(|(a, r)| a > r))
-        .map(|p| p.iter().zip(reference).map(|(a, r)| a - r).collect())
-        .collect();
-    if m == 0 || shifted.is_empty() {
-        return 0.0;
-    }
-    wfg(nondominated(shifted, m), m)
+    hypervolume_within(points, reference, u64::MAX).expect("an unbounded budget never runs out")
 }
 
 /// The points undominated in their first `d` coordinates, one copy of each, in lexicographic
@@ -183,8 +204,12 @@ fn nondominated(mut pts: Vec<Vec<f64>>, d: usize) -> Vec<Vec<f64>> {
 /// times its exclusive (d-1)-dimensional contribution against the points before it (every one
 /// of them reaches at least as far in coordinate d - 1). That contribution is its own box minus
 /// the hypervolume of the limit set (the earlier points clipped to its box).
-fn wfg(pts: Vec<Vec<f64>>, d: usize) -> f64 {
-    match (pts.len(), d) {
+///
+/// `budget` counts the coordinates of the limit sets built; when it runs out the computation
+/// stops with `None` (WFG's cost grows exponentially with the objectives: 400 points in 12 took
+/// minutes).
+fn wfg(pts: Vec<Vec<f64>>, d: usize, budget: &mut u64) -> Option<f64> {
+    Some(match (pts.len(), d) {
         (0, _) => 0.0,
         (1, _) => pts[0][..d].iter().product(),
         (_, 1) => pts.iter().map(|p| p[0]).fold(0.0, f64::max),
@@ -204,14 +229,75 @@ fn wfg(pts: Vec<Vec<f64>>, d: usize) -> f64 {
             for i in 0..pts.len() {
                 let p = &pts[i];
                 let inclusive: f64 = p[..e].iter().product();
+                *budget = budget.checked_sub((i * e) as u64 + 1)?;
                 let limit: Vec<Vec<f64>> =
                     pts[..i].iter().map(|q| q[..e].iter().zip(&p[..e]).map(|(a, b)| a.min(*b)).collect()).collect();
-                let covered = if limit.is_empty() { 0.0 } else { wfg(nondominated(limit, e), e) };
+                let covered = if limit.is_empty() { 0.0 } else { wfg(nondominated(limit, e), e, budget)? };
                 hv += p[e] * (inclusive - covered);
             }
             hv
         }
+    })
+}
+
+/// The work [`hypervolume_within`] allows `pareto` before it estimates instead: 4e8 coordinates
+/// of limit sets, a few seconds on this machine. Every front mow's tables report (up to 100
+/// points in 5 objectives) stays far below it.
+pub const EXACT_HV_BUDGET: u64 = 400_000_000;
+
+/// The samples of [`hypervolume_estimate`] in `pareto`: 1,000,000 (a standard error of at most
+/// 0.05% of the enclosing box), fewer when points times objectives times samples would pass
+/// 4e9 comparisons (20,000 points in 12 objectives: 16,666 samples), never below 10,000.
+pub const HV_SAMPLES: u64 = 1_000_000;
+
+/// The most points `pareto` takes: 20,000 (its dominance check compares every pair).
+pub const MAX_POINTS: usize = 20_000;
+
+/// The exact hypervolume, or `None` when it needs more than `budget` units of work.
+pub fn hypervolume_within(points: &[Vec<f64>], reference: &[f64], mut budget: u64) -> Option<f64> {
+    let m = reference.len();
+    let shifted = shifted_beyond(points, reference);
+    if m == 0 || shifted.is_empty() {
+        return Some(0.0);
     }
+    wfg(nondominated(shifted, m), m, &mut budget)
+}
+
+/// A Monte Carlo estimate of the hypervolume and its standard error: the share of `samples`
+/// uniform points of the box from the reference to the points' best values that some point
+/// dominates, times the box's volume. Deterministic (a fixed seed), so the same input prints the
+/// same number.
+pub fn hypervolume_estimate(points: &[Vec<f64>], reference: &[f64], samples: u64) -> (f64, f64) {
+    use rand::{Rng, SeedableRng};
+    let m = reference.len();
+    let shifted = shifted_beyond(points, reference);
+    if m == 0 || shifted.is_empty() || samples == 0 {
+        return (0.0, 0.0);
+    }
+    let front = nondominated(shifted, m);
+    let upper: Vec<f64> = (0..m).map(|k| front.iter().map(|p| p[k]).fold(0.0, f64::max)).collect();
+    let volume: f64 = upper.iter().product();
+    let mut rng = rand::rngs::StdRng::seed_from_u64(0x6d6f77);
+    let mut x = vec![0.0; m];
+    let mut hits = 0u64;
+    for _ in 0..samples {
+        for (v, u) in x.iter_mut().zip(&upper) {
+            *v = rng.random::<f64>() * u;
+        }
+        hits += u64::from(front.iter().any(|p| p.iter().zip(&x).all(|(a, b)| a >= b)));
+    }
+    let share = hits as f64 / samples as f64;
+    (volume * share, volume * (share * (1.0 - share) / samples as f64).sqrt())
+}
+
+/// The points strictly beyond the reference in every coordinate, shifted so the reference is 0.
+fn shifted_beyond(points: &[Vec<f64>], reference: &[f64]) -> Vec<Vec<f64>> {
+    let m = reference.len();
+    points
+        .iter()
+        .filter(|p| p.len() == m && p.iter().zip(reference).all(|(a, r)| a > r))
+        .map(|p| p.iter().zip(reference).map(|(a, r)| a - r).collect())
+        .collect()
 }
 
 impl ParetoReport {
@@ -223,8 +309,17 @@ impl ParetoReport {
             }
             None => "expected utility: - (no utility_weights)".into(),
         };
+        let how = match (self.hypervolume_samples, self.hypervolume_stderr) {
+            (Some(n), Some(se)) => format!(
+                " (a Monte Carlo estimate over {n} samples, standard error {se:.3e}: the exact computation needs \
+                 more than {EXACT_HV_BUDGET} steps at {} points in {} objectives)",
+                input.points.len(),
+                input.reference.len()
+            ),
+            _ => String::new(),
+        };
         format!(
-            "{} points, {} objectives\nundominated: {:?}\nhypervolume above {:?}: {}\n{eum}\n",
+            "{} points, {} objectives\nundominated: {:?}\nhypervolume above {:?}: {}{how}\n{eum}\n",
             input.points.len(),
             input.reference.len(),
             self.undominated,
@@ -369,7 +464,7 @@ mod tests {
     }
 
     #[test]
-    fn two_hundred_points_in_eight_objectives_are_fast() {
+    fn two_hundred_points_in_eight_objectives_are_exact_within_the_budget() {
         // Points on the positive unit sphere: all mutually undominated, the hard case for WFG.
         let mut rng = rand::rngs::StdRng::seed_from_u64(13);
         let pts: Vec<Vec<f64>> = (0..200)
@@ -380,12 +475,32 @@ mod tests {
             })
             .collect();
         assert_eq!(undominated(&pts).len(), 200);
-        let t = std::time::Instant::now();
-        let hv = hypervolume(&pts, &[0.0; 8]);
-        let took = t.elapsed();
+        // Counted work, not time: the exact computation fits `pareto`'s budget.
+        let hv = hypervolume_within(&pts, &[0.0; 8], EXACT_HV_BUDGET).expect("within the budget");
         assert!(hv > 0.0 && hv < 1.0, "{hv}");
-        // Generous for a debug build on a loaded machine; the release CLI is far faster.
-        assert!(took.as_secs_f64() < 20.0, "{took:?}");
+        // The estimate agrees within four of its standard errors.
+        let (est, se) = hypervolume_estimate(&pts, &[0.0; 8], 200_000);
+        assert!((est - hv).abs() < 4.0 * se, "exact {hv}, estimate {est} +- {se}");
+    }
+
+    #[test]
+    fn past_its_budget_the_report_estimates_and_says_so() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(14);
+        for m in [3, 5] {
+            let pts: Vec<Vec<f64>> = (0..11).map(|_| (0..m).map(|_| rng.random_range(0.1..1.0)).collect()).collect();
+            let r = vec![0.0; m];
+            let inp = ParetoInput { points: pts.clone(), reference: r.clone(), utility_weights: None };
+            let exact = inp.report();
+            assert_eq!((exact.hypervolume_method, exact.hypervolume), ("exact", hypervolume(&pts, &r)));
+            let est = inp.report_within(10, 100_000);
+            assert_eq!(est.hypervolume_method, "monte-carlo");
+            let se = est.hypervolume_stderr.unwrap();
+            assert!(se > 0.0 && (est.hypervolume - exact.hypervolume).abs() < 4.0 * se, "{exact:?} {est:?}");
+            assert_eq!(est.undominated, exact.undominated);
+            assert!(est.text(&inp).contains("Monte Carlo estimate over 100000 samples"));
+        }
+        let many = format!("{{\"points\": [{}], \"reference\": [0]}}", vec!["[1]"; MAX_POINTS + 1].join(","));
+        assert_eq!(ParetoInput::parse(&many).unwrap_err(), ParetoError::TooMany(MAX_POINTS + 1));
     }
 
     #[test]
@@ -411,6 +526,16 @@ mod tests {
             assert!(!e.contains('\n'), "{e}");
         }
         let ok = ParetoInput::parse(r#"{"points": [[1, 2], [2, 1]], "reference": [0, 0]}"#).unwrap();
-        assert_eq!(ok.report(), ParetoReport { undominated: vec![0, 1], hypervolume: 3.0, eum: None });
+        assert_eq!(
+            ok.report(),
+            ParetoReport {
+                undominated: vec![0, 1],
+                hypervolume: 3.0,
+                hypervolume_method: "exact",
+                hypervolume_samples: None,
+                hypervolume_stderr: None,
+                eum: None
+            }
+        );
     }
 }

@@ -119,6 +119,10 @@ pub fn flag_args(key: &str, v: &serde_json::Value, at: &str) -> Result<Vec<Strin
     })
 }
 
+/// The most cells a plan may have: 10,000 (the committed matrix has under 200; each cell is a
+/// training run with a folder of its own).
+pub const MAX_CELLS: usize = 10_000;
+
 impl Plan {
     /// Parses the plan's JSON and checks its shape (the flags themselves are checked against
     /// `train`'s parser by the caller).
@@ -155,6 +159,14 @@ impl Plan {
         }
         if plan.eval.episodes == 0 {
             return Err(SweepError::Plan("plan: eval.episodes must be at least 1".into()));
+        }
+        // The grid's product, counted before it is built (a million cells would take minutes
+        // to check and a folder each).
+        let n = plan.grid.values().try_fold(1usize, |n, v| n.checked_mul(v.len()).filter(|&n| n <= MAX_CELLS));
+        if n.is_none() {
+            return Err(SweepError::Plan(format!(
+                "plan: the grid has more than {MAX_CELLS} cells; split it into several plans"
+            )));
         }
         Ok(plan)
     }
