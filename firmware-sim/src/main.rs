@@ -245,16 +245,13 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let names: Vec<&str> = fw.policy().objectives().iter().map(|o| o.name).collect();
-    let want: Vec<&str> = env.objectives().iter().map(|o| o.name).collect();
-    if let Some(i) = (0..names.len().min(want.len())).find(|&i| names[i] != want[i]) {
-        eprintln!(
-            "error: {}'s objective {i} is '{}' where {} has '{}'; a policy for another robot is refused",
-            blob.display(),
-            mow_train::text::shown(names[i]),
-            env.gym_id(),
-            want[i]
-        );
+    // Every member of a set, not only the one that boots: `--preference` may select any.
+    use firmware_sim::host::{ACT, OBJ, OBS, WIDTH};
+    let checked = mow_policy::Policy::<OBS, ACT, WIDTH, OBJ>::from_blob(&bytes)
+        .map_err(|e| e.to_string())
+        .and_then(|mut probe| env.check_policy(&mut probe));
+    if let Err(why) = checked {
+        eprintln!("error: {}: {why}; a policy for another robot is refused", blob.display());
         return ExitCode::from(2);
     }
     let mut plant = match MujocoPlant::new(env) {

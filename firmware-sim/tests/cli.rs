@@ -101,7 +101,15 @@ fn report_has_the_documented_shape_and_bad_blobs_exit_2() {
     let renamed = patched(b"qctrl", b"qcost");
     let (code, _, err) = run(&["--env", "humanoid", "--episodes", "1"], &renamed);
     assert_eq!(code, 2, "{err}");
-    assert!(err.contains("objective 3 is 'qcost' where Humanoid-v5 has 'qctrl'"), "{err}");
+    assert!(
+        err.contains("objectives are [mel, mer, lvel, qcost, qim] where Humanoid-v5 has [mel, mer, lvel, qctrl, qim]"),
+        "{err}"
+    );
+    // An objective named twice (mer renamed mel) is refused too.
+    let doubled = patched(b"mer", b"mel");
+    let (code, _, err) = run(&["--env", "humanoid", "--episodes", "1"], &doubled);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("[mel, mel, lvel, qctrl, qim]") && err.contains("another robot"), "{err}");
     let (code, out, err) = run(&["--episodes", "1", "--json"], &blob);
     assert_eq!(code, 0, "{err}");
     assert!(out.contains("\"env\":\"humanoid\""), "the env inferred from the blob: {out}");
@@ -239,6 +247,21 @@ fn preferences_select_and_switch_policies_of_a_set() {
         assert_eq!(code, 2, "{args:?}: {err}");
         assert!(err.starts_with("error: ") && err.contains("preference"), "{err}");
     }
+    // A set whose second member is of another robot (its env id changed in place, CRC resealed)
+    // is refused before it boots, though the first member is this robot's: `--preference` could
+    // select the other.
+    let mut bytes = std::fs::read(blob).unwrap();
+    let id = b"Humanoid-v5";
+    let at: Vec<usize> = (0..bytes.len() - id.len()).filter(|&i| &bytes[i..i + id.len()] == id).collect();
+    assert!(at.len() >= 2, "each member names its robot");
+    bytes[at[at.len() - 1]..at[at.len() - 1] + id.len()].copy_from_slice(b"Pendulum-v5");
+    let crc = mow_core::blob::crc32(&bytes[16..]);
+    bytes[12..16].copy_from_slice(&crc.to_le_bytes());
+    let mixed = dir.path().join("mixed.blob");
+    std::fs::write(&mixed, &bytes).unwrap();
+    let (code, _, err) = run(&["--env", "humanoid", "--episodes", "1", "--preference", "0,1,0,0,0"], &mixed);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("policy 1 of the set is for 'Pendulum-v5'"), "{err}");
     // One plain policy has no preference: refused as `mow-train eval` refuses it.
     let one = std::path::Path::new(&d("a")).join("one.blob");
     let o = Command::new(&mt).args(["export", "--run", &d("a"), "--out"]).arg(&one).output().unwrap();

@@ -52,37 +52,9 @@ pub fn run_episode(policy: &mut HostPolicy<'_>, env: &mut Env, seed: u64) -> Res
     }
 }
 
-/// The blob is for `robot`, every member of a set too: the same robot id and the same
-/// objectives, by name and in order (a blob whose objectives were renamed or reordered, or a set
-/// with a member of another robot, is refused before any episode).
-/// It selects each member in turn, then selects again the one that was selected (whose
-/// preference it resets to uniform).
+/// The blob is for `robot`, every member of a set too ([`Robot::check_policy`]).
 pub fn check_identity(p: &mut HostPolicy<'_>, robot: Robot) -> Result<(), EvalFailure> {
-    let want: Vec<&str> = robot.objectives().iter().map(|o| o.name).collect();
-    let selected = p.selected();
-    for i in 0..p.policy_count() {
-        p.select_index(i).map_err(EvalFailure::Policy)?;
-        let id = p.provenance().env_id;
-        let member = if p.policy_count() > 1 { format!("policy {i} of the set") } else { "the blob".to_string() };
-        if Robot::from_blob_id(id).ok() != Some(robot) {
-            return Err(EvalFailure::UnknownEnv(format!(
-                "{member} is for '{}', not {}",
-                crate::text::shown(id),
-                robot.gym_id()
-            )));
-        }
-        let have: Vec<&str> = p.objectives().iter().map(|o| o.name).collect();
-        if have != want {
-            let shown: Vec<String> = have.iter().map(|n| crate::text::shown(n)).collect();
-            return Err(EvalFailure::UnknownEnv(format!(
-                "{member}'s objectives are [{}] where {} has [{}]",
-                shown.join(", "),
-                robot.gym_id(),
-                want.join(", ")
-            )));
-        }
-    }
-    p.select_index(selected).map_err(EvalFailure::Policy)
+    robot.check_policy(p).map_err(EvalFailure::UnknownEnv)
 }
 
 /// Evaluates `blob` for `episodes` episodes on `threads` threads.

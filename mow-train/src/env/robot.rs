@@ -677,6 +677,38 @@ impl Robot {
     }
 
     /// Reads [`Robot::blob_id`]'s forms (and a plain name or id).
+    /// Whether `p` is a policy for this robot, every member of a set too: the same robot and the
+    /// same objectives, by name and in order (a blob whose objectives were renamed, doubled or
+    /// reordered, or a set with a member of another robot, is refused before it runs; the
+    /// message names the member). It selects each member in turn, then selects again the one
+    /// that was selected (whose preference it resets to uniform).
+    pub fn check_policy<const O: usize, const A: usize, const W: usize, const J: usize>(
+        self,
+        p: &mut mow_policy::Policy<'_, O, A, W, J>,
+    ) -> Result<(), String> {
+        let want: Vec<&str> = self.objectives().iter().map(|o| o.name).collect();
+        let selected = p.selected();
+        for i in 0..p.policy_count() {
+            p.select_index(i).map_err(|e| e.to_string())?;
+            let id = p.provenance().env_id;
+            let member = if p.policy_count() > 1 { format!("policy {i} of the set") } else { "the blob".to_string() };
+            if Robot::from_blob_id(id).ok() != Some(self) {
+                return Err(format!("{member} is for '{}', not {}", crate::text::shown(id), self.gym_id()));
+            }
+            let have: Vec<&str> = p.objectives().iter().map(|o| o.name).collect();
+            if have != want {
+                let shown: Vec<String> = have.iter().map(|n| crate::text::shown(n)).collect();
+                return Err(format!(
+                    "{member}'s objectives are [{}] where {} has [{}]",
+                    shown.join(", "),
+                    self.gym_id(),
+                    want.join(", ")
+                ));
+            }
+        }
+        p.select_index(selected).map_err(|e| e.to_string())
+    }
+
     pub fn from_blob_id(s: &str) -> Result<Robot, String> {
         if s.trim_start().starts_with('{') {
             let v: serde_json::Value = serde_json::from_str(s).map_err(|e| format!("env id {s}: {e}"))?;
