@@ -343,6 +343,19 @@ fn main() -> ExitCode {
                     print!("{}", target::table(t, p));
                 }
             }
+            // The firmware holds its last action when the network's output is not finite (the
+            // only refusal left once the inputs are sanitised); the loop ran, but the blob is
+            // unusable: bad input, as `mow-train eval` and `bench-blob` say of it.
+            if report.held_actions > 0 {
+                eprintln!(
+                    "error: {}: {} (on {} of {} ticks the firmware held its last action)",
+                    blob.display(),
+                    mow_train::text::NON_FINITE_NETWORK,
+                    report.held_actions,
+                    report.ticks
+                );
+                return ExitCode::from(2);
+            }
             ExitCode::SUCCESS
         }
         Err(RunError::Target(e)) => {

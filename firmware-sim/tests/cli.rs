@@ -356,3 +356,54 @@ fn target_without_the_cross_toolchain_or_qemu_exits_3_naming_what_to_install() {
         assert!(err.contains("qemu-system-riscv32") && err.contains("qemu-system-misc"), "{err}");
     }
 }
+
+/// A blob whose network overflows (weights near f32's limit: every check of the format passes,
+/// but the actor's output is infinite) is one rule everywhere: exit 2, "non-finite", for
+/// `mow-train eval`, `mow-train bench-blob` and firmware-sim.
+#[test]
+fn a_network_that_gives_non_finite_outputs_exits_2_in_every_command() {
+    let dir = tempfile::tempdir().unwrap();
+    let mt = mow_train();
+    let good = dir.path().join("good.blob");
+    let st = Command::new(&mt)
+        .args(["export-random", "--env", "hopper", "--seed", "4", "--out"])
+        .arg(&good)
+        .output()
+        .unwrap();
+    assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+    let bytes = std::fs::read(&good).unwrap();
+    let huge: Vec<u8> = (0..1 << 16).flat_map(|_| 3e38f32.to_le_bytes()).collect();
+    let mut blob = mow_core::blob::decode(&bytes).unwrap();
+    for l in blob.actor.layers.iter_mut() {
+        let (w, b) = (l.weight.len() * 4, l.bias.len() * 4);
+        l.weight = mow_core::blob::Floats::from_le_bytes(&huge[..w]).unwrap();
+        l.bias = mow_core::blob::Floats::from_le_bytes(&huge[..b]).unwrap();
+    }
+    let mut out = vec![0u8; bytes.len() + 256];
+    let n = mow_core::blob::encode(&blob, &mut out).unwrap();
+    let bad = dir.path().join("overflow.blob");
+    std::fs::write(&bad, &out[..n]).unwrap();
+    let cases: Vec<(&str, Command)> = vec![
+        ("eval", {
+            let mut c = Command::new(&mt);
+            c.args(["eval", "--episodes", "1", "--blob"]).arg(&bad);
+            c
+        }),
+        ("bench-blob", {
+            let mut c = Command::new(&mt);
+            c.args(["bench-blob", "--blob"]).arg(&bad);
+            c
+        }),
+        ("firmware-sim", {
+            let mut c = Command::new(env!("CARGO_BIN_EXE_firmware-sim"));
+            c.args(["run", "--episodes", "1", "--ticks", "20", "--blob"]).arg(&bad);
+            c
+        }),
+    ];
+    for (what, mut c) in cases {
+        let o = c.output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{what}: {err}");
+        assert!(err.contains("its network gives a non-finite output"), "{what}: {err}");
+    }
+}

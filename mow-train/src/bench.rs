@@ -529,8 +529,15 @@ pub struct BlobLatency {
 pub fn bench_blobs(blobs: &[(String, Vec<u8>)], n_obs: usize, rounds: usize) -> Result<Vec<BlobLatency>, String> {
     use crate::deploy::eval::HostPolicy;
     let first = blobs.first().ok_or("bench-blob needs at least one --blob")?;
-    let obs: Vec<Vec<f32>> =
-        crate::deploy::quantize::closed_loop_observations(&first.1, n_obs, 1000)?.into_iter().map(|(o, _)| o).collect();
+    let obs: Vec<Vec<f32>> = crate::deploy::quantize::closed_loop_observations(&first.1, n_obs, 1000)
+        .map_err(|e| format!("{}: {e}", first.0))?
+        .into_iter()
+        .map(|(o, _)| o)
+        .collect();
+    let refused = |name: &str, e: mow_policy::EvalError| match e {
+        mow_policy::EvalError::NonFiniteOutput => format!("{name}: {}", crate::text::NON_FINITE_NETWORK),
+        e => format!("{name}: {e}"),
+    };
     let mut policies: Vec<HostPolicy<'_>> = Vec::new();
     for (name, b) in blobs {
         let p = HostPolicy::from_blob(b).map_err(|e| format!("{name}: {e}"))?;
@@ -550,15 +557,16 @@ pub fn bench_blobs(blobs: &[(String, Vec<u8>)], n_obs: usize, rounds: usize) -> 
     let (mut a, mut v, mut y) = ([0.0f32; 17], [0.0f32; 8], [0.0f32; 8]);
     for _ in 0..rounds {
         for (k, p) in policies.iter_mut().enumerate() {
+            let name = &blobs[k].0;
             let (m, n) = (p.act_dim(), p.num_objectives());
             let t = Instant::now();
             for o in &obs {
-                p.act(std::hint::black_box(o), &mut a[..m]).map_err(|e| e.to_string())?;
+                p.act(std::hint::black_box(o), &mut a[..m]).map_err(|e| refused(name, e))?;
             }
             act[k].push(t.elapsed().as_nanos() as f64 / obs.len() as f64);
             let t = Instant::now();
             for o in &obs {
-                p.monitor(std::hint::black_box(o), &mut v[..n], &mut y[..n]).map_err(|e| e.to_string())?;
+                p.monitor(std::hint::black_box(o), &mut v[..n], &mut y[..n]).map_err(|e| refused(name, e))?;
             }
             mon[k].push(t.elapsed().as_nanos() as f64 / obs.len() as f64);
         }

@@ -1285,9 +1285,10 @@ fn run(cli: Cli) -> Result<(), Failure> {
             };
             let threads = threads.map(|t| t as usize).unwrap_or_else(cores);
             let eval_failure = |e: eval::EvalFailure| match e {
-                eval::EvalFailure::Blob(_) | eval::EvalFailure::UnknownEnv(_) | eval::EvalFailure::Preference(_) => {
-                    Failure::Input(e.to_string())
-                }
+                eval::EvalFailure::Blob(_)
+                | eval::EvalFailure::UnknownEnv(_)
+                | eval::EvalFailure::Preference(_)
+                | eval::EvalFailure::NonFiniteNetwork => Failure::Input(e.to_string()),
                 other => Failure::Run(other.to_string()),
             };
             if let Some(file) = preferences {

@@ -16,6 +16,11 @@ pub fn shown(text: &str) -> String {
     out
 }
 
+/// What every command says of a blob whose network gives a non-finite output (exit 2 in
+/// `eval`, `bench-blob` and firmware-sim alike).
+pub const NON_FINITE_NETWORK: &str =
+    "the blob is unusable: its network gives a non-finite output (weights too large for f32); refused";
+
 /// The largest blob any command reads: 256 MiB, above any policy the format can carry into the
 /// host's runtime (1,024-wide layers, a set of eight policies with eight critics each, f32).
 pub const MAX_BLOB_BYTES: u64 = 256 << 20;

@@ -23,6 +23,10 @@ pub enum EvalFailure {
     Env(#[from] EnvError),
     #[error("the policy refused an observation: {0}")]
     Policy(mow_policy::EvalError),
+    /// The blob passed every check of the format, but its network's output is not finite
+    /// (weights near f32's limit): bad input (exit 2), as firmware-sim and bench-blob say too.
+    #[error("{}", crate::text::NON_FINITE_NETWORK)]
+    NonFiniteNetwork,
     #[error("the preference was refused: {0}")]
     Preference(mow_policy::EvalError),
 }
@@ -40,7 +44,10 @@ pub fn run_episode(policy: &mut HostPolicy<'_>, env: &mut Env, seed: u64) -> Res
         for (o, &x) in obs32.iter_mut().zip(&obs) {
             *o = x as f32;
         }
-        policy.act(&obs32, &mut action).map_err(EvalFailure::Policy)?;
+        policy.act(&obs32, &mut action).map_err(|e| match e {
+            mow_policy::EvalError::NonFiniteOutput => EvalFailure::NonFiniteNetwork,
+            e => EvalFailure::Policy(e),
+        })?;
         for (a, &b) in action64.iter_mut().zip(&action) {
             *a = b as f64;
         }

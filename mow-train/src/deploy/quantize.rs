@@ -224,7 +224,10 @@ pub fn closed_loop_observations(blob: &[u8], steps: usize, seed: u64) -> Result<
         episode += 1;
         loop {
             let o32: Vec<f32> = obs.iter().map(|&x| x as f32).collect();
-            policy.act(&o32, &mut action).map_err(|e| e.to_string())?;
+            policy.act(&o32, &mut action).map_err(|e| match e {
+                mow_policy::EvalError::NonFiniteOutput => crate::text::NON_FINITE_NETWORK.to_string(),
+                e => e.to_string(),
+            })?;
             out.push((o32, pref.clone()));
             if out.len() >= steps {
                 break;
