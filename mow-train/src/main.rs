@@ -586,6 +586,7 @@ enum Command {
     },
     /// Make an Ed25519 key pair for signing blobs: DIR/mow.key (secret, mode 0600) and DIR/mow.pub.
     Keygen {
+        /// The folder the key pair is written into (created if missing).
         #[arg(long)]
         out: PathBuf,
         /// Replace a key pair already in DIR (its blobs then verify only against the old
@@ -1398,7 +1399,10 @@ fn run(cli: Cli) -> Result<(), Failure> {
             Ok(())
         }
         Command::Keygen { out, force } => {
-            let (sk, pk) = keys::keygen(&out, force).map_err(Failure::Input)?;
+            let (sk, pk) = keys::keygen(&out, force).map_err(|e| match e {
+                keys::KeygenError::Refused(_) => Failure::Input(e.to_string()),
+                keys::KeygenError::Io { .. } => Failure::Run(e.to_string()),
+            })?;
             let public = keys::read_public(&pk).map_err(Failure::Run)?;
             println!(
                 "wrote {} (secret, mode 0600) and {}; fingerprint {}",

@@ -1021,3 +1021,54 @@ fn devices_given_as_input_files_are_refused_at_once() {
     }
     assert!(!out.exists());
 }
+
+/// keygen into a folder that cannot be written is a failed run (exit 1), not bad input; a key
+/// already there without --force is bad input (exit 2).
+#[test]
+fn keygen_exits_1_on_an_unwritable_folder_and_2_on_an_existing_key() {
+    let (code, _, err) = run(bin().args(["keygen", "--out", "/sys/mow-keys"]));
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("/sys/mow-keys"), "{err}");
+    let dir = tempfile::tempdir().unwrap();
+    let (code, _, err) = run(bin().args(["keygen", "--out"]).arg(dir.path()));
+    assert_eq!(code, 0, "{err}");
+    let (code, _, err) = run(bin().args(["keygen", "--out"]).arg(dir.path()));
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("already holds a key"), "{err}");
+}
+
+/// A fixture whose action, observation or step list does not fit its env is malformed (exit 2
+/// naming the step), not a deviation (exit 1) nor a pass.
+#[test]
+fn a_fixture_with_a_short_action_a_short_observation_or_no_steps_exits_2() {
+    let good: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(fixture("hopper_v5.json")).unwrap()).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let cases: Vec<(&str, Box<dyn Fn(&mut serde_json::Value)>, &str)> = vec![
+        (
+            "short action",
+            Box::new(|v| v["steps"][3]["action"].as_array_mut().unwrap().truncate(1)),
+            "the action has 1 values",
+        ),
+        (
+            "long action",
+            Box::new(|v| v["steps"][3]["action"].as_array_mut().unwrap().push(0.1.into())),
+            "the action has 4 values",
+        ),
+        (
+            "short obs",
+            Box::new(|v| v["steps"][3]["obs"].as_array_mut().unwrap().truncate(2)),
+            "obs has 2 values where the env gives 11",
+        ),
+        ("no steps", Box::new(|v| v["steps"] = serde_json::json!([])), "no steps"),
+    ];
+    for (what, edit, says) in cases {
+        let mut v = good.clone();
+        edit(&mut v);
+        let p = dir.path().join("f.json");
+        std::fs::write(&p, v.to_string()).unwrap();
+        let (code, out, err) = run(bin().args(["replay", "--fixture"]).arg(&p));
+        assert_eq!(code, 2, "{what}: {out}{err}");
+        assert!(err.contains(says) && !out.contains("PASS"), "{what}: {err}");
+    }
+}

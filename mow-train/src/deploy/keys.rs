@@ -53,26 +53,35 @@ pub fn read_public(path: &Path) -> Result<[u8; 32], String> {
 
 /// Writes a fresh key pair into `dir` (created if missing); refuses to overwrite a key.
 /// Returns the two paths.
-pub fn keygen(dir: &Path, force: bool) -> Result<(PathBuf, PathBuf), String> {
+pub fn keygen(dir: &Path, force: bool) -> Result<(PathBuf, PathBuf), KeygenError> {
     use rand::TryRngCore;
     let (sk, pk) = (dir.join(SECRET_FILE), dir.join(PUBLIC_FILE));
     if dir.exists() && !dir.is_dir() {
-        return Err(format!("{} is a file; --out names the folder of the key pair", dir.display()));
+        return Err(KeygenError::Refused(format!(
+            "{} is a file; --out names the folder of the key pair",
+            dir.display()
+        )));
     }
     if (sk.exists() || pk.exists()) && !force {
-        return Err(format!(
+        return Err(KeygenError::Refused(format!(
             "{} already holds a key; pass --force to replace it (blobs it signed then verify only against the old mow.pub)",
             dir.display()
-        ));
+        )));
     }
-    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let io = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| KeygenError::Io { path, source }
+    };
+    std::fs::create_dir_all(dir).map_err(io(dir))?;
     let mut seed = [0u8; 32];
-    rand::rngs::OsRng.try_fill_bytes(&mut seed).map_err(|e| format!("no OS randomness for the key: {e}"))?;
+    rand::rngs::OsRng
+        .try_fill_bytes(&mut seed)
+        .map_err(|e| KeygenError::Io { path: dir.to_path_buf(), source: std::io::Error::other(e) })?;
     let public = mow_core::signature::public_key(&seed);
     // The new pair is written beside the old one and renamed over it: a failure on the way
     // (a full disk) leaves the old pair as it was.
     let (sk_tmp, pk_tmp) = (dir.join(format!("{SECRET_FILE}.tmp")), dir.join(format!("{PUBLIC_FILE}.tmp")));
-    let put = |path: &Path, text: String, mode: u32| -> Result<(), String> {
+    let put = |path: &Path, text: String, mode: u32| -> Result<(), KeygenError> {
         use std::io::Write;
         let _ = std::fs::remove_file(path); // a temporary left by a killed keygen
         let mut opts = std::fs::OpenOptions::new();
@@ -82,15 +91,26 @@ pub fn keygen(dir: &Path, force: bool) -> Result<(PathBuf, PathBuf), String> {
             use std::os::unix::fs::OpenOptionsExt;
             opts.mode(mode);
         }
-        let mut f = opts.open(path).map_err(|e| format!("{}: {e}", path.display()))?;
-        f.write_all(text.as_bytes()).and_then(|()| f.sync_all()).map_err(|e| format!("{}: {e}", path.display()))
+        let mut f = opts.open(path).map_err(io(path))?;
+        f.write_all(text.as_bytes()).and_then(|()| f.sync_all()).map_err(io(path))
     };
     put(&sk_tmp, format!("{}\n", hex(&seed)), 0o600)?;
     put(&pk_tmp, format!("{}\n", hex(&public)), 0o644)?;
     for (tmp, path) in [(&sk_tmp, &sk), (&pk_tmp, &pk)] {
-        std::fs::rename(tmp, path).map_err(|e| format!("{}: {e}", path.display()))?;
+        std::fs::rename(tmp, path).map_err(io(path))?;
     }
     Ok((sk, pk))
+}
+
+/// Why `keygen` wrote no key pair.
+#[derive(Debug, thiserror::Error)]
+pub enum KeygenError {
+    /// `--out` is a file, or already holds a key without `--force` (exit 2).
+    #[error("{0}")]
+    Refused(String),
+    /// The folder could not be written (a read-only file system, a full disk; exit 1).
+    #[error("{}: {source}", path.display())]
+    Io { path: PathBuf, source: std::io::Error },
 }
 
 /// `blob` followed by its signature trailer under the secret `seed` (refused: a seed that is

@@ -126,6 +126,9 @@ fn json_f64(x: f64) -> Value {
 #[derive(Default)]
 struct Deviations {
     fields: BTreeMap<String, FieldDeviation>,
+    /// The first recorded field whose length is not the env's: the fixture is malformed (it was
+    /// recorded from another env or edited), not a numeric deviation.
+    wrong_length: Option<String>,
 }
 
 impl Deviations {
@@ -137,6 +140,15 @@ impl Deviations {
             worst_at: at,
         });
         let dev = if got.len() != want.len() {
+            if self.wrong_length.is_none() {
+                self.wrong_length = Some(format!(
+                    "episode {} step {}: {field} has {} values where the env gives {}",
+                    at.0,
+                    at.1,
+                    want.len(),
+                    got.len()
+                ));
+            }
             f64::INFINITY
         } else {
             got.iter().zip(want).map(|(&g, &w)| rel_dev(g, w)).fold(0.0, f64::max)
@@ -416,6 +428,14 @@ pub fn replay_value(path: &Path, root: &Value) -> Result<ReplayReport, FixtureEr
             }
             let at = (id, k);
             let action = ctx.nums(ctx.get(s, "action", &what)?, "action")?;
+            if action.len() != env.act_dim() {
+                return Err(ctx.err(format!(
+                    "{what}: the action has {} values where {} has {} actuators",
+                    action.len(),
+                    kind.gym_id(),
+                    env.act_dim()
+                )));
+            }
             let step = env.step(&action, &mut obs)?;
             let twin_step = match twin.as_mut() {
                 Some(t) => Some(t.step(&action, &mut twin_obs)?),
@@ -427,6 +447,12 @@ pub fn replay_value(path: &Path, root: &Value) -> Result<ReplayReport, FixtureEr
     }
     if let Some((&id, _)) = by_episode.iter().next() {
         return Err(ctx.err(format!("steps refer to episode {id}, which 'episodes' does not list")));
+    }
+    if let Some(what) = dev.wrong_length {
+        return Err(ctx.err(what));
+    }
+    if n_steps == 0 {
+        return Err(ctx.err("no steps: a fixture replays at least one step (nothing was compared past the reset)"));
     }
     Ok(ReplayReport {
         env_id: env_id.to_string(),
