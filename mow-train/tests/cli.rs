@@ -1072,3 +1072,19 @@ fn a_fixture_with_a_short_action_a_short_observation_or_no_steps_exits_2() {
         assert!(err.contains(says) && !out.contains("PASS"), "{what}: {err}");
     }
 }
+
+/// An output name of 255 bytes is written (its temporary's name is cut to fit); one of 256 is
+/// refused as bad input before any work.
+#[test]
+fn output_names_up_to_255_bytes_are_written_and_longer_ones_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let ok = dir.path().join(format!("{}.blob", "\u{e9}".repeat(125)));
+    let (code, _, err) = run(bin().args(["export-random", "--env", "hopper", "--out"]).arg(&ok));
+    assert_eq!(code, 0, "{err}");
+    assert!(ok.is_file());
+    let long = dir.path().join(format!("{}.blob", "a".repeat(251)));
+    let (code, _, err) = run(bin().args(["export-random", "--env", "hopper", "--out"]).arg(&long));
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("256 bytes, more than the 255"), "{err}");
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "only the first blob, no temporary");
+}

@@ -117,6 +117,11 @@ pub fn refuse_run_file(path: &Path) -> Result<(), TrainError> {
 pub fn check_output(path: &Path, force: bool) -> Result<(), TrainError> {
     refuse_run_file(path)?;
     let refused = |what: &str| Err(TrainError::Refused(format!("{}: {what}", path.display())));
+    // Linux's limit on one name (the path's last part); a longer one could never be created.
+    let name_len = path.file_name().map_or(0, |n| n.len());
+    if name_len > 255 {
+        return refused(&format!("its name is {name_len} bytes, more than the 255 a file name may have"));
+    }
     match std::fs::metadata(path) {
         Ok(m) if m.is_dir() => return refused("is a folder; --out names the file to write"),
         Ok(m) if m.is_file() && !force => {
@@ -180,8 +185,13 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), TrainError> {
     static COUNTER: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
     let n = COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let name = path.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
-    // Short enough for a 255-byte name: the output's name is cut to fit.
-    let stem: String = name.chars().take(200).collect();
+    // Short enough for a 255-byte name: the output's name is cut to at most 200 bytes (at a
+    // character boundary), leaving room for the pid, the counter and the dots.
+    let mut cut = name.len().min(200);
+    while !name.is_char_boundary(cut) {
+        cut -= 1;
+    }
+    let stem = &name[..cut];
     let tmp = path.with_file_name(format!(".{stem}.{}.{n}.tmp", std::process::id()));
     let mut f = std::fs::OpenOptions::new().write(true).create_new(true).open(&tmp).map_err(|e| io(&tmp, e))?;
     let written = f.write_all(bytes).and_then(|()| f.sync_all()).and_then(|()| std::fs::rename(&tmp, path));
@@ -460,6 +470,21 @@ mod tests {
         assert_eq!(reader.join().unwrap(), b"blob bytes");
         assert!(std::fs::symlink_metadata(&fifo).unwrap().file_type().is_fifo(), "the FIFO was replaced");
         assert!(!dir.path().join("pipe.tmp").exists());
+    }
+
+    #[test]
+    fn outputs_with_names_of_up_to_255_bytes_are_written_and_leave_no_temporary() {
+        let dir = tempfile::tempdir().unwrap();
+        // 255 ASCII bytes, 254 bytes of two-byte characters, 255 of mixed widths.
+        let names = ["a".repeat(255), "\u{e9}".repeat(127), format!("{}{}", "\u{20ac}".repeat(84), "bcd")];
+        for name in names {
+            assert!(name.len() >= 252 && name.len() <= 255, "{}", name.len());
+            let path = dir.path().join(&name);
+            write_atomically(&path, b"x").unwrap();
+            assert_eq!(std::fs::read(&path).unwrap(), b"x");
+            std::fs::remove_file(&path).unwrap();
+        }
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "a temporary was left");
     }
 
     #[test]
