@@ -225,13 +225,14 @@ fn main() -> ExitCode {
     // The blob must be for this robot: its training env and its objectives, by name.
     let blob_env_raw = fw.policy().provenance().env_id;
     // Shown escaped: no string in a blob may forge a line of what the terminal shows.
-    let blob_env = mow_train::text::shown(blob_env_raw);
+    let blob_env = mow_train::text::named(blob_env_raw);
     let env = match (env, Robot::from_blob_id(blob_env_raw)) {
         (None, Ok(e)) => e,
         (None, Err(why)) => {
             eprintln!(
-                "error: {} names its robot '{blob_env}', which this mow cannot resolve ({why}); pass --env",
-                blob.display()
+                "error: {} names its robot '{blob_env}', which this mow cannot resolve ({}); pass --env",
+                blob.display(),
+                mow_train::text::named(&why)
             );
             return ExitCode::from(2);
         }

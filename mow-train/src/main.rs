@@ -1517,11 +1517,11 @@ fn main() -> ExitCode {
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(Failure::Run(msg)) => {
-            eprintln!("error: {msg}");
+            eprintln!("error: {}", mow_train::text::error_text(&msg));
             ExitCode::from(1)
         }
         Err(Failure::Input(msg)) => {
-            eprintln!("error: {msg}");
+            eprintln!("error: {}", mow_train::text::error_text(&msg));
             ExitCode::from(2)
         }
     }

@@ -16,6 +16,11 @@ pub fn shown(text: &str) -> String {
     out
 }
 
+/// A blob's string inside a message: [`shown`], cut to 200 characters ([`clipped`]).
+pub fn named(text: &str) -> String {
+    shown(&clipped(text, 200))
+}
+
 /// What every command says of a blob whose network gives a non-finite output (exit 2 in
 /// `eval`, `bench-blob` and firmware-sim alike).
 pub const NON_FINITE_NETWORK: &str =
@@ -74,6 +79,19 @@ pub fn clipped(text: &str, max: usize) -> String {
     }
 }
 
+/// An error message as the terminal shows it: each line clipped to 2,000 characters and the
+/// whole to 40 lines, so that a name of 50 MB in a file (a plan's key, a fixture's env id)
+/// never lands whole on the terminal; what was cut is said.
+pub fn error_text(msg: &str) -> String {
+    const LINES: usize = 40;
+    let total = msg.lines().count();
+    let mut out: Vec<String> = msg.lines().take(LINES).map(|l| clipped(l, 2000)).collect();
+    if total > LINES {
+        out.push(format!("... ({} more lines)", total - LINES));
+    }
+    out.join("\n")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -97,5 +115,10 @@ mod tests {
         assert_eq!(clipped("abc", 3), "abc");
         assert_eq!(clipped("abcdef", 3), "abc... (6 bytes in all)");
         assert_eq!(clipped("ééé", 2), "éé... (6 bytes in all)");
+        let big = format!("unknown key '{}'", "x".repeat(50 << 20));
+        let shown = error_text(&big);
+        assert!(shown.len() < 2100 && shown.ends_with(&format!("({} bytes in all)", big.len())), "{}", shown.len());
+        let many: String = (0..100).map(|i| format!("line {i}\n")).collect();
+        assert!(error_text(&many).ends_with("... (60 more lines)"));
     }
 }

@@ -693,11 +693,11 @@ impl Robot {
             let id = p.provenance().env_id;
             let member = if p.policy_count() > 1 { format!("policy {i} of the set") } else { "the blob".to_string() };
             if Robot::from_blob_id(id).ok() != Some(self) {
-                return Err(format!("{member} is for '{}', not {}", crate::text::shown(id), self.gym_id()));
+                return Err(format!("{member} is for '{}', not {}", crate::text::named(id), self.gym_id()));
             }
             let have: Vec<&str> = p.objectives().iter().map(|o| o.name).collect();
             if have != want {
-                let shown: Vec<String> = have.iter().map(|n| crate::text::shown(n)).collect();
+                let shown: Vec<String> = have.iter().map(|n| crate::text::named(n)).collect();
                 return Err(format!(
                     "{member}'s objectives are [{}] where {} has [{}]",
                     shown.join(", "),
