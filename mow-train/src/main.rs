@@ -845,6 +845,9 @@ enum Failure {
     Run(String),
     /// Bad input (exit 2).
     Input(String),
+    /// A run stopped by a signal after saving itself (exit 128 + the signal: 130 for SIGINT,
+    /// 143 for SIGTERM, as a shell reports it).
+    Stopped(String, u8),
 }
 
 impl From<EnvError> for Failure {
@@ -861,6 +864,9 @@ impl From<TrainError> for Failure {
         match e {
             TrainError::Config(_) | TrainError::Refused(_) => Failure::Input(e.to_string()),
             TrainError::Env(inner) => inner.into(),
+            TrainError::Interrupted { signal, .. } => {
+                Failure::Stopped(e.to_string(), if signal == "SIGTERM" { 143 } else { 130 })
+            }
             other => Failure::Run(other.to_string()),
         }
     }
@@ -1249,6 +1255,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             );
             let mut progress = Progress::new();
             let mut tb = TbSink::open(args.tensorboard.as_deref())?;
+            runs::signals::catch_stop();
             let state = runs::start(&out, config, &mut |s, m| {
                 tb.add(m);
                 progress.update(s, m)
@@ -1263,6 +1270,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             Ok(())
         }
         Command::Resume { run, tensorboard } => {
+            runs::signals::catch_stop();
             let mut progress = Progress::new();
             let mut tb = TbSink::open(tensorboard.as_deref())?;
             let state = runs::resume(&run, &mut |s, m| {
@@ -1513,6 +1521,7 @@ fn parse_cli() -> Cli {
 }
 
 fn main() -> ExitCode {
+    mow_train::run::signals::ignore_file_size_limit();
     let cli = parse_cli();
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
@@ -1523,6 +1532,10 @@ fn main() -> ExitCode {
         Err(Failure::Input(msg)) => {
             eprintln!("error: {}", mow_train::text::error_text(&msg));
             ExitCode::from(2)
+        }
+        Err(Failure::Stopped(msg, code)) => {
+            eprintln!("{msg}");
+            ExitCode::from(code)
         }
     }
 }

@@ -1088,3 +1088,54 @@ fn output_names_up_to_255_bytes_are_written_and_longer_ones_refused() {
     assert!(err.contains("256 bytes, more than the 255"), "{err}");
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "only the first blob, no temporary");
 }
+
+/// SIGINT stops a training after the update in flight, with its checkpoint written, exit 130
+/// and the resume command; resume then finishes the run. A write past `ulimit -f` (SIGXFSZ) is
+/// an error of the write, exit 1, and a train that fails before its first checkpoint leaves no
+/// folder behind.
+#[test]
+fn sigint_saves_and_says_how_to_resume_and_a_file_size_limit_is_an_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let run_dir = dir.path().join("r");
+    let mut child = bin()
+        .args(["train", "--env", "hopper", "--steps", "409600", "--num-envs", "2", "--num-steps", "512"])
+        .args(["--threads", "1", "--checkpoint-every", "1000", "--out"])
+        .arg(&run_dir)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let lines = |p: &std::path::Path| std::fs::read_to_string(p).map(|t| t.lines().count()).unwrap_or(0);
+    let t0 = std::time::Instant::now();
+    while lines(&run_dir.join("metrics.jsonl")) < 2 {
+        assert!(t0.elapsed().as_secs() < 120, "no update in two minutes");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    // SAFETY: a signal to our own child.
+    unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{err}");
+    assert!(err.contains("stopped by SIGINT after update") && err.contains("mow-train resume --run"), "{err}");
+    let ck: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run_dir.join("checkpoint.json")).unwrap()).unwrap();
+    let at = ck["update"].as_u64().unwrap() as usize;
+    assert!(at >= 2 && at < 400, "{at}");
+    assert_eq!(lines(&run_dir.join("metrics.jsonl")), at, "the metrics end where the checkpoint is");
+    assert!(err.contains(&format!("after update {at} of 400")), "{err}");
+    // A file size limit below the first checkpoint: exit 1 naming the file, no folder left.
+    let small = dir.path().join("small");
+    let o = Command::new("bash")
+        .arg("-c")
+        .arg(format!(
+            "ulimit -f 40; exec {} train --env hopper --steps 4096 --num-envs 2 --num-steps 512 --threads 1 --out {}",
+            env!("CARGO_BIN_EXE_mow-train"),
+            small.display()
+        ))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("File too large"), "{err}");
+    assert!(!small.exists(), "a failed train left {}", small.display());
+}

@@ -40,6 +40,9 @@ pub enum TrainError {
     NonFinite { update: usize, what: &'static str },
     #[error("{0}")]
     Io(String),
+    /// A SIGINT or SIGTERM stopped the run after an update, whose checkpoint was written.
+    #[error("stopped by {signal} after update {update} of {total}; the run is saved: `{resume}` continues it")]
+    Interrupted { signal: &'static str, update: usize, total: usize, resume: String },
     /// Another process writes this run folder (its lock is held), or the folder's files
     /// disagree with each other: refused, nothing written.
     #[error("{0}")]

@@ -20,6 +20,7 @@
 
 pub mod progress;
 pub mod scheduler;
+pub mod signals;
 pub mod sweep;
 
 use std::io::Write;
@@ -351,19 +352,52 @@ fn run_loop(dir: &Path, state: &mut TrainState, progress: Progress) -> Result<()
             .map_err(|e| io(&metrics_path, e))?;
         let line = serde_json::to_string(m).map_err(|e| TrainError::Io(e.to_string()))?;
         writeln!(f, "{line}").map_err(|e| io(&metrics_path, e))?;
-        if s.update % every == 0 || s.update == total {
+        let stop = signals::stop_requested();
+        if s.update % every == 0 || s.update == total || stop.is_some() {
             save_checkpoint(dir, s)?;
         }
         progress(s, m);
-        Ok(())
-    });
-    if result.is_err() {
-        // Metrics past the last good checkpoint would describe updates the state lost.
-        if let Ok(last) = load_checkpoint(dir) {
-            cut_metrics(dir, last.update)?;
+        match stop {
+            Some(signal) if s.update < total => Err(TrainError::Interrupted {
+                signal: signals::name(signal),
+                update: s.update,
+                total,
+                resume: resume_hint(dir),
+            }),
+            _ => Ok(()),
         }
+    });
+    match result {
+        Err(e @ TrainError::Interrupted { .. }) => Err(e),
+        Err(e) => {
+            // Metrics past the last good checkpoint would describe updates the state lost.
+            match load_checkpoint(dir) {
+                Ok(last) => {
+                    cut_metrics(dir, last.update)?;
+                    Err(with_resume_hint(e, dir, last.update))
+                }
+                Err(_) => Err(e),
+            }
+        }
+        ok => ok,
     }
-    result
+}
+
+/// The command that continues the run in `dir`.
+fn resume_hint(dir: &Path) -> String {
+    format!("mow-train resume --run {}", dir.display())
+}
+
+/// An I/O failure while training (a full disk, a file past `ulimit -f`) says where the run
+/// stands and how to continue it once the cause is fixed.
+fn with_resume_hint(e: TrainError, dir: &Path, update: usize) -> TrainError {
+    match e {
+        TrainError::Io(m) => TrainError::Io(format!(
+            "{m}; the run is saved at update {update}: once that is fixed, `{}` continues it",
+            resume_hint(dir)
+        )),
+        other => other,
+    }
 }
 
 /// The refusal naming the process that holds `dir`'s lock file `file` (as it named itself).
@@ -414,15 +448,35 @@ fn refuse_run_in(dir: &Path) -> Result<(), TrainError> {
 pub fn start(dir: &Path, config: PpoConfig, progress: Progress) -> Result<TrainState, TrainError> {
     config.validate()?;
     refuse_existing_run(dir)?;
+    let created = !dir.exists();
     let lock = RunLock::take(dir, "mow-train train")?;
     note_takeover(dir, &lock);
     refuse_run_in(dir)?; // again under the lock: another train may have started it
-    std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
-    let json = serde_json::to_vec_pretty(&config).map_err(|e| TrainError::Io(e.to_string()))?;
-    write_atomically(&dir.join(CONFIG), &json)?;
-    write_atomically(&dir.join(METRICS), b"")?;
-    let mut state = TrainState::new(config)?;
-    save_checkpoint(dir, &state)?;
+    // Until the first checkpoint is on disk, a failure (a model that does not load, a full
+    // disk) takes back what this call wrote: the folder is left as `train` found it, so the
+    // same `train` can be run again (there is nothing `resume` could continue).
+    let first = (|| {
+        let json = serde_json::to_vec_pretty(&config).map_err(|e| TrainError::Io(e.to_string()))?;
+        write_atomically(&dir.join(CONFIG), &json)?;
+        write_atomically(&dir.join(METRICS), b"")?;
+        let state = TrainState::new(config)?;
+        save_checkpoint(dir, &state)?;
+        Ok(state)
+    })();
+    let mut state = match first {
+        Ok(state) => state,
+        Err(e) => {
+            for f in [CONFIG, METRICS, CHECKPOINT] {
+                let _ = std::fs::remove_file(dir.join(f));
+            }
+            drop(lock);
+            if created {
+                let _ = std::fs::remove_file(dir.join(LOCK));
+                let _ = std::fs::remove_dir(dir);
+            }
+            return Err(e);
+        }
+    };
     run_loop(dir, &mut state, progress)?;
     Ok(state)
 }

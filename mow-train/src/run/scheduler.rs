@@ -79,6 +79,7 @@ fn run_cell(dir: &SweepDir, plan: &Plan, cell: &Cell, cfg: PpoConfig) -> Result<
         return Err(SweepError::Failed(format!("cell {name} is being trained by process {} on this host", l.pid)));
     }
     super::sweep::Lock::take(&cdir)?;
+    super::signals::catch_stop();
     let _ = std::fs::remove_file(cdir.join("failed.txt"));
     let result = (|| -> Result<(), SweepError> {
         let run = dir.run(name);
