@@ -67,12 +67,15 @@ fn parse_switch(s: &str) -> Result<(u64, Vec<f32>), String> {
 enum Command {
     /// Run the blob for whole episodes and print the report.
     Run {
+        /// The policy blob to boot (written by `mow-train export`).
         #[arg(long)]
         blob: PathBuf,
-        /// humanoid, humanoid-standup or mo-humanoid (the plant). Default: the env the blob was
-        /// trained on (its provenance); given, it must be that env, with the blob's objectives.
+        /// The plant: any robot mow-train knows (a shipped name, a Gymnasium id or a robot
+        /// file). Default: the robot the blob was trained on (its provenance); given, it must
+        /// be that robot, with the blob's objectives.
         #[arg(long, value_parser = parse_env)]
         env: Option<Robot>,
+        /// Episodes to run.
         #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..=100_000))]
         episodes: u64,
         /// Episode e is reset with seed + e (as `mow-train eval`).
@@ -84,6 +87,7 @@ enum Command {
         /// Pace ticks to the wall clock (default: as fast as possible on simulated time).
         #[arg(long)]
         realtime: bool,
+        /// Print the report as one JSON object instead of the table.
         #[arg(long)]
         json: bool,
         /// Gaussian sensor noise: standard deviation added to every sensor entry.

@@ -178,6 +178,7 @@ struct ConfigFlags {
     /// Total env steps.
     #[arg(long = "steps", value_name = "STEPS", value_parser = clap::value_parser!(u64).range(1..))]
     total_steps: Option<u64>,
+    /// Seed of everything random in the run: network initialisation, env resets, minibatches.
     #[arg(long)]
     seed: Option<u64>,
     /// Worker threads stepping the envs (default: all cores).
@@ -189,35 +190,46 @@ struct ConfigFlags {
     /// Steps per env per update.
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
     num_steps: Option<u64>,
+    /// Discount factor of the returns and of GAE.
     #[arg(long)]
     gamma: Option<f64>,
+    /// GAE's lambda (1: Monte Carlo returns, 0: one-step TD).
     #[arg(long)]
     gae_lambda: Option<f64>,
+    /// Adam's learning rate at the first update (annealed linearly to 0 unless --no-anneal-lr).
     #[arg(long)]
     learning_rate: Option<f32>,
     /// Keep the learning rate constant instead of annealing it linearly to 0.
     #[arg(long)]
     no_anneal_lr: bool,
+    /// Passes over each update's batch.
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1000))]
     update_epochs: Option<u64>,
+    /// Minibatches each pass splits the batch into.
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
     num_minibatches: Option<u64>,
+    /// PPO's clip range of the probability ratio.
     #[arg(long)]
     clip_coef: Option<f32>,
     /// Clip the value loss around the old values.
     #[arg(long)]
     clip_vloss: bool,
+    /// Weight of the entropy bonus in the actor's loss.
     #[arg(long)]
     ent_coef: Option<f32>,
+    /// Weight of the value loss.
     #[arg(long)]
     vf_coef: Option<f32>,
+    /// Largest global norm of a gradient step (clipped above it).
     #[arg(long)]
     max_grad_norm: Option<f32>,
     /// Do not standardise advantages per minibatch.
     #[arg(long)]
     no_norm_adv: bool,
+    /// Normalised observations are clipped to +-this.
     #[arg(long)]
     obs_clip: Option<f32>,
+    /// Normalised rewards are clipped to +-this.
     #[arg(long)]
     reward_clip: Option<f32>,
     /// Actor hidden sizes, comma-separated.
@@ -232,6 +244,7 @@ struct ConfigFlags {
     /// Initial log std of the Gaussian actor.
     #[arg(long, allow_negative_numbers = true)]
     init_log_std: Option<f32>,
+    /// Adam's epsilon.
     #[arg(long)]
     adam_eps: Option<f32>,
     /// Checkpoint every this many updates (and at the end).
@@ -504,6 +517,7 @@ enum Command {
     Train(TrainArgs),
     /// Continue a run from its last checkpoint.
     Resume {
+        /// The run folder (written by `mow-train train`).
         #[arg(long)]
         run: PathBuf,
         /// As train's --tensorboard: the resumed updates go to a new event file there.
@@ -513,6 +527,7 @@ enum Command {
     /// TensorBoard event files of a run's metrics.jsonl, afterwards (the scalars
     /// `train --tensorboard` writes as it goes).
     Tensorboard {
+        /// The run folder (written by `mow-train train`).
         #[arg(long)]
         run: PathBuf,
         /// The folder for the event file (a new file each time; nothing is replaced).
@@ -521,17 +536,22 @@ enum Command {
     },
     /// Evaluate the deterministic policy of a run (its last checkpoint) or of a blob.
     Eval {
+        /// The run folder (written by `mow-train train`).
         #[arg(long, conflicts_with = "blob", required_unless_present = "blob")]
         run: Option<PathBuf>,
+        /// The policy blob (written by `mow-train export`).
         #[arg(long)]
         blob: Option<PathBuf>,
+        /// Evaluation episodes.
         #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u64).range(1..=100_000))]
         episodes: u64,
         /// Episode e is reset with seed + e.
         #[arg(long, default_value_t = 1000)]
         seed: u64,
+        /// Worker threads (default: all cores).
         #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1024))]
         threads: Option<u64>,
+        /// Print one JSON object instead of text.
         #[arg(long)]
         json: bool,
         /// One weight per objective (comma-separated, non-negative, summing to 1): the
@@ -551,6 +571,7 @@ enum Command {
         /// A run folder; repeat for a set of several policies (e.g. a linear front plus PPO_MW).
         #[arg(long, required = true)]
         run: Vec<PathBuf>,
+        /// The blob file to write.
         #[arg(long)]
         out: PathBuf,
         /// Replace an existing output file (without it an existing file is refused, exit 2).
@@ -624,6 +645,7 @@ enum Command {
         /// Interleaved repetitions (env, raw, env, raw, ...); medians are reported.
         #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..))]
         reps: u64,
+        /// Seed of the env resets and the random actions.
         #[arg(long, default_value_t = 0)]
         seed: u64,
         /// Print one JSON object ({"rows": [...]}) instead of the table.
@@ -639,8 +661,10 @@ enum Command {
         /// Observations per round (reset seeds 1000...).
         #[arg(long, default_value_t = 2000, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
         observations: u64,
+        /// Rounds, alternating between the blobs; the median round of each is reported.
         #[arg(long, default_value_t = 9, value_parser = clap::value_parser!(u64).range(1..=1000))]
         rounds: u64,
+        /// Print one JSON object instead of text.
         #[arg(long)]
         json: bool,
     },
@@ -663,6 +687,7 @@ enum Command {
         /// --json apply; the checkpoint is read, never written.
         #[arg(long)]
         from_run: Option<PathBuf>,
+        /// Print one JSON object instead of text.
         #[arg(long)]
         json: bool,
     },
@@ -683,12 +708,14 @@ enum Command {
         /// Evaluation episodes per run (seeds --seed + e).
         #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..=10_000))]
         episodes: u64,
+        /// Evaluation episode e is reset with seed + e.
         #[arg(long, default_value_t = 1000)]
         seed: u64,
     },
     /// Linear support of a value set: undominated vectors and every corner weight with V*_S,
     /// V_US and Delta. Input: {"values": [[...]], "visited": [{"w": [...], "u": x}], "eps": e}.
     Ccs {
+        /// The JSON input file (its format is in docs/COMMANDS.md).
         #[arg(long)]
         input: PathBuf,
     },
@@ -706,6 +733,7 @@ enum Command {
         /// Judge the eval output's discounted returns (gamma 0.99) instead of the plain sums.
         #[arg(long)]
         discounted: bool,
+        /// Print one JSON object instead of text.
         #[arg(long)]
         json: bool,
     },
@@ -713,6 +741,7 @@ enum Command {
     /// undominated points, the exact hypervolume above the reference and the expected utility.
     /// Input: {"points": [[...]], "reference": [...], "utility_weights": [[...]] (optional)}.
     Pareto {
+        /// The JSON input file (its format is in docs/COMMANDS.md).
         #[arg(long)]
         input: PathBuf,
         /// Print {"undominated": [...], "hypervolume": x, "eum": x or null}.
@@ -726,6 +755,7 @@ enum Command {
         /// The matrix folder: reference.json and ENV/LABEL/{config,eval,metrics}_seedS.*.
         #[arg(long, default_value = "docs/results/matrix")]
         results: PathBuf,
+        /// The summary JSON file to write.
         #[arg(long, default_value = "docs/results/summary.json")]
         out: PathBuf,
         /// Also write the markdown tables here.
@@ -802,8 +832,10 @@ enum Command {
         /// A constructor keyword of the robot, key=value (repeatable).
         #[arg(long = "env-arg", value_parser = parse_env_arg)]
         env_arg: Vec<(String, String)>,
+        /// Seed of the random weights.
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// The blob file to write.
         #[arg(long)]
         out: PathBuf,
         /// Sign the blob with this secret key (`mow.key` from `keygen`).
@@ -825,6 +857,7 @@ enum Command {
         /// A constructor keyword of the robot, key=value (repeatable).
         #[arg(long = "env-arg", value_parser = parse_env_arg)]
         env_arg: Vec<(String, String)>,
+        /// Episodes of the uniform-random policy.
         #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u64).range(1..))]
         episodes: u64,
         /// Number of environments stepped together.
@@ -833,8 +866,10 @@ enum Command {
         /// Worker threads (default: all cores).
         #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1024))]
         threads: Option<u64>,
+        /// Episode e is reset with seed + e.
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// Print one JSON object instead of text.
         #[arg(long)]
         json: bool,
     },

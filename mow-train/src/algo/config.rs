@@ -34,7 +34,7 @@ pub enum Algo {
     PpoCcs,
     /// One fixed weight vector (`--weights`) over every objective's advantage.
     PpoLinear,
-    /// One actor conditioned on a preference drawn per episode (issue 22).
+    /// One actor conditioned on a preference drawn per episode (not in the paper).
     PpoPref,
 }
 
@@ -107,10 +107,10 @@ pub enum PrefInput {
 /// `--preset`: the configuration the flags start from.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
 pub enum Preset {
-    /// The best configuration measured ([`PpoConfig::defaults`]).
+    /// The best configuration measured (docs/TRAINING.md).
     #[default]
     Default,
-    /// Every value as the paper gives it, PPO_MW as Algorithm 2 is written ([`PpoConfig::paper`]).
+    /// Every value as the paper gives it, PPO_MW as Algorithm 2 is written.
     Paper,
 }
 

@@ -583,7 +583,7 @@ pub enum LpSolver {
     /// clarabel's interior-point method on the primal.
     #[default]
     Clarabel,
-    /// The dense two-phase simplex of [`crate::algo::simplex`] on the dual (Bland's rule),
+    /// mow's own dense two-phase simplex (algo/simplex.rs) on the dual (Bland's rule),
     /// falling back to clarabel if it ever reaches its iteration cap.
     Simplex,
 }
