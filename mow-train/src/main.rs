@@ -1574,3 +1574,39 @@ fn main() -> ExitCode {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use clap::CommandFactory;
+
+    /// Every flag of every subcommand has a help line, and no help text carries a rustdoc
+    /// link or an issue number (what a user cannot follow).
+    #[test]
+    fn every_flag_is_described_in_words_a_user_can_follow() {
+        let mut cmd = super::Cli::command();
+        cmd.build();
+        let mut missing = Vec::new();
+        for sub in cmd.get_subcommands() {
+            for a in sub.get_arguments() {
+                let id = a.get_id().as_str();
+                if id == "help" || id == "version" {
+                    continue;
+                }
+                let help = a.get_long_help().or(a.get_help()).map(|h| h.to_string()).unwrap_or_default();
+                if help.trim().is_empty() {
+                    missing.push(format!("{} --{id}", sub.get_name()));
+                }
+                let values: Vec<String> = a
+                    .get_possible_values()
+                    .iter()
+                    .filter_map(|v| v.get_help().map(|h| h.to_string()))
+                    .chain([help])
+                    .collect();
+                for h in values {
+                    assert!(!h.contains("[`") && !h.contains("issue "), "{} --{id}: {h}", sub.get_name());
+                }
+            }
+        }
+        assert!(missing.is_empty(), "flags without help: {missing:?}");
+    }
+}
