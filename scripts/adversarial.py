@@ -23,8 +23,10 @@ import tempfile
 import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-MOW = os.path.join(ROOT, "target", "release", "mow-train")
-FW = os.path.join(ROOT, "target", "release", "firmware-sim")
+# As scripts/bins.sh: MOW_BIN_DIR, else Cargo's release folder (CARGO_TARGET_DIR or target/).
+BIN = os.environ.get("MOW_BIN_DIR") or os.path.join(ROOT, os.environ.get("CARGO_TARGET_DIR", "target"), "release")
+MOW = os.path.join(BIN, "mow-train")
+FW = os.path.join(BIN, "firmware-sim")
 TINY = ["--env", "humanoid", "--steps", "512", "--num-envs", "2", "--num-steps", "256", "--num-minibatches", "2",
         "--update-epochs", "1", "--threads", "1"]
 

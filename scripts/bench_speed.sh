@@ -22,6 +22,7 @@
 # docs/results/speed/bench_train_from_run.jsonl), the regime a long run spends its time in.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
+source scripts/bins.sh
 rounds="${1:-5}"; env="${2:-humanoid}"; groups="${3:-1}"; shift $(( $# < 3 ? $# : 3 )); from_runs=("$@")
 bash scripts/setup.sh >/dev/null
 cargo build --release --locked -p mow-train >/dev/null
@@ -33,11 +34,11 @@ mkdir -p "$(dirname "$out")"
 for r in $(seq "$rounds"); do
   for g in $groups; do
     for a in ppo ppo-mw; do
-      target/release/mow-train bench-train --env "$env" --algo "$a" --updates 2 --env-groups "$g" --json | tee -a "$out"
+      "$mow" bench-train --env "$env" --algo "$a" --updates 2 --env-groups "$g" --json | tee -a "$out"
     done
   done
   for run in "${from_runs[@]}"; do
-    target/release/mow-train bench-train --from-run "$run" --updates 2 --json | tee -a "$from_out"
+    "$mow" bench-train --from-run "$run" --updates 2 --json | tee -a "$from_out"
   done
 done
 if [ "${#from_runs[@]}" -gt 0 ]; then

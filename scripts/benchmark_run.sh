@@ -9,6 +9,7 @@
 #   MOW_NICE=1 bash scripts/benchmark_run.sh [SEEDS (default "1 2 3")]
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
+source scripts/bins.sh
 if [ "${MOW_NICE:-0}" = 1 ]; then renice -n 19 $$ >/dev/null; fi
 export MOW_MATRIX_OUT=docs/results/benchmark
 out=$MOW_MATRIX_OUT
@@ -22,9 +23,9 @@ for seed in ${1:-1 2 3}; do
   for env in mo-halfcheetah mo-hopper; do
     front="$out/$env/ppo-pref/front_seed$seed.json"
     [ -f "$front" ] && continue
-    dim=$(target/release/mow-train inspect --env "$env" --json 2>/dev/null | python3 -c "import json,sys; print(len(json.load(sys.stdin)['objectives']))")
+    dim=$("$mow" inspect --env "$env" --json 2>/dev/null | python3 -c "import json,sys; print(len(json.load(sys.stdin)['objectives']))")
     python3 -c "import json; print(json.dumps(json.load(open('$out/weights.json'))['$dim']['front']))" > "runs/benchmark/front_weights_$dim.json"
-    target/release/mow-train eval --run "runs/matrix/$env/ppo-pref_seed$seed" --preferences "runs/benchmark/front_weights_$dim.json" \
+    "$mow" eval --run "runs/matrix/$env/ppo-pref_seed$seed" --preferences "runs/benchmark/front_weights_$dim.json" \
       --episodes 20 --seed 1000 --threads 1 --json > "$front.tmp" && mv "$front.tmp" "$front"
     echo "front $env ppo-pref seed $seed: $front"
   done

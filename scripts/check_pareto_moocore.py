@@ -9,6 +9,7 @@ not need moocore.
 """
 import json
 import math
+import os
 import random
 import subprocess
 import sys
@@ -18,7 +19,9 @@ import time
 import numpy as np
 import moocore
 
-mow = sys.argv[1] if len(sys.argv) > 1 else "target/release/mow-train"
+# As scripts/bins.sh: MOW_BIN_DIR, else Cargo's release folder (CARGO_TARGET_DIR or target/).
+_bin_dir = os.environ.get("MOW_BIN_DIR") or os.path.join(os.environ.get("CARGO_TARGET_DIR", "target"), "release")
+mow = sys.argv[1] if len(sys.argv) > 1 else os.path.join(_bin_dir, "mow-train")
 rng = random.Random(2026)
 cases = 0
 worst = 0.0

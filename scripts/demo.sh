@@ -11,8 +11,7 @@ set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 bash scripts/setup.sh
 cargo build --release --locked -p mow-train -p firmware-sim
-mow=target/release/mow-train
-fw=target/release/firmware-sim
+source scripts/bins.sh
 run=runs/demo
 rm -rf "$run"
 echo "Objectives of Humanoid-v5, all maximised: MEL = episode length (steps before the robot falls),"

@@ -13,7 +13,7 @@ cd "$(dirname "${BASH_SOURCE[0]}")/.."
 env="${1:?env}"; objective="${2:?objective}"; steps="${3:?steps}"; seeds="${4:?seeds}"; shift 4
 bash scripts/setup.sh >/dev/null
 cargo build --release --locked -p mow-train >/dev/null
-mow=target/release/mow-train
+source scripts/bins.sh
 algo=ppo
 prev=""
 for a in "$@"; do

@@ -21,11 +21,12 @@
 # The binary is copied to runs/matrix/bin first, so rebuilding while the matrix runs is safe.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
+source scripts/bins.sh
 jobs="${1:?job file}"; par="${2:-2}"
 bash scripts/setup.sh >/dev/null
 cargo build --release --locked -p mow-train >/dev/null
 mkdir -p runs/matrix/bin
-cp target/release/mow-train runs/matrix/bin/mow-train.new && mv runs/matrix/bin/mow-train.new runs/matrix/bin/mow-train
+cp "$mow" runs/matrix/bin/mow-train.new && mv runs/matrix/bin/mow-train.new runs/matrix/bin/mow-train
 export MOW=$PWD/runs/matrix/bin/mow-train PAR="$par" OUTROOT="${MOW_MATRIX_OUT:-docs/results/matrix}"
 if [ "${MOW_NICE:-0}" = 1 ]; then renice -n 19 $$ >/dev/null; fi
 

@@ -22,7 +22,8 @@ env="${1:?ENV}"; seed="${2:?SEED}"; k_max="${3:?K}"; steps="${4:?STEPS}"
 out="${MOW_MATRIX_OUT:?MOW_MATRIX_OUT names the results folder}"
 mkdir -p "$out/$env" runs/ols
 cargo build --release --locked -p mow-train >/dev/null
-MOW=target/release/mow-train
+source scripts/bins.sh
+MOW="$mow"
 keys=$("$MOW" inspect --env "$env" --json 2>/dev/null | python3 -c "import json,sys; print(','.join(o['key'] for o in json.load(sys.stdin)['objectives']))")
 dim=$(python3 -c "print(len('$keys'.split(',')))")
 record="$out/jobs-ols.txt"

@@ -26,6 +26,7 @@ import argparse
 import itertools
 import json
 import math
+import os
 import pathlib
 import subprocess
 import sys
@@ -117,7 +118,9 @@ def main():
     ap.add_argument("--episodes", type=int, default=20)
     ap.add_argument("--out")
     ap.add_argument("--matrix", metavar="LABEL")
-    ap.add_argument("--bin", default=str(ROOT / "target/release/mow-train"))
+    # As scripts/bins.sh: MOW_BIN_DIR, else Cargo's release folder (CARGO_TARGET_DIR or target/).
+    bin_dir = os.environ.get("MOW_BIN_DIR") or str(ROOT / os.environ.get("CARGO_TARGET_DIR", "target") / "release")
+    ap.add_argument("--bin", default=os.path.join(bin_dir, "mow-train"))
     a = ap.parse_args()
     if a.table:
         return table(a.table)

@@ -9,6 +9,7 @@
 # Prints "same: N updates" or where they differ, and exits 1 on a difference.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
+source scripts/bins.sh
 env="${1:?env}"; label="${2:?label}"; seed="${3:?seed}"; n="${4:?updates}"
 committed="docs/results/matrix/$env/$label/metrics_seed$seed.jsonl"
 [ -f "$committed" ] || { echo "no committed metrics at $committed" >&2; exit 2; }
@@ -19,7 +20,7 @@ cargo build --release --locked -p mow-train >/dev/null
 work=$(mktemp -d); trap 'kill "$pid" 2>/dev/null || true; rm -rf "$work"' EXIT
 # shellcheck disable=SC2086
 set -- $line; shift 3
-target/release/mow-train train --env "$env" --seed "$seed" "$@" --threads 1 --out "$work/run" > "$work/log" 2>&1 &
+"$mow" train --env "$env" --seed "$seed" "$@" --threads 1 --out "$work/run" > "$work/log" 2>&1 &
 pid=$!
 while kill -0 "$pid" 2>/dev/null; do
   [ -f "$work/run/metrics.jsonl" ] && [ "$(wc -l < "$work/run/metrics.jsonl")" -ge "$n" ] && break

@@ -6,11 +6,13 @@
 #   bash scripts/sweep_smoke.sh            (MOW_TRAIN=path/to/mow-train to use another binary)
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
-mow="${MOW_TRAIN:-}"
-if [ -z "$mow" ]; then
+if [ -n "${MOW_TRAIN:-}" ]; then
+  mow="$MOW_TRAIN"
+else
   bash scripts/setup.sh >/dev/null
   cargo build --release --locked -p mow-train >/dev/null
-  mow=$PWD/target/release/mow-train
+  source scripts/bins.sh
+  mow=$(realpath "$mow")
 fi
 command -v sbatch >/dev/null || { echo "sweep_smoke.sh: no sbatch on PATH (bash scripts/slurm-local.sh)" >&2; exit 3; }
 work=$(mktemp -d /tmp/mow-sweep-smoke.XXXXXX)
