@@ -298,6 +298,8 @@ pub struct RunReport {
     pub policy_count: usize,
     /// The policy running when the run started.
     pub first_policy: usize,
+    /// The preference the run started on (`--preference`, or a conditioned blob's own).
+    pub preference: Option<Vec<f32>>,
     pub switches: Vec<Switch>,
     /// Where `timing` comes from: the host's clock, or the target's instruction counts.
     pub timing_source: String,
@@ -328,6 +330,9 @@ impl RunReport {
         v["faults"] = serde_json::json!(self.faults);
         v["policy_count"] = serde_json::json!(self.policy_count);
         v["policy"] = serde_json::json!(self.first_policy);
+        if let Some(p) = &self.preference {
+            v["preference"] = serde_json::json!(p);
+        }
         v["policy_switches"] = serde_json::json!(self.switches);
         v["timing"]["source"] = serde_json::json!(self.timing_source);
         v["monitor_schedule"] = serde_json::json!(self.monitor_schedule);
@@ -361,6 +366,10 @@ impl RunReport {
             self.held_actions,
             self.saturation.iter().sum::<u64>()
         );
+        if let Some(p) = &self.preference {
+            let names: Vec<&str> = self.summary.env.objectives().iter().map(|o| o.name).collect();
+            s += &format!("preference at the start: {p:?} ({})\n", names.join(", "));
+        }
         if self.policy_count > 1 {
             s += &format!("policy {} of {} at the start", self.first_policy, self.policy_count);
             for w in &self.switches {
@@ -553,6 +562,7 @@ pub fn run(
         faults: cfg.faults.clone(),
         policy_count: fw.policy_count(),
         first_policy,
+        preference: None,
         switches,
         monitor_schedule: cfg.monitor.name(),
         timing_source: if fw.wall_clock() {

@@ -300,6 +300,22 @@ fn main() -> ExitCode {
         eprintln!("error: --preference refused: {e}");
         return ExitCode::from(2);
     }
+    // Every switch is checked before the run, on a copy of the policy: a refused one is bad
+    // input (exit 2), not a line of the JSON report of a run that exits 0.
+    for (t, w) in &preference_at {
+        let refused = HostLoop::boot_within(&bytes)
+            .map_err(|e| e.to_string())
+            .and_then(|mut probe| probe.select(w).map(|_| ()).map_err(|e| e.to_string()));
+        if let Err(e) = refused {
+            eprintln!("error: --preference-at {t}:{w:?} refused: {e}");
+            return ExitCode::from(2);
+        }
+    }
+    // The preference the run starts on: the one given, or a conditioned blob's own (uniform).
+    let start_preference: Option<Vec<f32>> = match &preference {
+        Some(w) => Some(w.0.clone()),
+        None => fw.policy().preference().map(<[f32]>::to_vec),
+    };
     preference_at.sort_by_key(|(t, _)| *t);
     let faults = Faults {
         sensor_noise,
@@ -339,7 +355,8 @@ fn main() -> ExitCode {
         }
     };
     match result {
-        Ok(report) => {
+        Ok(mut report) => {
+            report.preference = start_preference;
             if json {
                 println!("{}", report.to_json());
             } else {

@@ -306,10 +306,18 @@ fn a_conditioned_blob_takes_its_preference_at_boot_and_between_ticks() {
         assert_eq!(code, 2, "{bad}: {err}");
         assert!(err.starts_with("error: ") && err.contains("preference") && err.trim().lines().count() == 1, "{err}");
     }
-    // Refused between ticks: reported, the policy keeps its preference, the run goes on.
-    let v = sums(&["--preference", "1,0,0,0,0", "--preference-at", "5:0.5,0.6,0,0,0"]);
-    assert!(v["policy_switches"][0]["error"].as_str().unwrap().contains("sum"), "{v}");
-    assert_eq!(v["objectives"], a["objectives"]);
+    // The preference the run started on is in the report (a conditioned blob's own without
+    // --preference: uniform).
+    assert_eq!(a["preference"], serde_json::json!([1.0, 0.0, 0.0, 0.0, 0.0]));
+    assert_eq!(sums(&[])["preference"], serde_json::json!([0.2f32, 0.2f32, 0.2f32, 0.2f32, 0.2f32]));
+    let (code, out, _) = run(&["--episodes", "1", "--ticks", "5", "--preference", "1,0,0,0,0"], &blob);
+    assert_eq!(code, 0);
+    assert!(out.contains("preference at the start: [1.0, 0.0, 0.0, 0.0, 0.0]"), "{out}");
+    // A switch the policy would refuse is refused before the run: exit 2, one line, no report.
+    let (code, out, err) =
+        run(&["--episodes", "1", "--json", "--preference", "1,0,0,0,0", "--preference-at", "5:0.5,0.6,0,0,0"], &blob);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--preference-at 5:") && err.contains("sum") && out.is_empty(), "{err}");
     // Whole episodes at a preference: the controller loop and `mow-train eval` play the same
     // episodes (reset seeds 1000, 1001) and report the same objective means to the bit.
     for pref in ["1,0,0,0,0", "0.1,0.2,0.3,0.2,0.2"] {

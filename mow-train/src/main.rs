@@ -1363,10 +1363,34 @@ fn run(cli: Cli) -> Result<(), Failure> {
             let pref: Option<Vec<f32>> = preference.map(|w| w.0.iter().map(|&x| x as f32).collect());
             let summary =
                 eval::eval_blob_at(&bytes, episodes as usize, seed, threads, pref.as_deref()).map_err(eval_failure)?;
+            // The preference the policy acted on: the one given, or a conditioned blob's own
+            // default (uniform); and for a conditioned blob whether it follows it at all.
+            let acted_on: Option<Vec<f32>> = match &pref {
+                Some(p) => Some(p.clone()),
+                None => eval::HostPolicy::from_blob(&bytes).ok().and_then(|p| p.preference().map(<[f32]>::to_vec)),
+            };
+            let response = match &acted_on {
+                Some(_) => eval::pref_response(&bytes, seed, threads).map_err(eval_failure)?,
+                None => None,
+            };
             if json {
-                println!("{}", summary.to_json());
+                let mut j = summary.to_json();
+                if let Some(p) = &acted_on {
+                    j["preference"] = serde_json::json!(p);
+                }
+                if let Some(r) = &response {
+                    j["pref_response"] = r.to_json();
+                }
+                println!("{j}");
             } else {
                 print!("{}", summary.to_table());
+                if let Some(p) = &acted_on {
+                    let names: Vec<&str> = summary.env.objectives().iter().map(|o| o.name).collect();
+                    println!("preference: {p:?} ({})", names.join(", "));
+                }
+                if let Some(r) = &response {
+                    print!("{}", r.text());
+                }
             }
             Ok(())
         }

@@ -1139,3 +1139,33 @@ fn sigint_saves_and_says_how_to_resume_and_a_file_size_limit_is_an_error() {
     assert!(err.contains("File too large"), "{err}");
     assert!(!small.exists(), "a failed train left {}", small.display());
 }
+
+/// eval of a preference-conditioned run reports the preference it acted on, and a run of 2,048
+/// steps says it does not yet follow its preference (docs/TRAINING.md measures it).
+#[test]
+fn eval_reports_the_preference_and_whether_a_short_run_follows_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let run_dir = dir.path().join("pref");
+    let (code, _, err) = run(bin()
+        .args(["train", "--env", "mo-hopper", "--algo", "ppo-pref", "--steps", "2048", "--threads", "1", "--out"])
+        .arg(&run_dir));
+    assert_eq!(code, 0, "{err}");
+    let (code, out, err) =
+        run(bin().args(["eval", "--episodes", "2", "--threads", "1", "--json", "--run"]).arg(&run_dir));
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let third = 1.0f32 / 3.0;
+    assert_eq!(v["preference"], serde_json::json!([third, third, third]), "{v}");
+    let r = &v["pref_response"];
+    assert_eq!(r["follows"], false, "{r}");
+    for name in ["velocity", "height", "energy"] {
+        let o = &r["objectives"][name];
+        assert!(o["own_corner"].is_number() && o["best_other_corner"].is_number(), "{r}");
+    }
+    let (code, out, _) = run(bin()
+        .args(["eval", "--episodes", "2", "--threads", "1", "--preference", "0.2,0.3,0.5", "--run"])
+        .arg(&run_dir));
+    assert_eq!(code, 0);
+    assert!(out.contains("preference: [0.2, 0.3, 0.5] (velocity, height, energy)"), "{out}");
+    assert!(out.contains("it does not yet follow its preference (train longer)"), "{out}");
+}

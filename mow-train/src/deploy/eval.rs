@@ -133,6 +133,96 @@ pub fn eval_blob_at(
     })
 }
 
+/// Whether a preference-conditioned policy follows its preference: evaluated at each one-hot
+/// preference (objective i alone), is objective i better there than at the other one-hot
+/// preferences? `own[i]` is objective i's mean at its own corner, `others[i]` its best mean at
+/// any other corner; objective i is followed when `own[i]` beats `others[i]` by
+/// [`PREF_MARGIN`]. A run stopped early
+/// acts alike at every preference and follows none, or only by chance.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PrefResponse {
+    pub objectives: Vec<&'static str>,
+    pub own: Vec<f64>,
+    pub others: Vec<f64>,
+    /// Episodes per corner (seeds `seed..seed + episodes`).
+    pub episodes: usize,
+}
+
+/// Episodes per one-hot preference [`pref_response`] runs.
+pub const PREF_RESPONSE_EPISODES: usize = 3;
+
+/// How much better than at any other corner an objective must be at its own to count as
+/// followed: 5% (above the episode-to-episode noise of three episodes). Measured on mo-hopper
+/// (docs/TRAINING.md, "Does the policy follow its preference?"): runs of 2,048 to 65,536 steps
+/// follow one objective of three, 400,000 steps two.
+pub const PREF_MARGIN: f64 = 0.05;
+
+impl PrefResponse {
+    pub fn followed(&self) -> Vec<bool> {
+        self.own.iter().zip(&self.others).map(|(o, x)| *o > x + PREF_MARGIN * x.abs()).collect()
+    }
+
+    /// Followed on a majority of the objectives.
+    pub fn follows(&self) -> bool {
+        2 * self.followed().iter().filter(|f| **f).count() > self.own.len()
+    }
+
+    pub fn to_json(&self) -> serde_json::Value {
+        let per: serde_json::Map<String, serde_json::Value> = self
+            .objectives
+            .iter()
+            .enumerate()
+            .map(|(i, n)| {
+                (
+                    n.to_string(),
+                    serde_json::json!({"own_corner": self.own[i], "best_other_corner": self.others[i],
+                    "followed": self.followed()[i]}),
+                )
+            })
+            .collect();
+        serde_json::json!({"objectives": per, "follows": self.follows(), "episodes_per_corner": self.episodes})
+    }
+
+    /// The report's line.
+    pub fn text(&self) -> String {
+        let f = self.followed();
+        let names: Vec<String> =
+            self.objectives.iter().zip(&f).map(|(n, ok)| format!("{n} {}", if *ok { "yes" } else { "no" })).collect();
+        let verdict = if self.follows() {
+            "it follows its preference"
+        } else {
+            "it does not yet follow its preference (train longer)"
+        };
+        format!(
+            "preference response: each objective best at its own one-hot preference? {} ({} episodes a corner): {verdict}\n",
+            names.join(", "),
+            self.episodes
+        )
+    }
+}
+
+/// [`PrefResponse`] of a conditioned blob (`None` for any other).
+pub fn pref_response(blob: &[u8], seed: u64, threads: usize) -> Result<Option<PrefResponse>, EvalFailure> {
+    let policy = HostPolicy::from_blob(blob).map_err(EvalFailure::Blob)?;
+    if !policy.is_conditioned() {
+        return Ok(None);
+    }
+    let k = policy.num_objectives();
+    let mut means: Vec<Vec<f64>> = Vec::new();
+    let mut names = Vec::new();
+    for i in 0..k {
+        let corner: Vec<f32> = (0..k).map(|j| f32::from(i == j)).collect();
+        let s = eval_blob_at(blob, PREF_RESPONSE_EPISODES, seed, threads, Some(&corner))?;
+        let obj = s.objectives();
+        names = obj.iter().map(|(n, _)| *n).collect();
+        means.push(obj.iter().map(|(_, ms)| ms.mean).collect());
+    }
+    let own = (0..k).map(|i| means[i][i]).collect();
+    let others =
+        (0..k).map(|i| (0..k).filter(|&j| j != i).map(|j| means[j][i]).fold(f64::NEG_INFINITY, f64::max)).collect();
+    Ok(Some(PrefResponse { objectives: names, own, others, episodes: PREF_RESPONSE_EPISODES }))
+}
+
 #[cfg(test)]
 mod identity_tests {
     use super::*;
