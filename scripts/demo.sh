@@ -20,7 +20,8 @@ echo "  QCtrl = minus the control (energy) cost, QIm = minus the impact (contact
 echo "== 1. the environment against Gymnasium"
 "$mow" replay --fixture tests/fixtures/humanoid_v5.json | tail -1
 echo "== 2. train PPO_MW on Humanoid-v5 (12 updates, 49,152 steps)"
-echo "   each line: return = mean episode MER of the exploring (stochastic) policy; kl = how far the"
+echo "   each line: return = mean episode MER of the exploring (stochastic) policy, then every objective's"
+echo "   mean over the episodes that ended in the update; kl = how far the"
 echo "   update moved the policy; clip = share of samples PPO's clip held back; ev = how much of the"
 echo "   returns the first critic explains (1 best, 0 no better than their mean)"
 "$mow" train --env humanoid --algo ppo-mw --steps 49152 --seed 1 --out "$run"

@@ -523,6 +523,10 @@ enum Command {
         /// As train's --tensorboard: the resumed updates go to a new event file there.
         #[arg(long)]
         tensorboard: Option<PathBuf>,
+        /// Train to this many env steps in all instead of the run's own --steps: more extends
+        /// a run, a finished one too (the learning rate's annealing then runs to the new end).
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+        steps: Option<u64>,
     },
     /// TensorBoard event files of a run's metrics.jsonl, afterwards (the scalars
     /// `train --tensorboard` writes as it goes).
@@ -1268,23 +1272,20 @@ fn run(cli: Cli) -> Result<(), Failure> {
             let out = args.out.clone().expect("clap requires --out without --print-config");
             config.validate()?;
             runs::refuse_existing_run(&out)?;
+            // The steps as trained, said once: whole updates of num_envs x num_steps.
             let steps = (config.num_updates() * config.batch_size()) as u64;
-            if steps != config.total_steps {
-                eprintln!(
-                    "note: --steps {} is not a whole number of updates of {} env steps ({} envs x --num-steps {}): training {} updates, {} env steps",
-                    config.total_steps,
-                    config.batch_size(),
-                    config.num_envs,
-                    config.num_steps,
-                    config.num_updates(),
-                    steps
-                );
-            }
+            let rounded = if steps != config.total_steps {
+                format!(", --steps {} rounded up to whole updates", config.total_steps)
+            } else {
+                String::new()
+            };
             eprintln!(
-                "training {} on {} for {} steps, seed {} -> {}",
+                "training {} on {} for {steps} env steps ({} updates of {} envs x {} steps{rounded}), seed {} -> {}",
                 config.algo,
                 config.env,
-                config.total_steps,
+                config.num_updates(),
+                config.num_envs,
+                config.num_steps,
                 config.seed,
                 out.display()
             );
@@ -1304,11 +1305,39 @@ fn run(cli: Cli) -> Result<(), Failure> {
             );
             Ok(())
         }
-        Command::Resume { run, tensorboard } => {
+        Command::Resume { run, tensorboard, steps } => {
             runs::signals::catch_stop();
+            // Where it restarts, said before the first update (the checkpoint is read again,
+            // under the lock, by `resume` itself).
+            let at = runs::load_checkpoint(&run)?;
+            if let Some(n) = steps.filter(|&n| n < at.global_step) {
+                return Err(Failure::Input(format!(
+                    "--steps {n}: the run in {} has already trained {} env steps; give more to extend it",
+                    run.display(),
+                    at.global_step
+                )));
+            }
+            let total = steps.unwrap_or(at.config.total_steps);
+            eprintln!(
+                "resuming {} on {} from update {} (env step {}) of {}, to {} env steps{}",
+                at.config.algo,
+                at.config.env,
+                at.update,
+                at.global_step,
+                at.config.num_updates(),
+                total,
+                if total != at.config.total_steps {
+                    format!(" (the run's own --steps was {})", at.config.total_steps)
+                } else {
+                    String::new()
+                }
+            );
+            if steps.is_none() && at.update >= at.config.num_updates() {
+                eprintln!("note: the run is complete; `--steps N` with N above {} extends it", at.global_step);
+            }
             let mut progress = Progress::new();
             let mut tb = TbSink::open(tensorboard.as_deref())?;
-            let state = runs::resume(&run, &mut |s, m| {
+            let state = runs::resume(&run, steps, &mut |s, m| {
                 tb.add(m);
                 progress.update(s, m)
             })?;

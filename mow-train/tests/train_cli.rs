@@ -419,8 +419,18 @@ fn objective_labels_are_names_and_partial_updates_are_announced() {
         .arg(&out);
     let (code, _, err) = run(&mut c);
     assert_eq!(code, 0, "{err}");
-    assert!(err.contains("--steps 300 is not a whole number of updates of 256 env steps"), "{err}");
-    assert!(err.contains("training 2 updates, 512 env steps"), "{err}");
+    // Said once, as trained.
+    assert!(
+        err.contains("for 512 env steps (2 updates of 2 envs x 128 steps, --steps 300 rounded up to whole updates)"),
+        "{err}"
+    );
+    assert_eq!(err.matches("env steps (").count(), 1, "{err}");
+    // Every objective on the progress line, of the stochastic policy.
+    let line = err.lines().find(|l| l.starts_with("update 2/2")).expect("a progress line");
+    assert!(
+        line.contains("stochastic policy") && ["Standup", "QCtrl", "QIm"].iter().all(|l| line.contains(l)),
+        "{line}"
+    );
     let config: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("config.json")).unwrap()).unwrap();
     assert_eq!(config["objective"], "qctrl");
@@ -917,4 +927,33 @@ fn tensorboard_event_files_frame_every_update() {
     let (code, _, err) =
         run(bin().args(["tensorboard", "--run"]).arg(dir.path().join("none")).arg("--out").arg(&after));
     assert_eq!(code, 2, "{err}");
+}
+
+/// resume says where it restarts; `--steps` extends a run, a finished one too (its checkpoint
+/// and config.json agree afterwards, so every command still reads the run), and fewer steps
+/// than trained are refused.
+#[test]
+fn resume_says_where_it_restarts_and_steps_extends_a_finished_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("r");
+    let tiny = ["--env", "hopper", "--num-envs", "2", "--num-steps", "256", "--threads", "1"];
+    let (code, _, err) = run(bin().args(["train", "--steps", "2048"]).args(tiny).arg("--out").arg(&out));
+    assert_eq!(code, 0, "{err}");
+    let (code, _, err) = run(bin().args(["resume", "--run"]).arg(&out));
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("from update 4 (env step 2048) of 4") && err.contains("the run is complete"), "{err}");
+    let (code, _, err) = run(bin().args(["resume", "--steps", "4096", "--run"]).arg(&out));
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("to 4096 env steps (the run's own --steps was 2048)"), "{err}");
+    assert_eq!(metrics(&out).len(), 8);
+    assert_eq!(metrics(&out).last().unwrap()["global_step"], 4096);
+    let config: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("config.json")).unwrap()).unwrap();
+    assert_eq!(config["total_steps"], 4096);
+    let (code, _, err) = run(bin().args(["eval", "--episodes", "1", "--threads", "1", "--run"]).arg(&out));
+    assert_eq!(code, 0, "the extended run reads as one: {err}");
+    let (code, _, err) = run(bin().args(["resume", "--steps", "1000", "--run"]).arg(&out));
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("already trained 4096 env steps"), "{err}");
+    assert_eq!(metrics(&out).len(), 8, "a refused resume changed nothing");
 }

@@ -258,8 +258,9 @@ fn check_identity(dir: &Path, state: &TrainState) -> Result<(), TrainError> {
         .map_err(|e| TrainError::Refused(format!("{}: not a run configuration: {e}", path.display())))?;
     let (a, b) =
         (serde_json::to_value(&folder).unwrap_or_default(), serde_json::to_value(&state.config).unwrap_or_default());
+    // total_steps is not the run's identity: `resume --steps` extends a run.
     if let (Some(a), Some(b)) = (a.as_object(), b.as_object())
-        && let Some((k, v)) = a.iter().find(|(k, v)| b.get(*k) != Some(*v))
+        && let Some((k, v)) = a.iter().find(|(k, v)| *k != "total_steps" && b.get(*k) != Some(*v))
     {
         return Err(TrainError::Refused(format!(
             "{}: the checkpoint is of another run ({k} is {} there, {v} in config.json); refused",
@@ -481,8 +482,12 @@ pub fn start(dir: &Path, config: PpoConfig, progress: Progress) -> Result<TrainS
     Ok(state)
 }
 
-/// `mow-train resume`: continues the run in `dir` from its last checkpoint.
-pub fn resume(dir: &Path, progress: Progress) -> Result<TrainState, TrainError> {
+/// `mow-train resume`: continues the run in `dir` from its last checkpoint; with `steps`
+/// (`--steps`), to that many env steps in all, which may extend a finished run. Extending
+/// rewrites the run's `total_steps` in its checkpoint and `config.json` (the learning rate's
+/// linear annealing then runs to the new end, so it rises at the resume point); fewer steps
+/// than the run has already trained are refused.
+pub fn resume(dir: &Path, steps: Option<u64>, progress: Progress) -> Result<TrainState, TrainError> {
     if !dir.join(CHECKPOINT).exists() {
         load_checkpoint(dir)?; // its message: no run here
     }
@@ -490,8 +495,38 @@ pub fn resume(dir: &Path, progress: Progress) -> Result<TrainState, TrainError> 
     note_takeover(dir, &lock);
     let mut state = load_checkpoint(dir)?;
     cut_metrics(dir, state.update)?;
+    if let Some(n) = steps.filter(|&n| n != state.config.total_steps) {
+        if n < state.global_step {
+            return Err(TrainError::Config(format!(
+                "--steps {n}: the run in {} has already trained {} env steps; give more to extend it",
+                dir.display(),
+                state.global_step
+            )));
+        }
+        state.config.total_steps = n;
+        state.config.validate()?;
+        // The checkpoint first: a kill between the two leaves a config.json whose total_steps
+        // the next resume rewrites from the checkpoint (check_identity does not compare it).
+        save_checkpoint(dir, &state)?;
+    }
+    sync_config(dir, &state)?;
     run_loop(dir, &mut state, progress)?;
     Ok(state)
+}
+
+/// config.json's `total_steps` made the checkpoint's (a run extended by `resume --steps`).
+fn sync_config(dir: &Path, state: &TrainState) -> Result<(), TrainError> {
+    let path = dir.join(CONFIG);
+    let Ok(text) = crate::text::read_text(&path, crate::text::MAX_INPUT_BYTES) else {
+        return Ok(());
+    };
+    let held: PpoConfig =
+        serde_json::from_str(&text).map_err(|e| TrainError::Refused(format!("{}: {e}", path.display())))?;
+    if held.total_steps != state.config.total_steps {
+        let json = serde_json::to_vec_pretty(&state.config).map_err(|e| TrainError::Io(e.to_string()))?;
+        write_atomically(&path, &json)?;
+    }
+    Ok(())
 }
 
 /// Cores this process may use (the default thread count of `train`, `eval` and the sweep).

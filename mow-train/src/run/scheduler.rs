@@ -86,7 +86,7 @@ fn run_cell(dir: &SweepDir, plan: &Plan, cell: &Cell, cfg: PpoConfig) -> Result<
         let mut progress = Progress::new();
         if run.join(super::CHECKPOINT).is_file() {
             eprintln!("{name}: resuming {}", run.display());
-            super::resume(&run, &mut |s, m| progress.update(s, m))?;
+            super::resume(&run, None, &mut |s, m| progress.update(s, m))?;
         } else {
             if run.exists() {
                 // Killed before its first checkpoint: nothing to keep.
