@@ -326,6 +326,13 @@ impl RunReport {
         v["saturation_counts"] = serde_json::json!(self.saturation);
         v["rejected_inputs"] = serde_json::json!(self.rejected_inputs);
         v["held_actions"] = serde_json::json!(self.held_actions);
+        v["monitor_zero"] = self
+            .monitor
+            .iter()
+            .filter(|(_, m)| m.min == 0.0 && m.mean == 0.0)
+            .map(|(n, _)| serde_json::json!(n))
+            .collect::<Vec<_>>()
+            .into();
         v["ticks"] = serde_json::json!(self.ticks);
         v["faults"] = serde_json::json!(self.faults);
         v["policy_count"] = serde_json::json!(self.policy_count);
@@ -353,12 +360,22 @@ impl RunReport {
             self.timing_source, t.p50_ns, t.p99_ns, t.max_ns, t.budget_ns, t.deadline_misses, t.miss_reaction
         );
         s += "objective monitor Y = W V (critic units): ";
-        s += &self
-            .monitor
+        // An objective whose Y is 0 on every tick (its minimum and its mean 0) has a critic that
+        // gives 0: shown apart, with the reason, not as a row of zeros.
+        let (zero, live): (Vec<_>, Vec<_>) = self.monitor.iter().partition(|(_, m)| m.min == 0.0 && m.mean == 0.0);
+        s += &live
             .iter()
             .map(|(n, m)| format!("{n} mean {:.3} min {:.3} trend {:+.2e}/tick", m.mean, m.min, m.trend_per_tick))
             .collect::<Vec<_>>()
             .join("; ");
+        if !zero.is_empty() {
+            let names: Vec<&str> = zero.iter().map(|(n, _)| n.as_str()).collect();
+            s += &format!(
+                "{}{} read 0 on every tick: their critics give 0 (untrained; a single-objective ppo blob trains only its objective's critic)",
+                if live.is_empty() { "" } else { "; " },
+                names.join(", ")
+            );
+        }
         s += &format!(
             "\nticks {}, rejected non-finite inputs {}, held actions {}, saturated actuator-ticks {}\n",
             self.ticks,

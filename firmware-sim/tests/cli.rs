@@ -415,3 +415,19 @@ fn a_network_that_gives_non_finite_outputs_exits_2_in_every_command() {
         assert!(err.contains("its network gives a non-finite output"), "{what}: {err}");
     }
 }
+
+/// The shipped single-objective PPO blob's monitor: the four objectives whose critics were never
+/// trained are named apart, with the reason, not shown as rows of zeros.
+#[test]
+fn the_monitor_names_the_objectives_whose_critics_give_zero() {
+    let blob = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../demo/humanoid_ppo_mer_int8.blob");
+    let (code, out, err) = run(&["--episodes", "1", "--ticks", "30"], &blob);
+    assert_eq!(code, 0, "{err}");
+    let line = out.lines().find(|l| l.starts_with("objective monitor")).expect("the monitor line");
+    assert!(line.contains("mer mean") && !line.contains("mel mean"), "{line}");
+    assert!(line.contains("mel, lvel, qctrl, qim read 0 on every tick"), "{line}");
+    let (code, out, err) = run(&["--episodes", "1", "--ticks", "30", "--json"], &blob);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["monitor_zero"], serde_json::json!(["mel", "lvel", "qctrl", "qim"]));
+}
