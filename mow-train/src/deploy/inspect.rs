@@ -79,7 +79,10 @@ pub fn report(bytes: &[u8], public_key: Option<&[u8; 32]>) -> Value {
 }
 
 fn policy_json(b: &PolicyView) -> Value {
+    let labels: Vec<String> = b.objectives.iter().map(|o| o.label.to_string()).collect();
+    let words: Vec<String> = w_in_words(&labels, &w_rows(b)).lines().map(|l| l.trim().to_string()).collect();
     json!({
+        "w_in_words": words,
         "weight_type": weight_type(b),
         "dims": {
             "obs": b.obs_dim,
@@ -232,6 +235,58 @@ fn policy_table(s: &mut String, b: &PolicyView) {
         *s += &format!(" {}={v:.4}", shown(o.label));
     }
     *s += "\n";
+    let labels: Vec<String> = b.objectives.iter().map(|o| shown(o.label)).collect();
+    *s += &w_in_words(&labels, &w_rows(b));
+}
+
+/// Off-diagonal W entries at least this large are named in [`w_in_words`].
+pub const W_WORDS_MIN: f32 = 0.05;
+
+/// What W says, in words (docs/EXPLAIN.md): per row, whether the objective was trained on its
+/// own or which other objectives its marginal weight puts mass on (the paper's reading: at the
+/// margin of objective i's best policy, objective j is traded against it), the pairs with the
+/// most mass both ways, and what W does not tell.
+pub fn w_in_words(labels: &[String], w: &[Vec<f32>]) -> String {
+    let n = labels.len();
+    let mut s = String::from("what W says (row i: the objectives objective i's best policy trades at its margin):\n");
+    if (0..n).all(|i| (0..n).all(|j| (w[i][j] - f32::from(i == j)).abs() < 1e-6)) {
+        s += "  W is the identity: every objective is weighed on its own (single-objective PPO, PPO-pref, or no \
+               trade-off found); it says nothing about conflicts.\n";
+        return s;
+    }
+    for i in 0..n {
+        let mut others: Vec<(usize, f32)> =
+            (0..n).filter(|&j| j != i && w[i][j] >= W_WORDS_MIN).map(|j| (j, w[i][j])).collect();
+        others.sort_by(|a, b| b.1.total_cmp(&a.1));
+        if others.is_empty() {
+            s += &format!("  {}: on its own ({:.2}); no other objective is traded at its margin\n", labels[i], w[i][i]);
+        } else {
+            let list: Vec<String> = others.iter().map(|(j, x)| format!("{} {x:.2}", labels[*j])).collect();
+            s += &format!("  {}: {:.2} on itself, traded against {}\n", labels[i], w[i][i], list.join(", "));
+        }
+    }
+    let mut pairs: Vec<(usize, usize, f32)> =
+        (0..n).flat_map(|i| (i + 1..n).map(move |j| (i, j))).map(|(i, j)| (i, j, w[i][j] + w[j][i])).collect();
+    pairs.sort_by(|a, b| b.2.total_cmp(&a.2));
+    let top: Vec<String> = pairs
+        .iter()
+        .filter(|p| p.2 >= W_WORDS_MIN)
+        .take(3)
+        .map(|(i, j, x)| format!("{}-{} ({x:.2})", labels[*i], labels[*j]))
+        .collect();
+    let none: Vec<String> = (0..n)
+        .filter(|&i| (0..n).all(|j| j == i || (w[i][j] < W_WORDS_MIN && w[j][i] < W_WORDS_MIN)))
+        .map(|i| labels[i].clone())
+        .collect();
+    if !top.is_empty() {
+        s += &format!("  most traded pairs (W_ij + W_ji): {}\n", top.join(", "));
+    }
+    if !none.is_empty() {
+        s += &format!("  traded with no other: {}\n", none.join(", "));
+    }
+    s += "  what W does not tell: measured on Humanoid, its pair masses do not predict which objectives the trained \
+           policies' front trades (rank correlation +0.14 over ten pairs; docs/EXPLAIN.md)\n";
+    s
 }
 
 #[cfg(test)]
@@ -257,5 +312,19 @@ mod tests {
             "{text}"
         );
         assert_eq!(shown("plain Vel, m/s é"), "plain Vel, m/s é");
+    }
+
+    #[test]
+    fn w_in_words_names_each_rows_trades_the_top_pairs_and_the_identity() {
+        let l: Vec<String> = ["A", "B", "C"].iter().map(|s| s.to_string()).collect();
+        let w = vec![vec![0.7, 0.3, 0.0], vec![0.1, 0.86, 0.04], vec![0.0, 0.0, 1.0]];
+        let t = w_in_words(&l, &w);
+        assert!(t.contains("  A: 0.70 on itself, traded against B 0.30\n"), "{t}");
+        assert!(t.contains("  B: 0.86 on itself, traded against A 0.10\n"), "{t}");
+        assert!(t.contains("  C: on its own (1.00)"), "{t}");
+        assert!(t.contains("most traded pairs (W_ij + W_ji): A-B (0.40)\n"), "{t}");
+        assert!(t.contains("traded with no other: C\n") && t.contains("what W does not tell"), "{t}");
+        let id = vec![vec![1.0, 0.0, 0.0], vec![0.0, 1.0, 0.0], vec![0.0, 0.0, 1.0]];
+        assert!(w_in_words(&l, &id).contains("W is the identity"));
     }
 }
