@@ -3,11 +3,12 @@
 //!
 //! Boots the policy blob embedded at build time (`MOW_FIRMWARE_BLOB`, in flash through
 //! `include_bytes!`) into `firmware_sim::core::ControlLoop` in static RAM, then serves the
-//! processor-in-the-loop protocol (`firmware_sim::pil`) on USART1: each tick the host sends the
-//! sensor frame, the firmware runs `tick` and answers with the actuator commands, the monitor
-//! `Y = W V` and the SysTick count of the tick.
+//! processor-in-the-loop protocol (`firmware_sim::pil`) over semihosting (QEMU's stdin and
+//! stdout through the core's `bkpt 0xAB` trap): each tick the host sends the sensor frame, the
+//! firmware runs `tick` and answers with the actuator commands, the monitor `Y = W V` and the
+//! SysTick count of the tick. On a board, a UART or RTT channel goes behind `pil::Link`
+//! (README.md beside this crate).
 //!
-//! - USART1 (0x4001_1000; QEMU's first `-serial`): polled, 8N1, no interrupts.
 //! - SysTick on the core clock (168 MHz), free-running down from 2^24 - 1: the tick's count.
 //!   Under `qemu -icount shift=4` every instruction advances virtual time by 16 ns, so
 //!   instructions = counts x 10^9 / (168 MHz x 16), exact after rounding (docs/FIRMWARE.md).
