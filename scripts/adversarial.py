@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
-"""An adversarial battery against the built binaries (issue 24, item 7), run by hand:
+"""An adversarial battery against the built binaries (issues 24 and 39); the suite runs its short
+form (firmware-sim/tests/adversarial.rs), the long one is run by hand:
 
     cargo build --release --locked -p mow-train -p firmware-sim
-    python3 scripts/adversarial.py [--seed N] [--variants N] [--budget-s S]
+    python3 scripts/adversarial.py [--seed N] [--variants N] [--budget-s S] [--short]
 
 It tries the classes of bad input and fault that issue 24 lists, each with generated variants,
 and counts, per class, the cases that ended as the exit-code table of the README says (2 for
@@ -37,13 +38,14 @@ class Tally:
 
     def add(self, cls, outcome, detail=""):
         row = self.rows.setdefault(cls, {"as expected": 0, "panic": 0, "hang": 0, "wrong exit": 0, "lost data": 0,
-                                         "examples": []})
+                                         "accepted bad input": 0, "examples": []})
         row[outcome] += 1
         if outcome != "as expected" and len(row["examples"]) < 3:
             row["examples"].append(detail[:300])
 
     def bad(self):
-        return sum(r[k] for r in self.rows.values() for k in ("panic", "hang", "wrong exit", "lost data"))
+        return sum(r[k] for r in self.rows.values()
+                   for k in ("panic", "hang", "wrong exit", "lost data", "accepted bad input"))
 
 
 def run(args, timeout=60, cwd=None):
@@ -76,12 +78,210 @@ def floats(rng, n):
     return fixed + gen
 
 
+def resealed(data):
+    """A blob whose payload was edited in place, its CRC-32 (zlib's, at bytes 12..16) recomputed."""
+    import zlib
+    data = bytearray(data)
+    data[12:16] = zlib.crc32(bytes(data[16:])).to_bytes(4, "little")
+    return bytes(data)
+
+
+def patched(good, old, new):
+    """`good` with the first `old` replaced by `new` (same length), resealed."""
+    assert len(old) == len(new) and old in good
+    return resealed(good.replace(old, new, 1))
+
+
+def round_two(tally, rng, a, work, runf, blob, good, over):
+    """The classes of issue 39: redirected writes, sizes and devices, hand-edited state files,
+    identity, control characters, summary inputs, exit codes, signals."""
+    def same(path, before, cls, label):
+        now = open(path, "rb").read() if os.path.exists(path) else None
+        if now != before:
+            tally.add(cls, "lost data", f"{label}: {os.path.basename(path)} changed")
+        else:
+            tally.add(cls, "as expected")
+
+    # 9. Writes that cannot be redirected: a link planted at a temporary or at the output.
+    cls = "redirected writes"
+    ck = os.path.join(runf, "checkpoint.json")
+    cfg = os.path.join(runf, "config.json")
+    ck_before, cfg_before = open(ck, "rb").read(), open(cfg, "rb").read()
+    for i in range(max(1, a.variants)):
+        d = os.path.join(work, f"links{i}")
+        os.makedirs(d, exist_ok=True)
+        out = os.path.join(d, "o.blob")
+        for tmp in (out + ".tmp", os.path.join(d, ".o.blob.tmp")):
+            if not os.path.lexists(tmp):
+                os.symlink(ck, tmp)
+        judge(tally, cls, [MOW, "export", "--run", runf, "--out", out], 0)
+        judge(tally, cls, [MOW, "summary", "--force", "--results", os.path.join(work, "none"), "--out",
+                           os.path.join(d, "s.json")], 2)
+        link = os.path.join(d, "l.blob")
+        os.symlink(cfg, link)
+        judge(tally, cls, [MOW, "export-random", "--force", "--out", link], 0)
+        if os.path.islink(link):
+            tally.add(cls, "lost data", "export-random --force wrote through a link")
+    same(ck, ck_before, cls, "planted .tmp links")
+    same(cfg, cfg_before, cls, "--force onto a link")
+    # A run whose .lock is a link to another run's checkpoint is refused, the checkpoint kept.
+    other = os.path.join(work, "lockrun")
+    shutil.copytree(runf, other)
+    os.remove(os.path.join(other, ".lock")) if os.path.lexists(os.path.join(other, ".lock")) else None
+    os.symlink(ck, os.path.join(other, ".lock"))
+    judge(tally, cls, [MOW, "resume", "--run", other], 2)
+    same(ck, ck_before, cls, "a linked .lock")
+
+    # 10. Sizes and devices: a device or a FIFO as any input is refused at once.
+    cls = "sizes and devices"
+    fifo = os.path.join(work, "fifo")
+    os.mkfifo(fifo)
+    for dev in ("/dev/zero", fifo):
+        for args in ([MOW, "inspect", dev], [FW, "run", "--blob", dev, "--episodes", "1"],
+                     [MOW, "eval", "--blob", dev], [MOW, "replay", "--fixture", dev],
+                     [MOW, "pareto", "--input", dev], [MOW, "ccs", "--input", dev],
+                     [MOW, "sweep", "--plan", dev, "--out", os.path.join(work, "swd")],
+                     [MOW, "train", "--print-config", "--same-as", dev]):
+            judge(tally, cls, args, 2, timeout=20)
+    plan = os.path.join(work, "bigplan.json")
+    json.dump({"env": "humanoid", "steps": 512, "threads": 1,
+               "grid": {"seed": list(range(1, 1001)), "lr": list(range(1, 1001))}}, open(plan, "w"))
+    judge(tally, cls, [MOW, "sweep", "--plan", plan, "--out", os.path.join(work, "swbig")], 2, timeout=20)
+    pts = [[rng.random() for _ in range(12)] for _ in range(400)]
+    path = os.path.join(work, "p12.json")
+    json.dump({"points": pts, "reference": [0] * 12}, open(path, "w"))
+    judge(tally, cls, [MOW, "pareto", "--input", path], 0, timeout=60)
+
+    # 11. Hand-edited state files: refused naming the field, nothing written.
+    cls = "hand-edited state"
+    state = json.load(open(ck))
+    edits = [
+        lambda v: v["actor"]["params"].pop(),
+        lambda v: v["critics"].pop(),
+        lambda v: v["obs_rms"]["mean"].append(0.0),
+        lambda v: v["ret_rms"].pop(),
+        lambda v: v["actor_opt"]["m"].pop(),
+        lambda v: v["action_low"].__setitem__(0, 5.0),
+        lambda v: v["update"] and v.__setitem__("update", 10 ** 6),
+    ]
+    for i, edit in enumerate(edits[: 3 if a.short else None]):
+        d = os.path.join(work, f"edit{i}")
+        shutil.copytree(runf, d)
+        v = json.loads(json.dumps(state))
+        edit(v)
+        json.dump(v, open(os.path.join(d, "checkpoint.json"), "w"))
+        metrics_before = open(os.path.join(d, "metrics.jsonl"), "rb").read()
+        for cmd in (["resume", "--run", d], ["export", "--run", d, "--out", os.path.join(d, "x.blob")],
+                    ["bench-train", "--from-run", d, "--updates", "1"]):
+            judge(tally, cls, [MOW, *cmd], 2, timeout=120)
+        same(os.path.join(d, "metrics.jsonl"), metrics_before, cls, f"edit {i}")
+    d = os.path.join(work, "cutmetrics")
+    shutil.copytree(runf, d)
+    lines = open(os.path.join(d, "metrics.jsonl")).read().splitlines(True)
+    open(os.path.join(d, "metrics.jsonl"), "w").write("".join(lines[:1]))
+    if len(lines) > 1:
+        judge(tally, cls, [MOW, "resume", "--run", d], 2)
+
+    # 12. Identity: a blob whose robot or objectives are not the plant's.
+    cls = "identity"
+    for old, new in ((b"qctrl", b"qcost"), (b"mer", b"mel"), (b"Humanoid-v5", b"Pendulum-v5")):
+        path = os.path.join(work, f"id_{new.decode()}.blob")
+        open(path, "wb").write(patched(good, old, new))
+        judge(tally, cls, [MOW, "eval", "--episodes", "1", "--blob", path], 2)
+        judge(tally, cls, [FW, "run", "--env", "humanoid", "--episodes", "1", "--ticks", "5", "--blob", path], 2)
+
+    # 13. Control characters in a blob's strings never reach the terminal raw.
+    cls = "control characters"
+    for forged in (b"\n\x1b[", b"\x1b[2", b"\xe2\x80\xae"):
+        path = os.path.join(work, "ctl.blob")
+        open(path, "wb").write(patched(good, b"random", forged[:3] + b"dom"))
+        code, err = run([MOW, "inspect", path])
+        out = subprocess.run([MOW, "inspect", path], capture_output=True).stdout
+        if b"\x1b" in out or b"\xe2\x80\xae" in out or out.count(b"\nsignature:") + out.startswith(b"signature:") > 1:
+            tally.add(cls, "accepted bad input", f"inspect showed {forged!r} raw")
+        else:
+            tally.add(cls, "as expected")
+
+    # 14. summary counts what is there.
+    cls = "summary inputs"
+    src = os.path.join(ROOT, "docs", "results", "matrix")
+    res = os.path.join(work, "sumres")
+    os.makedirs(os.path.join(res, "humanoid", "ppo-mw"))
+    shutil.copy(os.path.join(src, "reference.json"), res)
+    for f in ("config_seed1.json", "eval_seed1.json", "metrics_seed1.jsonl"):
+        shutil.copy(os.path.join(src, "humanoid", "ppo-mw", f), os.path.join(res, "humanoid", "ppo-mw", f))
+    out = os.path.join(work, "sum.json")
+    judge(tally, cls, [MOW, "summary", "--force", "--results", res, "--out", out], 0)
+    ev = open(os.path.join(res, "humanoid", "ppo-mw", "eval_seed1.json")).read()
+    for name, body in (("eval_seed01.json", ev), ("eval_seed1.json.bak", ev),
+                       ("eval_seed1.json", ev.replace('"mean":', '"mean":1e308,"x":', 1))):
+        p = os.path.join(res, "humanoid", "ppo-mw", name)
+        keep = open(p).read() if os.path.exists(p) else None
+        open(p, "w").write(body)
+        judge(tally, cls, [MOW, "summary", "--force", "--results", res, "--out", out], 2)
+        if keep is None:
+            os.remove(p)
+        else:
+            open(p, "w").write(keep)
+    empty = os.path.join(work, "emptyres")
+    os.makedirs(empty)
+    shutil.copy(os.path.join(src, "reference.json"), empty)
+    judge(tally, cls, [MOW, "summary", "--force", "--results", empty, "--out", out], 2)
+
+    # 15. Exit codes by the table.
+    cls = "exit codes"
+    judge(tally, cls, [MOW, "keygen", "--out", "/sys/mow-keys"], 1)
+    fix = json.load(open(os.path.join(ROOT, "tests", "fixtures", "hopper_v5.json")))
+    for edit in (lambda f: f["steps"][2]["action"].pop(), lambda f: f.__setitem__("steps", [])):
+        f = json.loads(json.dumps(fix))
+        edit(f)
+        path = os.path.join(work, "fix.json")
+        json.dump(f, open(path, "w"))
+        judge(tally, cls, [MOW, "replay", "--fixture", path], 2)
+    judge(tally, cls, [MOW, "export-random", "--out", os.path.join(work, "a" * 251 + ".blob")], 2)
+    judge(tally, cls, [MOW, "replay", "--tolerance", "nan", "--fixture",
+                       os.path.join(ROOT, "tests", "fixtures", "hopper_v5.json")], 2)
+    judge(tally, cls, [FW, "run", "--episodes", "1", "--preference", "1,0,0,0,0", "--blob", blob], 2)
+
+    # 16. A signal: SIGINT saves and exits 130, the checkpoint and the metrics agree.
+    cls = "signals"
+    d = os.path.join(work, "sig")
+    p = subprocess.Popen([MOW, "train", "--env", "hopper", "--steps", "409600", "--num-envs", "2", "--num-steps", "512",
+                          "--threads", "1", "--checkpoint-every", "1000", "--out", d],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, stdin=subprocess.DEVNULL, text=True)
+    t0 = time.time()
+    while time.time() - t0 < 60:
+        m = os.path.join(d, "metrics.jsonl")
+        if os.path.exists(m) and open(m).read().count("\n") >= 2:
+            break
+        time.sleep(0.05)
+    p.send_signal(2)
+    try:
+        code = p.wait(timeout=60)
+    except subprocess.TimeoutExpired:
+        p.kill()
+        code = None
+    err = p.stderr.read()
+    if code is None:
+        tally.add(cls, "hang", "train after SIGINT")
+    elif code != 130 or "mow-train resume --run" not in err:
+        tally.add(cls, "wrong exit", f"train after SIGINT: exit {code}: {err.strip()[-200:]}")
+    else:
+        upd = json.load(open(os.path.join(d, "checkpoint.json")))["update"]
+        n = open(os.path.join(d, "metrics.jsonl")).read().count("\n")
+        tally.add(cls, "as expected" if n == upd else "lost data", f"checkpoint {upd}, metrics {n}")
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--variants", type=int, default=6, help="generated variants per class (beside the fixed ones)")
     ap.add_argument("--budget-s", type=float, default=900)
+    ap.add_argument("--short", action="store_true",
+                    help="the suite's form: one variant, the classes of issue 39 and the fast ones of issue 24")
     a = ap.parse_args()
+    if a.short:
+        a.variants = 1
     for b in (MOW, FW):
         if not os.path.exists(b):
             sys.exit(f"{b} is missing: cargo build --release --locked -p mow-train -p firmware-sim")
@@ -123,8 +323,8 @@ def main():
                        "--vf-coef": lambda x: 0 <= x < float("inf"), "--max-grad-norm": positive,
                        "--w-beta": lambda x: 0 < x <= 1, "--aols-eps": lambda x: 0 <= x < float("inf"),
                        "--marginal-floor": lambda x: 0 <= x <= 1, "--adam-eps": positive}
-        for flag, accepted in train_flags.items():
-            for v in rng.sample(floats(rng, a.variants), min(6, 12 + a.variants)):
+        for flag, accepted in (list(train_flags.items())[:2] if a.short else train_flags.items()):
+            for v in rng.sample(floats(rng, a.variants), 2 if a.short else min(6, 12 + a.variants)):
                 if over():
                     break
                 out = os.path.join(work, "t")
@@ -188,7 +388,7 @@ def main():
                 judge(tally, "damaged checkpoints", [MOW, *cmd, "--run", dmg], 2, timeout=120)
 
         # 6. Two writers of one run folder at once: one must be refused, no update twice.
-        for i in range(max(1, a.variants // 3)):
+        for i in range(0 if a.short else max(1, a.variants // 3)):
             if over():
                 break
             race = os.path.join(work, f"race{i}")
@@ -213,7 +413,7 @@ def main():
                 tally.add("two writers", "lost data", f"metrics updates {updates}")
 
         # 6b. Two trains into one new folder at once: one refused, config and checkpoint agree.
-        for i in range(max(1, a.variants // 3)):
+        for i in range(0 if a.short else max(1, a.variants // 3)):
             if over():
                 break
             twin = os.path.join(work, f"twin{i}")
@@ -290,10 +490,12 @@ def main():
             path = os.path.join(work, "p.json")
             json.dump(body, open(path, "w"))
             judge(tally, "pareto inputs", [MOW, "pareto", "--input", path], 2)
+
+        round_two(tally, rng, a, work, runf, blob, good, over)
     finally:
         shutil.rmtree(work, ignore_errors=True)
 
-    cols = ("as expected", "panic", "hang", "wrong exit", "lost data")
+    cols = ("as expected", "panic", "hang", "wrong exit", "lost data", "accepted bad input")
     print("| class | " + " | ".join(cols) + " |")
     print("|---|" + "---:|" * len(cols))
     for cls, row in tally.rows.items():
