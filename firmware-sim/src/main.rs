@@ -19,6 +19,10 @@ struct Cli {
     command: Command,
 }
 
+fn parse_monitor(s: &str) -> Result<firmware_sim::core::MonitorSchedule, String> {
+    firmware_sim::core::MonitorSchedule::parse(s).ok_or_else(|| format!("'{s}': every-tick or round-robin"))
+}
+
 fn parse_env(s: &str) -> Result<Robot, String> {
     Robot::resolve(s, &[]).map_err(|e| e.to_string())
 }
@@ -79,7 +83,7 @@ enum Command {
         #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..=100_000))]
         episodes: u64,
         /// Episode e is reset with seed + e (as `mow-train eval`).
-        #[arg(long, default_value_t = 1000)]
+        #[arg(long, default_value_t = mow_train::env::rollout::EVAL_SEED)]
         seed: u64,
         /// Stop each episode after this many ticks.
         #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
@@ -134,8 +138,8 @@ enum Command {
         /// When the on-board monitor runs its critics: every-tick (every critic each tick) or
         /// round-robin (one critic per tick in turn, Y = W V from each critic's latest value: a
         /// tick then costs the actor and one critic; actions are the same).
-        #[arg(long, default_value = "every-tick", value_parser = ["every-tick", "round-robin"])]
-        monitor: String,
+        #[arg(long, default_value = "every-tick", value_parser = parse_monitor)]
+        monitor: firmware_sim::core::MonitorSchedule,
     },
 }
 
@@ -169,7 +173,6 @@ fn main() -> ExitCode {
         target,
         monitor,
     } = parse_cli().command;
-    let monitor = firmware_sim::core::MonitorSchedule::parse(&monitor).expect("clap checked the name");
     let bytes = match mow_train::text::read_bounded(&blob, mow_train::text::MAX_BLOB_BYTES) {
         Ok(b) => b,
         Err(e) => {

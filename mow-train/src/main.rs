@@ -21,6 +21,7 @@ use mow_train::env::vector::VecEnv;
 use mow_train::env::{EnvError, Robot};
 use mow_train::run as runs;
 use mow_train::run::progress::Progress;
+use mow_train::env::rollout::{EVAL_EPISODES, EVAL_SEED};
 use mow_train::run::scheduler::{self, SweepArgs};
 use mow_train::run::sweep::SweepError;
 
@@ -547,10 +548,10 @@ enum Command {
         #[arg(long)]
         blob: Option<PathBuf>,
         /// Evaluation episodes.
-        #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u64).range(1..=100_000))]
+        #[arg(long, default_value_t = EVAL_EPISODES, value_parser = clap::value_parser!(u64).range(1..=100_000))]
         episodes: u64,
         /// Episode e is reset with seed + e.
-        #[arg(long, default_value_t = 1000)]
+        #[arg(long, default_value_t = EVAL_SEED)]
         seed: u64,
         /// Worker threads (default: all cores).
         #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1024))]
@@ -606,8 +607,8 @@ enum Command {
         format_version: Option<u16>,
         /// `blob` (for mow-policy) or `onnx` (the actor with its normaliser and action clip, for
         /// onnxruntime, tract and other ONNX tools; one f32 policy).
-        #[arg(long, default_value = "blob", value_parser = ["blob", "onnx"])]
-        format: String,
+        #[arg(long, value_enum, default_value_t = ExportFormat::Blob)]
+        format: ExportFormat,
     },
     /// Make an Ed25519 key pair for signing blobs: DIR/mow.key (secret, mode 0600) and DIR/mow.pub.
     Keygen {
@@ -713,7 +714,7 @@ enum Command {
         #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..=10_000))]
         episodes: u64,
         /// Evaluation episode e is reset with seed + e.
-        #[arg(long, default_value_t = 1000)]
+        #[arg(long, default_value_t = EVAL_SEED)]
         seed: u64,
     },
     /// Linear support of a value set: undominated vectors and every corner weight with V*_S,
@@ -784,8 +785,8 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
         /// local (cells run here, --jobs at a time) or slurm (a job array submitted with sbatch).
-        #[arg(long, default_value = "local", value_parser = ["local", "slurm"])]
-        scheduler: String,
+        #[arg(long, value_enum, default_value_t = scheduler::Scheduler::Local)]
+        scheduler: scheduler::Scheduler,
         /// Cells at a time with the local scheduler (default: cores / the plan's threads).
         #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1024))]
         jobs: Option<u64>,
@@ -877,6 +878,15 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+}
+
+/// `export --format`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum ExportFormat {
+    /// A mow policy blob, for mow-policy (docs/BLOB_FORMAT.md).
+    Blob,
+    /// An ONNX model of the actor with its normaliser and action clip (one f32 policy).
+    Onnx,
 }
 
 enum Failure {
@@ -1437,7 +1447,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             force,
         } => {
             runs::check_output(&out, force)?;
-            if format == "onnx" && sign.is_some() {
+            if format == ExportFormat::Onnx && sign.is_some() {
                 return Err(Failure::Input("--sign signs blobs; an ONNX model is not signed".into()));
             }
             let req = export::ExportRequest {
@@ -1448,7 +1458,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 eval_episodes: eval_episodes.map(|e| e as usize),
                 threads: threads.map(|t| t as usize).unwrap_or_else(cores),
                 format_version,
-                onnx: format == "onnx",
+                onnx: format == ExportFormat::Onnx,
             };
             let done = export::export(&req, env!("CARGO_PKG_VERSION")).map_err(|e| match e {
                 export::ExportError::Input(m) => Failure::Input(m),

@@ -1044,7 +1044,8 @@ fn a_fixture_with_a_short_action_a_short_observation_or_no_steps_exits_2() {
     let good: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(fixture("hopper_v5.json")).unwrap()).unwrap();
     let dir = tempfile::tempdir().unwrap();
-    let cases: Vec<(&str, Box<dyn Fn(&mut serde_json::Value)>, &str)> = vec![
+    type Edit = Box<dyn Fn(&mut serde_json::Value)>;
+    let cases: Vec<(&str, Edit, &str)> = vec![
         (
             "short action",
             Box::new(|v| v["steps"][3]["action"].as_array_mut().unwrap().truncate(1)),
@@ -1097,7 +1098,7 @@ fn output_names_up_to_255_bytes_are_written_and_longer_ones_refused() {
 fn sigint_saves_and_says_how_to_resume_and_a_file_size_limit_is_an_error() {
     let dir = tempfile::tempdir().unwrap();
     let run_dir = dir.path().join("r");
-    let mut child = bin()
+    let child = bin()
         .args(["train", "--env", "hopper", "--steps", "409600", "--num-envs", "2", "--num-steps", "512"])
         .args(["--threads", "1", "--checkpoint-every", "1000", "--out"])
         .arg(&run_dir)
@@ -1120,7 +1121,7 @@ fn sigint_saves_and_says_how_to_resume_and_a_file_size_limit_is_an_error() {
     let ck: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(run_dir.join("checkpoint.json")).unwrap()).unwrap();
     let at = ck["update"].as_u64().unwrap() as usize;
-    assert!(at >= 2 && at < 400, "{at}");
+    assert!((2..400).contains(&at), "{at}");
     assert_eq!(lines(&run_dir.join("metrics.jsonl")), at, "the metrics end where the checkpoint is");
     assert!(err.contains(&format!("after update {at} of 400")), "{err}");
     // A file size limit below the first checkpoint: exit 1 naming the file, no folder left.

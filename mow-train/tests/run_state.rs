@@ -78,7 +78,7 @@ fn resume_trains_on_from_the_checkpointed_state() {
         assert_eq!(at3.update, 3);
         // `resume` through the run folder ...
         let mut resumed = None;
-        run::resume(d, &mut |s, _| {
+        run::resume(d, None, &mut |s, _| {
             if s.update == 4 {
                 resumed = Some(s.clone());
             }

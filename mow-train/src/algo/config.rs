@@ -95,12 +95,12 @@ pub enum PrefInput {
     /// The weights as they are (each in [0, 1], summing to 1): beside 348 observations of
     /// unit spread, each varies by about 0.16 under Dirichlet(1) over 5 objectives. Configs
     /// without the field (every ppo-pref run before it) read as this.
-    #[default]
     Raw,
     /// Each weight minus its mean 1/I over its standard deviation under the sampling
     /// Dirichlet, as the observations are standardised; folded into the first layers at
     /// export, so the blob takes the raw preference. The default: the actor follows the
     /// preference with it (docs/RESULTS.md, "One actor for every trade-off").
+    #[default]
     Standardised,
 }
 
@@ -270,7 +270,7 @@ pub struct PpoConfig {
     /// `clarabel`, the interior-point solver every run before this field used (`--preset
     /// paper`, and configs without the field, so that they keep their numbers). Not in the
     /// paper, which names no solver.
-    #[serde(default)]
+    #[serde(default = "crate::algo::ols::LpSolver::legacy")]
     pub aols_solver: crate::algo::ols::LpSolver,
     /// `ppo-mw` with `aols_window`: keep the extreme weights e_i (visited at the first update,
     /// W starting as the identity) beyond the window (`--aols-pin-extremes`; the default, and
@@ -289,7 +289,7 @@ pub struct PpoConfig {
     /// layers absorb the affine map at export, so a controller passes the raw weights), or
     /// `raw`. Every other algorithm records `raw`; configs without the field read as `raw`.
     /// Not in the paper (issue 22).
-    #[serde(default)]
+    #[serde(default = "legacy_pref_input")]
     pub pref_input: PrefInput,
     /// `ppo-pref`: the share of episodes whose preference is one of `pref_anchors` (chosen
     /// uniformly) instead of a Dirichlet(`pref_alpha`) draw (`--pref-mix`; 0, the default and
@@ -640,7 +640,8 @@ impl PpoConfig {
 // What a config.json written before a field existed means (serde's defaults for the fields a
 // later build added). Not defaults: each is the value every run before the field was trained
 // with, so that an old run reads, resumes and reports as it was trained. Fields added with
-// `#[serde(default)]` (false, 0, None, clarabel) mean the type's default in the same sense.
+// `#[serde(default)]` (false, 0, None) mean the type's default in the same sense. An enum's
+// `#[default]` is the trainer's default (`PpoConfig::defaults`), never a legacy reading.
 
 /// `row_schedule`: the rows were trained one after the other (Algorithm 2) before the field.
 fn legacy_row_schedule() -> RowSchedule {
@@ -676,7 +677,33 @@ fn on_simplex(w: &[f64], n: usize) -> bool {
     w.len() == n && w.iter().all(|&x| x.is_finite() && x >= 0.0) && (w.iter().sum::<f64>() - 1.0).abs() < 1e-6
 }
 
+/// `pref_input`: the raw weights, the only input before the field.
+fn legacy_pref_input() -> PrefInput {
+    PrefInput::Raw
+}
 /// `pref_alpha`: uniform over the simplex (no ppo-pref run predates the field; kept alike).
 fn legacy_pref_alpha() -> f64 {
     1.0
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An enum's `#[default]` is the trainer's default, and a config.json written before a
+    /// field existed still reads as the value its run was trained with.
+    #[test]
+    fn enum_defaults_are_the_trainers_and_old_configs_keep_their_legacy_readings() {
+        let robot = Robot::resolve("mo-hopper", &[]).unwrap();
+        let d = PpoConfig::defaults(robot);
+        assert_eq!(crate::algo::ols::LpSolver::default(), d.aols_solver);
+        assert_eq!(PrefInput::default(), PpoConfig::preset(Preset::Default, robot, Algo::PpoPref).pref_input);
+        let mut old = serde_json::to_value(&d).unwrap();
+        let o = old.as_object_mut().unwrap();
+        o.remove("aols_solver");
+        o.remove("pref_input");
+        let read: PpoConfig = serde_json::from_value(old).unwrap();
+        assert_eq!(read.aols_solver, crate::algo::ols::LpSolver::Clarabel);
+        assert_eq!(read.pref_input, PrefInput::Raw);
+    }
 }

@@ -576,16 +576,25 @@ pub struct Visited {
 
 /// The solver of the optimistic bounds (`--aols-solver`). Both solve the same LP to about
 /// 1e-10; their last digits differ, so a run keeps the one it was started with (a config or
-/// checkpoint without the field is `Clarabel`, which every run before the choice used).
+/// checkpoint without the field is `Clarabel`, which every run before the choice used:
+/// [`LpSolver::legacy`]). `#[default]` is the trainer's default.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum LpSolver {
     /// clarabel's interior-point method on the primal.
-    #[default]
     Clarabel,
     /// mow's own dense two-phase simplex (algo/simplex.rs) on the dual (Bland's rule),
     /// falling back to clarabel if it ever reaches its iteration cap.
+    #[default]
     Simplex,
+}
+
+impl LpSolver {
+    /// What a config or AOLS state written before the choice existed used: clarabel. Not the
+    /// default, which is `Simplex` (`PpoConfig::defaults`).
+    pub fn legacy() -> LpSolver {
+        LpSolver::Clarabel
+    }
 }
 
 /// [`optimistic_value`] by the chosen solver.
@@ -825,7 +834,7 @@ pub struct Aols {
     #[serde(default)]
     pub max_visited: usize,
     /// The optimistic bounds' solver (`Clarabel` in states written before the field).
-    #[serde(default)]
+    #[serde(default = "LpSolver::legacy")]
     pub solver: LpSolver,
     /// With `max_visited`: the extreme weights e_1..e_I, the first weights every PPO_MW run
     /// visits (W starts as the identity), stay visited beyond the window and do not count

@@ -162,7 +162,7 @@ pub fn export(req: &ExportRequest, project_version: &str) -> Result<Exported, Ex
         });
         quants.push(Some(q));
     }
-    let episodes = req.eval_episodes.unwrap_or(if snapshots.len() > 1 { 20 } else { 0 });
+    let episodes = req.eval_episodes.unwrap_or(if snapshots.len() > 1 { crate::env::rollout::EVAL_EPISODES as usize } else { 0 });
     if snapshots.len() > 1 && episodes == 0 {
         return Err(ExportError::Input(
             "a set of several policies needs each one's evaluated vector: --eval-episodes must be >= 1".into(),
@@ -176,7 +176,7 @@ pub fn export(req: &ExportRequest, project_version: &str) -> Result<Exported, Ex
         }
         let one = [ExportEntry { snapshot: snap, quant: q.as_ref(), evaluated: None }];
         let blob = export_set(&one, project_version).map_err(failed("export failed"))?;
-        let summary = eval::eval_blob(&blob, episodes, 1000, req.threads).map_err(failed("evaluation"))?;
+        let summary = eval::eval_blob(&blob, episodes, crate::env::rollout::EVAL_SEED, req.threads).map_err(failed("evaluation"))?;
         evaluated.push(Some(summary.objectives().iter().map(|(_, m)| m.mean as f32).collect()));
     }
     let entries: Vec<ExportEntry> = snapshots

@@ -4,6 +4,13 @@
 
 use rand::{Rng, SeedableRng};
 
+/// The evaluation every command runs unless told otherwise (`eval`, `export`'s evaluated
+/// vectors, a sweep plan's `eval`, the benchmark's fronts): this many episodes...
+pub const EVAL_EPISODES: u64 = 20;
+/// ... episode `e` reset with seed `EVAL_SEED + e` (also `firmware-sim run`'s and `report`'s
+/// first seed), never a seed a training run's resets use.
+pub const EVAL_SEED: u64 = 1000;
+
 use crate::env::vector::VecEnv;
 use crate::env::{EnvError, Robot};
 

@@ -22,11 +22,20 @@ impl From<TrainError> for SweepError {
     }
 }
 
+/// Where a sweep's cells run (`--scheduler`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Scheduler {
+    /// Child processes on this machine, `--jobs` at a time.
+    Local,
+    /// A Slurm job array submitted with sbatch, one task per unfinished cell.
+    Slurm,
+}
+
 /// What `mow-train sweep` was asked (its flags, docs/SWEEP.md).
 pub struct SweepArgs {
     pub plan: Option<PathBuf>,
     pub out: PathBuf,
-    pub scheduler: String,
+    pub scheduler: Scheduler,
     pub jobs: Option<u64>,
     pub cell: Option<String>,
     pub dry_run: bool,
@@ -200,7 +209,7 @@ pub fn sweep(a: SweepArgs, parse: TrainParser, exe: &Path) -> Result<(), SweepEr
     let pending: Vec<&Cell> = cells.iter().map(|(c, _)| c).filter(|c| !dir.finished(&c.name)).collect();
     let abs = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
     std::fs::create_dir_all(a.out.join("logs")).map_err(|e| SweepError::Failed(format!("{}: {e}", a.out.display())))?;
-    if a.scheduler == "slurm" {
+    if a.scheduler == Scheduler::Slurm {
         let todo: Vec<String> = pending
             .iter()
             .filter(|c| dir.state(&c.name).0 != super::sweep::CellState::Running)

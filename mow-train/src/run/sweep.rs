@@ -36,10 +36,10 @@ fn io(path: &Path, e: impl std::fmt::Display) -> SweepError {
 }
 
 fn default_episodes() -> u64 {
-    20
+    crate::env::rollout::EVAL_EPISODES
 }
 fn default_eval_seed() -> u64 {
-    1000
+    crate::env::rollout::EVAL_SEED
 }
 
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
