@@ -17,11 +17,11 @@ use mow_train::deploy::policy::PolicySnapshot;
 use mow_train::deploy::{eval, export, inspect, keys};
 use mow_train::env::fixture::{self, FixtureError};
 use mow_train::env::rollout;
+use mow_train::env::rollout::{EVAL_EPISODES, EVAL_SEED};
 use mow_train::env::vector::VecEnv;
 use mow_train::env::{EnvError, Robot};
 use mow_train::run as runs;
 use mow_train::run::progress::Progress;
-use mow_train::env::rollout::{EVAL_EPISODES, EVAL_SEED};
 use mow_train::run::scheduler::{self, SweepArgs};
 use mow_train::run::sweep::SweepError;
 
@@ -1460,7 +1460,8 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 format_version,
                 onnx: format == ExportFormat::Onnx,
             };
-            let done = export::export(&req, env!("CARGO_PKG_VERSION")).map_err(|e| match e {
+            let load = |r: &Path| runs::load_checkpoint(r).map(|s| s.snapshot()).map_err(|e| e.to_string());
+            let done = export::export(&req, &load, env!("CARGO_PKG_VERSION")).map_err(|e| match e {
                 export::ExportError::Input(m) => Failure::Input(m),
                 export::ExportError::Failed(m) => Failure::Run(m),
             })?;

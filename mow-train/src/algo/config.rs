@@ -18,7 +18,7 @@
 //! The objective stays a name (`mer`, `standup`, ...): its set is the env's objective metadata
 //! (`mow_core::objectives`), checked by [`PpoConfig::validate`], not a fixed list.
 
-use crate::algo::ppo::TrainError;
+use crate::algo::error::TrainError;
 use crate::env::Robot;
 use mow_core::nn::Activation;
 
@@ -417,7 +417,7 @@ impl PpoConfig {
             objective: env.training.objective.clone().unwrap_or_else(|| env.objectives()[0].name.to_string()),
             total_steps: 1_000_000,
             seed: 1,
-            threads: crate::run::cores(),
+            threads: crate::env::cores(),
             num_envs: env.training.num_envs.unwrap_or(8),
             num_steps: 2048,
             gamma: 0.99,

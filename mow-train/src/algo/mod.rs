@@ -6,6 +6,7 @@
 //! deterministic on any thread count; every failure is a [`ppo::TrainError`], never a panic.
 
 pub mod config;
+pub mod error;
 pub mod nn;
 pub mod normalize;
 pub mod ols;

@@ -30,24 +30,7 @@ pub use crate::algo::config::{
     Algo, DEFAULT_AOLS_WINDOW, INIT_LOG_STD_RANGE, MarginalRule, PpoConfig, PrefInput, Preset, RowSchedule, ValueUnits,
 };
 
-#[derive(Debug, thiserror::Error)]
-pub enum TrainError {
-    #[error("invalid configuration: {0}")]
-    Config(String),
-    #[error(transparent)]
-    Env(#[from] EnvError),
-    #[error("training diverged at update {update}: {what} is not finite; the last good checkpoint is kept")]
-    NonFinite { update: usize, what: &'static str },
-    #[error("{0}")]
-    Io(String),
-    /// A SIGINT or SIGTERM stopped the run after an update, whose checkpoint was written.
-    #[error("stopped by {signal} after update {update} of {total}; the run is saved: `{resume}` continues it")]
-    Interrupted { signal: &'static str, update: usize, total: usize, resume: String },
-    /// Another process writes this run folder (its lock is held), or the folder's files
-    /// disagree with each other: refused, nothing written.
-    #[error("{0}")]
-    Refused(String),
-}
+pub use super::error::TrainError;
 
 /// Everything that changes while training; a checkpoint is this value.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]

@@ -68,8 +68,14 @@ fn failed<E: std::fmt::Display>(what: &str) -> impl Fn(E) -> ExportError + '_ {
     move |e| ExportError::Failed(format!("{what}: {e}"))
 }
 
-/// Builds the blob `req` asks for.
-pub fn export(req: &ExportRequest, project_version: &str) -> Result<Exported, ExportError> {
+/// Builds the blob `req` asks for. `load` reads a run's policy (`run::load_checkpoint` and its
+/// snapshot, as `export --run` does): the caller owns how runs are stored, so this module
+/// stands below the run folder's.
+pub fn export(
+    req: &ExportRequest,
+    load: &dyn Fn(&std::path::Path) -> Result<PolicySnapshot, String>,
+    project_version: &str,
+) -> Result<Exported, ExportError> {
     if req.runs.is_empty() {
         return Err(ExportError::Input("export needs at least one --run".into()));
     }
@@ -86,9 +92,7 @@ pub fn export(req: &ExportRequest, project_version: &str) -> Result<Exported, Ex
                 "--format onnx writes one f32 policy: one --run, no --quantize, no --format-version".into(),
             ));
         }
-        let snap = crate::run::load_checkpoint(&req.runs[0])
-            .map_err(|e| ExportError::Input(format!("{}: {e}", req.runs[0].display())))?
-            .snapshot();
+        let snap = load(&req.runs[0]).map_err(|e| ExportError::Input(format!("{}: {e}", req.runs[0].display())))?;
         let bytes = super::onnx::actor_onnx(&snap, project_version);
         return Ok(Exported { bytes, version: 0, evaluated: vec![None], int8: Vec::new() });
     }
@@ -106,11 +110,7 @@ pub fn export(req: &ExportRequest, project_version: &str) -> Result<Exported, Ex
     let snapshots: Vec<PolicySnapshot> = req
         .runs
         .iter()
-        .map(|r| {
-            crate::run::load_checkpoint(r)
-                .map(|s| s.snapshot())
-                .map_err(|e| ExportError::Input(format!("{}: {e}", r.display())))
-        })
+        .map(|r| load(r).map_err(|e| ExportError::Input(format!("{}: {e}", r.display()))))
         .collect::<Result<_, _>>()?;
     if req.format_version.is_some() && snapshots.iter().any(|s| s.preference_dim > 0) {
         return Err(ExportError::Input(
@@ -162,7 +162,8 @@ pub fn export(req: &ExportRequest, project_version: &str) -> Result<Exported, Ex
         });
         quants.push(Some(q));
     }
-    let episodes = req.eval_episodes.unwrap_or(if snapshots.len() > 1 { crate::env::rollout::EVAL_EPISODES as usize } else { 0 });
+    let episodes =
+        req.eval_episodes.unwrap_or(if snapshots.len() > 1 { crate::env::rollout::EVAL_EPISODES as usize } else { 0 });
     if snapshots.len() > 1 && episodes == 0 {
         return Err(ExportError::Input(
             "a set of several policies needs each one's evaluated vector: --eval-episodes must be >= 1".into(),
@@ -176,7 +177,8 @@ pub fn export(req: &ExportRequest, project_version: &str) -> Result<Exported, Ex
         }
         let one = [ExportEntry { snapshot: snap, quant: q.as_ref(), evaluated: None }];
         let blob = export_set(&one, project_version).map_err(failed("export failed"))?;
-        let summary = eval::eval_blob(&blob, episodes, crate::env::rollout::EVAL_SEED, req.threads).map_err(failed("evaluation"))?;
+        let summary = eval::eval_blob(&blob, episodes, crate::env::rollout::EVAL_SEED, req.threads)
+            .map_err(failed("evaluation"))?;
         evaluated.push(Some(summary.objectives().iter().map(|(_, m)| m.mean as f32).collect()));
     }
     let entries: Vec<ExportEntry> = snapshots

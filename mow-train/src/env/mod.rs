@@ -662,6 +662,11 @@ impl Env {
     }
 }
 
+/// Cores this process may use (the default thread count of `train`, `eval` and the sweep).
+pub fn cores() -> usize {
+    std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -529,10 +529,7 @@ fn sync_config(dir: &Path, state: &TrainState) -> Result<(), TrainError> {
     Ok(())
 }
 
-/// Cores this process may use (the default thread count of `train`, `eval` and the sweep).
-pub fn cores() -> usize {
-    std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)
-}
+pub use crate::env::cores;
 
 /// The blob of the run in `dir`, exported from its last checkpoint (what `export --run` writes).
 pub fn export_blob(dir: &Path) -> Result<Vec<u8>, TrainError> {
