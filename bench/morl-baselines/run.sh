@@ -5,7 +5,9 @@
 #   bash bench/morl-baselines/run.sh setup                    the pinned venv (once; ~6 GB, ~3 min)
 #   bash bench/morl-baselines/run.sh cell ALGO ENV SEED STEPS one cell, from scratch
 #   bash bench/morl-baselines/run.sh jobs [PARALLEL]          every cell of jobs.txt not yet done
-#                                                             (a second runner may join a first)
+#                                                             (a second runner may join a first;
+#                                                             `touch runs/peer/stop` ends it after
+#                                                             the cells at work; a new `jobs` runs)
 #
 # A cell writes docs/results/morl-baselines/ENV/ALGO/seedSEED/{front.json,front_discounted.json,
 # cell.json} (peer.py says what each holds) and its log beside them as cell.log. A cell is only
@@ -45,6 +47,7 @@ cell() {
 jobs() {
   local par="${1:-2}" claims="$root/runs/peer/claims"
   mkdir -p "$claims"
+  rm -f "$root/runs/peer/stop" # a new runner means to run
   # A claim holds its worker's pid: claims of workers that are gone (a stopped session) are
   # dropped, those of a runner still at work are kept, so a second runner may join it.
   for c in "$claims"/*; do
@@ -57,6 +60,9 @@ jobs() {
   done
   worker() {
     while true; do
+      # `touch runs/peer/stop`: each worker finishes its cell and claims no other (a session
+      # about to end stops the runner so, without killing a cell half-way).
+      [ -e "$root/runs/peer/stop" ] && return 0
       local line found=0
       while read -r algo env seed steps _; do
         case "$algo" in ''|'#'*) continue;; esac
