@@ -1,11 +1,11 @@
 #!/usr/bin/env python3
-"""An adversarial battery against the built binaries (issues 24 and 39); the suite runs its short
+"""An adversarial battery against the built binaries; the suite runs its short
 form (firmware-sim/tests/adversarial.rs), the long one is run by hand:
 
     cargo build --release --locked -p mow-train -p firmware-sim
     python3 scripts/adversarial.py [--seed N] [--variants N] [--budget-s S] [--short]
 
-It tries the classes of bad input and fault that issue 24 lists, each with generated variants,
+It tries classes of bad input and fault a user or an adversary can make, each with generated variants,
 and counts, per class, the cases that ended as the exit-code table of the README says (2 for
 bad input, 0 where the input is good), panics (exit 101 or "panicked at"), hangs (a timeout),
 other wrong exit codes and lost data (a run file changed by a refused command, metrics with
@@ -93,7 +93,7 @@ def patched(good, old, new):
 
 
 def round_two(tally, rng, a, work, runf, blob, good, over):
-    """The classes of issue 39: redirected writes, sizes and devices, hand-edited state files,
+    """The second round of classes: redirected writes, sizes and devices, hand-edited state files,
     identity, control characters, summary inputs, exit codes, signals."""
     def same(path, before, cls, label):
         now = open(path, "rb").read() if os.path.exists(path) else None
@@ -278,7 +278,7 @@ def main():
     ap.add_argument("--variants", type=int, default=6, help="generated variants per class (beside the fixed ones)")
     ap.add_argument("--budget-s", type=float, default=900)
     ap.add_argument("--short", action="store_true",
-                    help="the suite's form: one variant, the classes of issue 39 and the fast ones of issue 24")
+                    help="the suite's form: one variant, every class but the slow races")
     a = ap.parse_args()
     if a.short:
         a.variants = 1

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""AOLS's share of a run's update time, from its metrics.jsonl (issue 21 item 2b):
+"""AOLS's share of a run's update time, from its metrics.jsonl (to tell whether the bound on AOLS keeps its cost flat):
 median `aols_s` over updates 50-100 and over the last 50, against the median update time
 (the difference of consecutive `time_s`).
 

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# mow's side of the benchmark beside MORL-Baselines (issue 36; docs/BENCHMARK.md), run by hand,
+# mow's side of the benchmark beside MORL-Baselines (docs/BENCHMARK.md), run by hand,
 # one core, in seed order: per seed and robot the OLS linear front (scripts/ols_front.sh, 6 runs of
 # 65,536 steps), then that seed's lines of docs/results/benchmark/jobs.txt (scripts/matrix_run.sh),
 # then each ppo-pref run evaluated at MORL-Baselines' 100 front weights

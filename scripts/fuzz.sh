@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# cargo-fuzz over the controller runtime (issue 23 item 5), run by hand:
+# cargo-fuzz over the controller runtime (its blob decoder on any bytes), run by hand:
 #
 #   cargo install --locked cargo-fuzz      # once; needs the nightly toolchain
 #   bash scripts/fuzz.sh [SECONDS]         # each target for SECONDS (default 60)

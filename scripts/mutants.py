@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Hand-made mutants of the trainer, firmware-sim and the blob runtime: each breaks one behaviour that a test
-names (issue 13, "tests that can fail") and must make that test fail. Run by hand from the
+names (so that a test that cannot fail is found) and must make that test fail. Run by hand from the
 repository root on a clean tree (each file is restored after its mutant):
 
     python3 scripts/mutants.py
@@ -28,7 +28,7 @@ muts = [
   "cargo test --release -p mow-train --lib -- nn::tests::forward_matches_plain_loops"),
  ("mow-train/src/algo/ppo.rs", "w_step(&mut state.w, aols, cfg.w_beta);", "let _ = aols;",
   "cargo test --release -p mow-train --test train_cli -- ppo_mw_moves_w"),
- # Blob v2 (issue 12): int8 requantisation without its rounding term; select by the worst
+ # Blob v2: int8 requantisation without its rounding term; select by the worst
  # policy instead of the best; a switch that keeps running the old policy.
  ("mow-core/src/quant.rs", "let p = acc as i64 * multiplier as i64 + (1i64 << (n - 1));", "let p = acc as i64 * multiplier as i64;",
   "cargo test --release -p mow-tests --test blob_v2 -- int8_policy_equals"),

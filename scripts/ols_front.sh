@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The linear front of one seed, its weights chosen by optimistic linear support (issue 36): K
+# The linear front of one seed, its weights chosen by optimistic linear support: K
 # PPO-linear runs of STEPS each (the budget split evenly, as C-MORL's first stage splits it over
 # its initial policies), the first I at the I extreme weights, each later one at the corner
 # weight of `mow-train ccs` with the largest optimistic improvement Delta over the values found

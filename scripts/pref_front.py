@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The front of one preference-conditioned run (`--algo ppo-pref`, issue 22): evaluates the
+"""The front of one preference-conditioned run (`--algo ppo-pref`): evaluates the
 run's last checkpoint at each weight vector of the env's linear front (the `ppo-linear` lines
 of docs/results/matrix/jobs.txt, 11 on Humanoid, 8 on HumanoidStandup) through
 `mow-train eval --run RUN --preference W`, and sets each result beside the separately trained

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The suite's PPO table (issue 35 item 8) from the committed cells of docs/results/suite/.
+"""The suite's PPO table from the committed cells of docs/results/suite/.
 
 For each robot and seed: the deterministic evaluation of the exported blob (20 episodes, reset
 seeds 1000..1019, `eval_seedS.json`) and the training's own episodic return at the end (the mean

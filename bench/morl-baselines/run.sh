@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# MORL-Baselines 1.3.0, run here as the peer of issue 36 (README.md beside this file). Not part of
+# MORL-Baselines 1.3.0, run here as the peer of mow's benchmark (docs/BENCHMARK.md). Not part of
 # the test suite: each cell takes minutes to two hours.
 #
 #   bash bench/morl-baselines/run.sh setup                    the pinned venv (once; ~6 GB, ~3 min)

@@ -1,4 +1,4 @@
-//! The adversarial battery (`scripts/adversarial.py`, issues 24 and 39) in its short form: one
+//! The adversarial battery (`scripts/adversarial.py`) in its short form: one
 //! variant of every class (bad blobs and flags, outputs over a run's files, planted links, devices
 //! and sizes, hand-edited state files, identity, control characters, summary inputs, exit codes,
 //! a signal), against the binaries this test run built. Its long form runs by hand

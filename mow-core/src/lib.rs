@@ -10,7 +10,7 @@
 //! - [`signature`]: the Ed25519 signature trailer of a signed blob and its verification.
 #![no_std]
 #![forbid(unsafe_code)]
-// No panic paths outside tests (issue 23): no indexing or slicing that can fail, no unwrap,
+// No panic paths outside tests (a controller must not reset on bad input): no indexing or slicing that can fail, no unwrap,
 // expect or panic, no integer arithmetic that can overflow. The kernels (`nn`, `quant`) allow
 // the indexing and arithmetic lints for their module, each with the argument at its top.
 #![cfg_attr(

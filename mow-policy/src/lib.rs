@@ -34,7 +34,7 @@
 //! the first bad index); the caller chooses the fallback (firmware-sim holds the last action).
 #![no_std]
 #![forbid(unsafe_code)]
-// No panic paths in the library (issue 23): no indexing or slicing that can fail, no unwrap,
+// No panic paths in the library (a controller must not reset on bad input): no indexing or slicing that can fail, no unwrap,
 // expect or panic, no integer arithmetic that can overflow. Tests may use them.
 #![cfg_attr(
     not(test),

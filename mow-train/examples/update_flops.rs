@@ -1,5 +1,5 @@
 //! How much of a PPO update is the first layers' two matrix products, and how fast this core
-//! runs them (issue 23 item 1: what bounds `train_over_replay`).
+//! runs them (to tell what bounds `train_over_replay`).
 //!
 //! `cargo run --release -p mow-train --example update_flops -- [NETS] [OBS] [HIDDEN] [SAMPLES] [EPOCHS] [MINIBATCHES]`
 //!

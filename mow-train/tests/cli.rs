@@ -443,7 +443,7 @@ fn bench_blob_reports_each_blob_and_refuses_bad_ones() {
 
 /// No command replaces an existing file without `--force`, writes into a folder of its own
 /// kind, or into a folder that is not there; each refusal is exit 2, one line, before any work,
-/// and leaves the file as it was (issue 24, item 2).
+/// and leaves the file as it was.
 #[test]
 fn outputs_are_never_replaced_without_force() {
     let dir = tempfile::tempdir().unwrap();

@@ -1,7 +1,7 @@
 //! The trainer's configuration: [`PpoConfig`], every hyperparameter of a run, saved as the run
 //! folder's `config.json`, and the closed sets of values some of them take, as enums.
 //!
-//! One place for each value (issue 23):
+//! One place for each value (so a default cannot drift between two copies):
 //! - **Defaults**: [`PpoConfig::base`] writes every field once; [`PpoConfig::defaults`] (the
 //!   best configuration measured, `--preset default`) and [`PpoConfig::paper`] (`--preset
 //!   paper`) change a few of them, and [`PpoConfig::preset`] sets the fields only one algorithm
@@ -281,21 +281,21 @@ pub struct PpoConfig {
     pub aols_pin_extremes: bool,
     /// `ppo-pref`: the concentration of the symmetric Dirichlet each env draws its episode's
     /// preference from (1: uniform over the simplex; larger: nearer the centre; smaller: nearer
-    /// the corners). Not in the paper (issue 22).
+    /// the corners). Not in the paper.
     #[serde(default = "legacy_pref_alpha")]
     pub pref_alpha: f64,
     /// `ppo-pref`: the preference as the networks' input (`--pref-input`): `standardised` (the
     /// default) over the sampling Dirichlet (its mean and std per weight; the blob's first
     /// layers absorb the affine map at export, so a controller passes the raw weights), or
     /// `raw`. Every other algorithm records `raw`; configs without the field read as `raw`.
-    /// Not in the paper (issue 22).
+    /// Not in the paper.
     #[serde(default = "legacy_pref_input")]
     pub pref_input: PrefInput,
     /// `ppo-pref`: the share of episodes whose preference is one of `pref_anchors` (chosen
     /// uniformly) instead of a Dirichlet(`pref_alpha`) draw (`--pref-mix`; 0, the default and
     /// the value of configs without the field: every preference from the Dirichlet). The
-    /// standardised input keeps the Dirichlet's mean and spread. Not in the paper (issue 22:
-    /// "mixed with the linear front's weights").
+    /// standardised input keeps the Dirichlet's mean and spread. Not in the paper: preferences
+    /// "mixed with the linear front's weights", so the actor is trained where it is judged.
     #[serde(default)]
     pub pref_mix: f64,
     /// `ppo-pref` with `pref_mix` above 0: the preferences episodes are anchored at, each one
@@ -409,7 +409,7 @@ impl PpoConfig {
 
     /// Every field, written once: the paper's PPO hyperparameters with mow's PPO_MW reading
     /// (beta 0.2, interleaved rows, W in original units; docs/TRAINING.md), the defaults before
-    /// issue 10, kept as the base both presets are built from.
+    /// the first measured defaults, kept as the base both presets are built from.
     fn base(env: Robot) -> PpoConfig {
         PpoConfig {
             env,

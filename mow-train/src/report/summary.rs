@@ -147,7 +147,7 @@ pub struct EnvResults {
     /// the 1M-step matrix) whose every seed has a front: they stay out of the tables, the front
     /// and the dominance, and appear only where one conditioned run is set beside the linear
     /// front (the `pref_front` table and figures, summary.json's `pref_fronts_other_budget`),
-    /// which compares a run's own budget with the linear front's runs by design (issue 22).
+    /// which compares a run's own budget with the linear front's runs by design.
     pub pref_other_budget: Vec<Method>,
 }
 
