@@ -13,6 +13,26 @@ have() {
     && [ -f "$(/usr/bin/rustc --print sysroot)/lib/rustlib/src/rust/library/core/Cargo.toml" ] \
     && command -v qemu-system-arm >/dev/null && command -v qemu-system-riscv32 >/dev/null
 }
+# The URI of the apt source that serves bookworm's main suite on this machine.
+mirror_of_bookworm() {
+  local f
+  for f in /etc/apt/sources.list.d/*.sources; do
+    [ -f "$f" ] || continue
+    # deb822 stanzas: the URIs of a stanza whose Suites name bookworm.
+    awk 'BEGIN { RS = ""; FS = "\n" }
+         { uri = ""; ok = 0
+           for (i = 1; i <= NF; i++) {
+             if ($i ~ /^URIs:/) { sub(/^URIs:[ \t]*/, "", $i); split($i, u, " "); uri = u[1] }
+             if ($i ~ /^Suites:/ && $i ~ /(^|[ \t])bookworm([ \t]|$)/) ok = 1
+           }
+           if (ok && uri != "") { print uri; exit } }' "$f"
+  done | head -1
+  for f in /etc/apt/sources.list /etc/apt/sources.list.d/*.list; do
+    [ -f "$f" ] || continue
+    awk '$1 == "deb" && $3 == "bookworm" { print $2; exit }' "$f"
+  done | head -1
+}
+
 if have; then
   echo "setup-cross: done ($(/usr/bin/rustc --version), $(qemu-system-arm --version | head -1))"
   exit 0
@@ -27,8 +47,15 @@ codename="$(. /etc/os-release && echo "${VERSION_CODENAME:-}")"
 target=()
 if [ "$codename" = bookworm ]; then
   if ! grep -rqs "bookworm-backports" /etc/apt/sources.list /etc/apt/sources.list.d/; then
-    printf 'Types: deb\nURIs: http://deb.debian.org/debian\nSuites: bookworm-backports\nComponents: main\nSigned-By: /usr/share/keyrings/debian-archive-keyring.gpg\n' \
-      > /etc/apt/sources.list.d/mow-backports.sources
+    # The mirror the machine already uses for bookworm itself (a deb822 URIs line or a
+    # one-line `deb URI bookworm ...`), not one of this script's choosing.
+    mirror="$(mirror_of_bookworm | head -1)"
+    if [ -z "$mirror" ]; then
+      echo "setup-cross: no apt source for bookworm found to add bookworm-backports beside; add it, then rerun" >&2
+      exit 3
+    fi
+    printf 'Types: deb\nURIs: %s\nSuites: bookworm-backports\nComponents: main\nSigned-By: /usr/share/keyrings/debian-archive-keyring.gpg\n' \
+      "$mirror" > /etc/apt/sources.list.d/mow-backports.sources
   fi
   target=(-t bookworm-backports)
 fi
