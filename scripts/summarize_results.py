@@ -2,7 +2,7 @@
 """Markdown tables of the learning experiments kept in docs/results/ (written by
 scripts/learning.sh): per seed, the training episodic return at fixed step marks (mean of the
 updates within +-5% of the mark), the training speed, and the deterministic evaluation of every
-objective. Usage: python3 scripts/summarize_results.py docs/results/humanoid_mer_1000000
+objective. Usage: python3 scripts/summarize_results.py docs/results/archive/humanoid_mer_1000000
        python3 scripts/summarize_results.py --compare FOLDER...   (one row per folder)
 """
 import glob
