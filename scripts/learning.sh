@@ -6,7 +6,7 @@
 #   bash scripts/learning.sh ENV OBJECTIVE STEPS "SEEDS" [extra train flags...]
 #   bash scripts/learning.sh humanoid mer 1000000 "1 2 3"
 #   bash scripts/learning.sh humanoid-standup standup 1000000 "1 2 3"
-#   bash scripts/learning.sh humanoid mer 1000000 "1" --algo ppo-mw   (-> docs/results/archive/humanoid_mer_1000000_ppo-mw)
+#   bash scripts/learning.sh humanoid mer 1000000 "1" --algo ppo-mw   (-> docs/results/humanoid_mer_1000000_ppo-mw; the committed early runs are in docs/results/archive/)
 #   RESULTS_TAG=name bash scripts/learning.sh ...   (-> docs/results/name, runs/name_seedS)
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
