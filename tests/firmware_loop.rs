@@ -3,7 +3,6 @@
 
 use firmware_sim::core::MonitorSchedule;
 use firmware_sim::host::{ACT, Faults, HostLoop, MujocoPlant, OBS, RunConfig, RunReport, run};
-use mow_tests::Recording;
 use mow_train::deploy::eval::eval_blob;
 use mow_train::deploy::policy::{MlpParams, PolicySnapshot};
 use mow_train::env::Robot;
@@ -119,7 +118,7 @@ fn blobs_the_build_cannot_run_are_refused_at_boot() {
 
 fn commands(bytes: &[u8], ticks: u64, faults: Faults) -> (RunReport, Vec<[f32; ACT]>) {
     let mut fw = HostLoop::boot_within(bytes).unwrap();
-    let mut plant = Recording::new(Robot::shipped("humanoid").unwrap());
+    let mut plant = mow_tests::recording(Robot::shipped("humanoid").unwrap());
     let cfg = RunConfig {
         episodes: 1,
         seed: 1000,

@@ -7,8 +7,8 @@ pub fn fixture(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures").join(name)
 }
 
-use firmware_sim::host::{ACT, MujocoPlant, OBS, Plant};
-use mow_train::env::{Env, EnvError, Robot};
+use firmware_sim::host::MujocoPlant;
+use mow_train::env::{Env, Robot};
 
 /// `n` observations (as f32, as a controller gets them) of real episodes of `kind`, the first
 /// reset with `seed`, driven by fixed pseudo-random actions.
@@ -29,38 +29,11 @@ pub fn observations(kind: Robot, n: usize, seed: u64) -> Vec<Vec<f32>> {
     out
 }
 
-/// The MuJoCo plant, recording every command the actuators received and every sensor frame it
-/// returned (`sensors[t]` is what tick `t` of a one-episode run saw).
-pub struct Recording {
-    pub plant: MujocoPlant,
-    pub commands: Vec<[f32; ACT]>,
-    pub sensors: Vec<[f32; OBS]>,
-}
+/// The MuJoCo plant of `kind`, recording every command and sensor frame (firmware-sim's own
+/// [`firmware_sim::host::Recorded`]).
+pub type Recording = firmware_sim::host::Recorded<MujocoPlant>;
 
-impl Recording {
-    pub fn new(kind: Robot) -> Recording {
-        Recording { plant: MujocoPlant::new(kind).unwrap(), commands: Vec::new(), sensors: Vec::new() }
-    }
-}
-
-impl Plant for Recording {
-    fn reset(&mut self, seed: u64, sensors: &mut [f32; OBS]) -> Result<(), EnvError> {
-        self.plant.reset(seed, sensors)?;
-        self.sensors.push(*sensors);
-        Ok(())
-    }
-    fn advance(
-        &mut self,
-        actuators: &[f32; ACT],
-        sensors: &mut [f32; OBS],
-        reward: &mut Vec<f64>,
-    ) -> Result<bool, EnvError> {
-        self.commands.push(*actuators);
-        let done = self.plant.advance(actuators, sensors, reward)?;
-        self.sensors.push(*sensors);
-        Ok(done)
-    }
-    fn period_s(&self) -> f64 {
-        self.plant.period_s()
-    }
+/// A [`Recording`] of the shipped robot `kind`.
+pub fn recording(kind: Robot) -> Recording {
+    firmware_sim::host::Recorded::new(MujocoPlant::new(kind).unwrap())
 }

@@ -59,6 +59,42 @@ impl MujocoPlant {
     }
 }
 
+/// Any plant, recording every command it received and every sensor frame it returned
+/// (`sensors[t]` is what tick `t` of a one-episode run saw): what a check of a run replays.
+pub struct Recorded<P: Plant> {
+    pub plant: P,
+    pub commands: Vec<[f32; ACT]>,
+    pub sensors: Vec<[f32; OBS]>,
+}
+
+impl<P: Plant> Recorded<P> {
+    pub fn new(plant: P) -> Recorded<P> {
+        Recorded { plant, commands: Vec::new(), sensors: Vec::new() }
+    }
+}
+
+impl<P: Plant> Plant for Recorded<P> {
+    fn reset(&mut self, seed: u64, sensors: &mut [f32; OBS]) -> Result<(), EnvError> {
+        self.plant.reset(seed, sensors)?;
+        self.sensors.push(*sensors);
+        Ok(())
+    }
+    fn advance(
+        &mut self,
+        actuators: &[f32; ACT],
+        sensors: &mut [f32; OBS],
+        reward: &mut Vec<f64>,
+    ) -> Result<bool, EnvError> {
+        self.commands.push(*actuators);
+        let done = self.plant.advance(actuators, sensors, reward)?;
+        self.sensors.push(*sensors);
+        Ok(done)
+    }
+    fn period_s(&self) -> f64 {
+        self.plant.period_s()
+    }
+}
+
 fn to_f32(src: &[f64], dst: &mut [f32; OBS]) {
     for (d, s) in dst.iter_mut().zip(src) {
         *d = *s as f32;
