@@ -15,26 +15,8 @@
 #![no_std]
 #![no_main]
 
-use core::mem::MaybeUninit;
-use core::ptr::{addr_of, addr_of_mut};
+use core::ptr::addr_of;
 
-use firmware_sim::core::ControlLoop;
-use firmware_sim::pil::{self, Board};
-use mow_policy::BlobError;
-
-/// The build's compile-time sizes: the blob's sensors and actuators (`dims.rs`, written by
-/// build.rs from MOW_FIRMWARE_OBS / MOW_FIRMWARE_ACT), hidden width up to 64, up to 8 objectives.
-mod dims {
-    include!(concat!(env!("OUT_DIR"), "/dims.rs"));
-}
-use dims::{ACT, OBS};
-type Loop = ControlLoop<'static, OBS, ACT, 64, 8>;
-
-static BLOB: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/policy.blob"));
-
-/// The booted loop (or why the blob was refused), written in place by `boot`.
-static mut FW: MaybeUninit<Result<Loop, BlobError>> = MaybeUninit::uninit();
-static mut SENSORS: [f32; OBS] = [0.0; OBS];
 
 unsafe extern "C" {
     static __estack: u32;
@@ -43,6 +25,7 @@ unsafe extern "C" {
 
 include!("../../semihosting_link.rs");
 include!("../../stack_paint.rs");
+include!("../../firmware_main.rs");
 
 /// The RISC-V semihosting trap: `ebreak` between the two marker instructions (uncompressed,
 /// in one aligned block), operation in a0, argument block in a1.
@@ -96,36 +79,11 @@ impl Board for Rv32imac {
 fn main() -> ! {
     paint_stack();
     let mut board = Rv32imac;
-    let mut link = Semihosting::open();
-    let c0 = board.counter();
-    // SAFETY: `main` runs once; FW and SENSORS are used by nothing else.
-    let (fw, sensors) = unsafe {
-        // black_box: the compiler must not evaluate the boot of a blob it can see at build
-        // time (a flashing tool may replace the blob's bytes in the image).
-        let fw = (*addr_of_mut!(FW)).write(Loop::boot(core::hint::black_box(BLOB)));
-        (fw, &mut *addr_of_mut!(SENSORS))
-    };
-    let boot = board.counter().wrapping_sub(c0);
-    match fw {
-        Ok(fw) => pil::serve(&mut link, &mut board, fw, sensors, boot),
-        Err(e) => {
-            pil::refuse(&mut link, e);
-            loop {
-                riscv_wfi();
-            }
-        }
-    }
+    boot_and_serve(&mut board)
 }
 
-fn riscv_wfi() {
-    // SAFETY: waits for an interrupt (none is enabled: the core idles).
+/// Waits for an interrupt (none is enabled: the core idles).
+fn idle() {
+    // SAFETY: `wfi` only waits.
     unsafe { core::arch::asm!("wfi") };
-}
-
-#[panic_handler]
-fn panic(info: &core::panic::PanicInfo) -> ! {
-    pil::report_panic(&mut Semihosting::open(), info);
-    loop {
-        riscv_wfi();
-    }
 }

@@ -17,28 +17,10 @@
 #![no_std]
 #![no_main]
 
-use core::mem::MaybeUninit;
-use core::ptr::{addr_of, addr_of_mut};
+use core::ptr::addr_of;
 
 use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m_rt::entry;
-use firmware_sim::core::ControlLoop;
-use firmware_sim::pil::{self, Board};
-use mow_policy::BlobError;
-
-/// The build's compile-time sizes: the blob's sensors and actuators (`dims.rs`, written by
-/// build.rs from MOW_FIRMWARE_OBS / MOW_FIRMWARE_ACT), hidden width up to 64, up to 8 objectives.
-mod dims {
-    include!(concat!(env!("OUT_DIR"), "/dims.rs"));
-}
-use dims::{ACT, OBS};
-type Loop = ControlLoop<'static, OBS, ACT, 64, 8>;
-
-static BLOB: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/policy.blob"));
-
-/// The booted loop (or why the blob was refused), written in place by `boot`.
-static mut FW: MaybeUninit<Result<Loop, BlobError>> = MaybeUninit::uninit();
-static mut SENSORS: [f32; OBS] = [0.0; OBS];
 
 unsafe extern "C" {
     static __sheap: u32;
@@ -47,6 +29,7 @@ unsafe extern "C" {
 
 include!("../../semihosting_link.rs");
 include!("../../stack_paint.rs");
+include!("../../firmware_main.rs");
 
 /// The ARM semihosting trap: `bkpt 0xAB` with the operation in r0 and its argument block in r1.
 fn semihost(op: u32, args: &[u32]) -> i32 {
@@ -86,31 +69,10 @@ fn main() -> ! {
     core.SYST.clear_current();
     core.SYST.enable_counter();
     let mut board = Stm32f405;
-    let mut link = Semihosting::open();
-    let c0 = board.counter();
-    // SAFETY: `main` runs once; FW and SENSORS are used by nothing else.
-    let (fw, sensors) = unsafe {
-        // black_box: the compiler must not evaluate the boot of a blob it can see at build
-        // time (a flashing tool may replace the blob's bytes in the image).
-        let fw = (*addr_of_mut!(FW)).write(Loop::boot(core::hint::black_box(BLOB)));
-        (fw, &mut *addr_of_mut!(SENSORS))
-    };
-    let boot = board.counter().wrapping_sub(c0);
-    match fw {
-        Ok(fw) => pil::serve(&mut link, &mut board, fw, sensors, boot),
-        Err(e) => {
-            pil::refuse(&mut link, e);
-            loop {
-                cortex_m::asm::wfi();
-            }
-        }
-    }
+    boot_and_serve(&mut board)
 }
 
-#[panic_handler]
-fn panic(info: &core::panic::PanicInfo) -> ! {
-    pil::report_panic(&mut Semihosting::open(), info);
-    loop {
-        cortex_m::asm::wfi();
-    }
+/// Waits for an interrupt (none is enabled: the core idles).
+fn idle() {
+    cortex_m::asm::wfi();
 }
