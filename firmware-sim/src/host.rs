@@ -168,6 +168,16 @@ pub struct TickCost {
     pub instructions: Option<u64>,
 }
 
+/// The firmware's answer to a preference between ticks.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Selection {
+    /// This policy of the set runs now (a conditioned policy: it runs on the new preference).
+    Running(usize),
+    /// Refused, as the firmware said it (`mow_policy::EvalError`'s message): the policy and its
+    /// preference are as they were.
+    Refused(String),
+}
+
 /// The firmware side of the closed loop: [`ControlLoop`] in this process, or the firmware on an
 /// emulated core (`crate::target::QemuFirmware`), or both in lockstep (`crate::target::Parity`).
 pub trait Controller {
@@ -175,8 +185,9 @@ pub trait Controller {
     fn objective_names(&self) -> Vec<String>;
     fn policy_count(&self) -> usize;
     fn selected(&self) -> usize;
-    /// Switches policy by preference: the index, or the firmware's refusal as text.
-    fn select(&mut self, preference: &[f32]) -> Result<Result<usize, String>, RunError>;
+    /// Switches policy by preference: what the firmware answered ([`Selection`]); `Err` only
+    /// when the link to it failed.
+    fn select(&mut self, preference: &[f32]) -> Result<Selection, RunError>;
     /// A new episode.
     fn reset(&mut self) -> Result<(), RunError>;
     /// When the monitor runs its critics ([`ControlLoop::set_monitor`]).
@@ -208,8 +219,11 @@ impl Controller for HostLoop<'_> {
     fn selected(&self) -> usize {
         self.policy().selected()
     }
-    fn select(&mut self, preference: &[f32]) -> Result<Result<usize, String>, RunError> {
-        Ok(ControlLoop::select(self, preference).map_err(|e| e.to_string()))
+    fn select(&mut self, preference: &[f32]) -> Result<Selection, RunError> {
+        Ok(match ControlLoop::select(self, preference) {
+            Ok(i) => Selection::Running(i),
+            Err(e) => Selection::Refused(e.to_string()),
+        })
     }
     fn reset(&mut self) -> Result<(), RunError> {
         ControlLoop::reset(self);
@@ -517,12 +531,15 @@ pub fn run(
             // Policy switches due at this tick, between two control periods.
             while let Some((_, pref)) = pending_switches.next_if(|(t, _)| *t <= total_ticks) {
                 let t = Instant::now();
-                let r = fw.select(pref)?;
+                let (policy, error) = match fw.select(pref)? {
+                    Selection::Running(i) => (Some(i), None),
+                    Selection::Refused(why) => (None, Some(why)),
+                };
                 switches.push(Switch {
                     tick: total_ticks,
                     preference: pref.clone(),
-                    policy: r.as_ref().ok().copied(),
-                    error: r.err(),
+                    policy,
+                    error,
                     ns: t.elapsed().as_nanos() as u64,
                 });
             }

@@ -337,7 +337,11 @@ fn main() -> ExitCode {
             let mut pair = Parity::new(qemu, fw);
             if let Some(w) = &preference {
                 // The host side already runs the preferred policy; the target follows.
-                if let Err(e) = pair.target.select(&w.0).map_err(|e| e.to_string()).and_then(|r| r) {
+                let answer = pair.target.select(&w.0).map_err(|e| e.to_string()).and_then(|r| match r {
+                    firmware_sim::host::Selection::Running(_) => Ok(()),
+                    firmware_sim::host::Selection::Refused(why) => Err(why),
+                });
+                if let Err(e) = answer {
                     eprintln!("error: --preference refused on the target: {e}");
                     return ExitCode::from(2);
                 }

@@ -26,7 +26,7 @@ use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
 use std::time::Duration;
 
 use crate::core::LoopStats;
-use crate::host::{ACT, Controller, OBJ, OBS, RunError, TickCost};
+use crate::host::{ACT, Controller, OBJ, OBS, RunError, Selection, TickCost};
 use crate::pil;
 
 /// A controller build `firmware-sim run --target` can run.
@@ -580,7 +580,7 @@ impl Controller for QemuFirmware {
     fn selected(&self) -> usize {
         self.selected
     }
-    fn select(&mut self, preference: &[f32]) -> Result<Result<usize, String>, RunError> {
+    fn select(&mut self, preference: &[f32]) -> Result<Selection, RunError> {
         let mut msg = vec![pil::CMD_SELECT, preference.len().min(255) as u8];
         for w in preference.iter().take(255) {
             msg.extend_from_slice(&w.to_bits().to_le_bytes());
@@ -593,9 +593,9 @@ impl Controller for QemuFirmware {
         let text = self.text(what)?;
         if ok == 1 {
             self.selected = index;
-            Ok(Ok(index))
+            Ok(Selection::Running(index))
         } else {
-            Ok(Err(text))
+            Ok(Selection::Refused(text))
         }
     }
     fn reset(&mut self) -> Result<(), RunError> {
@@ -732,7 +732,7 @@ impl<A: Controller, B: Controller> Controller for Parity<A, B> {
     fn selected(&self) -> usize {
         self.target.selected()
     }
-    fn select(&mut self, preference: &[f32]) -> Result<Result<usize, String>, RunError> {
+    fn select(&mut self, preference: &[f32]) -> Result<Selection, RunError> {
         let r = self.target.select(preference)?;
         let _host = self.host.select(preference)?;
         Ok(r)
