@@ -1480,7 +1480,7 @@ fn aols_step(state: &mut TrainState, buf: &RolloutBuffer, unit: &[f64]) -> Resul
         .collect();
     let k = v_k.len();
     let weights: Vec<Vec<f64>> = (0..k).map(|i| state.w[i * k..(i + 1) * k].to_vec()).collect();
-    aols.add_policy(v_k.clone(), &weights).map_err(|e| TrainError::Io(format!("AOLS: {e}")))?;
+    aols.add_policy(v_k.clone(), &weights)?;
     let dr = aols.delta_r();
     state.converged_for = if dr < state.config.aols_eps { state.converged_for + 1 } else { 0 };
     Ok(Some(AolsReport {

@@ -84,8 +84,8 @@ impl Drop for RunLock {
     }
 }
 
-fn io(path: &Path, e: impl std::fmt::Display) -> TrainError {
-    TrainError::Io(format!("{}: {e}", path.display()))
+fn io(path: &Path, source: std::io::Error) -> TrainError {
+    TrainError::Io { path: path.to_path_buf(), source, hint: String::new() }
 }
 
 /// Refuses an output path that names one of a run folder's own files (config.json,
@@ -239,7 +239,7 @@ pub fn load_checkpoint(dir: &Path) -> Result<TrainState, TrainError> {
 }
 
 fn save_checkpoint(dir: &Path, state: &TrainState) -> Result<(), TrainError> {
-    let json = serde_json::to_vec(state).map_err(|e| TrainError::Io(e.to_string()))?;
+    let json = serde_json::to_vec(state).map_err(|source| TrainError::Serialise { what: "checkpoint", source })?;
     write_atomically(&dir.join(CHECKPOINT), &json)
 }
 
@@ -351,7 +351,7 @@ fn run_loop(dir: &Path, state: &mut TrainState, progress: Progress) -> Result<()
             .append(true)
             .open(&metrics_path)
             .map_err(|e| io(&metrics_path, e))?;
-        let line = serde_json::to_string(m).map_err(|e| TrainError::Io(e.to_string()))?;
+        let line = serde_json::to_string(m).map_err(|source| TrainError::Serialise { what: "metrics", source })?;
         writeln!(f, "{line}").map_err(|e| io(&metrics_path, e))?;
         let stop = signals::stop_requested();
         if s.update % every == 0 || s.update == total || stop.is_some() {
@@ -393,10 +393,14 @@ fn resume_hint(dir: &Path) -> String {
 /// stands and how to continue it once the cause is fixed.
 fn with_resume_hint(e: TrainError, dir: &Path, update: usize) -> TrainError {
     match e {
-        TrainError::Io(m) => TrainError::Io(format!(
-            "{m}; the run is saved at update {update}: once that is fixed, `{}` continues it",
-            resume_hint(dir)
-        )),
+        TrainError::Io { path, source, .. } => TrainError::Io {
+            path,
+            source,
+            hint: format!(
+                "; the run is saved at update {update}: once that is fixed, `{}` continues it",
+                resume_hint(dir)
+            ),
+        },
         other => other,
     }
 }
@@ -457,7 +461,8 @@ pub fn start(dir: &Path, config: PpoConfig, progress: Progress) -> Result<TrainS
     // disk) takes back what this call wrote: the folder is left as `train` found it, so the
     // same `train` can be run again (there is nothing `resume` could continue).
     let first = (|| {
-        let json = serde_json::to_vec_pretty(&config).map_err(|e| TrainError::Io(e.to_string()))?;
+        let json = serde_json::to_vec_pretty(&config)
+            .map_err(|source| TrainError::Serialise { what: "configuration", source })?;
         write_atomically(&dir.join(CONFIG), &json)?;
         write_atomically(&dir.join(METRICS), b"")?;
         let state = TrainState::new(config)?;
@@ -523,7 +528,8 @@ fn sync_config(dir: &Path, state: &TrainState) -> Result<(), TrainError> {
     let held: PpoConfig =
         serde_json::from_str(&text).map_err(|e| TrainError::Refused(format!("{}: {e}", path.display())))?;
     if held.total_steps != state.config.total_steps {
-        let json = serde_json::to_vec_pretty(&state.config).map_err(|e| TrainError::Io(e.to_string()))?;
+        let json = serde_json::to_vec_pretty(&state.config)
+            .map_err(|source| TrainError::Serialise { what: "configuration", source })?;
         write_atomically(&path, &json)?;
     }
     Ok(())
@@ -534,7 +540,7 @@ pub use crate::env::cores;
 /// The blob of the run in `dir`, exported from its last checkpoint (what `export --run` writes).
 pub fn export_blob(dir: &Path) -> Result<Vec<u8>, TrainError> {
     let state = load_checkpoint(dir)?;
-    state.snapshot().export(env!("CARGO_PKG_VERSION")).map_err(|e| TrainError::Io(format!("export failed: {e}")))
+    Ok(state.snapshot().export(env!("CARGO_PKG_VERSION"))?)
 }
 
 #[cfg(test)]
