@@ -957,3 +957,86 @@ fn resume_says_where_it_restarts_and_steps_extends_a_finished_run() {
     assert!(err.contains("already trained 4096 env steps"), "{err}");
     assert_eq!(metrics(&out).len(), 8, "a refused resume changed nothing");
 }
+
+/// docs/TRAINING.md's two tables of defaults (the presets' and the flags') say what `train
+/// --print-config` prints on Humanoid, value by value: the first word of each cell against the
+/// configuration's field of the flag's name.
+#[test]
+fn the_training_docs_tables_of_defaults_are_what_print_config_prints() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap();
+    let doc = std::fs::read_to_string(root.join("docs/TRAINING.md")).unwrap();
+    let config = |preset: &str| -> serde_json::Value {
+        let (code, out, err) =
+            run(bin().args(["train", "--print-config", "--env", "humanoid", "--algo", "ppo-mw", "--preset", preset]));
+        assert_eq!(code, 0, "{err}");
+        serde_json::from_str(&out).unwrap()
+    };
+    let (default, paper) = (config("default"), config("paper"));
+    // One documented value against the configuration's: numbers within 1e-6, lists as a
+    // comma-joined string, booleans as true/false/on/off, names as they are.
+    let agrees = |doc: &str, v: &serde_json::Value| -> bool {
+        let doc = doc.trim();
+        match v {
+            serde_json::Value::Number(n) => {
+                doc.parse::<f64>().is_ok_and(|d| (d - n.as_f64().unwrap()).abs() <= 1e-6 * d.abs().max(1.0))
+            }
+            serde_json::Value::Bool(b) => matches!((doc, b), ("true" | "on", true) | ("false" | "off", false)),
+            serde_json::Value::String(s) => doc == s,
+            serde_json::Value::Array(a) => doc == a.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(","),
+            _ => false,
+        }
+    };
+    let first = |cell: &str| -> String {
+        cell.trim().split(|c: char| c == ' ' || c == ';' || c == '(').next().unwrap().trim_end_matches(',').to_string()
+    };
+    // Which table a row is in, from the header above it: the presets' (a value for each
+    // preset) or the flags' (the default, then prose).
+    let mut table = "";
+    let mut checked = 0;
+    for line in doc.lines() {
+        if line.starts_with("| value | `--preset default` | `--preset paper` |") {
+            table = "presets";
+            continue;
+        }
+        if line.starts_with("| flag | default | meaning |") {
+            table = "flags";
+            continue;
+        }
+        if !line.starts_with('|') {
+            table = "";
+        }
+        if table.is_empty() || !line.starts_with("| `--") {
+            continue;
+        }
+        let cells: Vec<&str> = line.split('|').map(str::trim).collect();
+        let flags: Vec<String> = cells[1]
+            .split('`')
+            .filter(|s| s.starts_with("--"))
+            .map(|s| match &s[2..] {
+                "steps" => "total_steps".to_string(),
+                f => f.replace('-', "_"),
+            })
+            .collect();
+        let mut columns = vec![(cells[2], &default)];
+        if table == "presets" {
+            columns.push((cells[3], &paper));
+        }
+        for (cell, cfg) in columns {
+            let parts: Vec<&str> = if flags.len() == 1 {
+                vec![cell]
+            } else if cell.split(" / ").count() == flags.len() {
+                cell.split(" / ").collect()
+            } else {
+                cell.split(", ").collect()
+            };
+            assert_eq!(parts.len(), flags.len(), "a value for each flag: {line}");
+            for (flag, part) in flags.iter().zip(parts) {
+                let Some(v) = cfg.get(flag) else { continue };
+                let word = first(part);
+                assert!(agrees(&word, v), "docs/TRAINING.md says {flag} = {word} ({line}); --print-config says {v}");
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked >= 25, "only {checked} documented defaults were compared");
+}
