@@ -986,9 +986,8 @@ fn the_training_docs_tables_of_defaults_are_what_print_config_prints() {
             _ => false,
         }
     };
-    let first = |cell: &str| -> String {
-        cell.trim().split(|c: char| c == ' ' || c == ';' || c == '(').next().unwrap().trim_end_matches(',').to_string()
-    };
+    let first =
+        |cell: &str| -> String { cell.trim().split([' ', ';', '(']).next().unwrap().trim_end_matches(',').to_string() };
     // Which table a row is in, from the header above it: the presets' (a value for each
     // preset) or the flags' (the default, then prose).
     let mut table = "";
