@@ -1,6 +1,6 @@
 //! The `mow-train` binary as users and scripts call it: exit codes, messages, JSON keys.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 fn bin() -> Command {
@@ -14,6 +14,14 @@ fn fixture(name: &str) -> PathBuf {
 fn run(cmd: &mut Command) -> (i32, String, String) {
     let Output { status, stdout, stderr } = cmd.output().expect("mow-train runs");
     (status.code().unwrap_or(-1), String::from_utf8(stdout).unwrap(), String::from_utf8(stderr).unwrap())
+}
+
+/// A short real training of `algo` on mo-hopper (`steps` env steps, one thread) into `out`.
+fn train_mo_hopper(algo: &str, steps: u64, out: &Path) {
+    let (code, _, err) = run(bin()
+        .args(["train", "--env", "mo-hopper", "--algo", algo, "--steps", &steps.to_string(), "--threads", "1", "--out"])
+        .arg(out));
+    assert_eq!(code, 0, "{err}");
 }
 
 #[test]
@@ -820,10 +828,7 @@ fn a_bad_tolerance_and_a_format_version_for_a_conditioned_run_exit_2() {
     }
     let dir = tempfile::tempdir().unwrap();
     let run_dir = dir.path().join("pref");
-    let (code, _, err) = run(bin()
-        .args(["train", "--env", "mo-hopper", "--algo", "ppo-pref", "--steps", "2048", "--threads", "1", "--out"])
-        .arg(&run_dir));
-    assert_eq!(code, 0, "{err}");
+    train_mo_hopper("ppo-pref", 2048, &run_dir);
     // Seventeen runs: more than a set holds (16), refused before any is read.
     let out = dir.path().join("set.blob");
     let mut export = bin();
@@ -912,10 +917,7 @@ fn summary_refuses_stray_duplicate_and_overflowing_evaluations_and_an_empty_fold
 fn a_checkpoint_whose_shapes_disagree_with_its_configuration_is_refused_naming_the_field() {
     let dir = tempfile::tempdir().unwrap();
     let good = dir.path().join("good");
-    let (code, _, err) = run(bin()
-        .args(["train", "--env", "mo-hopper", "--algo", "ppo-mw", "--steps", "4096", "--threads", "1", "--out"])
-        .arg(&good));
-    assert_eq!(code, 0, "{err}");
+    train_mo_hopper("ppo-mw", 4096, &good);
     let text = std::fs::read_to_string(good.join("checkpoint.json")).unwrap();
     type Edit = Box<dyn Fn(&mut serde_json::Value)>;
     let edits: Vec<(&str, Edit)> = vec![
@@ -1147,10 +1149,7 @@ fn sigint_saves_and_says_how_to_resume_and_a_file_size_limit_is_an_error() {
 fn eval_reports_the_preference_and_whether_a_short_run_follows_it() {
     let dir = tempfile::tempdir().unwrap();
     let run_dir = dir.path().join("pref");
-    let (code, _, err) = run(bin()
-        .args(["train", "--env", "mo-hopper", "--algo", "ppo-pref", "--steps", "2048", "--threads", "1", "--out"])
-        .arg(&run_dir));
-    assert_eq!(code, 0, "{err}");
+    train_mo_hopper("ppo-pref", 2048, &run_dir);
     let (code, out, err) =
         run(bin().args(["eval", "--episodes", "2", "--threads", "1", "--json", "--run"]).arg(&run_dir));
     assert_eq!(code, 0, "{err}");
