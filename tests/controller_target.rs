@@ -221,3 +221,53 @@ fn a_blob_too_big_for_the_chips_flash_does_not_fit() {
         other => panic!("{other:?}"),
     }
 }
+
+/// Multiply-adds of every network of a blob's first policy (actor and critics).
+fn macs(bytes: &[u8]) -> u64 {
+    let p = mow_core::blob::open(bytes).unwrap().policy(0).unwrap();
+    (p.actor.macs() + p.critics.iter().map(|c| c.macs()).sum::<usize>()) as u64
+}
+
+/// `bytes` re-encoded as format 4 into `dir/name`.
+fn as_v4(dir: &Path, name: &str, bytes: &[u8]) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, mow_train::deploy::policy::to_v4(bytes).unwrap()).unwrap();
+    p
+}
+
+/// Format-4 blobs through the Cortex-M4F's kernels (SMLAD int8 tiles, VLDM/VMLA f32 blocks):
+/// bit for bit as the host on the shipped int8 policy, a trained PPO_MW f32 blob, a
+/// preference-conditioned blob with its preference turned, and a suite robot's int8 policy
+/// whose 11 sensors are not a whole number of tiles (the portable remainder beside the
+/// kernel); at most 1.6 (int8) and 2.5 (f32) instructions per multiply-add over the whole tick,
+/// counted by the emulator. The RV32IMAC runs format 4 through the portable code, also bit for
+/// bit.
+#[test]
+fn format_4_blobs_run_through_the_m4f_kernels_bit_for_bit_as_the_host() {
+    if !tools(Target::CortexM4f) || !tools(Target::Rv32imac) {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let int8 = std::fs::read(project("demo/humanoid_ppo_mer_int8.blob")).unwrap();
+    let p = as_v4(dir.path(), "int8.blob", &int8);
+    let (_, median) = closed_loop_with(Target::CortexM4f, &p, 300, MonitorSchedule::EveryTick);
+    assert!(median as f64 <= 1.6 * macs(&int8) as f64, "int8: {median} instructions a tick for {} MACs", macs(&int8));
+    closed_loop_equals_host(Target::Rv32imac, &p, 100);
+    let mw = std::fs::read(project("demo/humanoid_ppo_mw_f32.blob")).unwrap();
+    let p = as_v4(dir.path(), "mw.blob", &mw);
+    let (_, median) = closed_loop_with(Target::CortexM4f, &p, 150, MonitorSchedule::EveryTick);
+    assert!(median as f64 <= 2.5 * macs(&mw) as f64, "f32: {median} instructions a tick for {} MACs", macs(&mw));
+    let snap = mow_train::deploy::policy::PolicySnapshot::random_with(Robot::shipped("humanoid").unwrap(), 4, true);
+    let p = as_v4(dir.path(), "pref.blob", &snap.export("test").unwrap());
+    let switches = vec![(5, vec![0.0, 1.0, 0.0, 0.0, 0.0]), (12, vec![0.0, 0.0, 0.0, 0.5, 0.5])];
+    closed_loop_switching(Target::CortexM4f, &p, 20, MonitorSchedule::EveryTick, switches);
+    // Hopper's int8 policy, quantised on calibration inputs of unit spread.
+    let hopper = mow_train::deploy::policy::PolicySnapshot::random(Robot::shipped("hopper").unwrap(), 5);
+    let mut rng = <rand::rngs::StdRng as rand::SeedableRng>::seed_from_u64(5);
+    let calib: Vec<Vec<f32>> =
+        (0..256).map(|_| (0..11).map(|_| rand::Rng::random_range(&mut rng, -2.0f32..2.0)).collect()).collect();
+    let q = mow_train::deploy::quantize::quantize_policy(&hopper, &calib).unwrap();
+    let entry = mow_train::deploy::policy::ExportEntry { snapshot: &hopper, quant: Some(&q), evaluated: None };
+    let p = as_v4(dir.path(), "hopper.blob", &mow_train::deploy::policy::export_set(&[entry], "test").unwrap());
+    closed_loop_equals_host(Target::CortexM4f, &p, 60);
+}

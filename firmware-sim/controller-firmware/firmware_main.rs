@@ -17,7 +17,12 @@ mod dims {
 use dims::{ACT, OBS};
 type Loop = ControlLoop<'static, OBS, ACT, 64, 8>;
 
-static BLOB: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/policy.blob"));
+/// The blob's bytes at a 4-byte aligned address: format version 4 lays every tensor 4-byte
+/// aligned from the blob's first byte, so the kernels load weights a word (or several) at a time.
+#[repr(C, align(4))]
+struct Aligned<T: ?Sized>(T);
+static ALIGNED: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(env!("OUT_DIR"), "/policy.blob")));
+static BLOB: &[u8] = &ALIGNED.0;
 
 /// The booted loop (or why the blob was refused), written in place by `boot`.
 static mut FW: MaybeUninit<Result<Loop, BlobError>> = MaybeUninit::uninit();

@@ -7,9 +7,14 @@
 //! - [`blob`]: the versioned policy blob (header, CRC-32, postcard payload; v1 one f32 policy,
 //!   v2 a set of f32 or int8 policies) and its validation.
 //! - [`quant`]: the integer-only int8 forward pass of v2's int8 networks.
+//! - [`kernels`]: hand-written inner loops for one family of controller cores (feature
+//!   `arm-dsp`: Cortex-M4F/M7), the same bits as the portable code.
 //! - [`signature`]: the Ed25519 signature trailer of a signed blob and its verification.
 #![no_std]
-#![forbid(unsafe_code)]
+// `unsafe` only in `kernels::arm`, the calls into its assembly, and only with the `arm-dsp`
+// feature; without it the crate forbids it.
+#![cfg_attr(not(feature = "arm-dsp"), forbid(unsafe_code))]
+#![cfg_attr(feature = "arm-dsp", deny(unsafe_code))]
 // No panic paths outside tests (a controller must not reset on bad input): no indexing or slicing that can fail, no unwrap,
 // expect or panic, no integer arithmetic that can overflow. The kernels (`nn`, `quant`) allow
 // the indexing and arithmetic lints for their module, each with the argument at its top.
@@ -25,6 +30,7 @@
 )]
 
 pub mod blob;
+pub mod kernels;
 pub mod nn;
 pub mod objectives;
 pub mod quant;

@@ -67,6 +67,11 @@ pub trait F32Source {
     /// order (as many as the shorter has). One slice per row, so reads inside a row are
     /// checked against a length the compiler knows for the whole loop.
     fn zip_rows(&self, width: usize, x: &[f32], f: impl FnMut(f32, &Self));
+    /// The values as little-endian bytes, where they are stored so (a blob's arrays), for a
+    /// core's kernel to read in place; `None` otherwise.
+    fn le_bytes(&self) -> Option<&[u8]> {
+        None
+    }
 }
 
 impl F32Source for [f32] {
@@ -115,6 +120,9 @@ impl F32Source for LeF32s<'_> {
     #[inline]
     fn len(&self) -> usize {
         self.0.len() / 4
+    }
+    fn le_bytes(&self) -> Option<&[u8]> {
+        Some(self.0)
     }
     #[inline]
     fn at(&self, i: usize) -> f32 {
@@ -281,17 +289,99 @@ fn block<const N: usize, W: F32Source + ?Sized, B: F32Source + ?Sized>(
     }
 }
 
+/// [`dense_tail`] in either layout.
+#[inline(always)]
+fn dense_as<W: F32Source + ?Sized, B: F32Source + ?Sized>(
+    layout: Layout,
+    wt: &W,
+    b: &B,
+    x: &[f32],
+    tail: &[f32],
+    y: &mut [f32],
+    act: Option<Activation>,
+) {
+    match layout {
+        Layout::InputMajor if tail.is_empty() => dense(wt, b, x, y, act),
+        Layout::InputMajor => dense_tail(wt, b, x, tail, y, act),
+        Layout::Blocked => dense_blocked(wt, b, x, tail, y, act),
+    }
+}
+
+/// [`dense_tail`] with `wt` in [`Layout::Blocked`] order: each output's arithmetic is the
+/// same (`acc = 0`, `acc += w_io * x_i` over `x` then `tail` in order, `+ b_o`, activation), so
+/// the bits equal the input-major layer's. Callers guarantee `wt.len() ==
+/// blocked_len(x.len() + tail.len(), y.len())` and `b.len() == y.len()`.
+pub fn dense_blocked<W: F32Source + ?Sized, B: F32Source + ?Sized>(
+    wt: &W,
+    b: &B,
+    x: &[f32],
+    tail: &[f32],
+    y: &mut [f32],
+    act: Option<Activation>,
+) {
+    #[cfg(feature = "arm-dsp")]
+    if crate::kernels::arm::dense_blocked(wt, b, x, tail, y, act) {
+        return;
+    }
+    let n = x.len() + tail.len();
+    for (blk, ys) in y.chunks_mut(F32_BLOCK).enumerate() {
+        let mut acc = [0.0f32; F32_BLOCK];
+        let base = blk * n * F32_BLOCK;
+        for (i, &xi) in x.iter().chain(tail).enumerate() {
+            if xi == 0.0 {
+                continue; // the same bits, as in `dense`
+            }
+            let w: [f32; F32_BLOCK] = wt.at_n(base + i * F32_BLOCK);
+            for k in 0..F32_BLOCK {
+                acc[k] += w[k] * xi;
+            }
+        }
+        for (k, yo) in ys.iter_mut().enumerate() {
+            *yo = finish(acc[k], b.at(blk * F32_BLOCK + k), act);
+        }
+    }
+}
+
 /// Whether [`dense`] uses its 32-output blocks (everywhere but 32-bit Arm and RISC-V, whose
 /// register files hold 16 accumulators but not 32).
 pub(crate) const WIDE_BLOCKS: bool = !cfg!(any(target_arch = "arm", target_arch = "riscv32"));
 
 #[inline]
-fn finish(acc: f32, bias: f32, act: Option<Activation>) -> f32 {
+pub(crate) fn finish(acc: f32, bias: f32, act: Option<Activation>) -> f32 {
     let v = acc + bias;
     match act {
         Some(f) => f.apply(v),
         None => v,
     }
+}
+
+/// How a layer's weights are ordered (the blob's format version decides: 1-3 input-major, 4
+/// blocked; `docs/BLOB_FORMAT.md`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Layout {
+    /// `w[i * outputs + o]`: the weights of one input contiguous (format versions 1-3).
+    #[default]
+    InputMajor,
+    /// Format version 4, the controllers' kernels' order. f32: blocks of [`F32_BLOCK`] outputs,
+    /// `w[((o / 8) * inputs + i) * 8 + o % 8]`, the last block padded with zero weights. int8:
+    /// tiles of [`crate::quant::TILE`] outputs x 4 inputs, [`crate::quant::tiled_index`].
+    Blocked,
+}
+
+/// Outputs per block of a [`Layout::Blocked`] f32 layer.
+pub const F32_BLOCK: usize = 8;
+
+/// Weights of a [`Layout::Blocked`] f32 layer: whole blocks of 8 outputs x `inputs` (`None` past
+/// `usize`).
+pub fn blocked_len(inputs: usize, outputs: usize) -> Option<usize> {
+    outputs.div_ceil(F32_BLOCK).checked_mul(F32_BLOCK)?.checked_mul(inputs)
+}
+
+/// Where the weight from input `i` to output `o` sits in a [`Layout::Blocked`] f32 layer of
+/// `inputs` inputs.
+#[inline]
+pub fn blocked_index(inputs: usize, i: usize, o: usize) -> usize {
+    ((o / F32_BLOCK) * inputs + i) * F32_BLOCK + o % F32_BLOCK
 }
 
 /// One layer of an MLP as the forward pass sees it.
@@ -301,6 +391,7 @@ pub struct LayerRef<'w, W: ?Sized> {
     pub outputs: usize,
     pub weight: &'w W,
     pub bias: &'w W,
+    pub layout: Layout,
 }
 
 /// Runs `layers` on `x`, using `a` and `b` as ping-pong scratch (each at least as wide as the
@@ -319,10 +410,10 @@ pub fn mlp_forward<'s, W: F32Source + ?Sized>(
     for (i, l) in layers.iter().enumerate() {
         let f = if i == last { None } else { Some(act) };
         if i == 0 {
-            dense(l.weight, l.bias, x, &mut cur[..l.outputs], f);
+            dense_as(l.layout, l.weight, l.bias, x, &[], &mut cur[..l.outputs], f);
         } else {
             let (input, output) = (&*next, &mut *cur);
-            dense(l.weight, l.bias, &input[..l.inputs], &mut output[..l.outputs], f);
+            dense_as(l.layout, l.weight, l.bias, &input[..l.inputs], &[], &mut output[..l.outputs], f);
         }
         core::mem::swap(&mut cur, &mut next);
     }
@@ -348,10 +439,10 @@ pub fn mlp_forward_tail<'s, W: F32Source + ?Sized>(
     for (i, l) in layers.iter().enumerate() {
         let f = if i == last { None } else { Some(act) };
         if i == 0 {
-            dense_tail(l.weight, l.bias, x, tail, &mut cur[..l.outputs], f);
+            dense_as(l.layout, l.weight, l.bias, x, tail, &mut cur[..l.outputs], f);
         } else {
             let (input, output) = (&*next, &mut *cur);
-            dense(l.weight, l.bias, &input[..l.inputs], &mut output[..l.outputs], f);
+            dense_as(l.layout, l.weight, l.bias, &input[..l.inputs], &[], &mut output[..l.outputs], f);
         }
         core::mem::swap(&mut cur, &mut next);
     }
@@ -504,8 +595,8 @@ mod tests {
         let w2 = [1.0f32, 1.0];
         let b2 = [0.5f32];
         let layers = [
-            LayerRef { inputs: 2, outputs: 2, weight: &w1[..], bias: &b1[..] },
-            LayerRef { inputs: 2, outputs: 1, weight: &w2[..], bias: &b2[..] },
+            LayerRef { inputs: 2, outputs: 2, weight: &w1[..], bias: &b1[..], layout: Layout::InputMajor },
+            LayerRef { inputs: 2, outputs: 1, weight: &w2[..], bias: &b2[..], layout: Layout::InputMajor },
         ];
         let (mut a, mut b) = ([0.0f32; 4], [0.0f32; 4]);
         let y = mlp_forward(&layers, Activation::Relu, &[3.0, 4.0], &mut a, &mut b);

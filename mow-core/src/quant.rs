@@ -122,7 +122,42 @@ impl<'de: 'a, 'a> Deserialize<'de> for LeI32s<'a> {
 /// load); a NaN becomes 0 (callers refuse non-finite observations first).
 #[inline]
 pub fn quantize_input(x: f32, scale: f32) -> i8 {
-    let r = libm::roundf(x / scale);
+    round_clamp(x / scale)
+}
+
+/// `clamp(round(q), -127, 127)`, rounding half away from zero (libm's `roundf`), a NaN 0:
+/// without `roundf`'s bit manipulation. A `q` at or beyond +-127.5 rounds to +-128 or further
+/// and clamps to +-127, so it is replaced by +-127 first; what is left is below 127.5 in
+/// magnitude, where the truncation `t = q as i32` (one conversion on an FPU) is exact, `q - t`
+/// is exact too (Sterbenz's lemma for `|q| >= 1`, and `t = 0` below), and the fraction decides
+/// the rounding exactly, into -127..=127 with no clamp after. Equal to `roundf` then the clamp
+/// on every f32 (`cargo run --release -p mow-core --example quantizer_exhaustive` checks all
+/// 2^32).
+#[inline]
+pub fn round_clamp(q: f32) -> i8 {
+    let q = if q >= 127.5 {
+        127.0
+    } else if q <= -127.5 {
+        -127.0
+    } else {
+        q
+    };
+    let t = q as i32; // toward zero; NaN: 0
+    let f = q - t as f32;
+    let r = if f >= 0.5 {
+        t + 1
+    } else if f <= -0.5 {
+        t - 1
+    } else {
+        t
+    };
+    r as i8
+}
+
+/// The rounding of [`round_clamp`] as libm's `roundf` and comparisons do it (the reference it
+/// is checked against).
+pub fn round_clamp_reference(q: f32) -> i8 {
+    let r = libm::roundf(q);
     let c = if r > Q_MAX as f32 {
         Q_MAX as f32
     } else if r < -(Q_MAX as f32) {
@@ -217,6 +252,20 @@ impl InputQuantizer {
 /// saturation. `shift` outside `1..=62` is clamped into it (the loader refuses such blobs).
 #[inline]
 pub fn requantize_relu(acc: i32, multiplier: i32, shift: u8) -> i8 {
+    let n = shift.clamp(1, MAX_SHIFT) as u32;
+    let p = acc as i64 * multiplier as i64;
+    if n >= 33 {
+        // On 32-bit words: `2^(n-1)` has a zero low word, so adding it carries nothing out of
+        // the low word, and floor division by 2^32 then by 2^(n-32) is floor division by 2^n.
+        // `|p| <= 2^62` keeps the high word within +-2^30 and the sum below 2^31.
+        let hi = (p >> 32) as i32;
+        return ((hi + (1 << (n - 33))) >> (n - 32)).clamp(0, Q_MAX) as i8;
+    }
+    ((p + (1i64 << (n - 1))) >> n).clamp(0, Q_MAX as i64) as i8
+}
+
+/// [`requantize_relu`] in 64-bit integers throughout (the reference it is checked against).
+pub fn requantize_relu_reference(acc: i32, multiplier: i32, shift: u8) -> i8 {
     let n = shift.clamp(1, MAX_SHIFT) as u32;
     let p = acc as i64 * multiplier as i64 + (1i64 << (n - 1));
     (p >> n).clamp(0, Q_MAX as i64) as i8
@@ -329,6 +378,193 @@ fn qblock<const N: usize, F: FnMut(usize, i32)>(w: I8s, b: LeI32s, x: &[i8], row
     }
 }
 
+/// Outputs and inputs of one tile of a [`crate::nn::Layout::Blocked`] int8 layer.
+pub const TILE: usize = 4;
+
+/// Bytes of a [`crate::nn::Layout::Blocked`] int8 layer: whole tiles of 4 outputs x 4 inputs
+/// (`None` past `usize`).
+pub fn tiled_len(inputs: usize, outputs: usize) -> Option<usize> {
+    outputs.div_ceil(TILE).checked_mul(inputs.div_ceil(TILE))?.checked_mul(TILE * TILE)
+}
+
+/// Where the weight from input `i` to output `o` sits in a [`crate::nn::Layout::Blocked`] int8
+/// layer of `inputs` inputs: tile `(o / 4, i / 4)` (tiles of one group of 4 outputs
+/// contiguous, in input order), in it row `o % 4`'s 4 bytes, in them input `i % 4`. One word
+/// holds 4 consecutive inputs' weights of one output: what a dual 16-bit multiply-accumulate
+/// (Arm's SMLAD, after SXTB16) consumes.
+#[inline]
+pub fn tiled_index(inputs: usize, i: usize, o: usize) -> usize {
+    ((o / TILE) * inputs.div_ceil(TILE) + i / TILE) * TILE * TILE + (o % TILE) * TILE + i % TILE
+}
+
+/// Whether this build has a kernel that reads the inputs of a [`crate::nn::Layout::Blocked`]
+/// layer as pairs ([`expand_pairs`]): the Armv7E-M one (feature `arm-dsp`). Callers that keep
+/// one quantised input for several networks expand it once.
+pub const PAIR_KERNEL: bool = cfg!(feature = "arm-dsp");
+
+/// `x`'s whole groups of 4 inputs as the pair kernel reads them: per group `x0, x2, x1, x3` as
+/// i16, i.e. the words `(x0, x2)` and `(x1, x3)` of signed halves that SMLAD multiplies with a
+/// weight word's SXTB16 halves. `pairs` needs `4 * (x.len() / 4)` entries (the rest of `x`, and
+/// of `pairs`, is left alone).
+pub fn expand_pairs(x: &[i8], pairs: &mut [i16]) {
+    for (g, p) in x.chunks_exact(TILE).zip(pairs.chunks_exact_mut(TILE)) {
+        p[0] = g[0] as i16;
+        p[1] = g[2] as i16;
+        p[2] = g[1] as i16;
+        p[3] = g[3] as i16;
+    }
+}
+
+/// [`qdense_tail`] with `w` in [`crate::nn::Layout::Blocked`] order. Integer sums do not depend
+/// on their order: the same accumulators as the input-major layer. Callers guarantee
+/// `w.len() == tiled_len(x.len() + tail.len(), rows)` and `b.len() == rows`. `pairs` is `x`
+/// expanded by [`expand_pairs`] for the pair kernel, or empty (a build with the kernel then
+/// expands `x` itself when it has at most 64 entries, a hidden layer's). `out(o0, acc)` takes
+/// each block of 4 outputs `o0..o0 + 4`, bias added (entries past `rows` are padding).
+#[inline(always)]
+pub fn qdense_tiled<F: FnMut(usize, [i32; TILE])>(
+    w: I8s,
+    b: LeI32s,
+    x: &[i8],
+    pairs: &[i16],
+    tail: &[i8],
+    rows: usize,
+    mut out: F,
+) {
+    let n = x.len() + tail.len();
+    let per_block = n.div_ceil(TILE) * TILE * TILE;
+    let blocks = rows.div_ceil(TILE);
+    #[cfg(not(feature = "arm-dsp"))]
+    let _ = pairs; // read by the kernel's build only
+    #[allow(unused_mut, reason = "only the kernel's build advances it")]
+    let mut r = 0;
+    #[cfg(feature = "arm-dsp")]
+    {
+        use crate::kernels::arm::{QLAYER_BLOCKS, qlayer_s8};
+        let full = x.len() / TILE;
+        let mut local = [0i16; 64];
+        let pairs: &[i16] = if pairs.len() >= full * TILE {
+            pairs
+        } else if x.len() <= local.len() {
+            expand_pairs(x, &mut local[..x.len() & !3]);
+            &local
+        } else {
+            &[]
+        };
+        let mut acc = [0i32; 4 * QLAYER_BLOCKS];
+        while full > 0 && r < blocks {
+            let nb = (blocks - r).min(QLAYER_BLOCKS);
+            if !qlayer_s8(&w.0[r * per_block..(r + nb) * per_block], n.div_ceil(TILE), pairs, full, nb, &mut acc) {
+                break;
+            }
+            for k in 0..nb {
+                let mut a = [acc[4 * k], acc[4 * k + 1], acc[4 * k + 2], acc[4 * k + 3]];
+                if full * TILE < n {
+                    add_rest(&w.0[(r + k) * per_block..(r + k + 1) * per_block], x, tail, full * TILE, &mut a);
+                }
+                out((r + k) * TILE, add_bias(a, b, (r + k) * TILE, rows));
+            }
+            r += nb;
+        }
+    }
+    // Every other core (and an unaligned blob): whole groups of `x` a tile at a time, then the
+    // rest input by input.
+    let full = x.len() / TILE;
+    while r < blocks {
+        let tiles = &w.0[r * per_block..(r + 1) * per_block];
+        let mut a = [0i32; TILE];
+        for (t, xs) in tiles.chunks_exact(TILE * TILE).zip(x.chunks_exact(TILE)) {
+            let (Ok(t), Ok(xs)) = (<&[u8; TILE * TILE]>::try_from(t), <&[i8; TILE]>::try_from(xs)) else { continue };
+            let xs = xs.map(i32::from);
+            for (k, acc) in a.iter_mut().enumerate() {
+                *acc += (t[4 * k] as i8 as i32) * xs[0]
+                    + (t[4 * k + 1] as i8 as i32) * xs[1]
+                    + (t[4 * k + 2] as i8 as i32) * xs[2]
+                    + (t[4 * k + 3] as i8 as i32) * xs[3];
+            }
+        }
+        add_rest(tiles, x, tail, full * TILE, &mut a);
+        out(r * TILE, add_bias(a, b, r * TILE, rows));
+        r += 1;
+    }
+}
+
+/// `acc` plus the biases of outputs `o0..o0 + 4` (those below `rows`).
+#[inline(always)]
+fn add_bias(mut acc: [i32; TILE], b: LeI32s, o0: usize, rows: usize) -> [i32; TILE] {
+    if let Some(w) = b.bytes().get(4 * o0..4 * o0 + 16) {
+        for (k, a) in acc.iter_mut().enumerate() {
+            *a += i32::from_le_bytes([w[4 * k], w[4 * k + 1], w[4 * k + 2], w[4 * k + 3]]);
+        }
+    } else {
+        for (k, a) in acc.iter_mut().enumerate().take(rows.saturating_sub(o0)) {
+            *a += b.at(o0 + k);
+        }
+    }
+    acc
+}
+
+/// A hidden layer's block of 4 outputs `o0..` requantised into `cur` (those below its length).
+#[inline(always)]
+fn requantize_block(l: &QLayerRef<'_>, o0: usize, acc: [i32; TILE], cur: &mut [i8]) {
+    let m = l.multiplier.bytes().get(4 * o0..4 * o0 + 16);
+    let s = l.shift.bytes().get(o0..o0 + TILE);
+    if let (Some(m), Some(s), Some(c)) = (m, s, cur.get_mut(o0..o0 + TILE)) {
+        for k in 0..TILE {
+            let mk = i32::from_le_bytes([m[4 * k], m[4 * k + 1], m[4 * k + 2], m[4 * k + 3]]);
+            c[k] = requantize_relu(acc[k], mk, s[k]);
+        }
+        return;
+    }
+    for (k, &a) in acc.iter().enumerate() {
+        let o = o0 + k;
+        if o < l.outputs && o < cur.len() {
+            cur[o] = requantize_relu(a, l.multiplier.at(o), l.shift.at(o) as u8);
+        }
+    }
+}
+
+/// One layer of an int8 network in its layout: a hidden layer's outputs requantised into `cur`,
+/// the last layer's in real units into `out`.
+#[inline(always)]
+fn run_layer(l: &QLayerRef<'_>, x: &[i8], pairs: &[i16], tail: &[i8], last: bool, cur: &mut [i8], out: &mut [f32]) {
+    use crate::nn::{F32Source, Layout};
+    match (l.layout, last) {
+        (Layout::InputMajor, true) => {
+            qdense_tail(l.weight, l.bias, x, tail, l.outputs, |o, acc| out[o] = acc as f32 * l.out_scale.at(o))
+        }
+        (Layout::InputMajor, false) => qdense_tail(l.weight, l.bias, x, tail, l.outputs, |o, acc| {
+            cur[o] = requantize_relu(acc, l.multiplier.at(o), l.shift.at(o) as u8)
+        }),
+        (Layout::Blocked, true) => qdense_tiled(l.weight, l.bias, x, pairs, tail, l.outputs, |o0, acc| {
+            for (k, &a) in acc.iter().enumerate() {
+                if o0 + k < l.outputs {
+                    out[o0 + k] = a as f32 * l.out_scale.at(o0 + k);
+                }
+            }
+        }),
+        (Layout::Blocked, false) => {
+            qdense_tiled(l.weight, l.bias, x, pairs, tail, l.outputs, |o0, acc| requantize_block(l, o0, acc, cur))
+        }
+    }
+}
+
+/// One block's accumulators `acc` plus the products of inputs `from..` of `x` then `tail`
+/// (`tiles`: the block's tiles).
+#[inline]
+fn add_rest(tiles: &[u8], x: &[i8], tail: &[i8], from: usize, acc: &mut [i32; TILE]) {
+    for i in from..x.len() + tail.len() {
+        let xi = if i < x.len() { x[i] } else { tail[i - x.len()] };
+        if xi == 0 {
+            continue;
+        }
+        let at = (i / TILE) * TILE * TILE + i % TILE;
+        for (k, a) in acc.iter_mut().enumerate() {
+            *a += (tiles[at + k * TILE] as i8 as i32) * xi as i32;
+        }
+    }
+}
+
 #[derive(Clone, Copy, Debug)]
 pub struct QLayerRef<'w> {
     pub inputs: usize,
@@ -338,6 +574,7 @@ pub struct QLayerRef<'w> {
     pub multiplier: LeI32s<'w>,
     pub shift: I8s<'w>,
     pub out_scale: crate::nn::LeF32s<'w>,
+    pub layout: crate::nn::Layout,
 }
 
 /// Runs an int8 MLP (hidden layers ReLU) on the normalised observation `x`: quantises it into
@@ -354,7 +591,7 @@ pub fn qmlp_forward(
     out: &mut [f32],
 ) {
     quantize_inputs(x, input_scale, qx);
-    qmlp_forward_quantized(layers, qx, a, b, out)
+    qmlp_forward_quantized(layers, qx, &[], a, b, out)
 }
 
 /// `qx[i] = quantize_input(x[i], scale)`: the first step of [`qmlp_forward`], apart so that
@@ -365,19 +602,22 @@ pub fn quantize_inputs(x: &[f32], scale: f32, qx: &mut [i8]) {
     }
 }
 
-/// [`qmlp_forward`] on an input already quantised ([`quantize_inputs`]) into `qx`.
-pub fn qmlp_forward_quantized(layers: &[QLayerRef<'_>], qx: &[i8], a: &mut [i8], b: &mut [i8], out: &mut [f32]) {
-    use crate::nn::F32Source;
+/// [`qmlp_forward`] on an input already quantised ([`quantize_inputs`]) into `qx`; `pairs`
+/// is `qx` expanded for the pair kernel ([`expand_pairs`], [`PAIR_KERNEL`]) or empty.
+pub fn qmlp_forward_quantized(
+    layers: &[QLayerRef<'_>],
+    qx: &[i8],
+    pairs: &[i16],
+    a: &mut [i8],
+    b: &mut [i8],
+    out: &mut [f32],
+) {
     let last = layers.len() - 1;
     let (mut cur, mut next): (&mut [i8], &mut [i8]) = (a, b);
     for (li, l) in layers.iter().enumerate() {
-        let input: &[i8] = if li == 0 { &qx[..l.inputs] } else { &next[..l.inputs] };
-        if li == last {
-            qdense(l.weight, l.bias, input, l.outputs, |o, acc| out[o] = acc as f32 * l.out_scale.at(o));
-        } else {
-            qdense(l.weight, l.bias, input, l.outputs, |o, acc| {
-                cur[o] = requantize_relu(acc, l.multiplier.at(o), l.shift.at(o) as u8)
-            });
+        let (input, p): (&[i8], &[i16]) = if li == 0 { (&qx[..l.inputs], pairs) } else { (&next[..l.inputs], &[]) };
+        run_layer(l, input, p, &[], li == last, cur, out);
+        if li != last {
             core::mem::swap(&mut cur, &mut next);
         }
     }
@@ -391,22 +631,19 @@ pub fn qmlp_forward_quantized(layers: &[QLayerRef<'_>], qx: &[i8], a: &mut [i8],
 pub fn qmlp_forward_quantized_tail(
     layers: &[QLayerRef<'_>],
     qx: &[i8],
+    pairs: &[i16],
     qtail: &[i8],
     a: &mut [i8],
     b: &mut [i8],
     out: &mut [f32],
 ) {
-    use crate::nn::F32Source;
     let last = layers.len() - 1;
     let (mut cur, mut next): (&mut [i8], &mut [i8]) = (a, b);
     for (li, l) in layers.iter().enumerate() {
-        let (input, tail): (&[i8], &[i8]) = if li == 0 { (qx, qtail) } else { (&next[..l.inputs], &[]) };
-        if li == last {
-            qdense_tail(l.weight, l.bias, input, tail, l.outputs, |o, acc| out[o] = acc as f32 * l.out_scale.at(o));
-        } else {
-            qdense_tail(l.weight, l.bias, input, tail, l.outputs, |o, acc| {
-                cur[o] = requantize_relu(acc, l.multiplier.at(o), l.shift.at(o) as u8)
-            });
+        let (input, p, tail): (&[i8], &[i16], &[i8]) =
+            if li == 0 { (qx, pairs, qtail) } else { (&next[..l.inputs], &[], &[]) };
+        run_layer(l, input, p, tail, li == last, cur, out);
+        if li != last {
             core::mem::swap(&mut cur, &mut next);
         }
     }
@@ -597,6 +834,57 @@ mod tests {
         assert_eq!(InputQuantizer::new(f32::NAN), InputQuantizer::NONE);
     }
 
+    /// The word-wise requantisation equals the 64-bit one: every shift, the accumulators and
+    /// multipliers at their extremes, and a million pseudo-random triples.
+    #[test]
+    fn requantisation_on_words_equals_the_64_bit_formula() {
+        let edges = [0, 1, -1, 2, -2, 127, -127, 1 << 30, -(1 << 30), i32::MAX, i32::MIN, 12345, -98765];
+        for n in 0..=70u8 {
+            for &a in &edges {
+                for &m in &edges {
+                    assert_eq!(requantize_relu(a, m, n), requantize_relu_reference(a, m, n), "{a} {m} {n}");
+                }
+            }
+        }
+        let mut s = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            s
+        };
+        for _ in 0..1_000_000 {
+            let r = next();
+            let (a, m, n) = (r as i32 >> (r >> 59), (r >> 32) as i32 >> ((r >> 27) & 31), ((r >> 20) % 64) as u8);
+            assert_eq!(requantize_relu(a, m, n), requantize_relu_reference(a, m, n), "{a} {m} {n}");
+        }
+    }
+
+    /// `round_clamp` equals `roundf` and the clamp around every integer and half-integer in
+    /// range and beyond, at the neighbouring floats, for both signs, infinities and NaN (the
+    /// example `quantizer_exhaustive` checks every f32).
+    #[test]
+    fn rounding_without_roundf_equals_roundf() {
+        let mut xs =
+            [f32::INFINITY, f32::NEG_INFINITY, f32::NAN, f32::MAX, f32::MIN_POSITIVE, 1e-45, 0.0, 3e38].to_vec();
+        for k in -300..=300 {
+            let c = k as f32 * 0.5;
+            let mut lo = c;
+            let mut hi = c;
+            for _ in 0..4 {
+                lo = f32::from_bits(lo.to_bits().wrapping_sub(1));
+                hi = f32::from_bits(hi.to_bits().wrapping_add(1));
+                xs.extend([lo, hi]);
+            }
+            xs.push(c);
+        }
+        for x in xs {
+            for v in [x, -x] {
+                assert_eq!(round_clamp(v), round_clamp_reference(v), "{v:e}");
+            }
+        }
+    }
+
     fn le_i32<const N: usize>(v: &[i32]) -> heapless::Vec<u8, N> {
         v.iter().flat_map(|x| x.to_le_bytes()).collect()
     }
@@ -627,6 +915,7 @@ mod tests {
                 multiplier: LeI32s::new(&mult).unwrap(),
                 shift: I8s(&shift),
                 out_scale: crate::nn::LeF32s::new(&none).unwrap(),
+                layout: crate::nn::Layout::InputMajor,
             },
             QLayerRef {
                 inputs: 2,
@@ -636,6 +925,7 @@ mod tests {
                 multiplier: LeI32s::EMPTY,
                 shift: I8s(&[]),
                 out_scale: crate::nn::LeF32s::new(&scale).unwrap(),
+                layout: crate::nn::Layout::InputMajor,
             },
         ];
         // x / 0.1 = [3, -2, 1]. Hidden: 10 + 3 - 4 - 1 = 8 and 4 - 3 + 0 + 3 = 4, times 0.5:
@@ -646,11 +936,11 @@ mod tests {
         assert_eq!(qx, [3, -2, 1]);
         assert_eq!(out, want);
         let mut out2 = [0f32; 2];
-        qmlp_forward_quantized(&layers, &qx, &mut a, &mut b, &mut out2);
+        qmlp_forward_quantized(&layers, &qx, &[], &mut a, &mut b, &mut out2);
         assert_eq!(out2, want);
         for split in [1, 2, 3] {
             let (mut a, mut b, mut out3) = ([9i8; 2], [9i8; 2], [0f32; 2]);
-            qmlp_forward_quantized_tail(&layers, &qx[..split], &qx[split..], &mut a, &mut b, &mut out3);
+            qmlp_forward_quantized_tail(&layers, &qx[..split], &[], &qx[split..], &mut a, &mut b, &mut out3);
             assert_eq!(out3, want, "observation of {split} inputs");
         }
     }

@@ -453,6 +453,7 @@ fn build_set(edit: impl Fn(&mut PolicyEntry)) -> Result<Vec<u8>, BlobError> {
         action_low: b.action_low,
         action_high: b.action_high,
         policies,
+        layout: mow_core::nn::Layout::InputMajor,
     };
     let mut buf = [0u8; 2048];
     let n = v2::encode_set(&set, &mut buf)?;
@@ -503,11 +504,14 @@ fn v2_opens_to_the_specified_policies() {
     assert_eq!((v1.version(), v1.policy_count()), (1, 1));
     assert_eq!(v1.policy(0).unwrap().actor, Net::F32(tiny(&a).actor));
     let mut b = bytes.clone();
-    b[4] = 4;
-    assert_eq!(open(&b).map(|_| ()), Err(BlobError::UnsupportedVersion { found: 4, supported: 3 }));
-    // The header's version is outside the CRC: a v2 payload read as v3 is refused, not misread.
-    b[4] = 3;
-    assert!(open(&b).is_err());
+    b[4] = 5;
+    assert_eq!(open(&b).map(|_| ()), Err(BlobError::UnsupportedVersion { found: 5, supported: 4 }));
+    // The header's version is outside the CRC: a v2 payload read as v3 or v4 is refused, not
+    // misread.
+    for v in [3, 4] {
+        b[4] = v;
+        assert!(open(&b).is_err(), "read as version {v}");
+    }
 }
 
 fn set_with(edit: impl Fn(&mut PolicyEntry)) -> Result<(), BlobError> {
@@ -611,6 +615,7 @@ fn build_pref_set(inputs: u16, preference_dim: u16) -> Result<Vec<u8>, BlobError
         action_low: b.action_low,
         action_high: b.action_high,
         policies: heapless::Vec::from_slice(&[Nested(&e[..n])]).unwrap(),
+        layout: mow_core::nn::Layout::InputMajor,
     };
     let mut buf = [0u8; 2048];
     let n = v2::encode_set(&set, &mut buf)?;
@@ -793,4 +798,199 @@ fn an_opened_v1_blob_reports_its_dims() {
     let n = encode(&wide, &mut buf).unwrap();
     let opened = blob::open(&buf[..n]).unwrap();
     assert_eq!((opened.obs_dim(), opened.act_dim()), (2, 2));
+}
+
+// Format version 4: the same two-policy set, every network tensor after a pad that puts its
+// first byte at a multiple of 4 from the blob's first byte, f32 weights in blocks of 8 outputs
+// and int8 weights in tiles of 4 outputs x 4 inputs (docs/BLOB_FORMAT.md, "Format version 4").
+
+fn varint_len(mut x: usize) -> usize {
+    let mut k = 1;
+    while x >= 0x80 {
+        x >>= 7;
+        k += 1;
+    }
+    k
+}
+
+impl Spec {
+    /// A pad (a byte string of 0-3 zero bytes), then `data` as a byte string whose first byte
+    /// is at a multiple of 4 from the start of this buffer.
+    fn tensor(&mut self, data: &[u8]) -> &mut Self {
+        let k = (4 - (self.0.len() + 1 + varint_len(data.len())) % 4) % 4;
+        self.bytes(&vec![0; k]).bytes(data)
+    }
+    fn dense4(&mut self, i: usize, o: usize, w: &[u8], b: &[u8]) -> &mut Self {
+        // Input-major w(i, o) at 4 * (i * o_n + o) -> blocks of 8 outputs, zero padded.
+        let blocks = o.div_ceil(8);
+        let mut out = vec![0u8; blocks * 8 * i * 4];
+        for ii in 0..i {
+            for oo in 0..o {
+                let at = 4 * (((oo / 8) * i + ii) * 8 + oo % 8);
+                out[at..at + 4].copy_from_slice(&w[4 * (ii * o + oo)..4 * (ii * o + oo) + 4]);
+            }
+        }
+        self.varint(i as u64).varint(o as u64).tensor(&out).tensor(b)
+    }
+    #[allow(clippy::too_many_arguments)]
+    fn qdense4(&mut self, i: usize, o: usize, w: &[u8], b: &[u8], m: &[u8], n: &[u8], s: &[u8]) -> &mut Self {
+        // Input-major w(i, o) at i * o_n + o -> tiles: tile (o / 4, i / 4), row o % 4, input i % 4.
+        let groups = i.div_ceil(4);
+        let mut out = vec![0u8; o.div_ceil(4) * groups * 16];
+        for ii in 0..i {
+            for oo in 0..o {
+                out[((oo / 4) * groups + ii / 4) * 16 + (oo % 4) * 4 + ii % 4] = w[ii * o + oo];
+            }
+        }
+        self.varint(i as u64).varint(o as u64).tensor(&out).tensor(b).tensor(m).bytes(n).tensor(s)
+    }
+}
+
+fn spec4_f32_entry(a: &Arrays, q: &QArrays) -> Vec<u8> {
+    let mut s = Spec(Vec::new());
+    s.provenance("ppo-mw", 300).varint(0);
+    s.floats(&a.mean).floats(&a.inv_std).f32(10.0);
+    s.varint(0).varint(2).dense4(2, 2, &a.a1w, &a.a1b).dense4(2, 1, &a.a2w, &a.a2b);
+    s.floats(&a.log_std);
+    s.varint(2);
+    s.varint(0).varint(1).dense4(2, 1, &a.c1w, &a.c1b);
+    s.varint(0).varint(1).dense4(2, 1, &a.c2w, &a.c2b);
+    s.floats(&a.w).floats(&a.scale).floats(&q.eval_a);
+    s.0
+}
+
+fn spec4_int8_entry(a: &Arrays, q: &QArrays) -> Vec<u8> {
+    let mut s = Spec(Vec::new());
+    s.provenance("ppo-linear", 7).varint(0);
+    s.floats(&a.mean).floats(&a.inv_std).f32(10.0);
+    s.varint(1).f32(0.25).varint(2);
+    s.qdense4(2, 2, &q.w1, &q.b1, &q.m1, &q.n1, &[]);
+    s.qdense4(2, 1, &q.w2, &q.b2, &[], &[], &q.s2);
+    s.floats(&a.log_std);
+    s.varint(2);
+    for _ in 0..2 {
+        s.varint(1).f32(0.25).varint(1).qdense4(2, 1, &q.cw, &q.cb, &[], &[], &q.cs);
+    }
+    s.floats(&a.w).floats(&a.scale).floats(&q.eval_b);
+    s.0
+}
+
+/// The set: obs_dim, act_dim, preference_dim (always present), objectives, action bounds,
+/// policy count, each policy as a pad and a byte string (its entry, 4-byte aligned).
+fn spec4_set_blob(a: &Arrays, q: &QArrays) -> Vec<u8> {
+    let mut s = Spec(vec![0; 16]); // the header's 16 bytes first, so positions are the blob's
+    s.varint(2).varint(1).varint(0);
+    s.varint(2).str("mer").str("MER").varint(0).varint(1).str("qctrl").str("QCtrl").varint(0).varint(2);
+    s.floats(&a.low).floats(&a.high);
+    s.varint(2).tensor(&spec4_f32_entry(a, q)).tensor(&spec4_int8_entry(a, q));
+    envelope(4, &s.0[16..])
+}
+
+/// The 767 bytes of the two-policy set in format version 4, as the spec above assembled them
+/// when version 4 was fixed.
+const GOLDEN_V4_HEX: &str = concat!(
+    "4d4f574204000000ef020000b4660dff02010002036d6572034d4552000105716374726c05514374726c000204cdcccc",
+    "be04cdcccc3e020200009b030b48756d616e6f69642d76350670706f2d6d77ac02c0843d05302e312e3000080000003f",
+    "000080bf08000000400000803e00002041000202020100400000803f0000000000000000000000000000000000000000",
+    "0000000000000000000000bf000000400000000000000000000000000000000000000000000000000200000800000000",
+    "0000003e020100400000403f00000000000000000000000000000000000000000000000000000000000080be00000000",
+    "000000000000000000000000000000000000000000000000020000040000803d04000000bf0200010201004000004040",
+    "00000000000000000000000000000000000000000000000000000000000040c000000000000000000000000000000000",
+    "000000000000000000000000020000040000803f00010201020000400000c0bf00000000000000000000000000000000",
+    "0000000000000000000000000000003f0000000000000000000000000000000000000000000000000000000002000004",
+    "00000000100000403f0000803e000000000000803f08000020410000003f080000fa43000080be020000a3020b48756d",
+    "616e6f69642d76350a70706f2d6c696e65617207c0843d05302e312e3000080000003f000080bf08000000400000803e",
+    "00002041010000803e0202020200001001030000fe0400000000000000000000020000080a000000ecffffff02000008",
+    "0000004001000040021f2003000000000201001005fa0000000000000000000000000000020000040700000002000000",
+    "000100040000003f04000000bf02010000803e0102010010010100000000000000000000000000000200000400000000",
+    "02000000000100040000803f010000803e01020102000010010100000000000000000000000000000200000400000000",
+    "02000000000100040000803f100000403f0000803e000000000000803f08000020410000003f0800009643000000be",
+);
+
+#[test]
+fn v4_encode_writes_exactly_the_specified_bytes_and_opens_to_the_same_policies() {
+    let (a, q) = (arrays(), qarrays());
+    let want = spec4_set_blob(&a, &q);
+    let v2_bytes = build_set(|_| {}).unwrap();
+    let set = v2::read_set(&v2_bytes).unwrap();
+    let mut buf = [0u8; 4096];
+    let n = mow_core::blob::v4::encode_set(&set, &mut buf).unwrap();
+    assert_eq!(hex(&buf[..n]), hex(&want));
+    assert_eq!(hex(&want), GOLDEN_V4_HEX, "the golden bytes of format v4 changed");
+    let opened = open(&want).unwrap();
+    assert_eq!((opened.version(), opened.policy_count()), (4, 2));
+    let p1 = opened.policy(1).unwrap();
+    assert_eq!(p1.layout, mow_core::nn::Layout::Blocked);
+    assert_eq!(p1.provenance.algorithm, "ppo-linear");
+    let Net::Int8(m) = &p1.actor else { panic!("int8 actor") };
+    // 2 inputs x 2 outputs in one tile of 4 x 4: row 0 holds w(0, 0) = 1, w(1, 0) = 3.
+    assert_eq!(m.layers[0].weight.bytes().len(), 16);
+    assert_eq!(&m.layers[0].weight.bytes()[..8], &[1, 3, 0, 0, (-2i8) as u8, 4, 0, 0]);
+    for t in [m.layers[0].weight.bytes(), m.layers[0].bias.bytes(), m.layers[1].out_scale.0.bytes()] {
+        assert_eq!((t.as_ptr() as usize - want.as_ptr() as usize) % 4, 0, "a tensor 4-byte aligned");
+    }
+}
+
+/// Damage only version 4 can have: a pad that is not zero, a tensor moved off its alignment (a
+/// pad one byte longer), padding weights that are not zero.
+#[test]
+fn v4_refuses_a_bad_pad_a_misaligned_tensor_and_nonzero_padding() {
+    let (a, q) = (arrays(), qarrays());
+    let good = spec4_set_blob(&a, &q);
+    assert!(open(&good).is_ok());
+    // The first entry's f32 actor layer: its weight tensor's pad, found by the spec's bytes.
+    let body = spec4_f32_entry(&a, &q);
+    let mut s = Spec(vec![0; 16]);
+    s.varint(2).varint(1).varint(0);
+    s.varint(2).str("mer").str("MER").varint(0).varint(1).str("qctrl").str("QCtrl").varint(0).varint(2);
+    s.floats(&a.low).floats(&a.high).varint(2);
+    let entry_pad_at = s.0.len();
+    // A pad byte that is not zero (entry pads are 0-3 bytes; make the pad's content 1).
+    let mut bad = good.clone();
+    let k = bad[entry_pad_at] as usize;
+    if k > 0 {
+        bad[entry_pad_at + 1] = 1;
+        assert_eq!(open(&reseal(bad.clone())).err(), Some(BlobError::Malformed));
+    }
+    // A pad of 4 bytes is not a pad.
+    let mut four = good[..entry_pad_at].to_vec();
+    four.extend_from_slice(&[4, 0, 0, 0, 0]);
+    four.extend_from_slice(&good[entry_pad_at + 1 + k..]);
+    assert_eq!(open(&reseal_len(four)).err(), Some(BlobError::Malformed));
+    // The entry one byte off its alignment: a pad one byte longer (or shorter).
+    let mut off = good[..entry_pad_at].to_vec();
+    let k2 = if k < 3 { k + 1 } else { k - 1 };
+    off.push(k2 as u8);
+    off.extend(std::iter::repeat_n(0, k2));
+    off.extend_from_slice(&good[entry_pad_at + 1 + k..]);
+    assert!(matches!(open(&reseal_len(off)).err(), Some(BlobError::BadValue { .. })));
+    // A padding weight that is not zero: the f32 actor's first layer has 2 outputs in a block
+    // of 8, so output 2 of input 0 is padding.
+    let w_at = find(&good, &body) + tensor_start(&body, &a);
+    let mut pad = good.clone();
+    pad[w_at + 4 * 2] = 1;
+    assert!(matches!(open(&reseal(pad)).err(), Some(BlobError::BadValue { .. })));
+}
+
+/// Where `needle` starts in `hay`.
+fn find(hay: &[u8], needle: &[u8]) -> usize {
+    hay.windows(needle.len()).position(|w| w == needle).expect("the entry is in the blob")
+}
+
+/// Offset, inside the f32 entry, of its actor's first weight tensor's data.
+fn tensor_start(_entry: &[u8], a: &Arrays) -> usize {
+    let mut s = Spec(Vec::new());
+    s.provenance("ppo-mw", 300).varint(0);
+    s.floats(&a.mean).floats(&a.inv_std).f32(10.0);
+    s.varint(0).varint(2).varint(2).varint(2);
+    let before = s.0.len();
+    s.tensor(&[0u8; 64]);
+    before + (s.0.len() - before) - 64
+}
+
+/// The header's payload length and CRC made to match the payload again.
+fn reseal_len(mut b: Vec<u8>) -> Vec<u8> {
+    let n = (b.len() - 16) as u32;
+    b[8..12].copy_from_slice(&n.to_le_bytes());
+    reseal(b)
 }

@@ -51,8 +51,8 @@ use core::fmt;
 
 use mow_core::blob::v2::{self, MAX_POLICIES, PolicySet};
 pub use mow_core::blob::{BlobError, Net, ObjectiveMeta, PolicyView, Provenance};
-use mow_core::blob::{FORMAT_VERSION, FORMAT_VERSION_2, FORMAT_VERSION_3, MAX_LAYERS, Mlp, QMlp, decode, read_header};
-use mow_core::nn::{self, Activation, F32Source, LayerRef, LeF32s};
+use mow_core::blob::{FORMAT_VERSION, MAX_LAYERS, Mlp, QMlp, decode, read_header};
+use mow_core::nn::{self, Activation, F32Source, LayerRef, Layout, LeF32s};
 pub use mow_core::objectives;
 use mow_core::quant::{self, I8s, InputQuantizer, LeI32s, QLayerRef};
 
@@ -167,7 +167,15 @@ pub struct Policy<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, co
     /// observation.
     preference: [f32; OBJ],
     qp: [i8; OBJ],
+    /// `qx` expanded for the pair kernel of a build that has one (`quant::PAIR_KERNEL`), for
+    /// format-4 networks: once a tick, read by every network's first layer.
+    qpairs: Pairs<OBS>,
 }
+
+/// i16s at a 4-byte aligned address (the pair kernel loads them two words at a time).
+#[derive(Clone, Copy)]
+#[repr(C, align(4))]
+struct Pairs<const N: usize>([i16; N]);
 
 /// The preference a conditioned policy starts with: every objective weighted alike.
 fn uniform<const OBJ: usize>(k: usize) -> [f32; OBJ] {
@@ -202,22 +210,23 @@ fn check_capacity<const OBS: usize, const ACT: usize, const WIDTH: usize, const 
     Ok(())
 }
 
-fn layers<'m, 'a>(m: &'m Mlp<'a>) -> ([LayerRef<'m, LeF32s<'a>>; MAX_LAYERS], usize) {
+fn layers<'m, 'a>(m: &'m Mlp<'a>, layout: Layout) -> ([LayerRef<'m, LeF32s<'a>>; MAX_LAYERS], usize) {
     const NONE: LeF32s<'static> = LeF32s::EMPTY;
     let empty: &LeF32s<'a> = &NONE;
-    let mut out = [LayerRef { inputs: 0, outputs: 0, weight: empty, bias: empty }; MAX_LAYERS];
+    let mut out = [LayerRef { inputs: 0, outputs: 0, weight: empty, bias: empty, layout }; MAX_LAYERS];
     for (o, l) in out.iter_mut().zip(m.layers.iter()) {
         *o = LayerRef {
             inputs: l.inputs as usize,
             outputs: l.outputs as usize,
             weight: l.weight.source(),
             bias: l.bias.source(),
+            layout,
         };
     }
     (out, m.layers.len())
 }
 
-fn qlayers<'a>(m: &QMlp<'a>) -> ([QLayerRef<'a>; MAX_LAYERS], usize) {
+fn qlayers<'a>(m: &QMlp<'a>, layout: Layout) -> ([QLayerRef<'a>; MAX_LAYERS], usize) {
     let empty = QLayerRef {
         inputs: 0,
         outputs: 0,
@@ -226,6 +235,7 @@ fn qlayers<'a>(m: &QMlp<'a>) -> ([QLayerRef<'a>; MAX_LAYERS], usize) {
         multiplier: LeI32s::EMPTY,
         shift: I8s(&[]),
         out_scale: LeF32s::EMPTY,
+        layout,
     };
     let mut out = [empty; MAX_LAYERS];
     for (o, l) in out.iter_mut().zip(m.layers.iter()) {
@@ -237,6 +247,7 @@ fn qlayers<'a>(m: &QMlp<'a>) -> ([QLayerRef<'a>; MAX_LAYERS], usize) {
             multiplier: l.multiplier,
             shift: l.shift,
             out_scale: *l.out_scale.source(),
+            layout,
         };
     }
     (out, m.layers.len())
@@ -253,6 +264,7 @@ struct Scratch<'s> {
     quantizer: &'s InputQuantizer,
     /// The preference quantised with the same scale as the observation.
     qp: &'s mut [i8],
+    qpairs: &'s mut [i16],
 }
 
 /// Whether int8 inputs are quantised by [`InputQuantizer`]'s thresholds: on cores without an
@@ -277,6 +289,7 @@ macro_rules! forward_on {
     ($p:ident, $net:expr) => {
         forward(
             $net,
+            $p.view.layout,
             $p.view.activation,
             &$p.x[..$p.view.obs_dim as usize],
             &$p.preference[..$p.view.preference_dim as usize],
@@ -289,6 +302,7 @@ macro_rules! forward_on {
                 q_scale: &mut $p.q_scale,
                 quantizer: &$p.quantizer,
                 qp: &mut $p.qp,
+                qpairs: &mut $p.qpairs.0,
             },
         )
     };
@@ -296,12 +310,12 @@ macro_rules! forward_on {
 
 /// Runs `net` on the normalised observation `x`; returns its output (inside the scratch).
 /// `tail` (a conditioned policy's preference; else empty) follows `x` as the networks' input.
-fn forward<'s>(net: &Net<'_>, act: Activation, x: &[f32], tail: &[f32], s: Scratch<'s>) -> &'s [f32] {
+fn forward<'s>(net: &Net<'_>, layout: Layout, act: Activation, x: &[f32], tail: &[f32], s: Scratch<'s>) -> &'s [f32] {
     match net {
         // The decoder bounds a network's layer count by MAX_LAYERS and every width by the
         // scratch's; `get` (never failing then) keeps the function free of panic paths.
         Net::F32(m) => {
-            let (ls, count) = layers(m);
+            let (ls, count) = layers(m, layout);
             let ls = ls.get(..count).unwrap_or_default();
             if tail.is_empty() {
                 nn::mlp_forward(ls, act, x, s.h0, s.h1)
@@ -310,9 +324,10 @@ fn forward<'s>(net: &Net<'_>, act: Activation, x: &[f32], tail: &[f32], s: Scrat
             }
         }
         Net::Int8(m) => {
-            let (ls, count) = qlayers(m);
+            let (ls, count) = qlayers(m, layout);
             let ls = ls.get(..count).unwrap_or_default();
             let out = ls.last().map_or(0, |l| l.outputs);
+            let use_pairs = quant::PAIR_KERNEL && layout == Layout::Blocked;
             if *s.q_scale != Some(m.input_scale.to_bits()) {
                 if THRESHOLD_QUANTIZER && s.quantizer.is_for(m.input_scale) {
                     for (q, &v) in s.qx.iter_mut().zip(x) {
@@ -322,15 +337,19 @@ fn forward<'s>(net: &Net<'_>, act: Activation, x: &[f32], tail: &[f32], s: Scrat
                     quant::quantize_inputs(x, m.input_scale, s.qx);
                 }
                 quant::quantize_inputs(tail, m.input_scale, s.qp);
+                if use_pairs {
+                    quant::expand_pairs(s.qx.get(..x.len()).unwrap_or_default(), s.qpairs);
+                }
                 *s.q_scale = Some(m.input_scale.to_bits());
             }
+            let pairs: &[i16] = if use_pairs { s.qpairs } else { &[] };
             let qx = s.qx.get(..x.len()).unwrap_or_default();
             let h = s.h0.get_mut(..out).unwrap_or_default();
             if tail.is_empty() {
-                quant::qmlp_forward_quantized(ls, qx, s.q0, s.q1, h);
+                quant::qmlp_forward_quantized(ls, qx, pairs, s.q0, s.q1, h);
             } else {
                 let qp = s.qp.get(..tail.len()).unwrap_or_default();
-                quant::qmlp_forward_quantized_tail(ls, qx, qp, s.q0, s.q1, h);
+                quant::qmlp_forward_quantized_tail(ls, qx, pairs, qp, s.q0, s.q1, h);
             }
             s.h0.get(..out).unwrap_or_default()
         }
@@ -384,6 +403,7 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
             quantizer,
             preference,
             qp: [0; OBJ],
+            qpairs: Pairs([0; OBS]),
         })
     }
 
@@ -400,8 +420,7 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
     /// The blob's format version (1, 2, or 3 for preference-conditioned policies).
     pub fn format_version(&self) -> u16 {
         match &self.set {
-            Some(set) if set.preference_dim > 0 => FORMAT_VERSION_3,
-            Some(_) => FORMAT_VERSION_2,
+            Some(set) => set.version(),
             None => FORMAT_VERSION,
         }
     }

@@ -71,6 +71,7 @@ fn blob() -> Vec<u8> {
         action_low: f(&[-3.0, -1.0]),
         action_high: f(&[3.0, 1.0]),
         policies: heapless::Vec::from_slice(&[Nested(&e[0][..n0]), Nested(&e[1][..n1])]).unwrap(),
+        layout: mow_core::nn::Layout::InputMajor,
     };
     let mut out = vec![0u8; 4096];
     let n = v2::encode_set(&set, &mut out).unwrap();
@@ -250,6 +251,7 @@ fn int8_blob(evaluated: &[f32]) -> Vec<u8> {
         action_low: f(&[-3.0, -1.0]),
         action_high: f(&[3.0, 1.0]),
         policies: heapless::Vec::from_slice(&[Nested(&buf[..n])]).unwrap(),
+        layout: mow_core::nn::Layout::InputMajor,
     };
     let mut out = vec![0u8; 4096];
     let n = v2::encode_set(&set, &mut out).unwrap();

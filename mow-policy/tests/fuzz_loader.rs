@@ -427,6 +427,7 @@ fn valid_set(rng: &mut StdRng) -> Vec<u8> {
         action_low: f(&low),
         action_high: f(&high),
         policies,
+        layout: mow_core::nn::Layout::InputMajor,
     };
     let mut out = vec![0u8; 8192];
     let n = v2::encode_set(&set, &mut out).unwrap();
@@ -467,6 +468,66 @@ fn the_v2_loader_never_panics_on_mutated_sets() {
         }
     }
     println!("{iters} mutated v2 sets: {accepted} accepted (finite outputs), refused by kind: {outcomes:?}");
+    for kind in ["CrcMismatch", "LengthMismatch", "Malformed", "BadValue", "Shape"] {
+        assert!(outcomes.get(kind).copied().unwrap_or(0) > 0, "no {kind} among {outcomes:?}");
+    }
+    assert!(accepted > 0, "some payload bit flips leave a valid set (a changed weight)");
+}
+
+/// The version-4 form of `valid_set` (its tensors aligned and in the kernels' order).
+fn valid_set_v4(rng: &mut StdRng) -> (Vec<u8>, Vec<u8>) {
+    let v2 = valid_set(rng);
+    let mut out = vec![0u8; 16384];
+    let n = mow_core::blob::v4::encode_set(&mow_core::blob::v2::read_set(&v2).unwrap(), &mut out).unwrap();
+    out.truncate(n);
+    (v2, out)
+}
+
+/// A version-4 set acts bit for bit as the version-2 set it was written from, for both its
+/// policies (f32 and int8) on observations of every kind; and its loader never panics on
+/// mutations of it (a pad, an alignment, a padding weight as well as the fields of version 2).
+#[test]
+fn v4_sets_act_as_their_v2_sets_and_the_loader_never_panics_on_mutated_ones() {
+    let iters: usize = std::env::var("MOW_FUZZ_ITERS").ok().and_then(|s| s.parse().ok()).unwrap_or(30_000) / 2;
+    let mut rng = StdRng::seed_from_u64(0x4a11);
+    let (v2, v4) = valid_set_v4(&mut rng);
+    let (mut p2, mut p4) = (Small::from_blob(&v2).unwrap(), Small::from_blob(&v4).unwrap());
+    assert_eq!((p4.format_version(), p4.policy_count()), (4, 2));
+    assert_eq!(p4.view().layout, mow_core::nn::Layout::Blocked);
+    for policy in 0..2 {
+        p2.select_index(policy).unwrap();
+        p4.select_index(policy).unwrap();
+        for _ in 0..2000 {
+            let obs: [f32; 6] = std::array::from_fn(|_| match rng.random_range(0..8) {
+                0 => 0.0,
+                1 => rng.random_range(-1e6..1e6),
+                _ => rng.random_range(-5.0..5.0),
+            });
+            let (mut a2, mut a4) = ([0.0f32; 3], [0.0f32; 3]);
+            assert_eq!(p2.act(&obs, &mut a2), p4.act(&obs, &mut a4));
+            assert_eq!(a2.map(f32::to_bits), a4.map(f32::to_bits), "policy {policy}, {obs:?}");
+            let (mut v2_, mut y2, mut v4_, mut y4) = ([0.0f32; 3], [0.0f32; 3], [0.0f32; 3], [0.0f32; 3]);
+            assert_eq!(p2.monitor(&obs, &mut v2_, &mut y2), p4.monitor(&obs, &mut v4_, &mut y4));
+            assert_eq!(v2_.map(f32::to_bits), v4_.map(f32::to_bits));
+            assert_eq!(y2.map(f32::to_bits), y4.map(f32::to_bits));
+        }
+    }
+    let mut outcomes: BTreeMap<String, usize> = BTreeMap::new();
+    let mut accepted = 0;
+    for _ in 0..iters {
+        let (bytes, _) = mutate(&v4, &mut rng);
+        match Small::from_blob(&bytes) {
+            Ok(mut p) => {
+                accepted += 1;
+                for i in 0..p.policy_count() {
+                    p.select_index(i).unwrap();
+                    exercise(&mut p, &mut rng);
+                }
+            }
+            Err(e) => count(&mut outcomes, &e),
+        }
+    }
+    println!("{iters} mutated v4 sets: {accepted} accepted (finite outputs), refused by kind: {outcomes:?}");
     for kind in ["CrcMismatch", "LengthMismatch", "Malformed", "BadValue", "Shape"] {
         assert!(outcomes.get(kind).copied().unwrap_or(0) > 0, "no {kind} among {outcomes:?}");
     }

@@ -94,6 +94,7 @@ fn blob(preference_dim: u16) -> Vec<u8> {
         action_low: f(&a.bound[0]),
         action_high: f(&a.bound[1]),
         policies: heapless::Vec::from_slice(&[Nested(&e[..n])]).unwrap(),
+        layout: mow_core::nn::Layout::InputMajor,
     };
     let mut out = vec![0u8; 2048];
     let n = v2::encode_set(&set, &mut out).unwrap();

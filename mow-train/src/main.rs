@@ -602,8 +602,11 @@ enum Command {
         /// Worker threads of that evaluation (default: all cores).
         #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1024))]
         threads: Option<u64>,
-        /// Blob format version: 1 (one f32 policy; the default when it can hold the request) or 2.
-        #[arg(long, value_parser = clap::value_parser!(u16).range(1..=2))]
+        /// Blob format version: 1 (one f32 policy; the default when it can hold the request), 2
+        /// (a set; the default for int8 or several runs), 3 (preference-conditioned; their
+        /// default) or 4 (any of them, tensors aligned and in the order of the Cortex-M4F
+        /// kernels; docs/BLOB_FORMAT.md).
+        #[arg(long, value_parser = clap::value_parser!(u16).range(1..=4))]
         format_version: Option<u16>,
         /// `blob` (for mow-policy) or `onnx` (the actor with its normaliser and action clip, for
         /// onnxruntime, tract and other ONNX tools; one f32 policy).
@@ -850,6 +853,30 @@ enum Command {
         /// preference weight per objective (a format-3 blob).
         #[arg(long)]
         preference_conditioned: bool,
+        /// Write format version 4 (tensors aligned, in the Cortex-M4F kernels' order) instead
+        /// of 1 (or 3 with --preference-conditioned).
+        #[arg(long, value_parser = clap::value_parser!(u16).range(4..=4))]
+        format_version: Option<u16>,
+        /// Replace an existing output file (without it an existing file is refused, exit 2).
+        #[arg(long)]
+        force: bool,
+    },
+    /// Re-encode a blob as another format version: the same policies and numbers (version 4:
+    /// every tensor aligned and in the Cortex-M4F kernels' order). A signed blob loses its
+    /// signature unless --sign signs the new one.
+    Convert {
+        /// The blob to read.
+        #[arg(long)]
+        blob: PathBuf,
+        /// The blob file to write.
+        #[arg(long)]
+        out: PathBuf,
+        /// The version to write (4).
+        #[arg(long, value_parser = clap::value_parser!(u16).range(4..=4))]
+        format_version: u16,
+        /// Sign the new blob with this secret key (`mow.key` from `keygen`).
+        #[arg(long)]
+        sign: Option<PathBuf>,
         /// Replace an existing output file (without it an existing file is refused, exit 2).
         #[arg(long)]
         force: bool,
@@ -1577,15 +1604,33 @@ fn run(cli: Cli) -> Result<(), Failure> {
             print!("{table}");
             Ok(())
         }
-        Command::ExportRandom { env, env_arg, seed, out, sign, preference_conditioned, force } => {
+        Command::ExportRandom { env, env_arg, seed, out, sign, preference_conditioned, format_version, force } => {
             let env = robot_of(&env, &env_arg)?;
             runs::check_output(&out, force)?;
             let blob = PolicySnapshot::random_with(env, seed, preference_conditioned)
                 .export(env!("CARGO_PKG_VERSION"))
                 .map_err(|e| Failure::Run(format!("export failed: {e}")))?;
+            let blob = match format_version {
+                Some(_) => {
+                    mow_train::deploy::policy::to_v4(&blob).map_err(|e| Failure::Run(format!("export failed: {e}")))?
+                }
+                None => blob,
+            };
             let blob = signed(blob, sign.as_deref())?;
             runs::write_atomically(&out, &blob)?;
             println!("wrote {} ({} bytes, random weights)", out.display(), blob.len());
+            Ok(())
+        }
+        Command::Convert { blob, out, format_version: _, sign, force } => {
+            runs::check_output(&out, force)?;
+            let bytes = mow_train::text::read_bounded(&blob, mow_train::text::MAX_BLOB_BYTES)
+                .map_err(|e| Failure::Input(format!("{}: {e}", blob.display())))?;
+            let body = mow_core::signature::split(&bytes).map_or(&bytes[..], |(body, _, _)| body);
+            let v4 = mow_train::deploy::policy::to_v4(body)
+                .map_err(|e| Failure::Input(format!("{}: {e}", blob.display())))?;
+            let v4 = signed(v4, sign.as_deref())?;
+            runs::write_atomically(&out, &v4)?;
+            println!("wrote {} ({} bytes, format version 4, from {} bytes)", out.display(), v4.len(), bytes.len());
             Ok(())
         }
         Command::Rollout { env, env_arg, episodes, envs, threads, seed, json } => {

@@ -24,12 +24,13 @@
 //! are in range, and the forward passes over it cannot index out of bounds or overflow.
 
 pub mod v2;
+pub mod v4;
 
 use core::fmt;
 
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
-use crate::nn::{Activation, F32Source, LeF32s};
+use crate::nn::{Activation, F32Source, Layout, LeF32s};
 use crate::objectives::{Direction, EpisodeMetric, MAX_OBJECTIVES};
 use crate::quant::{BIAS_LIMIT, I8s, LeI32s, MAX_SHIFT};
 
@@ -41,8 +42,11 @@ pub const FORMAT_VERSION_2: u16 = 2;
 /// Format version 3: version 2 whose policies take a preference as input besides the
 /// observation ([`v2::PolicySet::preference_dim`]; preference-conditioned policies).
 pub const FORMAT_VERSION_3: u16 = 3;
+/// Format version 4: version 3's set with every network tensor 4-byte aligned and in the
+/// controllers' kernels' order ([`v4`], [`crate::nn::Layout::Blocked`]).
+pub const FORMAT_VERSION_4: u16 = 4;
 /// The newest version this build reads (it reads every version from 1 up to this one).
-pub const LATEST_VERSION: u16 = FORMAT_VERSION_3;
+pub const LATEST_VERSION: u16 = FORMAT_VERSION_4;
 pub const HEADER_LEN: usize = 16;
 /// Most layers in one network (hidden layers + output layer).
 pub const MAX_LAYERS: usize = 6;
@@ -400,14 +404,14 @@ impl<'a> PolicyBlob<'a> {
         let n_obj = self.objectives.len();
         check_shared(obs, act, &self.objectives, &self.action_low, &self.action_high)?;
         check_normaliser(&self.obs_norm, obs)?;
-        check_mlp("actor", &self.actor, obs, act)?;
+        check_mlp("actor", &self.actor, obs, act, Layout::InputMajor)?;
         shape("log_std", &self.log_std, act)?;
         finite("log_std", &self.log_std)?;
         if self.critics.len() != n_obj {
             return Err(BlobError::Shape { what: "critics", expected: n_obj, found: self.critics.len() });
         }
         for c in &self.critics {
-            check_mlp("critic", c, obs, 1)?;
+            check_mlp("critic", c, obs, 1, Layout::InputMajor)?;
         }
         check_w_and_scales(&self.w, &self.value_scale, n_obj)
     }
@@ -506,6 +510,8 @@ pub struct PolicyView<'a> {
     /// 0, or the number of objectives: the actor and the critics take the normalised
     /// observation followed by a preference over the objectives (version 3).
     pub preference_dim: u16,
+    /// The order of every network's weights (version 4: [`Layout::Blocked`]).
+    pub layout: Layout,
 }
 
 impl PolicyView<'_> {
@@ -544,6 +550,7 @@ impl<'a> From<PolicyBlob<'a>> for PolicyView<'a> {
             value_scale: b.value_scale,
             evaluated: Floats(LeF32s::EMPTY),
             preference_dim: 0,
+            layout: Layout::InputMajor,
         }
     }
 }
@@ -561,8 +568,7 @@ impl<'a> Opened<'a> {
     pub fn version(&self) -> u16 {
         match self {
             Opened::V1(_) => FORMAT_VERSION,
-            Opened::V2(s) if s.preference_dim > 0 => FORMAT_VERSION_3,
-            Opened::V2(_) => FORMAT_VERSION_2,
+            Opened::V2(s) => s.version(),
         }
     }
     /// Number of policies (1 for v1).
@@ -618,9 +624,25 @@ pub(crate) fn check_net(
     activation: Activation,
     inputs: usize,
     outputs: usize,
+    layout: Layout,
+) -> Result<(), BlobError> {
+    check_net_shapes(what, net, activation, inputs, outputs, layout)?;
+    if layout == Layout::Blocked {
+        v4::check_padding(net)?;
+    }
+    Ok(())
+}
+
+fn check_net_shapes(
+    what: &'static str,
+    net: &Net,
+    activation: Activation,
+    inputs: usize,
+    outputs: usize,
+    layout: Layout,
 ) -> Result<(), BlobError> {
     match net {
-        Net::F32(m) => check_mlp(what, m, inputs, outputs),
+        Net::F32(m) => check_mlp(what, m, inputs, outputs, layout),
         Net::Int8(m) => {
             if activation != Activation::Relu {
                 return Err(BlobError::BadValue { what: "activation (int8 networks need relu)" });
@@ -641,7 +663,13 @@ pub(crate) fn check_net(
                 if o == 0 {
                     return Err(BlobError::BadDims { what: "layer width", value: 0 });
                 }
-                len("layer weight", l.weight.len(), cells(i, o)?)?;
+                let weights = match layout {
+                    Layout::InputMajor => cells(i, o)?,
+                    Layout::Blocked => {
+                        crate::quant::tiled_len(i, o).ok_or(BlobError::BadDims { what: "layer size", value: o })?
+                    }
+                };
+                len("layer weight", l.weight.len(), weights)?;
                 len("layer bias", l.bias.len(), o)?;
                 if l.bias.iter().any(|b| !(-BIAS_LIMIT..=BIAS_LIMIT).contains(&b)) {
                     return Err(BlobError::BadValue { what: "int8 bias (beyond +-2^30)" });
@@ -694,7 +722,7 @@ pub(crate) fn finite(what: &'static str, f: &Floats) -> Result<(), BlobError> {
     }
 }
 
-fn check_mlp(what: &'static str, m: &Mlp, inputs: usize, outputs: usize) -> Result<(), BlobError> {
+fn check_mlp(what: &'static str, m: &Mlp, inputs: usize, outputs: usize, layout: Layout) -> Result<(), BlobError> {
     if m.layers.is_empty() {
         return Err(BlobError::BadDims { what: "layer count", value: 0 });
     }
@@ -707,7 +735,13 @@ fn check_mlp(what: &'static str, m: &Mlp, inputs: usize, outputs: usize) -> Resu
         if o == 0 {
             return Err(BlobError::BadDims { what: "layer width", value: 0 });
         }
-        shape("layer weight", &l.weight, cells(i, o)?)?;
+        let weights = match layout {
+            Layout::InputMajor => cells(i, o)?,
+            Layout::Blocked => {
+                crate::nn::blocked_len(i, o).ok_or(BlobError::BadDims { what: "layer size", value: o })?
+            }
+        };
+        shape("layer weight", &l.weight, weights)?;
         shape("layer bias", &l.bias, o)?;
         finite("layer weight", &l.weight)?;
         finite("layer bias", &l.bias)?;

@@ -18,7 +18,7 @@ use super::{
     BlobError, FORMAT_VERSION_2, FORMAT_VERSION_3, Floats, HEADER_LEN, Net, Normaliser, ObjectiveMeta, PolicyView,
     Provenance, check_net, check_normaliser, check_shared, check_w_and_scales, finite, read_header, shape, write_blob,
 };
-use crate::nn::Activation;
+use crate::nn::{Activation, Layout};
 use crate::objectives::MAX_OBJECTIVES;
 
 /// Most policies in one set.
@@ -62,6 +62,10 @@ pub struct PolicySet<'a> {
     /// its evaluated vector.
     #[serde(borrow)]
     pub policies: heapless::Vec<Nested<'a>, MAX_POLICIES>,
+    /// The entries' schema and weight order: [`Layout::InputMajor`] for versions 2 and 3,
+    /// [`Layout::Blocked`] for a version-4 set ([`super::v4`]). Not on the wire.
+    #[serde(skip)]
+    pub layout: Layout,
 }
 
 /// Version 3's payload as it is on the wire: [`PolicySet`] with `preference_dim` after
@@ -91,6 +95,7 @@ impl<'a> From<SetV3<'a>> for PolicySet<'a> {
             action_low: s.action_low,
             action_high: s.action_high,
             policies: s.policies,
+            layout: Layout::InputMajor,
         }
     }
 }
@@ -140,6 +145,16 @@ pub struct PolicyEntry<'a> {
 }
 
 impl<'a> PolicySet<'a> {
+    /// The format version this set is read from or written as: 4 for [`Layout::Blocked`],
+    /// else 3 with a preference, 2 without.
+    pub fn version(&self) -> u16 {
+        match (self.layout, self.preference_dim) {
+            (Layout::Blocked, _) => super::FORMAT_VERSION_4,
+            (_, 0) => FORMAT_VERSION_2,
+            _ => FORMAT_VERSION_3,
+        }
+    }
+
     /// Checks the shared fields and every entry against them.
     pub fn validate(&self) -> Result<(), BlobError> {
         self.check_shared()?;
@@ -187,10 +202,17 @@ impl<'a> PolicySet<'a> {
     /// Policy `i`, decoded from its nested bytes and validated against the shared fields.
     pub fn policy(&self, i: usize) -> Result<PolicyView<'a>, BlobError> {
         let bytes = self.policies.get(i).ok_or(BlobError::BadDims { what: "policy index", value: i })?.0;
-        let (e, rest) = postcard::take_from_bytes::<PolicyEntry<'a>>(bytes).map_err(|_| BlobError::Malformed)?;
-        if !rest.is_empty() {
-            return Err(BlobError::TrailingBytes);
-        }
+        let e = match self.layout {
+            Layout::InputMajor => {
+                let (e, rest) =
+                    postcard::take_from_bytes::<PolicyEntry<'a>>(bytes).map_err(|_| BlobError::Malformed)?;
+                if !rest.is_empty() {
+                    return Err(BlobError::TrailingBytes);
+                }
+                e
+            }
+            Layout::Blocked => super::v4::entry(bytes)?,
+        };
         e.validate(self)?;
         Ok(PolicyView {
             provenance: e.provenance,
@@ -208,6 +230,7 @@ impl<'a> PolicySet<'a> {
             value_scale: e.value_scale,
             evaluated: e.evaluated,
             preference_dim: self.preference_dim,
+            layout: self.layout,
         })
     }
 }
@@ -219,14 +242,14 @@ impl PolicyEntry<'_> {
         // The normaliser covers the observation; the networks see the preference after it.
         let inputs = obs.saturating_add(set.preference_dim as usize);
         check_normaliser(&self.obs_norm, obs)?;
-        check_net("actor", &self.actor, self.activation, inputs, act)?;
+        check_net("actor", &self.actor, self.activation, inputs, act, set.layout)?;
         shape("log_std", &self.log_std, act)?;
         finite("log_std", &self.log_std)?;
         if self.critics.len() != n_obj {
             return Err(BlobError::Shape { what: "critics", expected: n_obj, found: self.critics.len() });
         }
         for c in &self.critics {
-            check_net("critic", c, self.activation, inputs, 1)?;
+            check_net("critic", c, self.activation, inputs, 1, set.layout)?;
         }
         check_w_and_scales(&self.w, &self.value_scale, n_obj)?;
         if !self.evaluated.is_empty() {
@@ -259,7 +282,8 @@ pub fn read_set(bytes: &[u8]) -> Result<PolicySet<'_>, BlobError> {
             }
             (PolicySet::from(s), rest)
         }
-        found => return Err(BlobError::UnsupportedVersion { found, supported: FORMAT_VERSION_3 }),
+        super::FORMAT_VERSION_4 => return super::v4::read_set(bytes).and_then(|s| s.check_shared().map(|()| s)),
+        found => return Err(BlobError::UnsupportedVersion { found, supported: super::LATEST_VERSION }),
     };
     if !rest.is_empty() {
         return Err(BlobError::TrailingBytes);
@@ -278,6 +302,9 @@ pub fn encode_entry(entry: &PolicyEntry, out: &mut [u8]) -> Result<usize, BlobEr
 /// Validates `set` (every entry included) and writes header + payload into `out`: version 2,
 /// or version 3 when the policies are preference-conditioned. Returns the blob's length.
 pub fn encode_set(set: &PolicySet, out: &mut [u8]) -> Result<usize, BlobError> {
+    if set.layout != Layout::InputMajor {
+        return Err(BlobError::BadValue { what: "set layout (versions 2 and 3 hold input-major entries)" });
+    }
     set.validate()?;
     if set.preference_dim > 0 {
         write_blob(FORMAT_VERSION_3, &SetV3::from(set), out)

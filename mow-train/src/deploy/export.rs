@@ -1,17 +1,19 @@
 //! `mow-train export`: from run folders to one blob.
 //!
 //! One run without `--quantize` gives a version-1 blob (as always); int8 networks, several runs
-//! or `--format-version 2` give a version-2 set. For a set of several policies, each policy's
+//! or `--format-version 2` give a version-2 set (version 3 for preference-conditioned runs);
+//! `--format-version 4` the same set with its tensors aligned and in the controllers' kernels'
+//! order (`mow_core::blob::v4`). For a set of several policies, each policy's
 //! objective vector is measured through its own blob exactly as `eval` measures it
 //! (deterministic, `eval_episodes` episodes, reset seeds 1000...), so `Policy::select` chooses
 //! by what the deployed policy (int8 or f32) really does.
 
 use std::path::PathBuf;
 
-use mow_core::blob::{FORMAT_VERSION, FORMAT_VERSION_2};
+use mow_core::blob::{FORMAT_VERSION, FORMAT_VERSION_2, FORMAT_VERSION_4};
 
 use super::eval;
-use super::policy::{ExportEntry, PolicySnapshot, export_set};
+use super::policy::{ExportEntry, PolicySnapshot, export_set, to_v4};
 use super::quantize::{self, ActionGap, QuantPolicy};
 
 /// What `export` was asked for.
@@ -112,10 +114,16 @@ pub fn export(
         .iter()
         .map(|r| load(r).map_err(|e| ExportError::Input(format!("{}: {e}", r.display()))))
         .collect::<Result<_, _>>()?;
-    if req.format_version.is_some() && snapshots.iter().any(|s| s.preference_dim > 0) {
+    let conditioned = snapshots.iter().any(|s| s.preference_dim > 0);
+    if req.format_version == Some(3) && !conditioned {
         return Err(ExportError::Input(
-            "a preference-conditioned run (--algo ppo-pref) is exported as format version 3, which --format-version \
-             cannot name; leave the flag out"
+            "--format-version 3 holds preference-conditioned policies (--algo ppo-pref); name 1, 2 or 4".into(),
+        ));
+    }
+    if req.format_version.is_some_and(|v| v < 3) && conditioned {
+        return Err(ExportError::Input(
+            "a preference-conditioned run (--algo ppo-pref) is exported as format version 3 (leave --format-version \
+             out) or 4"
                 .into(),
         ));
     }
@@ -191,5 +199,6 @@ pub fn export(
         mow_core::blob::BlobError::BadValue { .. } => ExportError::Input(format!("cannot make one set: {e}")),
         other => ExportError::Failed(format!("export failed: {other}")),
     })?;
+    let bytes = if version == FORMAT_VERSION_4 { to_v4(&bytes).map_err(failed("export failed"))? } else { bytes };
     Ok(Exported { bytes, version, evaluated, int8: reports })
 }

@@ -63,7 +63,13 @@ impl MlpParams {
         let refs: Vec<LayerRef<'_, [f32]>> = self
             .layers
             .iter()
-            .map(|l| LayerRef { inputs: l.inputs, outputs: l.outputs, weight: &l.weight[..], bias: &l.bias[..] })
+            .map(|l| LayerRef {
+                inputs: l.inputs,
+                outputs: l.outputs,
+                weight: &l.weight[..],
+                bias: &l.bias[..],
+                layout: mow_core::nn::Layout::InputMajor,
+            })
             .collect();
         let w = self.max_width();
         let (mut a, mut b) = (vec![0.0f32; w], vec![0.0f32; w]);
@@ -399,6 +405,61 @@ fn entry_bytes(e: &ExportEntry, project_version: &str) -> Result<Vec<u8>, BlobEr
     Ok(out)
 }
 
+/// A version-2 or -3 blob (`bytes`, unsigned) re-encoded as version 4: the same policies,
+/// every network tensor 4-byte aligned and in the controllers' kernels' order (the same
+/// numbers; `mow_core::blob::v4`). A version-1 blob is first made a one-policy set.
+pub fn to_v4(bytes: &[u8]) -> Result<Vec<u8>, BlobError> {
+    use mow_core::blob::Opened;
+    let opened = blob::open(bytes)?;
+    let set = match opened {
+        Opened::V2(set) if set.layout == mow_core::nn::Layout::Blocked => return Ok(bytes.to_vec()),
+        Opened::V2(set) => set,
+        Opened::V1(_) => {
+            let v2 = v1_as_set(bytes)?;
+            return to_v4(&v2);
+        }
+    };
+    let mut out = vec![0u8; bytes.len() * 2 + 4096];
+    let n = mow_core::blob::v4::encode_set(&set, &mut out)?;
+    out.truncate(n);
+    Ok(out)
+}
+
+/// A version-1 blob as the one-policy version-2 set of the same networks.
+fn v1_as_set(bytes: &[u8]) -> Result<Vec<u8>, BlobError> {
+    let b = blob::decode(bytes)?;
+    let entry = v2::PolicyEntry {
+        provenance: b.provenance,
+        activation: b.activation,
+        obs_norm: b.obs_norm,
+        actor: blob::Net::F32(b.actor.clone()),
+        log_std: b.log_std,
+        critics: b.critics.iter().cloned().map(blob::Net::F32).collect(),
+        w: b.w,
+        value_scale: b.value_scale,
+        evaluated: Floats(mow_core::nn::LeF32s::EMPTY),
+    };
+    let mut body = vec![0u8; bytes.len() + 4096];
+    let n = v2::encode_entry(&entry, &mut body)?;
+    body.truncate(n);
+    let mut policies = heapless::Vec::new();
+    policies.push(Nested(&body)).map_err(|_| BlobError::BadDims { what: "policy count", value: 1 })?;
+    let set = PolicySet {
+        obs_dim: b.obs_dim,
+        act_dim: b.act_dim,
+        preference_dim: 0,
+        objectives: b.objectives.clone(),
+        action_low: b.action_low,
+        action_high: b.action_high,
+        policies,
+        layout: mow_core::nn::Layout::InputMajor,
+    };
+    let mut out = vec![0u8; bytes.len() + 8192];
+    let n = v2::encode_set(&set, &mut out)?;
+    out.truncate(n);
+    Ok(out)
+}
+
 /// Encodes `entries` as one version-2 blob. They must share the env (dims, objectives and action
 /// bounds); with more than one, each needs its evaluated vector.
 pub fn export_set(entries: &[ExportEntry], project_version: &str) -> Result<Vec<u8>, BlobError> {
@@ -430,6 +491,7 @@ pub fn export_set(entries: &[ExportEntry], project_version: &str) -> Result<Vec<
         action_low: floats(&low),
         action_high: floats(&high),
         policies,
+        layout: mow_core::nn::Layout::InputMajor,
     };
     let mut out = vec![0u8; blob::HEADER_LEN + bodies.iter().map(|b| b.len() + 8).sum::<usize>() + 4096];
     let n = v2::encode_set(&set, &mut out)?;

@@ -154,6 +154,7 @@ impl QuantMlp {
                 multiplier: LeI32s::new(&b.multiplier).expect("whole i32s"),
                 shift: I8s(&b.shift),
                 out_scale: mow_core::nn::LeF32s::new(&b.out_scale).expect("whole f32s"),
+                layout: mow_core::nn::Layout::InputMajor,
             })
             .collect();
         let w = self.layers.iter().map(|l| l.outputs).max().unwrap_or(0);
