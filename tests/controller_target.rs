@@ -251,16 +251,31 @@ fn format_4_blobs_run_through_the_m4f_kernels_bit_for_bit_as_the_host() {
     let int8 = std::fs::read(project("demo/humanoid_ppo_mer_int8.blob")).unwrap();
     let p = as_v4(dir.path(), "int8.blob", &int8);
     let (_, median) = closed_loop_with(Target::CortexM4f, &p, 300, MonitorSchedule::EveryTick);
+    println!("int8: {median} instructions a tick for {} MACs", macs(&int8));
     assert!(median as f64 <= 1.6 * macs(&int8) as f64, "int8: {median} instructions a tick for {} MACs", macs(&int8));
     closed_loop_equals_host(Target::Rv32imac, &p, 100);
     let mw = std::fs::read(project("demo/humanoid_ppo_mw_f32.blob")).unwrap();
     let p = as_v4(dir.path(), "mw.blob", &mw);
     let (_, median) = closed_loop_with(Target::CortexM4f, &p, 150, MonitorSchedule::EveryTick);
+    println!("f32: {median} instructions a tick for {} MACs", macs(&mw));
     assert!(median as f64 <= 2.5 * macs(&mw) as f64, "f32: {median} instructions a tick for {} MACs", macs(&mw));
     let snap = mow_train::deploy::policy::PolicySnapshot::random_with(Robot::shipped("humanoid").unwrap(), 4, true);
     let p = as_v4(dir.path(), "pref.blob", &snap.export("test").unwrap());
     let switches = vec![(5, vec![0.0, 1.0, 0.0, 0.0, 0.0]), (12, vec![0.0, 0.0, 0.0, 0.5, 0.5])];
     closed_loop_switching(Target::CortexM4f, &p, 20, MonitorSchedule::EveryTick, switches);
+    // The same conditioned policy in int8 (its preference's 5 inputs after the 348 sensors, a
+    // tail of their own through the kernel): at most 1.6 too.
+    let mut rng = <rand::rngs::StdRng as rand::SeedableRng>::seed_from_u64(4);
+    let calib: Vec<Vec<f32>> =
+        (0..256).map(|_| (0..353).map(|_| rand::Rng::random_range(&mut rng, -2.0f32..2.0)).collect()).collect();
+    let q = mow_train::deploy::quantize::quantize_policy(&snap, &calib).unwrap();
+    let entry = mow_train::deploy::policy::ExportEntry { snapshot: &snap, quant: Some(&q), evaluated: None };
+    let bytes = mow_train::deploy::policy::export_set(&[entry], "test").unwrap();
+    let p = as_v4(dir.path(), "pref8.blob", &bytes);
+    let switches = vec![(5, vec![0.0, 1.0, 0.0, 0.0, 0.0]), (12, vec![0.0, 0.0, 0.0, 0.5, 0.5])];
+    let (_, median) = closed_loop_switching(Target::CortexM4f, &p, 20, MonitorSchedule::EveryTick, switches);
+    println!("conditioned int8: {median} instructions a tick for {} MACs", macs(&bytes));
+    assert!(median as f64 <= 1.6 * macs(&bytes) as f64, "conditioned int8: {median} for {} MACs", macs(&bytes));
     // Hopper's int8 policy, quantised on calibration inputs of unit spread.
     let hopper = mow_train::deploy::policy::PolicySnapshot::random(Robot::shipped("hopper").unwrap(), 5);
     let mut rng = <rand::rngs::StdRng as rand::SeedableRng>::seed_from_u64(5);

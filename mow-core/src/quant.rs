@@ -415,11 +415,33 @@ pub fn expand_pairs(x: &[i8], pairs: &mut [i16]) {
     }
 }
 
+/// [`expand_pairs`] of `x` followed by `tail`, as one input of `n = x.len() + tail.len()`
+/// entries: its groups of 4, the last one completed with zeros (`pairs` needs `4 * ceil(n /
+/// 4)` entries for all of them; it gets as many whole groups as it holds). The zeros meet the
+/// zero weights that pad a layer's last tile column, so the kernel can take the last group
+/// whole.
+pub fn expand_pairs_chain(x: &[i8], tail: &[i8], pairs: &mut [i16]) {
+    // The whole groups of `x` as `expand_pairs` does them; the groups from there on input by
+    // input.
+    expand_pairs(x, pairs);
+    let at = |i: usize| if i < x.len() { x[i] } else { tail.get(i - x.len()).copied().unwrap_or(0) } as i16;
+    let groups = (x.len() + tail.len()).div_ceil(TILE);
+    let from = x.len() / TILE;
+    for (g, p) in pairs.chunks_exact_mut(TILE).enumerate().take(groups).skip(from) {
+        let i = g * TILE;
+        p[0] = at(i);
+        p[1] = at(i + 2);
+        p[2] = at(i + 1);
+        p[3] = at(i + 3);
+    }
+}
+
 /// [`qdense_tail`] with `w` in [`crate::nn::Layout::Blocked`] order. Integer sums do not depend
 /// on their order: the same accumulators as the input-major layer. Callers guarantee
 /// `w.len() == tiled_len(x.len() + tail.len(), rows)` and `b.len() == rows`. `pairs` is `x`
-/// expanded by [`expand_pairs`] for the pair kernel, or empty (a build with the kernel then
-/// expands `x` itself when it has at most 64 entries, a hidden layer's). `out(o0, acc)` takes
+/// expanded by [`expand_pairs`] (or `x` and `tail` by [`expand_pairs_chain`]) for the pair
+/// kernel, or empty (a build with the kernel then expands `x` itself when it has at most 64
+/// entries, a hidden layer's). `out(o0, acc)` takes
 /// each block of 4 outputs `o0..o0 + 4`, bias added (entries past `rows` are padding).
 #[inline(always)]
 pub fn qdense_tiled<F: FnMut(usize, [i32; TILE])>(
@@ -440,31 +462,19 @@ pub fn qdense_tiled<F: FnMut(usize, [i32; TILE])>(
     let mut r = 0;
     #[cfg(feature = "arm-dsp")]
     {
-        use crate::kernels::arm::{QLAYER_BLOCKS, qlayer_s8};
-        let full = x.len() / TILE;
-        let mut local = [0i16; 64];
-        let pairs: &[i16] = if pairs.len() >= full * TILE {
-            pairs
-        } else if x.len() <= local.len() {
-            expand_pairs(x, &mut local[..x.len() & !3]);
-            &local
-        } else {
-            &[]
-        };
-        let mut acc = [0i32; 4 * QLAYER_BLOCKS];
-        while full > 0 && r < blocks {
-            let nb = (blocks - r).min(QLAYER_BLOCKS);
-            if !qlayer_s8(&w.0[r * per_block..(r + nb) * per_block], n.div_ceil(TILE), pairs, full, nb, &mut acc) {
-                break;
-            }
-            for k in 0..nb {
-                let mut a = [acc[4 * k], acc[4 * k + 1], acc[4 * k + 2], acc[4 * k + 3]];
-                if full * TILE < n {
-                    add_rest(&w.0[(r + k) * per_block..(r + k + 1) * per_block], x, tail, full * TILE, &mut a);
-                }
-                out((r + k) * TILE, add_bias(a, b, (r + k) * TILE, rows));
-            }
-            r += nb;
+        // `pairs` holds `x` and the tail, the last group completed with zeros
+        // ([`expand_pairs_chain`]), or `x` alone.
+        let (all, full) = (n.div_ceil(TILE), x.len() / TILE);
+        if all > 0 && pairs.len() >= all * TILE {
+            r = kernel_blocks(w, b, x, pairs, all, tail, rows, &mut out);
+        } else if full > 0 && pairs.len() >= full * TILE {
+            r = kernel_blocks(w, b, x, pairs, full, tail, rows, &mut out);
+        } else if full > 0 && x.len() <= 64 {
+            // A hidden layer's inputs, expanded here (the first layer's are, once a tick, by
+            // the caller).
+            let mut local = [0i16; 64];
+            expand_pairs(x, &mut local[..full * TILE]);
+            r = kernel_blocks(w, b, x, &local, full, tail, rows, &mut out);
         }
     }
     // Every other core (and an unaligned blob): whole groups of `x` a tile at a time, then the
@@ -487,6 +497,45 @@ pub fn qdense_tiled<F: FnMut(usize, [i32; TILE])>(
         out(r * TILE, add_bias(a, b, r * TILE, rows));
         r += 1;
     }
+}
+
+/// The blocks of 4 outputs of [`qdense_tiled`] through the Armv7E-M kernel over the first
+/// `full` groups of the inputs (`x` then `tail`, as `pairs` holds them), as many blocks as it
+/// takes (all of them, or none when the lengths or the alignment do not fit); returns how many.
+#[cfg(feature = "arm-dsp")]
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn kernel_blocks<F: FnMut(usize, [i32; TILE])>(
+    w: I8s,
+    b: LeI32s,
+    x: &[i8],
+    pairs: &[i16],
+    full: usize,
+    tail: &[i8],
+    rows: usize,
+    out: &mut F,
+) -> usize {
+    use crate::kernels::arm::{QLAYER_BLOCKS, qlayer_s8};
+    let n = x.len() + tail.len();
+    let per_block = n.div_ceil(TILE) * TILE * TILE;
+    let (blocks, groups) = (rows.div_ceil(TILE), n.div_ceil(TILE));
+    let mut acc = [0i32; 4 * QLAYER_BLOCKS];
+    let mut r = 0;
+    while r < blocks {
+        let nb = (blocks - r).min(QLAYER_BLOCKS);
+        if !qlayer_s8(&w.0[r * per_block..(r + nb) * per_block], groups, pairs, full, nb, &mut acc) {
+            break;
+        }
+        for k in 0..nb {
+            let mut a = [acc[4 * k], acc[4 * k + 1], acc[4 * k + 2], acc[4 * k + 3]];
+            if full * TILE < n {
+                add_rest(&w.0[(r + k) * per_block..(r + k + 1) * per_block], x, tail, full * TILE, &mut a);
+            }
+            out((r + k) * TILE, add_bias(a, b, (r + k) * TILE, rows));
+        }
+        r += nb;
+    }
+    r
 }
 
 /// `acc` plus the biases of outputs `o0..o0 + 4` (those below `rows`).

@@ -172,10 +172,11 @@ pub struct Policy<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, co
     qpairs: Pairs<OBS>,
 }
 
-/// i16s at a 4-byte aligned address (the pair kernel loads them two words at a time).
+/// Twice `N` i16s at a 4-byte aligned address (the pair kernel loads them two words at a
+/// time): room for the observation and a preference after it.
 #[derive(Clone, Copy)]
 #[repr(C, align(4))]
-struct Pairs<const N: usize>([i16; N]);
+struct Pairs<const N: usize>([[i16; 2]; N]);
 
 /// The preference a conditioned policy starts with: every objective weighted alike.
 fn uniform<const OBJ: usize>(k: usize) -> [f32; OBJ] {
@@ -302,7 +303,7 @@ macro_rules! forward_on {
                 q_scale: &mut $p.q_scale,
                 quantizer: &$p.quantizer,
                 qp: &mut $p.qp,
-                qpairs: &mut $p.qpairs.0,
+                qpairs: $p.qpairs.0.as_flattened_mut(),
             },
         )
     };
@@ -338,7 +339,9 @@ fn forward<'s>(net: &Net<'_>, layout: Layout, act: Activation, x: &[f32], tail: 
                 }
                 quant::quantize_inputs(tail, m.input_scale, s.qp);
                 if use_pairs {
-                    quant::expand_pairs(s.qx.get(..x.len()).unwrap_or_default(), s.qpairs);
+                    let (qx, qp) =
+                        (s.qx.get(..x.len()).unwrap_or_default(), s.qp.get(..tail.len()).unwrap_or_default());
+                    quant::expand_pairs_chain(qx, qp, s.qpairs);
                 }
                 *s.q_scale = Some(m.input_scale.to_bits());
             }
@@ -403,7 +406,7 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
             quantizer,
             preference,
             qp: [0; OBJ],
-            qpairs: Pairs([0; OBS]),
+            qpairs: Pairs([[0; 2]; OBS]),
         })
     }
 

@@ -280,7 +280,8 @@ pub const QLAYER_BLOCKS: usize = 16;
 
 /// The accumulators of `blocks` (at most [`QLAYER_BLOCKS`]) groups of 4 outputs, over the first
 /// `groups` groups of 4 inputs, into `acc` (4 per block): `tiles` holds the blocks' tiles, each
-/// block's `tiles_per_block` tiles (16 bytes each) in input order, and `pairs` the inputs
+/// block's `tiles_per_block` tiles (16 bytes each) in input order (the slice may start inside
+/// the first block and end after the last tile read), and `pairs` the inputs
 /// expanded by [`crate::quant::expand_pairs`]. `false` (nothing written) when the lengths or the
 /// alignment do not fit; the caller then computes them itself.
 #[inline]
@@ -292,11 +293,14 @@ pub fn qlayer_s8(
     blocks: usize,
     acc: &mut [i32; 4 * QLAYER_BLOCKS],
 ) -> bool {
+    // The last byte read: block `blocks - 1`'s tile `groups - 1` (a block's tiles start
+    // `tiles_per_block` tiles after the previous block's).
     let fits = groups <= tiles_per_block
         && (1..=QLAYER_BLOCKS).contains(&blocks)
         && tiles_per_block
-            .checked_mul(TILE * TILE)
-            .and_then(|n| n.checked_mul(blocks))
+            .checked_mul(blocks - 1)
+            .and_then(|t| t.checked_add(groups))
+            .and_then(|t| t.checked_mul(TILE * TILE))
             .is_some_and(|n| n <= tiles.len())
         && groups.checked_mul(TILE).is_some_and(|n| n <= pairs.len())
         && u32::try_from(groups).is_ok();
@@ -305,7 +309,8 @@ pub fn qlayer_s8(
     }
     let skip = ((tiles_per_block - groups) * TILE * TILE) as u32;
     // SAFETY: the loop reads the first `groups * 16` bytes of each block's
-    // `tiles_per_block * 16` in `tiles` and, for each block,
+    // `tiles_per_block * 16` in `tiles` (the last of them within the slice, checked above) and,
+    // for each block,
     // `groups * 8` bytes of `pairs`, all within the slices and 4-byte aligned as LDM and LDRD
     // need (checked above), and writes `4 * blocks <= acc.len()` accumulators. It saves and
     // restores every callee-saved register it uses and leaves the stack as it found it.
