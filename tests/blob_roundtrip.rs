@@ -67,11 +67,12 @@ fn non_finite_observations_are_refused_not_propagated() {
 #[test]
 fn the_runtime_fits_in_a_few_kib_of_ram() {
     let size = std::mem::size_of::<Humanoid<'static>>();
-    // Scratch: 348 + 2 x 64 + 8 floats and 348 + 2 x 64 int8 values; the evaluated vectors of
-    // up to 16 policies (16 x 8 floats); the rest is the decoded layer descriptors of the
-    // running policy (room for int8 layers and 8 critics; slices are 16 bytes on this 64-bit
-    // host, 8 on a 32-bit controller).
-    assert!(size < 10 * 1024, "{size} bytes");
+    // Scratch: 348 + 2 x 64 + 8 floats and 348 + 2 x 64 int8 values; the observation and a
+    // preference as i16 pairs for the Cortex-M4F's int8 kernel (2 x 348 i16, 1,392 bytes); the
+    // evaluated vectors of up to 16 policies (16 x 8 floats); the rest is the decoded layer
+    // descriptors of the running policy (room for int8 layers and 8 critics; slices are 16
+    // bytes on this 64-bit host, 8 on a 32-bit controller).
+    assert!(size < 11 * 1024, "{size} bytes");
 }
 
 #[test]

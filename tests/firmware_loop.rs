@@ -97,13 +97,15 @@ fn blobs_the_build_cannot_run_are_refused_at_boot() {
     bad[100] ^= 0x40;
     assert!(HostLoop::boot_within(&bad).is_err(), "corrupt");
     assert!(HostLoop::boot_within(&good[..good.len() / 2]).is_err(), "truncated");
-    let mut v4 = good.clone();
-    v4[4] = 4;
-    assert!(HostLoop::boot_within(&v4).err().unwrap().to_string().contains("version 4"));
-    // A v1 payload under a v3 header is not a v3 set.
-    let mut v3 = good.clone();
-    v3[4] = 3;
-    assert!(HostLoop::boot_within(&v3).is_err(), "a v1 payload labelled version 3");
+    let mut v5 = good.clone();
+    v5[4] = 5;
+    assert!(HostLoop::boot_within(&v5).err().unwrap().to_string().contains("version 5"));
+    // A v1 payload under a v3 or v4 header is not a set of theirs.
+    for v in [3, 4] {
+        let mut other = good.clone();
+        other[4] = v;
+        assert!(HostLoop::boot_within(&other).is_err(), "a v1 payload labelled version {v}");
+    }
     // A v1 payload under a v2 header is not a v2 set.
     let mut v2 = good.clone();
     v2[4] = 2;
