@@ -408,6 +408,12 @@ impl QemuFirmware {
             .arg(format!("shift={}", spec.icount_shift))
             .arg("-kernel")
             .arg(elf);
+        // `MOW_QEMU_TRACE=FILE`: QEMU logs every translated block and each execution of one
+        // into FILE (`-d in_asm,exec,nochain`), for `scripts/firmware_profile.py`; slow, and
+        // large (about 25 MB a Humanoid tick), so for a few ticks.
+        if let Some(trace) = std::env::var_os("MOW_QEMU_TRACE") {
+            cmd.args(["-d", "in_asm,exec,nochain", "-D"]).arg(trace);
+        }
         let command =
             format!("{} {}", qemu.display(), cmd.get_args().map(|a| a.to_string_lossy()).collect::<Vec<_>>().join(" "));
         cmd.stdin(Stdio::piped()).stdout(Stdio::piped()).stderr(Stdio::piped());
