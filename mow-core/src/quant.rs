@@ -553,6 +553,18 @@ fn add_bias(mut acc: [i32; TILE], b: LeI32s, o0: usize, rows: usize) -> [i32; TI
     acc
 }
 
+/// A hidden layer's accumulators `accs` (one per output) requantised into `cur`.
+#[inline(always)]
+fn requantize_layer(l: &QLayerRef<'_>, accs: &[i32], cur: &mut [i8]) {
+    let n = accs.len();
+    if let (Some(m), Some(s), Some(c)) = (l.multiplier.bytes().get(..4 * n), l.shift.bytes().get(..n), cur.get_mut(..n))
+    {
+        for (((c, &a), m), &s) in c.iter_mut().zip(accs).zip(m.chunks_exact(4)).zip(s) {
+            *c = requantize_relu(a, i32::from_le_bytes([m[0], m[1], m[2], m[3]]), s);
+        }
+    }
+}
+
 /// A hidden layer's block of 4 outputs `o0..` requantised into `cur` (those below its length).
 #[inline(always)]
 fn requantize_block(l: &QLayerRef<'_>, o0: usize, acc: [i32; TILE], cur: &mut [i8]) {
@@ -592,6 +604,23 @@ fn run_layer(l: &QLayerRef<'_>, x: &[i8], pairs: &[i16], tail: &[i8], last: bool
                 }
             }
         }),
+        (Layout::Blocked, false) if l.outputs <= 64 => {
+            // The accumulators of a layer of up to 64 outputs first, then one tight loop over
+            // them (the multipliers, shifts and outputs checked once for the whole layer).
+            let mut accs = [0i32; 64];
+            qdense_tiled(l.weight, l.bias, x, pairs, tail, l.outputs, |o0, acc| {
+                if let Some(d) = accs.get_mut(o0..o0 + TILE) {
+                    d.copy_from_slice(&acc);
+                } else {
+                    for (k, &a) in acc.iter().enumerate() {
+                        if let Some(d) = accs.get_mut(o0 + k) {
+                            *d = a;
+                        }
+                    }
+                }
+            });
+            requantize_layer(l, &accs[..l.outputs.min(64)], cur);
+        }
         (Layout::Blocked, false) => {
             qdense_tiled(l.weight, l.bias, x, pairs, tail, l.outputs, |o0, acc| requantize_block(l, o0, acc, cur))
         }
