@@ -319,15 +319,20 @@ pub fn dense_blocked<W: F32Source + ?Sized, B: F32Source + ?Sized>(
     y: &mut [f32],
     act: Option<Activation>,
 ) {
-    #[cfg(feature = "arm-dsp")]
-    if crate::kernels::arm::dense_blocked(wt, b, x, tail, y, act) {
-        return;
-    }
     let n = x.len() + tail.len();
     for (blk, ys) in y.chunks_mut(F32_BLOCK).enumerate() {
-        let mut acc = [0.0f32; F32_BLOCK];
         let base = blk * n * F32_BLOCK;
-        for (i, &xi) in x.iter().chain(tail).enumerate() {
+        // The block's sums over `x` through the core's kernel where it has one (weights read
+        // in place, 4-byte aligned), else here; then the tail's, in order.
+        #[cfg(feature = "arm-dsp")]
+        let kernel = wt.le_bytes().and_then(|w| crate::kernels::arm::block8_f32(w, base, x));
+        #[cfg(not(feature = "arm-dsp"))]
+        let kernel: Option<[f32; F32_BLOCK]> = None;
+        let (mut acc, from) = match kernel {
+            Some(acc) => (acc, x.len()),
+            None => ([0.0f32; F32_BLOCK], 0),
+        };
+        for (i, &xi) in x.iter().chain(tail).enumerate().skip(from) {
             if xi == 0.0 {
                 continue; // the same bits, as in `dense`
             }
@@ -347,7 +352,7 @@ pub fn dense_blocked<W: F32Source + ?Sized, B: F32Source + ?Sized>(
 pub(crate) const WIDE_BLOCKS: bool = !cfg!(any(target_arch = "arm", target_arch = "riscv32"));
 
 #[inline]
-pub(crate) fn finish(acc: f32, bias: f32, act: Option<Activation>) -> f32 {
+fn finish(acc: f32, bias: f32, act: Option<Activation>) -> f32 {
     let v = acc + bias;
     match act {
         Some(f) => f.apply(v),

@@ -832,12 +832,21 @@ pub fn encode(blob: &PolicyBlob, out: &mut [u8]) -> Result<usize, BlobError> {
 /// Header + postcard payload of `value` into `out`.
 pub(crate) fn write_blob<T: Serialize>(version: u16, value: &T, out: &mut [u8]) -> Result<usize, BlobError> {
     let capacity = out.len();
+    let Some((_, body)) = out.split_first_chunk_mut::<HEADER_LEN>() else {
+        return Err(BlobError::BufferTooSmall { capacity });
+    };
+    let n = postcard::to_slice(value, body).map_err(|_| BlobError::BufferTooSmall { capacity })?.len();
+    seal(version, out, n)
+}
+
+/// Writes the header of the `n`-byte payload that follows it in `out` (magic, `version`,
+/// length, CRC-32); returns the blob's length.
+pub(crate) fn seal(version: u16, out: &mut [u8], n: usize) -> Result<usize, BlobError> {
+    let capacity = out.len();
     let Some((head, body)) = out.split_first_chunk_mut::<HEADER_LEN>() else {
         return Err(BlobError::BufferTooSmall { capacity });
     };
-    let payload = postcard::to_slice(value, body).map_err(|_| BlobError::BufferTooSmall { capacity })?;
-    let n = payload.len();
-    let crc = crc32(payload);
+    let crc = crc32(body.get(..n).ok_or(BlobError::BufferTooSmall { capacity })?);
     let mut h = [0u8; HEADER_LEN];
     for (dst, src) in h.iter_mut().zip(MAGIC.iter().chain(&version.to_le_bytes()).chain(&[0, 0])) {
         *dst = *src;
@@ -846,7 +855,7 @@ pub(crate) fn write_blob<T: Serialize>(version: u16, value: &T, out: &mut [u8]) 
         *dst = *src;
     }
     *head = h;
-    // n <= capacity - HEADER_LEN: postcard wrote n bytes after the header.
+    // n <= capacity - HEADER_LEN: the payload's n bytes are after the header (checked above).
     Ok(n.saturating_add(HEADER_LEN))
 }
 

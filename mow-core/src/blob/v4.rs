@@ -29,7 +29,7 @@ use serde::{Deserialize, Deserializer, Serialize};
 use super::v2::{Nested, PolicyEntry, PolicySet};
 use super::{
     BlobError, FORMAT_VERSION_4, Floats, HEADER_LEN, MAX_LAYERS, Mlp, Net, Normaliser, ObjectiveMeta, Provenance,
-    QDense, QMlp, crc32, read_header,
+    QDense, QMlp,
 };
 use crate::nn::{Activation, F32_BLOCK, Layout, blocked_index};
 use crate::objectives::MAX_OBJECTIVES;
@@ -405,17 +405,9 @@ pub fn encode_set(set: &PolicySet, out: &mut [u8]) -> Result<usize, BlobError> {
         w.pos = dest + len;
     }
     let n = w.pos - HEADER_LEN;
+    let total = super::seal(FORMAT_VERSION_4, w.out, n)?;
     let out = w.out;
-    let crc = crc32(out.get(HEADER_LEN..HEADER_LEN + n).ok_or(BlobError::BufferTooSmall { capacity })?);
-    let head = out.get_mut(..HEADER_LEN).ok_or(BlobError::BufferTooSmall { capacity })?;
-    head[..4].copy_from_slice(&super::MAGIC);
-    head[4..6].copy_from_slice(&FORMAT_VERSION_4.to_le_bytes());
-    head[6..8].copy_from_slice(&[0, 0]);
-    head[8..12].copy_from_slice(&(n as u32).to_le_bytes());
-    head[12..16].copy_from_slice(&crc.to_le_bytes());
-    let total = HEADER_LEN + n;
     let written = out.get(..total).ok_or(BlobError::BufferTooSmall { capacity })?;
-    read_header(written)?;
     super::v2::decode_set(written)?;
     Ok(total)
 }

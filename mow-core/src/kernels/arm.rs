@@ -32,7 +32,7 @@ compile_error!(
     "the `arm-dsp` feature of mow-core is for Armv7E-M cores (Cortex-M4F, Cortex-M7: thumbv7em-none-eabihf)"
 );
 
-use crate::nn::{Activation, F32_BLOCK, F32Source, finish};
+use crate::nn::F32_BLOCK;
 use crate::quant::TILE;
 
 core::arch::global_asm!(
@@ -318,49 +318,23 @@ pub fn qlayer_s8(
     true
 }
 
-/// [`crate::nn::dense_blocked`] through `mow_block8_f32` when the weights are little-endian
-/// bytes at a 4-byte aligned address and `x` fits; returns whether it ran (else the caller's
-/// portable loop runs). `tail` (a conditioned network's preference) is added after `x` in
-/// Rust, in order.
+/// One block of 8 outputs of [`crate::nn::dense_blocked`] over the inputs `x`: the 8 sums,
+/// each from +0 in input order, through `mow_block8_f32`. `w` is the layer's weights as
+/// little-endian bytes and `base` the block's first weight (in f32s); `None` (nothing run)
+/// when they or `x` do not fit or are not 4-byte aligned.
 #[inline]
-pub fn dense_blocked<W: F32Source + ?Sized, B: F32Source + ?Sized>(
-    wt: &W,
-    b: &B,
-    x: &[f32],
-    tail: &[f32],
-    y: &mut [f32],
-    act: Option<Activation>,
-) -> bool {
-    let Some(bytes) = wt.le_bytes() else { return false };
-    let n = x.len() + tail.len();
-    let block_bytes = n * F32_BLOCK * 4;
-    let fits = y.len().div_ceil(F32_BLOCK).checked_mul(block_bytes).is_some_and(|need| need <= bytes.len())
-        && u32::try_from(x.len()).is_ok();
-    if !fits || !(bytes.as_ptr() as usize).is_multiple_of(4) || !(x.as_ptr() as usize).is_multiple_of(4) {
-        return false;
+pub fn block8_f32(w: &[u8], base: usize, x: &[f32]) -> Option<[f32; F32_BLOCK]> {
+    let start = base.checked_mul(4)?;
+    let len = x.len().checked_mul(F32_BLOCK * 4)?;
+    let w = w.get(start..start.checked_add(len)?)?;
+    let n = u32::try_from(x.len()).ok()?;
+    if x.is_empty() || !(w.as_ptr() as usize).is_multiple_of(4) || !(x.as_ptr() as usize).is_multiple_of(4) {
+        return None;
     }
-    for (blk, ys) in y.chunks_mut(F32_BLOCK).enumerate() {
-        let w = &bytes[blk * block_bytes..(blk + 1) * block_bytes];
-        let mut acc = [0.0f32; F32_BLOCK];
-        if !x.is_empty() {
-            // SAFETY: the loop reads `x.len() * 8` weights (within `w`, which holds `n * 8`)
-            // and `x.len()` inputs, both 4-byte aligned as VLDM needs (checked above), and
-            // writes the 8 accumulators of `acc`. It saves and restores s16-s23.
-            unsafe { mow_block8_f32(w.as_ptr(), x.as_ptr(), x.len() as u32, acc.as_mut_ptr()) };
-        }
-        for (j, &tj) in tail.iter().enumerate() {
-            if tj == 0.0 {
-                continue;
-            }
-            let at = (x.len() + j) * F32_BLOCK * 4;
-            for (k, a) in acc.iter_mut().enumerate() {
-                let c = &w[at + 4 * k..at + 4 * k + 4];
-                *a += f32::from_le_bytes([c[0], c[1], c[2], c[3]]) * tj;
-            }
-        }
-        for (k, yo) in ys.iter_mut().enumerate() {
-            *yo = finish(acc[k], b.at(blk * F32_BLOCK + k), act);
-        }
-    }
-    true
+    let mut acc = [0.0f32; F32_BLOCK];
+    // SAFETY: the loop reads `x.len() * 8` weights (the slice `w`, checked above) and
+    // `x.len()` inputs, both 4-byte aligned as VLDM needs (checked above), and writes the 8
+    // accumulators of `acc`. It saves and restores s16-s23.
+    unsafe { mow_block8_f32(w.as_ptr(), x.as_ptr(), n, acc.as_mut_ptr()) };
+    Some(acc)
 }
