@@ -62,6 +62,7 @@ macro_rules! tile {
 }
 
 /// One input of `mow_block8_f32`: 8 weights by VLDM, 8 VMLA with the input register `$x`.
+#[rustfmt::skip] // one instruction a line
 macro_rules! input8 {
     ($x:literal) => {
         concat!(
