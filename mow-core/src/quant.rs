@@ -589,41 +589,58 @@ fn requantize_block(l: &QLayerRef<'_>, o0: usize, acc: [i32; TILE], cur: &mut [i
 /// the last layer's in real units into `out`.
 #[inline(always)]
 fn run_layer(l: &QLayerRef<'_>, x: &[i8], pairs: &[i16], tail: &[i8], last: bool, cur: &mut [i8], out: &mut [f32]) {
-    use crate::nn::{F32Source, Layout};
-    match (l.layout, last) {
-        (Layout::InputMajor, true) => {
-            qdense_tail(l.weight, l.bias, x, tail, l.outputs, |o, acc| out[o] = acc as f32 * l.out_scale.at(o))
-        }
-        (Layout::InputMajor, false) => qdense_tail(l.weight, l.bias, x, tail, l.outputs, |o, acc| {
+    match l.layout {
+        crate::nn::Layout::InputMajor => run_input_major(l, x, tail, last, cur, out),
+        crate::nn::Layout::Blocked => run_blocked(l, x, pairs, tail, last, cur, out),
+    }
+}
+
+/// [`run_layer`] of an input-major layer (formats 2 and 3). Each layout has a function of its
+/// own, never inlined into the other's: one function holding both loops allocated the
+/// registers of the input-major blocks worse on the Cortex-M4F (the Humanoid int8 demo policy
+/// took 691k instructions a tick instead of 537k).
+#[inline(never)]
+fn run_input_major(l: &QLayerRef<'_>, x: &[i8], tail: &[i8], last: bool, cur: &mut [i8], out: &mut [f32]) {
+    use crate::nn::F32Source;
+    if last {
+        qdense_tail(l.weight, l.bias, x, tail, l.outputs, |o, acc| out[o] = acc as f32 * l.out_scale.at(o))
+    } else {
+        qdense_tail(l.weight, l.bias, x, tail, l.outputs, |o, acc| {
             cur[o] = requantize_relu(acc, l.multiplier.at(o), l.shift.at(o) as u8)
-        }),
-        (Layout::Blocked, true) => qdense_tiled(l.weight, l.bias, x, pairs, tail, l.outputs, |o0, acc| {
+        })
+    }
+}
+
+/// [`run_layer`] of a [`crate::nn::Layout::Blocked`] layer (format 4).
+#[inline(never)]
+fn run_blocked(l: &QLayerRef<'_>, x: &[i8], pairs: &[i16], tail: &[i8], last: bool, cur: &mut [i8], out: &mut [f32]) {
+    use crate::nn::F32Source;
+    if last {
+        qdense_tiled(l.weight, l.bias, x, pairs, tail, l.outputs, |o0, acc| {
             for (k, &a) in acc.iter().enumerate() {
                 if o0 + k < l.outputs {
                     out[o0 + k] = a as f32 * l.out_scale.at(o0 + k);
                 }
             }
-        }),
-        (Layout::Blocked, false) if l.outputs <= 64 => {
-            // The accumulators of a layer of up to 64 outputs first, then one tight loop over
-            // them (the multipliers, shifts and outputs checked once for the whole layer).
-            let mut accs = [0i32; 64];
-            qdense_tiled(l.weight, l.bias, x, pairs, tail, l.outputs, |o0, acc| {
-                if let Some(d) = accs.get_mut(o0..o0 + TILE) {
-                    d.copy_from_slice(&acc);
-                } else {
-                    for (k, &a) in acc.iter().enumerate() {
-                        if let Some(d) = accs.get_mut(o0 + k) {
-                            *d = a;
-                        }
+        })
+    } else if l.outputs <= 64 {
+        // The accumulators of a layer of up to 64 outputs first, then one tight loop over
+        // them (the multipliers, shifts and outputs checked once for the whole layer).
+        let mut accs = [0i32; 64];
+        qdense_tiled(l.weight, l.bias, x, pairs, tail, l.outputs, |o0, acc| {
+            if let Some(d) = accs.get_mut(o0..o0 + TILE) {
+                d.copy_from_slice(&acc);
+            } else {
+                for (k, &a) in acc.iter().enumerate() {
+                    if let Some(d) = accs.get_mut(o0 + k) {
+                        *d = a;
                     }
                 }
-            });
-            requantize_layer(l, &accs[..l.outputs.min(64)], cur);
-        }
-        (Layout::Blocked, false) => {
-            qdense_tiled(l.weight, l.bias, x, pairs, tail, l.outputs, |o0, acc| requantize_block(l, o0, acc, cur))
-        }
+            }
+        });
+        requantize_layer(l, &accs[..l.outputs.min(64)], cur);
+    } else {
+        qdense_tiled(l.weight, l.bias, x, pairs, tail, l.outputs, |o0, acc| requantize_block(l, o0, acc, cur))
     }
 }
 
