@@ -7,6 +7,8 @@
 # skipped and a killed cell resumes, so re-running the same command after a stop continues.
 #
 #   MOW_NICE=1 bash scripts/benchmark_run.sh [SEEDS (default "1 2 3")]
+#
+# MOW_BENCH_ENVS names the robots (default: all three, mo-halfcheetah mo-hopper mo-walker2d).
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 source scripts/bins.sh
@@ -14,13 +16,14 @@ if [ "${MOW_NICE:-0}" = 1 ]; then renice -n 19 $$ >/dev/null; fi
 export MOW_MATRIX_OUT=docs/results/benchmark
 out=$MOW_MATRIX_OUT
 mkdir -p runs/benchmark
+envs="${MOW_BENCH_ENVS:-mo-halfcheetah mo-hopper mo-walker2d}"
 for seed in ${1:-1 2 3}; do
-  for env in mo-halfcheetah mo-hopper; do
+  for env in $envs; do
     bash scripts/ols_front.sh "$env" "$seed" 6 65536
   done
   grep -E "^[a-z0-9-]+ [a-z0-9.-]+ $seed " "$out/jobs.txt" > "runs/benchmark/jobs_seed$seed.txt" || true
   bash scripts/matrix_run.sh "runs/benchmark/jobs_seed$seed.txt" 1
-  for env in mo-halfcheetah mo-hopper; do
+  for env in $envs; do
     front="$out/$env/ppo-pref/front_seed$seed.json"
     [ -f "$front" ] && continue
     dim=$("$mow" inspect --env "$env" --json 2>/dev/null | python3 -c "import json,sys; print(len(json.load(sys.stdin)['objectives']))")
