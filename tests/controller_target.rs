@@ -90,16 +90,60 @@ fn closed_loop_switching(
     assert_eq!(on_target.saturation, alone.saturation);
     let (min, median, max) = on_target.instructions_per_tick.unwrap();
     assert!(0 < min && min <= median && median <= max, "{min} {median} {max}");
+    // The cycle profile (one traced tick; as `firmware-sim run --target` does, not for a tick
+    // too long to trace).
+    let profile = (median <= target::PROFILE_MAX_INSTRUCTIONS).then(|| {
+        let frame = pair.target.first_frame.as_ref().unwrap();
+        let p = target::profile_tick(t, &elf, names_of(&bytes), frame, &bytes).unwrap();
+        check_profile(&p, &bytes, max);
+        p
+    });
+    let ipt = on_target.instructions_per_tick;
     let report =
-        target::report(t, &elf, bytes.len() as u64, &pair.target, on_target.instructions_per_tick, 0.015).unwrap();
+        target::report(t, &elf, bytes.len() as u64, &pair.target, ipt, 0.015, profile.as_ref().ok_or("long".into()))
+            .unwrap();
+    // The cycle estimate: the instructions at the profile's rate; the share of the period
+    // follows the cycles.
+    let est = report["est_cycles_per_tick"]["median"].as_u64().unwrap();
+    let cpi = profile.as_ref().map_or(1.0, |p| p.cycles_per_instruction);
+    assert_eq!(est, (median as f64 * cpi).round() as u64);
+    let share = est as f64 / report["clock_hz"].as_f64().unwrap() / 0.015;
+    assert!((report["est_share_of_period"].as_f64().unwrap() - share).abs() < 1e-9, "{report}");
     let (stack, peak) = pair.target.stack;
     assert!(0 < peak && peak < stack, "stack peak {peak} of {stack}");
+    // The loop is booted in place in static RAM and every network decoded where it stays:
+    // boot and ticks together need at most 4 KiB of stack.
+    assert!(peak <= 4096, "stack peak {peak} bytes");
     assert!(report["flash_bytes"].as_u64().unwrap() > bytes.len() as u64);
     assert!(report["flash_bytes"].as_u64().unwrap() < report["flash_capacity_bytes"].as_u64().unwrap());
     // The loop lives in static RAM: its policy, scratch and frames (9 KB and more for Humanoid's
     // 348 sensors, about 5 KB for Hopper's 11).
     assert!(report["ram_static_bytes"].as_u64().unwrap() > 4000, "{report}");
     (report, median)
+}
+
+fn names_of(bytes: &[u8]) -> Vec<String> {
+    HostLoop::boot_within(bytes).unwrap().objective_names()
+}
+
+/// The cycle profile of one traced tick: one entry per layer of the blob's networks, in the
+/// order a tick runs them, together most of the tick's instructions, each charged at least a
+/// cycle an instruction (multi-cycle loads, multiplies and, on the M4F, flash wait states).
+/// `full`: the instructions of a tick with every critic (the run's `max`: with round robin,
+/// its first tick).
+fn check_profile(p: &firmware_sim::cycles::Profile, bytes: &[u8], full: u64) {
+    let shapes = target::layer_shapes(bytes);
+    assert!(p.note.is_none(), "{:?}", p.note);
+    assert_eq!(p.layers.len(), shapes.len());
+    for (l, s) in p.layers.iter().zip(&shapes) {
+        assert_eq!(&l.shape, s);
+        assert!(l.instructions >= (s.inputs * s.outputs / 4) as u64, "{l:?}");
+        assert!(l.est_cycles > l.instructions, "{l:?}");
+    }
+    assert_eq!(p.layer_instructions, p.layers.iter().map(|l| l.instructions).sum::<u64>());
+    // The layers are most of a tick (the rest: the sanitiser, the normaliser, the monitor).
+    assert!(p.layer_instructions * 10 > full * 7 && p.layer_instructions < full, "{} of {full}", p.layer_instructions);
+    assert!(p.cycles_per_instruction > 1.0 && p.cycles_per_instruction < 10.0, "{}", p.cycles_per_instruction);
 }
 
 #[test]
@@ -109,6 +153,19 @@ fn rv32imac_runs_the_shipped_int8_policy_bit_for_bit_as_the_host() {
     }
     let r = closed_loop_equals_host(Target::Rv32imac, &project("demo/humanoid_ppo_mer_int8.blob"), 300);
     assert_eq!(r["clock_hz"], 160_000_000);
+}
+
+#[test]
+fn fe310_runs_the_shipped_humanoid_int8_policy_in_16_kib_of_ram_bit_for_bit_as_the_host() {
+    if !tools(Target::Fe310) {
+        return;
+    }
+    let r = closed_loop_equals_host(Target::Fe310, &project("demo/humanoid_ppo_mer_int8.blob"), 300);
+    assert_eq!((r["clock_hz"].as_u64(), r["ram_capacity_bytes"].as_u64()), (Some(320_000_000), Some(16 * 1024)));
+    // Static state and the whole stack region inside the FE310's 16 KiB (the linker holds the
+    // static part to it; the stack region is what is left).
+    let (ram, stack) = (r["ram_static_bytes"].as_u64().unwrap(), r["stack_bytes"].as_u64().unwrap());
+    assert!(ram + stack <= 16 * 1024 && stack >= 4096, "{ram} B static, {stack} B of stack");
 }
 
 #[test]

@@ -68,8 +68,8 @@ impl MonitorSchedule {
 /// The control loop: the policy, its inputs' last good values and the last action.
 pub struct ControlLoop<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usize> {
     policy: Policy<'a, OBS, ACT, WIDTH, OBJ>,
+    /// Each sensor's last finite reading: the observation a tick acts on.
     last_obs: [f32; OBS],
-    obs: [f32; OBS],
     last_action: [f32; ACT],
     v: [f32; OBJ],
     y: [f32; OBJ],
@@ -85,45 +85,21 @@ pub struct ControlLoop<'a, const OBS: usize, const ACT: usize, const WIDTH: usiz
 impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usize>
     ControlLoop<'a, OBS, ACT, WIDTH, OBJ>
 {
-    /// Boots from a blob (typically `include_bytes!`): the blob must have exactly this build's
-    /// observation and action sizes, and fit its hidden-width and objective capacity.
-    pub fn boot(blob: &'a [u8]) -> Result<Self, BlobError> {
-        let fw = Self::boot_within(blob)?;
-        let policy = &fw.policy;
-        if policy.obs_dim() != OBS {
-            return Err(BlobError::Shape {
-                what: "obs_dim (firmware sensors)",
-                expected: OBS,
-                found: policy.obs_dim(),
-            });
-        }
-        if policy.act_dim() != ACT {
-            return Err(BlobError::Shape {
-                what: "act_dim (firmware actuators)",
-                expected: ACT,
-                found: policy.act_dim(),
-            });
-        }
-        Ok(fw)
-    }
-
-    /// Boots from a blob whose sizes are at most the build's (the policy checks the capacity):
-    /// the host's loop, one build for every robot. [`ControlLoop::tick`] then reads the first
-    /// `obs_dim()` sensors and writes the first `act_dim()` actuators of its frames.
-    pub fn boot_within(blob: &'a [u8]) -> Result<Self, BlobError> {
-        let policy = Policy::<OBS, ACT, WIDTH, OBJ>::from_blob(blob)?;
-        let (obs_dim, act_dim) = (policy.obs_dim(), policy.act_dim());
-        Ok(ControlLoop {
-            policy,
+    /// A loop with no policy yet, for a `static` (a `const fn`): the firmware boots its blob
+    /// into it in place with [`ControlLoop::load`], so the loop (about 11 KiB for Humanoid's
+    /// sizes) is never built on the stack and moved. Until a load succeeds a tick writes no
+    /// actuator and counts a held action.
+    pub const fn empty() -> Self {
+        ControlLoop {
+            policy: Policy::empty(),
             last_obs: [0.0; OBS],
-            obs: [0.0; OBS],
             last_action: [0.0; ACT],
             v: [0.0; OBJ],
             y: [0.0; OBJ],
             schedule: MonitorSchedule::EveryTick,
             filled: false,
-            obs_dim,
-            act_dim,
+            obs_dim: 0,
+            act_dim: 0,
             stats: LoopStats {
                 ticks: 0,
                 rejected_inputs: 0,
@@ -132,7 +108,60 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
                 monitor_sum: [0.0; OBJ],
                 monitor_min: [f32::INFINITY; OBJ],
             },
-        })
+        }
+    }
+
+    /// Boots from a blob (typically `include_bytes!`): the blob must have exactly this build's
+    /// observation and action sizes, and fit its hidden-width and objective capacity.
+    pub fn boot(blob: &'a [u8]) -> Result<Self, BlobError> {
+        let mut fw = Self::empty();
+        fw.load(blob)?;
+        Ok(fw)
+    }
+
+    /// [`ControlLoop::boot`] in place (a controller's boot: the loop stays where it is, in
+    /// static RAM). The loop starts afresh (held inputs, action, monitor and statistics
+    /// cleared; the monitor schedule kept); after an error it has no policy, as
+    /// [`ControlLoop::empty`].
+    pub fn load(&mut self, blob: &'a [u8]) -> Result<(), BlobError> {
+        let r = self.policy.load_exact(blob);
+        self.restart();
+        r
+    }
+
+    /// Boots from a blob whose sizes are at most the build's (the policy checks the capacity):
+    /// the host's loop, one build for every robot. [`ControlLoop::tick`] then reads the first
+    /// `obs_dim()` sensors and writes the first `act_dim()` actuators of its frames.
+    pub fn boot_within(blob: &'a [u8]) -> Result<Self, BlobError> {
+        let mut fw = Self::empty();
+        fw.load_within(blob)?;
+        Ok(fw)
+    }
+
+    /// [`ControlLoop::boot_within`] in place, as [`ControlLoop::load`].
+    pub fn load_within(&mut self, blob: &'a [u8]) -> Result<(), BlobError> {
+        let r = self.policy.load(blob);
+        self.restart();
+        r
+    }
+
+    /// The loop's state after a load: the policy's sizes, nothing held, statistics cleared.
+    fn restart(&mut self) {
+        self.obs_dim = self.policy.obs_dim();
+        self.act_dim = self.policy.act_dim();
+        self.last_obs = [0.0; OBS];
+        self.last_action = [0.0; ACT];
+        self.v = [0.0; OBJ];
+        self.y = [0.0; OBJ];
+        self.filled = false;
+        self.stats = LoopStats {
+            ticks: 0,
+            rejected_inputs: 0,
+            held_actions: 0,
+            saturated: [0; ACT],
+            monitor_sum: [0.0; OBJ],
+            monitor_min: [f32::INFINITY; OBJ],
+        };
     }
 
     /// [`ControlLoop::boot`] of a blob that must carry a valid signature by `public_key`'s
@@ -141,6 +170,12 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
     pub fn boot_signed(blob: &'a [u8], public_key: &[u8; 32]) -> Result<Self, BlobError> {
         let body = mow_core::signature::verify(blob, public_key)?;
         Self::boot(body)
+    }
+
+    /// [`ControlLoop::boot_signed`] in place, as [`ControlLoop::load`].
+    pub fn load_signed(&mut self, blob: &'a [u8], public_key: &[u8; 32]) -> Result<(), BlobError> {
+        let body = mow_core::signature::verify(blob, public_key)?;
+        self.load(body)
     }
 
     /// [`ControlLoop::boot_within`] of a signed blob, as [`ControlLoop::boot_signed`].
@@ -208,15 +243,13 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
         let (d, m) = (self.obs_dim, self.act_dim);
         for (i, &s) in sensors[..d].iter().enumerate() {
             if s.is_finite() {
-                self.obs[i] = s;
                 self.last_obs[i] = s;
             } else {
-                self.obs[i] = self.last_obs[i];
                 self.stats.rejected_inputs += 1;
             }
         }
         // The monitor below runs on the observation `act` normalised (`*_last_obs`).
-        match self.policy.act(&self.obs[..d], &mut actuators[..m]) {
+        match self.policy.act(&self.last_obs[..d], &mut actuators[..m]) {
             Ok(()) => self.last_action[..m].copy_from_slice(&actuators[..m]),
             Err(_) => {
                 actuators[..m].copy_from_slice(&self.last_action[..m]);

@@ -13,6 +13,8 @@
 
 pub mod core;
 #[cfg(feature = "host")]
+pub mod cycles;
+#[cfg(feature = "host")]
 pub mod host;
 pub mod pil;
 #[cfg(feature = "host")]

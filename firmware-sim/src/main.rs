@@ -347,6 +347,18 @@ fn main() -> ExitCode {
                 }
             }
             run(&mut pair, &mut plant, env, &cfg).and_then(|mut report| {
+                // The cycle estimate: one tick traced in a second boot, unless a tick is too
+                // long to trace (then one cycle an instruction, and the report says why).
+                let median = report.instructions_per_tick.map_or(0, |(_, m, _)| m);
+                let profile = match &pair.target.first_frame {
+                    None => Err("no tick ran".to_string()),
+                    Some(_) if median > target::PROFILE_MAX_INSTRUCTIONS => Err(format!(
+                        "not profiled: {median} instructions a tick is more than the trace's {}",
+                        target::PROFILE_MAX_INSTRUCTIONS
+                    )),
+                    Some(frame) => target::profile_tick(t, &elf, pair.target.objective_names(), frame, &bytes)
+                        .map_err(|e| format!("not profiled: {e}")),
+                };
                 let t = target::report(
                     t,
                     &elf,
@@ -354,6 +366,7 @@ fn main() -> ExitCode {
                     &pair.target,
                     report.instructions_per_tick,
                     plant.period_s(),
+                    profile.as_ref().map_err(String::clone),
                 )?;
                 report.target = Some(t);
                 report.parity = Some(pair.to_json());

@@ -1,7 +1,7 @@
 //! Processor-in-the-loop: the blob's firmware built for a real controller core, run in QEMU,
 //! closed-loop against this host's MuJoCo plant (`firmware-sim run --target`).
 //!
-//! - [`Target`]: the two controller builds (`controller-firmware/`), each a core, a board QEMU
+//! - [`Target`]: the three controller builds (`controller-firmware/`), each a core, a board QEMU
 //!   emulates, a memory map and a clock.
 //! - [`build`]: the firmware for one blob, with the cross toolchain (`scripts/setup-cross.sh`),
 //!   cached in `target/controller-firmware/`; a blob that does not fit says which memory and
@@ -39,6 +39,10 @@ pub enum Target {
     /// blobs (f32 ones run too, in soft float).
     #[value(name = "rv32imac")]
     Rv32imac,
+    /// SiFive FE310-G002 (E31 core, RV32IMAC, no FPU) of the HiFive1 Rev B on QEMU's sifive_e:
+    /// the RV32IMAC firmware in 16 KiB of data RAM.
+    #[value(name = "fe310")]
+    Fe310,
 }
 
 /// What a build is: the facts the report prints and the build and QEMU need.
@@ -102,6 +106,24 @@ impl Target {
                 clock_note: "assumed: virt has no CPU clock; 160 MHz is e.g. the ESP32-C6's RV32IMAC core",
                 flash: (0x8000_0000, 4 * 1024 * 1024),
                 ram: (0x8040_0000, 64 * 1024),
+                counts_per_instruction: 1.0,
+                counter_mask: u32::MAX,
+            },
+            Target::Fe310 => Spec {
+                name: "fe310",
+                core: "SiFive E31 (RV32IMAC, no FPU)",
+                board: "HiFive1 Rev B (FE310-G002) as QEMU's sifive_e (revb=true) emulates it",
+                triple: "riscv32imac-unknown-none-elf",
+                dir: "sifive-fe310",
+                package: "mow-fw-fe310",
+                qemu: "qemu-system-riscv32",
+                qemu_package: "qemu-system-misc",
+                machine_args: &["-machine", "sifive_e,revb=true"],
+                icount_shift: 0,
+                clock_hz: 320_000_000,
+                clock_note: "the FE310-G002's rated maximum (its PLL; QEMU's sifive_e has no CPU clock)",
+                flash: (0x2001_0000, 4 * 1024 * 1024 - 64 * 1024),
+                ram: (0x8000_0000, 16 * 1024),
                 counts_per_instruction: 1.0,
                 counter_mask: u32::MAX,
             },
@@ -376,7 +398,8 @@ pub fn footprint(elf: &Path, spec: &Spec) -> Result<Footprint, TargetError> {
 pub struct QemuFirmware {
     spec: Spec,
     child: Child,
-    stdin: ChildStdin,
+    /// `None` once the session is finished (the firmware then reads end of input).
+    stdin: Option<ChildStdin>,
     rx: Receiver<Vec<u8>>,
     pending: Vec<u8>,
     pub objectives: usize,
@@ -391,6 +414,8 @@ pub struct QemuFirmware {
     pub stack: (u32, u32),
     names: Vec<String>,
     pub command: String,
+    /// The first sensor frame the run sent (the cycle profile replays it).
+    pub first_frame: Option<Vec<f32>>,
 }
 
 const REPLY_TIMEOUT: Duration = Duration::from_secs(60);
@@ -398,6 +423,17 @@ const REPLY_TIMEOUT: Duration = Duration::from_secs(60);
 impl QemuFirmware {
     /// Starts QEMU on `elf` and reads the boot message. `names`: the blob's objective names.
     pub fn start(target: Target, elf: &Path, names: Vec<String>) -> Result<Self, TargetError> {
+        Self::start_traced(target, elf, names, std::env::var_os("MOW_QEMU_TRACE").map(PathBuf::from).as_deref())
+    }
+
+    /// [`QemuFirmware::start`] with QEMU logging every translated block and each execution of
+    /// one into `trace` (`-d in_asm,exec,nochain`; slow, and about 25 MB a Humanoid tick).
+    pub fn start_traced(
+        target: Target,
+        elf: &Path,
+        names: Vec<String>,
+        trace: Option<&Path>,
+    ) -> Result<Self, TargetError> {
         let spec = target.spec();
         let qemu = qemu(&spec)?;
         let mut cmd = Command::new(&qemu);
@@ -408,10 +444,9 @@ impl QemuFirmware {
             .arg(format!("shift={}", spec.icount_shift))
             .arg("-kernel")
             .arg(elf);
-        // `MOW_QEMU_TRACE=FILE`: QEMU logs every translated block and each execution of one
-        // into FILE (`-d in_asm,exec,nochain`), for `scripts/firmware_profile.py`; slow, and
-        // large (about 25 MB a Humanoid tick), so for a few ticks.
-        if let Some(trace) = std::env::var_os("MOW_QEMU_TRACE") {
+        // `MOW_QEMU_TRACE=FILE` (for `scripts/firmware_profile.py`, a few ticks) or the
+        // cycle profile's one tick.
+        if let Some(trace) = trace {
             cmd.args(["-d", "in_asm,exec,nochain", "-D"]).arg(trace);
         }
         let command =
@@ -437,7 +472,7 @@ impl QemuFirmware {
         let mut fw = QemuFirmware {
             spec,
             child,
-            stdin,
+            stdin: Some(stdin),
             rx,
             pending: Vec::new(),
             objectives: 0,
@@ -449,6 +484,7 @@ impl QemuFirmware {
             stack: (0, 0),
             names,
             command,
+            first_frame: None,
         };
         fw.boot()?;
         Ok(fw)
@@ -511,7 +547,11 @@ impl QemuFirmware {
     }
 
     fn send(&mut self, bytes: &[u8]) -> Result<(), TargetError> {
-        self.stdin.write_all(bytes).and_then(|_| self.stdin.flush()).map_err(|_| self.gone("while sending"))
+        let sent = match self.stdin.as_mut() {
+            Some(stdin) => stdin.write_all(bytes).and_then(|_| stdin.flush()).is_ok(),
+            None => false,
+        };
+        if sent { Ok(()) } else { Err(self.gone("while sending")) }
     }
 
     fn boot(&mut self) -> Result<(), TargetError> {
@@ -561,6 +601,112 @@ impl QemuFirmware {
     pub fn est_ns(&self, instructions: u64) -> u64 {
         (instructions as f64 * 1e9 / self.spec.clock_hz as f64).round() as u64
     }
+}
+
+impl QemuFirmware {
+    /// Ends the session the way a host that has gone does (the firmware reads end of input and
+    /// exits through semihosting), so QEMU flushes its log; waits at most a minute.
+    fn finish(mut self) -> Result<(), TargetError> {
+        drop(self.stdin.take());
+        for _ in 0..600 {
+            if let Ok(Some(_)) = self.child.try_wait() {
+                return Ok(());
+            }
+            std::thread::sleep(Duration::from_millis(100));
+        }
+        Err(TargetError::Link("QEMU did not exit after the profiled tick".into()))
+    }
+}
+
+/// The layers a tick of `blob`'s first policy runs, in order (the actor's, then each
+/// critic's), with their tensor bytes.
+pub fn layer_shapes(blob: &[u8]) -> Vec<crate::cycles::LayerShape> {
+    use mow_core::blob::Net;
+    let Ok(view) = mow_core::blob::open(blob).and_then(|o| o.policy(0)) else { return Vec::new() };
+    let mut out = Vec::new();
+    let names = view.objectives.iter().map(|o| format!("critic {}", o.name));
+    for (network, net) in std::iter::once("actor".to_string()).zip([&view.actor]).chain(names.zip(view.critics.iter()))
+    {
+        let layers: Vec<(usize, usize, u64)> = match net {
+            Net::F32(m) => m
+                .layers
+                .iter()
+                .map(|l| {
+                    (l.inputs as usize, l.outputs as usize, (l.weight.0.bytes().len() + l.bias.0.bytes().len()) as u64)
+                })
+                .collect(),
+            Net::Int8(m) => m
+                .layers
+                .iter()
+                .map(|l| {
+                    let n = l.weight.bytes().len()
+                        + l.bias.bytes().len()
+                        + l.multiplier.bytes().len()
+                        + l.shift.bytes().len()
+                        + l.out_scale.0.bytes().len();
+                    (l.inputs as usize, l.outputs as usize, n as u64)
+                })
+                .collect(),
+        };
+        for (layer, (inputs, outputs, tensor_bytes)) in layers.into_iter().enumerate() {
+            out.push(crate::cycles::LayerShape { network: network.clone(), layer, inputs, outputs, tensor_bytes });
+        }
+    }
+    out
+}
+
+/// The function symbols of `elf`: the profile's map from addresses to mow's functions.
+fn symbols(elf: &Path) -> Result<crate::cycles::Symbols, TargetError> {
+    use object::{Object, ObjectSymbol, SymbolKind};
+    let data = std::fs::read(elf).map_err(|e| TargetError::Link(format!("{}: {e}", elf.display())))?;
+    let file = object::File::parse(&*data).map_err(|e| TargetError::Link(format!("{}: {e}", elf.display())))?;
+    Ok(crate::cycles::Symbols::new(
+        file.symbols()
+            .filter(|s| s.kind() == SymbolKind::Text)
+            .map(|s| (s.address(), s.size(), s.name().unwrap_or("").to_string())),
+    ))
+}
+
+/// The cycle model of a build.
+pub fn cycle_model(target: Target) -> crate::cycles::CoreModel {
+    match target {
+        Target::CortexM4f => crate::cycles::CORTEX_M4_STM32F405,
+        Target::Rv32imac => crate::cycles::E31_VIRT,
+        Target::Fe310 => crate::cycles::E31_FE310,
+    }
+}
+
+/// Ticks whose instruction count is above this are not traced (QEMU would log some 30 MB per
+/// million instructions): the estimate then falls back to one cycle an instruction.
+pub const PROFILE_MAX_INSTRUCTIONS: u64 = 5_000_000;
+
+/// Boots `elf` again with QEMU tracing, runs one tick on `frame` (the run's first sensor frame;
+/// every critic, the blob's first policy) and returns its cycle profile.
+pub fn profile_tick(
+    target: Target,
+    elf: &Path,
+    names: Vec<String>,
+    frame: &[f32],
+    blob: &[u8],
+) -> Result<crate::cycles::Profile, TargetError> {
+    let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos());
+    let log = std::env::temp_dir().join(format!("mow-cycle-trace-{}-{nanos}.log", std::process::id()));
+    let result = (|| {
+        let mut fw = QemuFirmware::start_traced(target, elf, names, Some(&log))?;
+        let mut sensors = [0.0f32; OBS];
+        for (s, &f) in sensors.iter_mut().zip(frame) {
+            *s = f;
+        }
+        let (mut actuators, mut y) = ([0.0f32; ACT], [0.0f32; OBJ]);
+        let k = fw.objectives.min(OBJ);
+        fw.tick(&sensors, &mut actuators, &mut y[..k]).map_err(|e| TargetError::Link(e.to_string()))?;
+        fw.finish()?;
+        let file = std::fs::File::open(&log).map_err(|e| TargetError::Link(format!("{}: {e}", log.display())))?;
+        crate::cycles::profile(std::io::BufReader::new(file), &cycle_model(target), &symbols(elf)?, &layer_shapes(blob))
+            .map_err(|e| TargetError::Link(format!("{}: {e}", log.display())))
+    })();
+    let _ = std::fs::remove_file(&log);
+    result
 }
 
 impl Drop for QemuFirmware {
@@ -622,6 +768,9 @@ impl Controller for QemuFirmware {
         }
     }
     fn tick(&mut self, sensors: &[f32; OBS], actuators: &mut [f32; ACT], y: &mut [f32]) -> Result<TickCost, RunError> {
+        if self.first_frame.is_none() {
+            self.first_frame = Some(sensors[..self.obs_dim].to_vec());
+        }
         let mut msg = Vec::with_capacity(1 + 4 * self.obs_dim);
         msg.push(pil::CMD_TICK);
         for s in &sensors[..self.obs_dim] {
@@ -792,7 +941,8 @@ impl<A: Controller, B: Controller> Controller for Parity<A, B> {
     }
 }
 
-/// The report's `target` section.
+/// The report's `target` section. `profile`: the cycle profile of one tick
+/// ([`profile_tick`]), or why there is none.
 pub fn report(
     target: Target,
     elf: &Path,
@@ -800,12 +950,52 @@ pub fn report(
     fw: &QemuFirmware,
     instructions: Option<(u64, u64, u64)>,
     period_s: f64,
+    profile: Result<&crate::cycles::Profile, String>,
 ) -> Result<serde_json::Value, TargetError> {
     let spec = target.spec();
     let fp = footprint(elf, &spec)?;
     let (min, median, max) = instructions.unwrap_or((0, 0, 0));
-    let est_us = |n: u64| n as f64 * 1e6 / spec.clock_hz as f64;
+    let model = cycle_model(target);
+    let cpi = profile.as_ref().map_or(1.0, |p| p.cycles_per_instruction);
+    let cycles = |n: u64| (n as f64 * cpi).round() as u64;
+    let est_us = |n: u64| cycles(n) as f64 * 1e6 / spec.clock_hz as f64;
     let period_us = period_s * 1e6;
+    let cycle_model = match &profile {
+        Ok(p) => serde_json::json!({
+            "model": model.description,
+            "leaves_out": model.leaves_out,
+            "profiled": "one tick of the blob's first policy with every critic (the run's first sensor frame), traced by QEMU (-d in_asm,exec,nochain): every instruction inside the layers charged by its class",
+            "cycles_per_instruction": p.cycles_per_instruction,
+            "applied": "est_cycles_per_tick = instructions_per_tick x cycles_per_instruction (the layers are most of a tick; the rest is taken at their rate)",
+            "layer_instructions": p.layer_instructions,
+            "layer_cycles": p.layer_cycles,
+            "flash_wait_states_per_line": model.flash_wait_states,
+            "flash_line_bytes": model.flash_line_bytes,
+            "note": p.note,
+        }),
+        Err(why) => serde_json::json!({
+            "model": "one cycle an instruction (not profiled)",
+            "leaves_out": "every multi-cycle instruction and wait state",
+            "note": why,
+        }),
+    };
+    let layers: Vec<serde_json::Value> = profile.as_ref().map_or(Vec::new(), |p| {
+        p.layers
+            .iter()
+            .map(|l| {
+                serde_json::json!({
+                    "network": l.shape.network,
+                    "layer": l.shape.layer,
+                    "inputs": l.shape.inputs,
+                    "outputs": l.shape.outputs,
+                    "macs": l.shape.inputs * l.shape.outputs,
+                    "tensor_bytes": l.shape.tensor_bytes,
+                    "instructions": l.instructions,
+                    "est_cycles": l.est_cycles,
+                })
+            })
+            .collect()
+    });
     Ok(serde_json::json!({
         "core": spec.core,
         "board": spec.board,
@@ -822,11 +1012,14 @@ pub fn report(
         "stack_peak_bytes": fw.stack.1,
         "boot_instructions": fw.boot_instructions,
         "instructions_per_tick": {"min": min, "median": median, "max": max},
+        "est_cycles_per_tick": {"min": cycles(min), "median": cycles(median), "max": cycles(max)},
+        "cycle_model": cycle_model,
+        "layers": layers,
         "est_us_per_tick": est_us(median),
         "est_us_per_tick_max": est_us(max),
         "period_us": period_us,
         "est_share_of_period": est_us(median) / period_us,
-        "estimate": "instructions counted by QEMU (-icount) at one instruction per cycle of clock_hz: an estimate, not a measurement on silicon",
+        "estimate": "est_cycles_per_tick (cycle_model: instructions counted by QEMU -icount, charged by class) at clock_hz: an estimate, not a measurement on silicon",
         "link": "semihosting console (QEMU stdin/stdout), outside the counted tick",
         "qemu": fw.command,
     }))
@@ -852,16 +1045,42 @@ pub fn table(t: &serde_json::Value, parity: &serde_json::Value) -> String {
         t["stack_peak_bytes"],
         t["stack_bytes"]
     );
+    let model = &t["cycle_model"];
+    let rate = match model["cycles_per_instruction"].as_f64() {
+        Some(cpi) => format!("{cpi:.2} cycles an instruction by the cycle model"),
+        None => format!("one cycle an instruction; {}", model["note"].as_str().unwrap_or("not profiled")),
+    };
     s += &format!(
-        "  instructions per tick min {} median {} max {}; estimated {:.0} us per tick at {} MHz ({:.1}% of the {:.0} us period; an estimate from instruction counts)\n",
+        "  instructions per tick min {} median {} max {}; estimated {} cycles, {:.0} us per tick at {} MHz ({:.1}% of the {:.0} us period; {rate})\n",
         i["min"],
         i["median"],
         i["max"],
+        t["est_cycles_per_tick"]["median"],
         t["est_us_per_tick"].as_f64().unwrap_or(0.0),
         t["clock_hz"].as_u64().unwrap_or(0) / 1_000_000,
         100.0 * t["est_share_of_period"].as_f64().unwrap_or(0.0),
         t["period_us"].as_f64().unwrap_or(0.0)
     );
+    // The per-layer split, one line a network: what a firmware engineer tunes.
+    let layers = t["layers"].as_array().map_or(&[][..], Vec::as_slice);
+    let mut net = "";
+    for l in layers {
+        let name = l["network"].as_str().unwrap_or("");
+        if name != net {
+            if !net.is_empty() {
+                s += "\n";
+            }
+            s += &format!("  {name}:");
+            net = name;
+        }
+        s += &format!(
+            " {}x{} {} instructions {} cycles;",
+            l["inputs"], l["outputs"], l["instructions"], l["est_cycles"]
+        );
+    }
+    if !layers.is_empty() {
+        s += "\n";
+    }
     if parity["bit_identical"].as_bool() == Some(true) {
         s += &format!("  parity with the host's ControlLoop: bit for bit on all {} ticks\n", parity["ticks_compared"]);
     } else {

@@ -289,8 +289,10 @@ fn block<const N: usize, W: F32Source + ?Sized, B: F32Source + ?Sized>(
     }
 }
 
-/// [`dense_tail`] in either layout.
-#[inline(always)]
+/// [`dense_tail`] in either layout: one layer. Never inlined, as the int8 layers' functions,
+/// so that a trace of the firmware shows each layer as one call (the per-layer breakdown of
+/// `firmware-sim run --target`); a call a layer costs nothing measurable.
+#[inline(never)]
 fn dense_as<W: F32Source + ?Sized, B: F32Source + ?Sized>(
     layout: Layout,
     wt: &W,

@@ -994,3 +994,61 @@ fn reseal_len(mut b: Vec<u8>) -> Vec<u8> {
     b[8..12].copy_from_slice(&n.to_le_bytes());
     reseal(b)
 }
+
+/// The loaders decode in place (`PolicySet::policy_into`, `blob::decode_into`: field by field
+/// into the view, for a controller's small stack). Postcard's own decoding of the wire structs
+/// (`PolicyEntry`, `PolicyBlob`, serde-derived) is the reference: on every single-byte change of
+/// a policy both must accept or refuse alike, with the same error, and read the same policy.
+#[test]
+fn the_in_place_decoders_read_what_postcard_reads_on_every_changed_byte() {
+    let (a, q) = (arrays(), qarrays());
+    let bytes = spec_set_blob(&a, &q);
+    let set = v2::read_set(&bytes).unwrap();
+    let mut compared = 0;
+    for i in 0..set.policies.len() {
+        let entry = set.policies[i].0;
+        for at in 0..entry.len() {
+            for v in [0u8, 1, 2, 0x7f, 0x80, 0xff, entry[at].wrapping_add(1), entry[at].wrapping_sub(1)] {
+                let mut e = entry.to_vec();
+                e[at] = v;
+                let mut s = set.clone();
+                s.policies[i] = Nested(&e);
+                let reference = match postcard::take_from_bytes::<PolicyEntry>(&e) {
+                    Ok((pe, [])) => pe.validate(&s).map(|()| pe),
+                    Ok(_) => Err(BlobError::TrailingBytes),
+                    Err(_) => Err(BlobError::Malformed),
+                };
+                let mut view = blob::PolicyView::EMPTY;
+                let got = s.policy_into(i, &mut view);
+                match reference {
+                    Ok(pe) => {
+                        assert_eq!(got, Ok(()), "entry {i} byte {at} = {v:#x}");
+                        assert_eq!((&view.actor, &view.critics[..], view.w), (&pe.actor, &pe.critics[..], pe.w));
+                        assert_eq!(
+                            (view.provenance, view.obs_norm, view.evaluated),
+                            (pe.provenance, pe.obs_norm, pe.evaluated)
+                        );
+                        compared += 1;
+                    }
+                    Err(err) => assert_eq!(got, Err(err), "entry {i} byte {at} = {v:#x}"),
+                }
+            }
+        }
+    }
+    assert!(compared > 50, "only {compared} changed entries were valid");
+
+    let v1 = spec_blob(&a);
+    for at in blob::HEADER_LEN..v1.len() {
+        for v in [0u8, 1, 0x7f, 0x80, 0xff, v1[at].wrapping_add(1)] {
+            let mut b = v1.clone();
+            b[at] = v;
+            let b = reseal(b);
+            let reference = match postcard::take_from_bytes::<PolicyBlob>(&b[blob::HEADER_LEN..]) {
+                Ok((pb, [])) => pb.validate().map(|()| pb),
+                Ok(_) => Err(BlobError::TrailingBytes),
+                Err(_) => Err(BlobError::Malformed),
+            };
+            assert_eq!(decode(&b), reference, "v1 byte {at} = {v:#x}");
+        }
+    }
+}

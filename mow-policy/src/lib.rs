@@ -51,7 +51,7 @@ use core::fmt;
 
 use mow_core::blob::v2::{self, MAX_POLICIES, PolicySet};
 pub use mow_core::blob::{BlobError, Net, ObjectiveMeta, PolicyView, Provenance};
-use mow_core::blob::{FORMAT_VERSION, MAX_LAYERS, Mlp, QMlp, decode, read_header};
+use mow_core::blob::{FORMAT_VERSION, MAX_LAYERS, Mlp, QMlp, read_header};
 use mow_core::nn::{self, Activation, F32Source, LayerRef, Layout, LeF32s};
 pub use mow_core::objectives;
 use mow_core::quant::{self, I8s, InputQuantizer, LeI32s, QLayerRef};
@@ -82,6 +82,8 @@ pub enum EvalError {
     /// [`Policy::set_preference`] on a policy that takes no preference (not
     /// preference-conditioned: a set chooses by [`Policy::select`] instead).
     NotConditioned,
+    /// No blob has been loaded into this [`Policy::empty`] loader yet.
+    NoPolicy,
     /// Preference weight `index` is negative.
     NegativePreference { index: usize },
     /// The preference's weights do not sum to 1 (within 1e-3); `sum_millis` is the sum x 1000,
@@ -122,6 +124,7 @@ impl fmt::Display for EvalError {
             EvalError::NotConditioned => {
                 write!(f, "this policy takes no preference (it is not preference-conditioned)")
             }
+            EvalError::NoPolicy => write!(f, "no policy loaded (load a blob first)"),
             EvalError::NegativePreference { index } => write!(f, "preference weight {index} is negative"),
             EvalError::PreferenceSum { sum_millis } => {
                 write!(f, "preference weights sum to {}.{:03}, not 1", sum_millis / 1000, (sum_millis % 1000).abs())
@@ -152,6 +155,8 @@ pub struct Policy<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, co
     q0: [i8; WIDTH],
     q1: [i8; WIDTH],
     v: [f32; OBJ],
+    /// A blob has been loaded ([`Policy::empty`] has none).
+    booted: bool,
     /// `x` holds the normalised observation of the last accepted call (the `*_last_obs`
     /// methods reuse it).
     loaded: bool,
@@ -360,40 +365,16 @@ fn forward<'s>(net: &Net<'_>, layout: Layout, act: Activation, x: &[f32], tail: 
 }
 
 impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usize> Policy<'a, OBS, ACT, WIDTH, OBJ> {
-    /// Decodes and validates `bytes` (see the crate contract), every policy of a set included;
-    /// the first policy is selected. The weights stay in `bytes`. A signed blob loads too,
-    /// without its signature being checked: a controller that must run only its own trainer's
-    /// policies uses [`Policy::from_signed_blob`].
-    pub fn from_blob(bytes: &'a [u8]) -> Result<Self, BlobError> {
-        // One validation pass: v1 decodes and validates its one policy; v2 checks the shared
-        // fields, then validates each entry as it is visited here.
-        let body = mow_core::signature::split(bytes).map_or(bytes, |(body, _, _)| body);
-        let mut vectors = [[0.0f32; OBJ]; MAX_POLICIES];
-        let (set, first) = match read_header(body)?.version {
-            FORMAT_VERSION => {
-                let view = PolicyView::from(decode(body)?);
-                check_capacity::<OBS, ACT, WIDTH, OBJ>(&view, &mut vectors[0])?;
-                (None, view)
-            }
-            _ => {
-                let set = v2::read_set(body)?;
-                let mut first = None;
-                for (row, view) in vectors.iter_mut().zip(set.views()) {
-                    let view = view?;
-                    check_capacity::<OBS, ACT, WIDTH, OBJ>(&view, row)?;
-                    first.get_or_insert(view);
-                }
-                let first = first.ok_or(BlobError::BadDims { what: "policy count", value: 0 })?;
-                (Some(set), first)
-            }
-        };
-        let quantizer = quantizer_of(&first);
-        let preference = uniform(first.num_objectives());
-        Ok(Policy {
-            set,
-            view: first,
+    /// A loader with no policy yet: every evaluation refuses with [`EvalError::NoPolicy`]
+    /// until [`Policy::load`] succeeds. A `const fn`, so that a controller keeps the loader in
+    /// a `static` from reset on and loads its blob into it in place: the policy's scratch
+    /// (several KiB for Humanoid's sizes) is never built on the stack and moved.
+    pub const fn empty() -> Self {
+        Policy {
+            set: None,
+            view: PolicyView::EMPTY,
             selected: 0,
-            vectors,
+            vectors: [[0.0; OBJ]; MAX_POLICIES],
             x: [0.0; OBS],
             h0: [0.0; WIDTH],
             h1: [0.0; WIDTH],
@@ -401,13 +382,102 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
             q0: [0; WIDTH],
             q1: [0; WIDTH],
             v: [0.0; OBJ],
+            booted: false,
             loaded: false,
             q_scale: None,
-            quantizer,
-            preference,
+            quantizer: InputQuantizer::NONE,
+            preference: [0.0; OBJ],
             qp: [0; OBJ],
             qpairs: Pairs([[0; 2]; OBS]),
-        })
+        }
+    }
+
+    /// Decodes and validates `bytes` (see the crate contract), every policy of a set included;
+    /// the first policy is selected. The weights stay in `bytes`. A signed blob loads too,
+    /// without its signature being checked: a controller that must run only its own trainer's
+    /// policies uses [`Policy::from_signed_blob`].
+    pub fn from_blob(bytes: &'a [u8]) -> Result<Self, BlobError> {
+        let mut p = Self::empty();
+        p.load(bytes)?;
+        Ok(p)
+    }
+
+    /// [`Policy::from_blob`] in place: decodes and validates `bytes` into this loader and
+    /// selects its first policy. Nothing of the policy's size is built on the stack: each
+    /// network is decoded where the loader keeps it. On an error the loader is left empty
+    /// (every evaluation refuses with [`EvalError::NoPolicy`] until a load succeeds).
+    pub fn load(&mut self, bytes: &'a [u8]) -> Result<(), BlobError> {
+        self.load_checked(bytes, false)
+    }
+
+    /// [`Policy::load`] of a blob that must have exactly `OBS` observation entries and `ACT`
+    /// actions (a controller build sized from its blob): another size is refused with
+    /// [`BlobError::Shape`].
+    pub fn load_exact(&mut self, bytes: &'a [u8]) -> Result<(), BlobError> {
+        self.load_checked(bytes, true)
+    }
+
+    // Never inlined: the decoder's locals (the set's descriptors) leave the stack with it, so
+    // a firmware that loads and then serves from one function keeps none of them under its
+    // ticks.
+    #[inline(never)]
+    fn load_checked(&mut self, bytes: &'a [u8], exact: bool) -> Result<(), BlobError> {
+        let r = self.decode_in_place(bytes, exact);
+        if r.is_err() {
+            // A partial decode is never run.
+            self.set = None;
+            self.view = PolicyView::EMPTY;
+            self.selected = 0;
+            self.booted = false;
+        }
+        r
+    }
+
+    /// Every policy decoded into `self.view` in turn (validated, its capacity checked, its
+    /// evaluated vector kept), then the first one again: no policy is built on the stack.
+    fn decode_in_place(&mut self, bytes: &'a [u8], exact: bool) -> Result<(), BlobError> {
+        self.booted = false;
+        self.loaded = false;
+        self.q_scale = None;
+        for row in self.vectors.iter_mut() {
+            *row = [0.0; OBJ];
+        }
+        let body = mow_core::signature::split(bytes).map_or(bytes, |(body, _, _)| body);
+        if read_header(body)?.version == FORMAT_VERSION {
+            self.set = None;
+            mow_core::blob::decode_into(body, &mut self.view)?;
+            let row = self.vectors.first_mut().ok_or(BlobError::BadDims { what: "policy count", value: 0 })?;
+            check_capacity::<OBS, ACT, WIDTH, OBJ>(&self.view, row)?;
+        } else {
+            let set = v2::read_set(body)?;
+            let count = set.policies.len();
+            for (i, row) in self.vectors.iter_mut().enumerate().take(count) {
+                set.policy_into(i, &mut self.view)?;
+                if count > 1 && self.view.evaluated.is_empty() {
+                    return Err(BlobError::BadValue {
+                        what: "evaluated (every policy of a set needs its objective vector)",
+                    });
+                }
+                check_capacity::<OBS, ACT, WIDTH, OBJ>(&self.view, row)?;
+            }
+            if count > 1 {
+                set.policy_into(0, &mut self.view)?;
+            }
+            self.set = Some(set);
+        }
+        if exact && self.view.obs_dim as usize != OBS {
+            let found = self.view.obs_dim as usize;
+            return Err(BlobError::Shape { what: "obs_dim (firmware sensors)", expected: OBS, found });
+        }
+        if exact && self.view.act_dim as usize != ACT {
+            let found = self.view.act_dim as usize;
+            return Err(BlobError::Shape { what: "act_dim (firmware actuators)", expected: ACT, found });
+        }
+        self.quantizer = quantizer_of(&self.view);
+        self.preference = uniform(self.view.num_objectives());
+        self.selected = 0;
+        self.booted = true;
+        Ok(())
     }
 
     /// [`Policy::from_blob`] of a blob signed with the secret key of `public_key` (typically a
@@ -449,9 +519,12 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
         if index >= count {
             return Err(EvalError::NoSuchPolicy { index, count });
         }
-        // Validated at load; decoding it again cannot fail.
-        if let Some(set) = &self.set {
-            self.view = set.policy(index).map_err(|_| EvalError::NoSuchPolicy { index, count })?;
+        // Validated at load; decoding it again cannot fail (if it did, nothing would run).
+        if let Some(set) = &self.set
+            && set.policy_into(index, &mut self.view).is_err()
+        {
+            self.booted = false;
+            return Err(EvalError::NoSuchPolicy { index, count });
         }
         self.selected = index;
         // Another policy may normalise and quantise differently.
@@ -570,6 +643,9 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
     fn load_obs(&mut self, obs: &[f32]) -> Result<(), EvalError> {
         self.loaded = false;
         self.q_scale = None;
+        if !self.booted {
+            return Err(EvalError::NoPolicy);
+        }
         let n = self.obs_dim();
         if obs.len() != n {
             return Err(EvalError::ObsLength { expected: n, got: obs.len() });

@@ -1,9 +1,8 @@
 /* An RV32IMAC microcontroller's memory map on QEMU's `virt` board (started with -bios none, so
    the core resets to 0x80000000): 4 MiB of program flash (code and the blob, read only by
    convention: the firmware never writes it) and 64 KiB of RAM above it. virt backs both with
-   its DRAM; the linker holds the firmware to these sizes. (The HiFive1's FE310, sifive_e, has
-   16 KiB of RAM: too little for the Humanoid ControlLoop's 10.6 KiB of state plus the boot's
-   stack; see docs/FIRMWARE.md.) The stack grows down from the top of RAM. */
+   its DRAM; the linker holds the firmware to these sizes. (`sifive-fe310` runs the same program in the FE310's
+   16 KiB.) The stack grows down from the top of RAM. */
 MEMORY
 {
   FLASH : ORIGIN = 0x80000000, LENGTH = 4M

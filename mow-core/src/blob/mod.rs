@@ -399,21 +399,7 @@ impl<'a> PolicyBlob<'a> {
 
     /// Checks every structural and numeric constraint of the format (see the module contract).
     pub fn validate(&self) -> Result<(), BlobError> {
-        let obs = self.obs_dim as usize;
-        let act = self.act_dim as usize;
-        let n_obj = self.objectives.len();
-        check_shared(obs, act, &self.objectives, &self.action_low, &self.action_high)?;
-        check_normaliser(&self.obs_norm, obs)?;
-        check_mlp("actor", &self.actor, obs, act, Layout::InputMajor)?;
-        shape("log_std", &self.log_std, act)?;
-        finite("log_std", &self.log_std)?;
-        if self.critics.len() != n_obj {
-            return Err(BlobError::Shape { what: "critics", expected: n_obj, found: self.critics.len() });
-        }
-        for c in &self.critics {
-            check_mlp("critic", c, obs, 1, Layout::InputMajor)?;
-        }
-        check_w_and_scales(&self.w, &self.value_scale, n_obj)
+        check_v1(&PolicyView::from(self.clone()))
     }
 }
 
@@ -512,6 +498,30 @@ pub struct PolicyView<'a> {
     pub preference_dim: u16,
     /// The order of every network's weights (version 4: [`Layout::Blocked`]).
     pub layout: Layout,
+}
+
+impl PolicyView<'static> {
+    /// No policy: every array empty, no objective and no network layer. What a loader holds
+    /// before its first blob, so that a controller can keep the loader in static storage from
+    /// reset on and boot into it in place (`mow_policy::Policy::load`).
+    pub const EMPTY: PolicyView<'static> = PolicyView {
+        provenance: Provenance { env_id: "", algorithm: "", seed: 0, env_steps: 0, project_version: "" },
+        obs_dim: 0,
+        act_dim: 0,
+        activation: Activation::Relu,
+        objectives: heapless::Vec::new(),
+        obs_norm: Normaliser { mean: Floats(LeF32s::EMPTY), inv_std: Floats(LeF32s::EMPTY), clip: 0.0 },
+        action_low: Floats(LeF32s::EMPTY),
+        action_high: Floats(LeF32s::EMPTY),
+        actor: Net::F32(Mlp { layers: heapless::Vec::new() }),
+        log_std: Floats(LeF32s::EMPTY),
+        critics: heapless::Vec::new(),
+        w: Floats(LeF32s::EMPTY),
+        value_scale: Floats(LeF32s::EMPTY),
+        evaluated: Floats(LeF32s::EMPTY),
+        preference_dim: 0,
+        layout: Layout::InputMajor,
+    };
 }
 
 impl PolicyView<'_> {
@@ -616,6 +626,121 @@ pub fn open(bytes: &[u8]) -> Result<Opened<'_>, BlobError> {
         FORMAT_VERSION => decode(body).map(Opened::V1),
         _ => v2::decode_set(body).map(Opened::V2),
     }
+}
+
+/// A cursor over postcard bytes that decodes a policy in place (the loaders' path, for a
+/// controller's small stack): the small fields through postcard itself, the networks, their
+/// layers and the critics element by element into the [`PolicyView`] that holds them, so no
+/// whole entry or view is ever built on the stack and moved.
+pub(crate) struct Reader<'a> {
+    rest: &'a [u8],
+}
+
+impl<'a> Reader<'a> {
+    pub(crate) fn new(bytes: &'a [u8]) -> Self {
+        Reader { rest: bytes }
+    }
+
+    /// The next value of type `T`, as postcard encodes it.
+    pub(crate) fn take<T: Deserialize<'a>>(&mut self) -> Result<T, BlobError> {
+        let (v, rest) = postcard::take_from_bytes::<T>(self.rest).map_err(|_| BlobError::Malformed)?;
+        self.rest = rest;
+        Ok(v)
+    }
+
+    /// A sequence's length, read exactly as postcard's sequence decoder reads it (a varint of
+    /// the pointer's width), at most `capacity`.
+    pub(crate) fn seq_len(&mut self, capacity: usize) -> Result<usize, BlobError> {
+        #[cfg(target_pointer_width = "64")]
+        let n = self.take::<u64>()? as usize;
+        #[cfg(not(target_pointer_width = "64"))]
+        let n = self.take::<u32>()? as usize;
+        if n > capacity {
+            return Err(BlobError::Malformed);
+        }
+        Ok(n)
+    }
+
+    /// Every byte read.
+    pub(crate) fn finish(self) -> Result<(), BlobError> {
+        if self.rest.is_empty() { Ok(()) } else { Err(BlobError::TrailingBytes) }
+    }
+}
+
+/// An f32 network's layers (postcard: their count, then each [`Dense`]) into `m`.
+pub(crate) fn mlp_into<'a>(r: &mut Reader<'a>, m: &mut Mlp<'a>) -> Result<(), BlobError> {
+    let n = r.seq_len(MAX_LAYERS)?;
+    m.layers.clear();
+    for _ in 0..n {
+        m.layers.push(r.take::<Dense>()?).map_err(|_| BlobError::Malformed)?;
+    }
+    Ok(())
+}
+
+/// An empty f32 network, the placeholder a network is decoded into.
+pub(crate) const NO_NET: Net<'static> = Net::F32(Mlp { layers: heapless::Vec::new() });
+
+/// Decodes a version-1 blob into `view` in place and validates it as [`decode`] does (a signed
+/// blob's trailer set aside, not verified). On an error `view` holds a partial decode.
+pub fn decode_into<'a>(bytes: &'a [u8], view: &mut PolicyView<'a>) -> Result<(), BlobError> {
+    let bytes = crate::signature::split(bytes).map_or(bytes, |(body, _, _)| body);
+    let header = read_header(bytes)?;
+    if header.version != FORMAT_VERSION {
+        return Err(BlobError::UnsupportedVersion { found: header.version, supported: FORMAT_VERSION });
+    }
+    // The order of PolicyBlob's fields.
+    let mut r = Reader::new(payload(bytes));
+    view.provenance = r.take()?;
+    view.obs_dim = r.take()?;
+    view.act_dim = r.take()?;
+    view.activation = r.take()?;
+    view.objectives = r.take()?;
+    view.obs_norm = r.take()?;
+    view.action_low = r.take()?;
+    view.action_high = r.take()?;
+    view.actor = NO_NET;
+    if let Net::F32(m) = &mut view.actor {
+        mlp_into(&mut r, m)?;
+    }
+    view.log_std = r.take()?;
+    let n = r.seq_len(MAX_OBJECTIVES)?;
+    view.critics.clear();
+    for _ in 0..n {
+        view.critics.push(NO_NET).map_err(|_| BlobError::Malformed)?;
+        if let Some(Net::F32(m)) = view.critics.last_mut() {
+            mlp_into(&mut r, m)?;
+        }
+    }
+    view.w = r.take()?;
+    view.value_scale = r.take()?;
+    r.finish()?;
+    view.evaluated = Floats(LeF32s::EMPTY);
+    view.preference_dim = 0;
+    view.layout = Layout::InputMajor;
+    check_v1(view)
+}
+
+/// The checks of a version-1 policy (see the module contract), on its view.
+fn check_v1(v: &PolicyView) -> Result<(), BlobError> {
+    let obs = v.obs_dim as usize;
+    let act = v.act_dim as usize;
+    let n_obj = v.objectives.len();
+    check_shared(obs, act, &v.objectives, &v.action_low, &v.action_high)?;
+    check_normaliser(&v.obs_norm, obs)?;
+    let mlp = |what, n: &Net, outputs| match n {
+        Net::F32(m) => check_mlp(what, m, obs, outputs, Layout::InputMajor),
+        Net::Int8(_) => Err(BlobError::BadValue { what: "network type (version 1 holds f32 networks)" }),
+    };
+    mlp("actor", &v.actor, act)?;
+    shape("log_std", &v.log_std, act)?;
+    finite("log_std", &v.log_std)?;
+    if v.critics.len() != n_obj {
+        return Err(BlobError::Shape { what: "critics", expected: n_obj, found: v.critics.len() });
+    }
+    for c in &v.critics {
+        mlp("critic", c, 1)?;
+    }
+    check_w_and_scales(&v.w, &v.value_scale, n_obj)
 }
 
 pub(crate) fn check_net(
@@ -811,16 +936,31 @@ pub(crate) fn payload(bytes: &[u8]) -> &[u8] {
 /// (`mow_policy::Policy::from_signed_blob` verifies).
 pub fn decode(bytes: &[u8]) -> Result<PolicyBlob<'_>, BlobError> {
     let bytes = crate::signature::split(bytes).map_or(bytes, |(body, _, _)| body);
-    let header = read_header(bytes)?;
-    if header.version != FORMAT_VERSION {
-        return Err(BlobError::UnsupportedVersion { found: header.version, supported: FORMAT_VERSION });
+    let mut v = PolicyView::EMPTY;
+    decode_into(bytes, &mut v)?;
+    let mut critics = heapless::Vec::new();
+    for c in v.critics {
+        if let Net::F32(m) = c {
+            // As many as the view held: the same capacity.
+            critics.push(m).map_err(|_| BlobError::Malformed)?;
+        }
     }
-    let (blob, rest) = postcard::take_from_bytes::<PolicyBlob>(payload(bytes)).map_err(|_| BlobError::Malformed)?;
-    if !rest.is_empty() {
-        return Err(BlobError::TrailingBytes);
-    }
-    blob.validate()?;
-    Ok(blob)
+    let Net::F32(actor) = v.actor else { return Err(BlobError::Malformed) };
+    Ok(PolicyBlob {
+        provenance: v.provenance,
+        obs_dim: v.obs_dim,
+        act_dim: v.act_dim,
+        activation: v.activation,
+        objectives: v.objectives,
+        obs_norm: v.obs_norm,
+        action_low: v.action_low,
+        action_high: v.action_high,
+        actor,
+        log_std: v.log_std,
+        critics,
+        w: v.w,
+        value_scale: v.value_scale,
+    })
 }
 
 /// Validates `blob` and writes header + payload into `out`; returns the blob's length.

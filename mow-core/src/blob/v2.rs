@@ -15,8 +15,9 @@
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 use super::{
-    BlobError, FORMAT_VERSION_2, FORMAT_VERSION_3, Floats, HEADER_LEN, Net, Normaliser, ObjectiveMeta, PolicyView,
-    Provenance, check_net, check_normaliser, check_shared, check_w_and_scales, finite, read_header, shape, write_blob,
+    BlobError, FORMAT_VERSION_2, FORMAT_VERSION_3, Floats, HEADER_LEN, MAX_LAYERS, NO_NET, Net, Normaliser,
+    ObjectiveMeta, PolicyView, Provenance, QDense, QMlp, Reader, check_net, check_normaliser, check_shared,
+    check_w_and_scales, finite, mlp_into, read_header, shape, write_blob,
 };
 use crate::nn::{Activation, Layout};
 use crate::objectives::MAX_OBJECTIVES;
@@ -201,63 +202,138 @@ impl<'a> PolicySet<'a> {
 
     /// Policy `i`, decoded from its nested bytes and validated against the shared fields.
     pub fn policy(&self, i: usize) -> Result<PolicyView<'a>, BlobError> {
-        let bytes = self.policies.get(i).ok_or(BlobError::BadDims { what: "policy index", value: i })?.0;
-        let e = match self.layout {
-            Layout::InputMajor => {
-                let (e, rest) =
-                    postcard::take_from_bytes::<PolicyEntry<'a>>(bytes).map_err(|_| BlobError::Malformed)?;
-                if !rest.is_empty() {
-                    return Err(BlobError::TrailingBytes);
-                }
-                e
-            }
-            Layout::Blocked => super::v4::entry(bytes)?,
-        };
-        e.validate(self)?;
-        Ok(PolicyView {
-            provenance: e.provenance,
-            obs_dim: self.obs_dim,
-            act_dim: self.act_dim,
-            activation: e.activation,
-            objectives: self.objectives.clone(),
-            obs_norm: e.obs_norm,
-            action_low: self.action_low,
-            action_high: self.action_high,
-            actor: e.actor,
-            log_std: e.log_std,
-            critics: e.critics,
-            w: e.w,
-            value_scale: e.value_scale,
-            evaluated: e.evaluated,
-            preference_dim: self.preference_dim,
-            layout: self.layout,
-        })
+        let mut view = PolicyView::EMPTY;
+        self.policy_into(i, &mut view)?;
+        Ok(view)
     }
+
+    /// [`PolicySet::policy`] decoded into `view` in place (a controller's switch of policy
+    /// needs no stack for a whole view). On an error `view` holds a partial decode.
+    pub fn policy_into(&self, i: usize, view: &mut PolicyView<'a>) -> Result<(), BlobError> {
+        let bytes = self.policies.get(i).ok_or(BlobError::BadDims { what: "policy index", value: i })?.0;
+        view.obs_dim = self.obs_dim;
+        view.act_dim = self.act_dim;
+        view.objectives.clone_from(&self.objectives);
+        view.action_low = self.action_low;
+        view.action_high = self.action_high;
+        view.preference_dim = self.preference_dim;
+        view.layout = self.layout;
+        // The order of PolicyEntry's fields (version 4's are the same, its networks' tensors
+        // padded, `super::v4`).
+        let mut r = Reader::new(bytes);
+        view.provenance = r.take()?;
+        view.activation = r.take()?;
+        view.obs_norm = r.take()?;
+        net_into(&mut r, self.layout, bytes.as_ptr(), &mut view.actor)?;
+        view.log_std = r.take()?;
+        let n = r.seq_len(MAX_OBJECTIVES)?;
+        view.critics.clear();
+        for _ in 0..n {
+            view.critics.push(NO_NET).map_err(|_| BlobError::Malformed)?;
+            if let Some(c) = view.critics.last_mut() {
+                net_into(&mut r, self.layout, bytes.as_ptr(), c)?;
+            }
+        }
+        view.w = r.take()?;
+        view.value_scale = r.take()?;
+        view.evaluated = r.take()?;
+        r.finish()?;
+        check_entry(
+            self,
+            view.activation,
+            &view.obs_norm,
+            &view.actor,
+            &view.log_std,
+            &view.critics,
+            &view.w,
+            &view.value_scale,
+            &view.evaluated,
+        )
+    }
+}
+
+/// One network (postcard: its variant, then an f32 MLP or an int8 MLP) into `net`; `layout`
+/// says how its layers are on the wire, `base` is where its entry starts (version 4's
+/// alignment is counted from there).
+fn net_into<'a>(r: &mut Reader<'a>, layout: Layout, base: *const u8, net: &mut Net<'a>) -> Result<(), BlobError> {
+    match r.take::<u32>()? {
+        0 => {
+            *net = NO_NET;
+            let Net::F32(m) = net else { return Err(BlobError::Malformed) };
+            if layout == Layout::InputMajor {
+                return mlp_into(r, m);
+            }
+            let n = r.seq_len(MAX_LAYERS)?;
+            for _ in 0..n {
+                m.layers.push(super::v4::dense(r, base)?).map_err(|_| BlobError::Malformed)?;
+            }
+        }
+        1 => {
+            *net = Net::Int8(QMlp { input_scale: r.take()?, layers: heapless::Vec::new() });
+            let Net::Int8(m) = net else { return Err(BlobError::Malformed) };
+            let n = r.seq_len(MAX_LAYERS)?;
+            for _ in 0..n {
+                let l = match layout {
+                    Layout::InputMajor => r.take::<QDense>()?,
+                    Layout::Blocked => super::v4::qdense(r, base)?,
+                };
+                m.layers.push(l).map_err(|_| BlobError::Malformed)?;
+            }
+        }
+        _ => return Err(BlobError::Malformed),
+    }
+    Ok(())
 }
 
 impl PolicyEntry<'_> {
     /// Checks this entry against its set's shared fields.
     pub fn validate(&self, set: &PolicySet) -> Result<(), BlobError> {
-        let (obs, act, n_obj) = (set.obs_dim as usize, set.act_dim as usize, set.objectives.len());
-        // The normaliser covers the observation; the networks see the preference after it.
-        let inputs = obs.saturating_add(set.preference_dim as usize);
-        check_normaliser(&self.obs_norm, obs)?;
-        check_net("actor", &self.actor, self.activation, inputs, act, set.layout)?;
-        shape("log_std", &self.log_std, act)?;
-        finite("log_std", &self.log_std)?;
-        if self.critics.len() != n_obj {
-            return Err(BlobError::Shape { what: "critics", expected: n_obj, found: self.critics.len() });
-        }
-        for c in &self.critics {
-            check_net("critic", c, self.activation, inputs, 1, set.layout)?;
-        }
-        check_w_and_scales(&self.w, &self.value_scale, n_obj)?;
-        if !self.evaluated.is_empty() {
-            shape("evaluated", &self.evaluated, n_obj)?;
-            finite("evaluated", &self.evaluated)?;
-        }
-        Ok(())
+        check_entry(
+            set,
+            self.activation,
+            &self.obs_norm,
+            &self.actor,
+            &self.log_std,
+            &self.critics,
+            &self.w,
+            &self.value_scale,
+            &self.evaluated,
+        )
     }
+}
+
+/// An entry's fields against its set's shared fields.
+#[allow(clippy::too_many_arguments, reason = "the fields of an entry, held by a PolicyEntry or a PolicyView")]
+fn check_entry(
+    set: &PolicySet,
+    activation: Activation,
+    obs_norm: &Normaliser,
+    actor: &Net,
+    log_std: &Floats,
+    critics: &[Net],
+    w: &Floats,
+    value_scale: &Floats,
+    evaluated: &Floats,
+) -> Result<(), BlobError> {
+    let (obs, act, n_obj) = (set.obs_dim as usize, set.act_dim as usize, set.objectives.len());
+    // The normaliser covers the observation; the networks see the preference after it.
+    let inputs = obs.saturating_add(set.preference_dim as usize);
+    check_normaliser(obs_norm, obs)?;
+    check_net("actor", actor, activation, inputs, act, set.layout)?;
+    shape("log_std", log_std, act)?;
+    finite("log_std", log_std)?;
+    if critics.len() != n_obj {
+        return Err(BlobError::Shape { what: "critics", expected: n_obj, found: critics.len() });
+    }
+    for c in critics {
+        check_net("critic", c, activation, inputs, 1, set.layout)?;
+    }
+    check_w_and_scales(w, value_scale, n_obj)?;
+    if !evaluated.is_empty() {
+        shape("evaluated", evaluated, n_obj)?;
+        finite("evaluated", evaluated)?;
+    }
+    Ok(())
 }
 
 /// Decodes and validates a version-2 or version-3 blob, every entry included.

@@ -27,11 +27,8 @@
 use serde::{Deserialize, Deserializer, Serialize};
 
 use super::v2::{Nested, PolicyEntry, PolicySet};
-use super::{
-    BlobError, FORMAT_VERSION_4, Floats, HEADER_LEN, MAX_LAYERS, Mlp, Net, Normaliser, ObjectiveMeta, Provenance,
-    QDense, QMlp,
-};
-use crate::nn::{Activation, F32_BLOCK, Layout, blocked_index};
+use super::{BlobError, FORMAT_VERSION_4, Floats, HEADER_LEN, Net, ObjectiveMeta, QDense, Reader};
+use crate::nn::{F32_BLOCK, Layout, blocked_index};
 use crate::objectives::MAX_OBJECTIVES;
 use crate::quant::{I8s, LeI32s, TILE, tiled_index};
 
@@ -74,70 +71,6 @@ struct SetWire<'a> {
     policies: heapless::Vec<Tensor<'a>, { super::v2::MAX_POLICIES }>,
 }
 
-#[derive(Deserialize)]
-struct EntryWire<'a> {
-    #[serde(borrow)]
-    provenance: Provenance<'a>,
-    activation: Activation,
-    #[serde(borrow)]
-    obs_norm: Normaliser<'a>,
-    #[serde(borrow)]
-    actor: NetWire<'a>,
-    #[serde(borrow)]
-    log_std: Floats<'a>,
-    #[serde(borrow)]
-    critics: heapless::Vec<NetWire<'a>, MAX_OBJECTIVES>,
-    #[serde(borrow)]
-    w: Floats<'a>,
-    #[serde(borrow)]
-    value_scale: Floats<'a>,
-    #[serde(borrow)]
-    evaluated: Floats<'a>,
-}
-
-#[derive(Deserialize)]
-// Decoded on the stack one network at a time, as `Net` is (no heap to box into).
-#[allow(clippy::large_enum_variant)]
-enum NetWire<'a> {
-    #[serde(borrow)]
-    F32(heapless::Vec<DenseWire<'a>, MAX_LAYERS>),
-    #[serde(borrow)]
-    Int8(QMlpWire<'a>),
-}
-
-#[derive(Deserialize)]
-struct QMlpWire<'a> {
-    input_scale: f32,
-    #[serde(borrow)]
-    layers: heapless::Vec<QDenseWire<'a>, MAX_LAYERS>,
-}
-
-#[derive(Deserialize)]
-struct DenseWire<'a> {
-    inputs: u16,
-    outputs: u16,
-    #[serde(borrow)]
-    weight: Tensor<'a>,
-    #[serde(borrow)]
-    bias: Tensor<'a>,
-}
-
-#[derive(Deserialize)]
-struct QDenseWire<'a> {
-    inputs: u16,
-    outputs: u16,
-    #[serde(borrow)]
-    weight: Tensor<'a>,
-    #[serde(borrow)]
-    bias: Tensor<'a>,
-    #[serde(borrow)]
-    multiplier: Tensor<'a>,
-    #[serde(borrow)]
-    shift: I8s<'a>,
-    #[serde(borrow)]
-    out_scale: Tensor<'a>,
-}
-
 /// `t`'s bytes, which must start a multiple of 4 bytes after `base` (a pointer difference,
 /// never dereferenced).
 fn aligned<'a>(t: &Tensor<'a>, base: *const u8) -> Result<&'a [u8], BlobError> {
@@ -156,42 +89,28 @@ fn i32s<'a>(t: &Tensor<'a>, base: *const u8) -> Result<LeI32s<'a>, BlobError> {
     LeI32s::new(aligned(t, base)?).ok_or(BlobError::Malformed)
 }
 
-impl<'a> NetWire<'a> {
-    fn net(&self, base: *const u8) -> Result<Net<'a>, BlobError> {
-        // As many layers as the wire's vector held: the same capacity.
-        let too_many = BlobError::BadDims { what: "layer count", value: MAX_LAYERS + 1 };
-        Ok(match self {
-            NetWire::F32(layers) => {
-                let mut m = Mlp { layers: heapless::Vec::new() };
-                for l in layers {
-                    let d = super::Dense {
-                        inputs: l.inputs,
-                        outputs: l.outputs,
-                        weight: f32s(&l.weight, base)?,
-                        bias: f32s(&l.bias, base)?,
-                    };
-                    m.layers.push(d).map_err(|_| too_many)?;
-                }
-                Net::F32(m)
-            }
-            NetWire::Int8(q) => {
-                let mut m = QMlp { input_scale: q.input_scale, layers: heapless::Vec::new() };
-                for l in &q.layers {
-                    let d = QDense {
-                        inputs: l.inputs,
-                        outputs: l.outputs,
-                        weight: I8s(aligned(&l.weight, base)?),
-                        bias: i32s(&l.bias, base)?,
-                        multiplier: i32s(&l.multiplier, base)?,
-                        shift: l.shift,
-                        out_scale: f32s(&l.out_scale, base)?,
-                    };
-                    m.layers.push(d).map_err(|_| too_many)?;
-                }
-                Net::Int8(m)
-            }
-        })
-    }
+/// One f32 layer of a version-4 network: its sizes, then its padded weight and bias.
+pub(crate) fn dense<'a>(r: &mut Reader<'a>, base: *const u8) -> Result<super::Dense<'a>, BlobError> {
+    Ok(super::Dense {
+        inputs: r.take()?,
+        outputs: r.take()?,
+        weight: f32s(&r.take()?, base)?,
+        bias: f32s(&r.take()?, base)?,
+    })
+}
+
+/// One int8 layer of a version-4 network: its sizes, then its padded weight, bias and
+/// multiplier, its shift, its padded out_scale.
+pub(crate) fn qdense<'a>(r: &mut Reader<'a>, base: *const u8) -> Result<QDense<'a>, BlobError> {
+    Ok(QDense {
+        inputs: r.take()?,
+        outputs: r.take()?,
+        weight: I8s(aligned(&r.take()?, base)?),
+        bias: i32s(&r.take()?, base)?,
+        multiplier: i32s(&r.take()?, base)?,
+        shift: r.take()?,
+        out_scale: f32s(&r.take()?, base)?,
+    })
 }
 
 /// Reads a version-4 payload's shared fields (each entry's offset checked); its entries are
@@ -217,32 +136,6 @@ pub(crate) fn read_set(bytes: &[u8]) -> Result<PolicySet<'_>, BlobError> {
         action_high: s.action_high,
         policies,
         layout: Layout::Blocked,
-    })
-}
-
-/// One version-4 entry (`bytes`, 4-byte aligned in its blob), as a [`PolicyEntry`] whose
-/// networks are in [`Layout::Blocked`] order. Not yet validated.
-pub(crate) fn entry(bytes: &[u8]) -> Result<PolicyEntry<'_>, BlobError> {
-    let (e, rest) = postcard::take_from_bytes::<EntryWire>(bytes).map_err(|_| BlobError::Malformed)?;
-    if !rest.is_empty() {
-        return Err(BlobError::TrailingBytes);
-    }
-    let base = bytes.as_ptr();
-    let mut critics = heapless::Vec::new();
-    for c in &e.critics {
-        // As many as the wire's vector held: the same capacity.
-        critics.push(c.net(base)?).map_err(|_| BlobError::Malformed)?;
-    }
-    Ok(PolicyEntry {
-        provenance: e.provenance,
-        activation: e.activation,
-        obs_norm: e.obs_norm,
-        actor: e.actor.net(base)?,
-        log_std: e.log_std,
-        critics,
-        w: e.w,
-        value_scale: e.value_scale,
-        evaluated: e.evaluated,
     })
 }
 

@@ -1,6 +1,8 @@
 //! mow controller firmware for an RV32IMAC core (integer multiply, atomics, compressed; no
-//! FPU) on QEMU's `virt` board, linked to the microcontroller memory map of `memory.x` (4 MiB
-//! flash, 64 KiB RAM).
+//! FPU), linked to the memory map of its crate's `memory.x`: QEMU's `virt` board in a stated
+//! microcontroller map (4 MiB flash, 64 KiB RAM; crate `riscv-virt-rv32imac`), or the FE310-G002
+//! of the HiFive1 Rev B on QEMU's `sifive_e` (16 KiB of RAM; crate `sifive-fe310`, which builds
+//! this file).
 //!
 //! Boots the policy blob embedded at build time (`MOW_FIRMWARE_BLOB`, in flash through
 //! `include_bytes!`) into `firmware_sim::core::ControlLoop` in static RAM, then serves the
@@ -16,7 +18,6 @@
 #![no_main]
 
 use core::ptr::addr_of;
-
 
 unsafe extern "C" {
     static __estack: u32;
