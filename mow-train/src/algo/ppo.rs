@@ -30,7 +30,7 @@ pub use crate::algo::config::{
     Algo, DEFAULT_AOLS_WINDOW, INIT_LOG_STD_RANGE, MarginalRule, PpoConfig, PrefInput, Preset, RowSchedule, ValueUnits,
 };
 
-pub use super::error::TrainError;
+pub use super::error::{Refusal, TrainError};
 
 /// Everything that changes while training; a checkpoint is this value.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -86,7 +86,9 @@ impl TrainState {
     /// and the update counter is within the run: otherwise the first field that is not is named.
     pub fn check_shapes(&self) -> Result<(), TrainError> {
         let fresh = TrainState::new(self.config.clone())?;
-        let bad = |field: &str, what: String| Err(TrainError::Refused(format!("checkpoint field {field}: {what}")));
+        let bad = |field: &str, problem: String| {
+            Err(TrainError::Refused(Refusal::CheckpointField { field: field.to_string(), problem }))
+        };
         let len = |field: &str, got: usize, want: usize| -> Result<(), TrainError> {
             if got != want { bad(field, format!("{got} values where the configuration needs {want}")) } else { Ok(()) }
         };

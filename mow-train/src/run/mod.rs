@@ -26,7 +26,7 @@ pub mod sweep;
 use std::io::Write;
 use std::path::Path;
 
-use crate::algo::ppo::{PpoConfig, TrainError, TrainState, UpdateMetrics, train};
+use crate::algo::ppo::{PpoConfig, Refusal, TrainError, TrainState, UpdateMetrics, train};
 
 pub const CONFIG: &str = "config.json";
 pub const METRICS: &str = "metrics.jsonl";
@@ -52,10 +52,7 @@ impl RunLock {
         let path = dir.join(LOCK);
         let mut file = open_lock(&path, true).map_err(|e| {
             if e.raw_os_error() == Some(libc::ELOOP) {
-                TrainError::Refused(format!(
-                    "{} is a symbolic link; a run folder's lock must be its own file",
-                    path.display()
-                ))
+                TrainError::Refused(Refusal::LockIsALink { path: path.clone() })
             } else {
                 io(&path, e)
             }
@@ -101,11 +98,7 @@ pub fn refuse_run_file(path: &Path) -> Result<(), TrainError> {
     };
     let is_run = dir.join(CONFIG).is_file() || dir.join(CHECKPOINT).is_file();
     if is_run && [CONFIG, METRICS, CHECKPOINT, LOCK].contains(&name) {
-        return Err(TrainError::Refused(format!(
-            "{} is a file of the run in {}: writing there would destroy the run; choose another --out",
-            path.display(),
-            dir.display()
-        )));
+        return Err(TrainError::Refused(Refusal::RunFile { path: path.to_path_buf(), dir: dir.to_path_buf() }));
     }
     Ok(())
 }
@@ -117,7 +110,8 @@ pub fn refuse_run_file(path: &Path) -> Result<(), TrainError> {
 /// Every refusal is `TrainError::Refused` (exit 2) and names the flag that would change it.
 pub fn check_output(path: &Path, force: bool) -> Result<(), TrainError> {
     refuse_run_file(path)?;
-    let refused = |what: &str| Err(TrainError::Refused(format!("{}: {what}", path.display())));
+    let refused =
+        |rule: &str| Err(TrainError::Refused(Refusal::Output { path: path.to_path_buf(), rule: rule.into() }));
     // Linux's limit on one name (the path's last part); a longer one could never be created.
     let name_len = path.file_name().map_or(0, |n| n.len());
     if name_len > 255 {
@@ -144,7 +138,7 @@ pub fn check_output(path: &Path, force: bool) -> Result<(), TrainError> {
 /// command writes (`extensions`, e.g. `png`, `md`) unless `force`. Other files in it are never
 /// touched.
 pub fn check_output_dir(dir: &Path, extensions: &[&str], force: bool) -> Result<(), TrainError> {
-    let refused = |what: String| Err(TrainError::Refused(format!("{}: {what}", dir.display())));
+    let refused = |rule: String| Err(TrainError::Refused(Refusal::Output { path: dir.to_path_buf(), rule }));
     match std::fs::metadata(dir) {
         Ok(m) if !m.is_dir() => refused("is a file; --out names a folder here".into()),
         Ok(_) if !force => {
@@ -229,12 +223,18 @@ fn open_lock(path: &Path, create: bool) -> std::io::Result<std::fs::File> {
 /// report).
 pub fn load_checkpoint(dir: &Path) -> Result<TrainState, TrainError> {
     let path = dir.join(CHECKPOINT);
-    let refused = |what: String| TrainError::Refused(format!("{}: {what}", path.display()));
-    let text = crate::text::read_text(&path, crate::text::MAX_STATE_BYTES)
-        .map_err(|e| refused(format!("{e}; is this a run folder written by `mow-train train`?")))?;
-    let state: TrainState = serde_json::from_str(&text).map_err(|e| refused(format!("not a valid checkpoint: {e}")))?;
+    let text = crate::text::read_text(&path, crate::text::MAX_STATE_BYTES).map_err(|source| Refusal::Unreadable {
+        path: path.clone(),
+        source,
+        hint: "; is this a run folder written by `mow-train train`?",
+    })?;
+    let state: TrainState = serde_json::from_str(&text).map_err(|source| Refusal::NotJson {
+        path: path.clone(),
+        what: "not a valid checkpoint: ",
+        source,
+    })?;
     check_identity(dir, &state)?;
-    state.check_shapes().map_err(|e| refused(e.to_string()))?;
+    state.check_shapes().map_err(|e| Refusal::InFile { path: path.clone(), cause: Box::new(e) })?;
     Ok(state)
 }
 
@@ -252,21 +252,25 @@ fn check_identity(dir: &Path, state: &TrainState) -> Result<(), TrainError> {
     let text = match crate::text::read_text(&path, crate::text::MAX_INPUT_BYTES) {
         Ok(text) => text,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
-        Err(e) => return Err(TrainError::Refused(format!("{}: {e}", path.display()))),
+        Err(source) => return Err(Refusal::Unreadable { path, source, hint: "" }.into()),
     };
-    let folder: PpoConfig = serde_json::from_str(&text)
-        .map_err(|e| TrainError::Refused(format!("{}: not a run configuration: {e}", path.display())))?;
+    let folder: PpoConfig = serde_json::from_str(&text).map_err(|source| Refusal::NotJson {
+        path: path.clone(),
+        what: "not a run configuration: ",
+        source,
+    })?;
     let (a, b) =
         (serde_json::to_value(&folder).unwrap_or_default(), serde_json::to_value(&state.config).unwrap_or_default());
     // total_steps is not the run's identity: `resume --steps` extends a run.
     if let (Some(a), Some(b)) = (a.as_object(), b.as_object())
         && let Some((k, v)) = a.iter().find(|(k, v)| *k != "total_steps" && b.get(*k) != Some(*v))
     {
-        return Err(TrainError::Refused(format!(
-            "{}: the checkpoint is of another run ({k} is {} there, {v} in config.json); refused",
-            dir.join(CHECKPOINT).display(),
-            b.get(k).map_or("missing".to_string(), |x| x.to_string())
-        )));
+        return Err(TrainError::Refused(Refusal::OtherRun {
+            path: dir.join(CHECKPOINT),
+            key: k.clone(),
+            there: b.get(k).map_or("missing".to_string(), |x| x.to_string()),
+            here: v.to_string(),
+        }));
     }
     Ok(())
 }
@@ -287,12 +291,8 @@ fn note_takeover(dir: &Path, lock: &RunLock) {
 /// in the history (the message says how to resume without it).
 fn cut_metrics(dir: &Path, updates: usize) -> Result<(), TrainError> {
     let path = dir.join(METRICS);
-    let unreadable = |what: String| {
-        TrainError::Refused(format!(
-            "{} {what}; the checkpoint is at update {updates}, so a resume would leave a gap in the run's history. \
-             Restore the file, or move it away and write an empty {METRICS} to resume without the history",
-            path.display()
-        ))
+    let unreadable = |problem: String| {
+        TrainError::Refused(Refusal::MetricsGap { path: path.clone(), problem, updates, file: METRICS })
     };
     let text = match crate::text::read_bounded(&path, crate::text::MAX_STATE_BYTES) {
         Ok(bytes) => String::from_utf8(bytes).map_err(|_| unreadable("is not UTF-8 text".into()))?,
@@ -305,11 +305,8 @@ fn cut_metrics(dir: &Path, updates: usize) -> Result<(), TrainError> {
         return Ok(());
     }
     let lines: Vec<&str> = text.lines().collect();
-    let refuse = |n: usize, what: String| {
-        Err(TrainError::Refused(format!(
-            "{} line {n}: {what}; the file disagrees with the checkpoint (update {updates}) and is left as it is",
-            path.display()
-        )))
+    let refuse = |line: usize, problem: String| {
+        Err(TrainError::Refused(Refusal::MetricsLine { path: path.clone(), line, problem, updates }))
     };
     let mut kept = String::new();
     let mut next = 1usize;
@@ -412,7 +409,7 @@ fn busy(dir: &Path, file: &mut std::fs::File) -> TrainError {
     let _ = file.take(crate::text::MAX_NOTE_BYTES).read_to_string(&mut holder);
     let holder = crate::text::shown(&crate::text::clipped(&holder, 200));
     let holder = if holder.trim().is_empty() { "a process that has not named itself yet" } else { holder.trim() };
-    TrainError::Refused(format!("{} is being written by {holder}; wait for it to finish or stop it", dir.display()))
+    TrainError::Refused(Refusal::Busy { dir: dir.to_path_buf(), holder: holder.to_string() })
 }
 
 /// [`busy`] when a process holds `dir`'s lock now, without creating anything. Testing the lock
@@ -432,7 +429,7 @@ fn refuse_if_busy(dir: &Path) -> Result<(), TrainError> {
 /// written): checked before `train` prints its first line, and again under the lock.
 pub fn refuse_existing_run(dir: &Path) -> Result<(), TrainError> {
     if dir.exists() && !dir.is_dir() {
-        return Err(TrainError::Refused(format!("{} is a file; --out names the run folder", dir.display())));
+        return Err(TrainError::Refused(Refusal::NotAFolder { dir: dir.to_path_buf() }));
     }
     refuse_if_busy(dir)?;
     refuse_run_in(dir)
@@ -526,7 +523,7 @@ fn sync_config(dir: &Path, state: &TrainState) -> Result<(), TrainError> {
         return Ok(());
     };
     let held: PpoConfig =
-        serde_json::from_str(&text).map_err(|e| TrainError::Refused(format!("{}: {e}", path.display())))?;
+        serde_json::from_str(&text).map_err(|source| Refusal::NotJson { path: path.clone(), what: "", source })?;
     if held.total_steps != state.config.total_steps {
         let json = serde_json::to_vec_pretty(&state.config)
             .map_err(|source| TrainError::Serialise { what: "configuration", source })?;
@@ -659,7 +656,7 @@ mod tests {
         let other =
             TrainState::new(PpoConfig::defaults(crate::env::Robot::shipped("humanoid-standup").unwrap())).unwrap();
         let e = check_identity(d, &other).unwrap_err();
-        assert!(matches!(e, TrainError::Refused(_)));
+        assert!(matches!(&e, TrainError::Refused(Refusal::OtherRun { key, .. }) if key == "env"), "{e:?}");
         assert!(e.to_string().contains("the checkpoint is of another run"), "{e}");
         // Another seed of the same configuration is another run too.
         let seed2 = TrainState::new(PpoConfig { seed: 2, ..cfg }).unwrap();
@@ -675,7 +672,7 @@ mod tests {
         // A second writer (another open file description, as another process has) is refused,
         // naming the first.
         let e = RunLock::take(&d, "second").unwrap_err();
-        assert!(matches!(e, TrainError::Refused(_)));
+        assert!(matches!(&e, TrainError::Refused(Refusal::Busy { dir, .. }) if dir == &d), "{e:?}");
         let msg = e.to_string();
         assert!(msg.contains(&format!("pid {}", std::process::id())) && msg.contains("(first)"), "{msg}");
         // A clean exit leaves no holder behind.
