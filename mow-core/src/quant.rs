@@ -615,7 +615,18 @@ fn run_input_major(l: &QLayerRef<'_>, x: &[i8], tail: &[i8], last: bool, cur: &m
 #[inline(never)]
 fn run_blocked(l: &QLayerRef<'_>, x: &[i8], pairs: &[i16], tail: &[i8], last: bool, cur: &mut [i8], out: &mut [f32]) {
     use crate::nn::F32Source;
-    if last {
+    if last && l.outputs == 1 && tail.is_empty() {
+        // A critic's value: one output, whose weights are the first row of each tile. A dot
+        // product over them (the same integers as the tile loops, which would compute three
+        // rows of padding besides, and on the Cortex-M4F expand the inputs first).
+        let mut acc = 0i32;
+        for (t, xs) in l.weight.0.chunks_exact(TILE * TILE).zip(x.chunks(TILE)) {
+            for (&wv, &xv) in t.iter().zip(xs) {
+                acc += (wv as i8 as i32) * (xv as i32);
+            }
+        }
+        out[0] = (acc + l.bias.at(0)) as f32 * l.out_scale.at(0);
+    } else if last {
         qdense_tiled(l.weight, l.bias, x, pairs, tail, l.outputs, |o0, acc| {
             for (k, &a) in acc.iter().enumerate() {
                 if o0 + k < l.outputs {
