@@ -102,7 +102,7 @@ def main():
                          r"^(mow_qlayer_s8|mow_block8_f32|mow_core::quant|mow_core::nn|mow_policy::forward|<mow_policy::Policy)")
     length, symbol, runs, cyc = {}, {}, collections.Counter(), {}
     start, sym, prev_mem = None, "?", False
-    insn = re.compile(r"0x([0-9a-f]+):\s+(?:[0-9a-f]{4}\s)+\s*(\S+)\s*(.*)")
+    insn = re.compile(r"0x([0-9a-f]+):\s+(?:[0-9a-f]{4,8}\s)+\s*(\S+)\s*(.*)")
     with open(path, errors="replace") as f:
         for line in f:
             if line.startswith("IN:"):

@@ -711,6 +711,15 @@ pub fn profile_tick(
 
 impl Drop for QemuFirmware {
     fn drop(&mut self) {
+        // End of input first: the firmware exits through semihosting and QEMU flushes its
+        // log (a `MOW_QEMU_TRACE` trace is whole); killed if it has not exited within 2 s.
+        drop(self.stdin.take());
+        for _ in 0..20 {
+            if let Ok(Some(_)) = self.child.try_wait() {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(100));
+        }
         let _ = self.child.kill();
         let _ = self.child.wait();
     }

@@ -11,10 +11,10 @@
 //!   `arm-dsp`: Cortex-M4F/M7), the same bits as the portable code.
 //! - [`signature`]: the Ed25519 signature trailer of a signed blob and its verification.
 #![no_std]
-// `unsafe` only in `kernels::arm`, the calls into its assembly, and only with the `arm-dsp`
+// `unsafe` only in `kernels::arm` and `kernels::riscv`, the calls into their assembly, and only with the `arm-dsp` or `rv32-asm`
 // feature; without it the crate forbids it.
-#![cfg_attr(not(feature = "arm-dsp"), forbid(unsafe_code))]
-#![cfg_attr(feature = "arm-dsp", deny(unsafe_code))]
+#![cfg_attr(not(any(feature = "arm-dsp", feature = "rv32-asm")), forbid(unsafe_code))]
+#![cfg_attr(any(feature = "arm-dsp", feature = "rv32-asm"), deny(unsafe_code))]
 // No panic paths outside tests (a controller must not reset on bad input): no indexing or slicing that can fail, no unwrap,
 // expect or panic, no integer arithmetic that can overflow. The kernels (`nn`, `quant`) allow
 // the indexing and arithmetic lints for their module, each with the argument at its top.

@@ -336,6 +336,15 @@ fn qdense_blocks<F: FnMut(usize, i32)>(w: I8s, b: LeI32s, x: &[i8], rows: usize,
         }
         r0 += 32;
     }
+    // RV32 with its kernel: blocks of 16 in registers.
+    #[cfg(feature = "rv32-asm")]
+    while r0 + crate::kernels::riscv::QBLOCK <= rows {
+        let Some(acc) = crate::kernels::riscv::qblock16(w.0, rows, r0, x) else { break };
+        for (k, a) in acc.iter().enumerate() {
+            out(r0 + k, a + b.at(r0 + k));
+        }
+        r0 += crate::kernels::riscv::QBLOCK;
+    }
     // Between the wide blocks (hosts) and the blocks of 8: blocks of `mid`.
     while !wide && mid == 16 && r0 + 16 <= rows {
         qblock::<16, F>(w, b, x, rows, r0, &mut out);

@@ -4,6 +4,8 @@
 //!   (Cortex-M4F, Cortex-M7): the int8 tiles through SXTB16 and SMLAD, the f32 blocks
 //!   through VLDM and VMLA. Format version 4's layout (`crate::nn::Layout::Blocked`) is
 //!   theirs.
+//! - `rv32-asm` ([`riscv`]): RV32IMAC cores: the int8 input-major layer (formats 2 and 3) 16
+//!   outputs at a time in registers.
 //!
 //! The contract every kernel keeps: the same bits as the portable code beside it
 //! (`crate::quant::qdense_tiled`, `crate::nn::dense_blocked`) on every input, because it does
@@ -15,3 +17,5 @@
 
 #[cfg(feature = "arm-dsp")]
 pub mod arm;
+#[cfg(feature = "rv32-asm")]
+pub mod riscv;
