@@ -104,6 +104,15 @@ fn closed_loop_switching(
             .unwrap();
     // The cycle estimate: the instructions at the profile's rate; the share of the period
     // follows the cycles.
+    // The per-network sums are the layers' sums.
+    let (layers, networks) = (report["layers"].as_array().unwrap(), report["networks"].as_array().unwrap());
+    let sum = |v: &[serde_json::Value], k: &str| v.iter().map(|x| x[k].as_u64().unwrap()).sum::<u64>();
+    for k in ["macs", "instructions", "est_cycles"] {
+        assert_eq!(sum(layers, k), sum(networks, k), "{k}");
+    }
+    if profile.is_some() {
+        assert_eq!(networks.len(), 1 + names_of(&bytes).len(), "{report}");
+    }
     let est = report["est_cycles_per_tick"]["median"].as_u64().unwrap();
     let cpi = profile.as_ref().map_or(1.0, |p| p.cycles_per_instruction);
     assert_eq!(est, (median as f64 * cpi).round() as u64);

@@ -1005,6 +1005,20 @@ pub fn report(
             })
             .collect()
     });
+    // The same split summed per network (the actor, each critic), in the tick's order.
+    let mut networks: Vec<serde_json::Value> = Vec::new();
+    for l in &layers {
+        let same = networks.last().is_some_and(|n| n["network"] == l["network"]);
+        if !same {
+            networks.push(serde_json::json!({"network": l["network"], "layers": 0, "macs": 0, "instructions": 0, "est_cycles": 0}));
+        }
+        if let Some(n) = networks.last_mut() {
+            for k in ["macs", "instructions", "est_cycles"] {
+                n[k] = (n[k].as_u64().unwrap_or(0) + l[k].as_u64().unwrap_or(0)).into();
+            }
+            n["layers"] = (n["layers"].as_u64().unwrap_or(0) + 1).into();
+        }
+    }
     Ok(serde_json::json!({
         "core": spec.core,
         "board": spec.board,
@@ -1024,6 +1038,7 @@ pub fn report(
         "est_cycles_per_tick": {"min": cycles(min), "median": cycles(median), "max": cycles(max)},
         "cycle_model": cycle_model,
         "layers": layers,
+        "networks": networks,
         "est_us_per_tick": est_us(median),
         "est_us_per_tick_max": est_us(max),
         "period_us": period_us,
