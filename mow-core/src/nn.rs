@@ -461,6 +461,9 @@ pub fn mlp_forward_tail<'s, W: F32Source + ?Sized>(
 #[inline]
 pub fn normalise(x: f32, mean: f32, inv_std: f32, clip: f32) -> f32 {
     let z = (x - mean) * inv_std;
+    if SOFT_FLOAT && let Some(c) = clamp_bits(z, clip) {
+        return c;
+    }
     if z > clip {
         clip
     } else if z < -clip {
@@ -469,6 +472,28 @@ pub fn normalise(x: f32, mean: f32, inv_std: f32, clip: f32) -> f32 {
         z
     }
 }
+
+/// Whether this core compares floats in software (RV32 without the F extension): there
+/// [`normalise`] clamps through [`clamp_bits`], an integer comparison, instead of two
+/// soft-float ones an input (13k fewer instructions a Humanoid tick on the RV32IMAC; with an
+/// FPU its compare is the cheaper, so elsewhere the float comparisons stay).
+const SOFT_FLOAT: bool = cfg!(all(target_arch = "riscv32", not(target_feature = "f")));
+
+/// `z` clamped to `[-clip, clip]` exactly as [`normalise`]'s float comparisons do it, on the
+/// bits, for a `clip` that is positive and not NaN (every blob's: the loader refuses another);
+/// `None` for another clip. A magnitude's bits order as its values, and a NaN `z` (its
+/// magnitude's bits above infinity's) passes through, as the float comparisons let it.
+fn clamp_bits(z: f32, clip: f32) -> Option<f32> {
+    let (zb, cb) = (z.to_bits(), clip.to_bits());
+    if cb >> 31 != 0 || cb > INF_BITS {
+        return None;
+    }
+    let mag = zb & 0x7fff_ffff;
+    Some(if mag > cb && mag <= INF_BITS { if zb >> 31 == 0 { clip } else { -clip } } else { z })
+}
+
+/// The bits of `f32::INFINITY`: magnitudes above are NaN.
+const INF_BITS: u32 = 0x7f80_0000;
 
 /// The deployed action: the actor's mean `u` clipped to `[lo, hi]` (a NaN passes through;
 /// callers refuse non-finite means first).
@@ -587,6 +612,30 @@ mod tests {
         assert_eq!(Activation::Relu.apply(-2.0), 0.0);
         assert_eq!(Activation::Relu.apply(2.5), 2.5);
         assert!((Activation::Tanh.apply(0.5) - 0.46211716).abs() < 1e-7);
+        // The comparisons on bits equal the float comparisons on every kind of z and clip.
+        let reference = |x: f32, clip: f32| {
+            let z = (x - 0.0) * 1.0;
+            if z > clip {
+                clip
+            } else if z < -clip {
+                -clip
+            } else {
+                z
+            }
+        };
+        let specials = [0.0, -0.0, f32::MIN_POSITIVE, 1e-40, 1.0, 10.0, 1e30, f32::MAX, f32::INFINITY];
+        let clips = specials.iter().copied().chain([-1.0, f32::NAN, f32::NEG_INFINITY]);
+        let mut compared = 0;
+        for clip in clips {
+            let zs = (0..=u32::MAX / 65_521).map(|k| f32::from_bits(k.wrapping_mul(65_521)));
+            for z in zs.chain(specials.iter().flat_map(|&v| [v, -v, f32::NAN, clip, -clip])) {
+                // The soft-float cores' clamp (None: a clip the float path handles) against it.
+                let bits = clamp_bits(z, clip).unwrap_or_else(|| normalise(z, 0.0, 1.0, clip));
+                assert_eq!(bits.to_bits(), reference(z, clip).to_bits(), "{z} {clip}");
+                compared += clamp_bits(z, clip).is_some() as usize;
+            }
+        }
+        assert!(compared > 500_000, "{compared}");
         assert_eq!(normalise(100.0, 0.0, 1.0, 10.0), 10.0);
         assert_eq!(normalise(-100.0, 0.0, 1.0, 10.0), -10.0);
         assert_eq!(normalise(3.0, 1.0, 0.5, 10.0), 1.0);
