@@ -36,6 +36,26 @@ pub struct LoopStats<const ACT: usize, const OBJ: usize> {
     pub monitor_min: [f32; OBJ],
 }
 
+impl<const ACT: usize, const OBJ: usize> LoopStats<ACT, OBJ> {
+    /// Nothing counted yet (each monitor minimum at +infinity).
+    pub const fn new() -> Self {
+        LoopStats {
+            ticks: 0,
+            rejected_inputs: 0,
+            held_actions: 0,
+            saturated: [0; ACT],
+            monitor_sum: [0.0; OBJ],
+            monitor_min: [f32::INFINITY; OBJ],
+        }
+    }
+}
+
+impl<const ACT: usize, const OBJ: usize> Default for LoopStats<ACT, OBJ> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
 /// When the on-board monitor runs its critics.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum MonitorSchedule {
@@ -100,14 +120,7 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
             filled: false,
             obs_dim: 0,
             act_dim: 0,
-            stats: LoopStats {
-                ticks: 0,
-                rejected_inputs: 0,
-                held_actions: 0,
-                saturated: [0; ACT],
-                monitor_sum: [0.0; OBJ],
-                monitor_min: [f32::INFINITY; OBJ],
-            },
+            stats: LoopStats::new(),
         }
     }
 
@@ -154,14 +167,7 @@ impl<'a, const OBS: usize, const ACT: usize, const WIDTH: usize, const OBJ: usiz
         self.v = [0.0; OBJ];
         self.y = [0.0; OBJ];
         self.filled = false;
-        self.stats = LoopStats {
-            ticks: 0,
-            rejected_inputs: 0,
-            held_actions: 0,
-            saturated: [0; ACT],
-            monitor_sum: [0.0; OBJ],
-            monitor_min: [f32::INFINITY; OBJ],
-        };
+        self.stats = LoopStats::new();
     }
 
     /// [`ControlLoop::boot`] of a blob that must carry a valid signature by `public_key`'s
