@@ -5,7 +5,7 @@
 # table row per run (instructions and the cycle estimate a tick, per MAC, share of the 15 ms
 # period, flash, static RAM, stack peak, parity). Instruction counts do not depend on the
 # machine's load (QEMU counts them), so this may run beside other work. Not part of the test
-# suite: about 15 minutes here. Needs the release binaries and the cross toolchain
+# suite: about 30 minutes here (the f32 rows on the FPU-less cores are 17M instructions a tick). Needs the release binaries and the cross toolchain
 # (`bash scripts/setup-cross.sh`).
 #
 #   bash scripts/controller_numbers.sh            all runs
@@ -30,11 +30,16 @@ runs=(
   "rv32imac_demo_int8_v4|$tmp/int8_v4.blob|rv32imac|"
   "fe310_demo_int8|demo/humanoid_ppo_mer_int8.blob|fe310|"
   "fe310_demo_int8_round_robin|demo/humanoid_ppo_mer_int8.blob|fe310|--monitor round-robin"
+  "cortex-m4f_random_pref_f32|$tmp/pref.blob|cortex-m4f|"
+  "rv32imac_matrix_ppo_mw_f32|demo/humanoid_ppo_mw_f32.blob|rv32imac|"
+  "fe310_matrix_ppo_mw_f32|demo/humanoid_ppo_mw_f32.blob|fe310|"
 )
 
 if [ "${1:-}" != "--table" ]; then
   "$train" convert --blob demo/humanoid_ppo_mer_int8.blob --out "$tmp/int8_v4.blob" --format-version 4 > /dev/null
   "$train" convert --blob demo/humanoid_ppo_mw_f32.blob --out "$tmp/mw_v4.blob" --format-version 4 > /dev/null
+  # A preference-conditioned blob (format 3) of PPO_MW's shape, random weights.
+  "$train" export-random --env humanoid --seed 4 --preference-conditioned --force --out "$tmp/pref.blob" > /dev/null
   for r in "${runs[@]}"; do
     IFS='|' read -r name blob tgt extra <<< "$r"
     echo "== $name" >&2
@@ -55,8 +60,11 @@ for r in runs:
     t, p = rep["target"], rep["parity"]
     i = t["instructions_per_tick"]
     cpi = t["cycle_model"].get("cycles_per_instruction")
-    print(f"| {name} | {i['min']:,} / {i['median']:,} / {i['max']:,} | {i['median'] / MACS:.3f} | "
-          f"{t['est_cycles_per_tick']['median']:,} | {cpi:.3f} | {100 * t['est_share_of_period']:.1f}% | "
+    # A conditioned blob's networks take the 5 preference weights too (1,920 more MACs).
+    macs = MACS + (5 * 64 * 6 if "pref" in name else 0)
+    rate = f"{cpi:.3f}" if cpi else "1 (not profiled)"
+    print(f"| {name} | {i['min']:,} / {i['median']:,} / {i['max']:,} | {i['median'] / macs:.3f} | "
+          f"{t['est_cycles_per_tick']['median']:,} | {rate} | {100 * t['est_share_of_period']:.1f}% | "
           f"{t['flash_bytes']:,} ({t['blob_bytes']:,}) | {t['ram_static_bytes']:,} | {t['stack_peak_bytes']:,} | "
-          f"{p['bit_identical']} ({p['ticks_compared']:,} ticks) |" if cpi else f"| {name} | ... not profiled |")
+          f"{p['bit_identical']} ({p['ticks_compared']:,} ticks) |")
 PY
