@@ -351,6 +351,32 @@ mod tests {
     }
 
     #[test]
+    fn a_loop_loaded_in_place_acts_as_one_booted_and_a_refused_load_leaves_no_policy() {
+        // Empty (a firmware's `static` before its boot): a tick writes nothing, holds.
+        let mut l = Loop::empty();
+        let mut a = [7.0f32; 2];
+        assert!(l.tick(&frames()[0], &mut a).is_empty());
+        assert_eq!((a, l.stats.held_actions, l.obs_dim()), ([7.0, 7.0], 1, 0));
+        // Loaded in place: every tick as a loop booted by value, the statistics from zero.
+        l.load(F32).unwrap();
+        let mut booted = Loop::boot(F32).unwrap();
+        assert_eq!((l.stats.ticks, l.stats.held_actions), (0, 0));
+        for f in frames() {
+            let (mut x, mut y) = ([0.0f32; 2], [0.0f32; 2]);
+            let (yx, yy) = (l.tick(&f, &mut x).to_vec(), booted.tick(&f, &mut y).to_vec());
+            assert_eq!((x, yx), (y, yy));
+        }
+        // A refused load (a cut blob): no policy runs afterwards, not the old one, not half a new one.
+        assert!(l.load(&F32[..F32.len() - 1]).is_err());
+        assert_eq!((l.obs_dim(), l.act_dim(), l.num_objectives()), (0, 0, 0));
+        assert!(l.tick(&frames()[1], &mut a).is_empty());
+        assert_eq!(l.stats.held_actions, 1);
+        // And a set loads into the same loop.
+        l.load(SET).unwrap();
+        assert_eq!(l.policy().policy_count(), Direct::from_blob(SET).unwrap().policy_count());
+    }
+
+    #[test]
     fn each_tick_acts_and_monitors_as_the_policy_does_and_counts_its_statistics() {
         let mut l = Loop::boot(F32).unwrap();
         let mut p = Direct::from_blob(F32).unwrap();

@@ -285,3 +285,32 @@ fn int8_networks_are_the_hand_computed_integers() {
     assert_eq!(q.evaluated(0), Some(&[3.0, 4.0][..]));
     assert_eq!(q.evaluated(1), None);
 }
+
+/// A loader kept in place (a controller's `static`): empty, it refuses every evaluation; a
+/// load fills it; a refused load leaves it empty, never half a policy; a good load runs again.
+#[test]
+fn a_loader_in_place_is_empty_until_a_load_and_empty_again_after_a_refused_one() {
+    let bytes = blob();
+    // The same bytes with a payload byte flipped: refused (CRC) below.
+    let mut bad = bytes.clone();
+    let mid = bad.len() / 2;
+    bad[mid] ^= 1;
+    let mut p = Small::empty();
+    let (mut a, mut v) = ([0.0f32; 2], [0.0f32; 2]);
+    assert_eq!(p.act(&[1.5, 1.0], &mut []), Err(EvalError::NoPolicy));
+    assert_eq!(p.values(&[], &mut []), Err(EvalError::NoPolicy));
+    assert_eq!(p.value_last_obs(0), Err(EvalError::NoSuchObjective { index: 0, count: 0 }));
+    p.load(&bytes).unwrap();
+    p.act(&[1.5, 1.0], &mut a).unwrap();
+    assert_eq!(a, [2.0, -0.75]);
+    // Nothing of a refused blob runs.
+    assert!(p.load(&bad).is_err());
+    assert_eq!((p.obs_dim(), p.policy_count(), p.num_objectives()), (0, 1, 0));
+    assert_eq!(p.act(&[], &mut []), Err(EvalError::NoPolicy));
+    // A blob wider than `load_exact`'s sizes (4 sensors here, the blob has 2): refused too.
+    assert!(matches!(p.load_exact(&bytes), Err(mow_policy::BlobError::Shape { .. })));
+    assert_eq!(p.act(&[], &mut []), Err(EvalError::NoPolicy));
+    p.load(&bytes).unwrap();
+    p.values(&[1.5, 1.0], &mut v).unwrap();
+    assert_eq!(v, [4.0, -0.5]);
+}
