@@ -352,3 +352,33 @@ fn format_4_blobs_run_through_the_m4f_kernels_bit_for_bit_as_the_host() {
     let p = as_v4(dir.path(), "hopper.blob", &mow_train::deploy::policy::export_set(&[entry], "test").unwrap());
     closed_loop_equals_host(Target::CortexM4f, &p, 60);
 }
+
+/// A blob whose loop fits the FE310's 16 KiB but leaves less than the 4 KiB of stack a boot and
+/// a tick need (here 450 sensors) is refused at the link, naming the memory, before it could
+/// run with its stack in its state; the rv32imac's 64 KiB take it.
+#[test]
+fn a_blob_that_leaves_no_room_for_the_stack_does_not_fit_the_fe310() {
+    if !tools(Target::Fe310) {
+        return;
+    }
+    let mut snap = mow_train::deploy::policy::PolicySnapshot::random(Robot::shipped("humanoid").unwrap(), 7);
+    let mut rng = <rand::rngs::StdRng as rand::SeedableRng>::seed_from_u64(7);
+    let n = 450;
+    snap.obs_mean = vec![0.0; n];
+    snap.obs_inv_std = vec![1.0; n];
+    snap.actor = mow_train::deploy::policy::MlpParams::random(&[n, 64, 64, 17], &mut rng);
+    for c in snap.critics.iter_mut() {
+        *c = mow_train::deploy::policy::MlpParams::random(&[n, 64, 1], &mut rng);
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("wide_obs.blob");
+    std::fs::write(&p, snap.export("test").unwrap()).unwrap();
+    match target::build(Target::Fe310, &p) {
+        Err(e @ TargetError::NoStackRoom { .. }) => {
+            assert_eq!(e.exit_code(), 2);
+            assert!(e.to_string().contains("less than 4 KiB of RAM (16384 bytes"), "{e}");
+        }
+        other => panic!("{other:?}"),
+    }
+    assert!(target::build(Target::Rv32imac, &p).is_ok());
+}

@@ -140,6 +140,9 @@ pub enum TargetError {
     DoesNotFit { memory: String, over_by: u64, blob_bytes: u64 },
     /// The cross build failed otherwise (exit 1).
     Build(String),
+    /// The loop the blob's sizes need leaves less than 4 KiB of the chip's RAM for the stack
+    /// (the link's check in `memory.x`; exit 2).
+    NoStackRoom { memory: String },
     /// The firmware refused the blob at boot, with its typed error (exit 2).
     Refused { error: String, message: String },
     /// QEMU or the link failed: it exited, timed out or spoke out of protocol (exit 1).
@@ -150,7 +153,7 @@ impl TargetError {
     pub fn exit_code(&self) -> u8 {
         match self {
             TargetError::MissingTool { .. } => 3,
-            TargetError::DoesNotFit { .. } | TargetError::Refused { .. } => 2,
+            TargetError::DoesNotFit { .. } | TargetError::NoStackRoom { .. } | TargetError::Refused { .. } => 2,
             TargetError::Build(_) | TargetError::Link(_) => 1,
         }
     }
@@ -163,6 +166,10 @@ impl std::fmt::Display for TargetError {
             TargetError::DoesNotFit { memory, over_by, blob_bytes } => write!(
                 f,
                 "the firmware does not fit: {memory} overflowed by {over_by} bytes (the blob is {blob_bytes} bytes)"
+            ),
+            TargetError::NoStackRoom { memory } => write!(
+                f,
+                "the firmware does not fit: its static state leaves less than 4 KiB of {memory} for the stack, which boot and ticks need; a blob with fewer sensors, or a chip with more RAM"
             ),
             TargetError::Build(e) => write!(f, "the firmware build failed: {e}"),
             TargetError::Refused { error, message } => {
@@ -254,6 +261,9 @@ fn crc64(bytes: &[u8]) -> u64 {
     crc::Crc::<u64>::new(&crc::CRC_64_ECMA_182).checksum(bytes)
 }
 
+/// The message of the stack check every build's `memory.x` makes at link time.
+const STACK_ROOM: &str = "mow: less than 4 KiB of RAM is left for the stack";
+
 /// Reads a linker's "region 'X' overflowed by N bytes" into the memory's name and N.
 fn overflow(stderr: &str) -> Option<(String, u64)> {
     for line in stderr.lines() {
@@ -324,6 +334,9 @@ pub fn build(target: Target, blob: &Path) -> Result<PathBuf, TargetError> {
                 over_by,
                 blob_bytes: bytes.len() as u64,
             });
+        }
+        if stderr.contains(STACK_ROOM) {
+            return Err(TargetError::NoStackRoom { memory: format!("RAM ({} bytes on {})", spec.ram.1, spec.board) });
         }
         if let Some(line) = stderr.lines().find(|l| l.contains("does not fit")) {
             let over_by =

@@ -16,3 +16,8 @@ REGION_ALIAS("REGION_HEAP", RAM);
 REGION_ALIAS("REGION_STACK", RAM);
 /* All of the RAM above .bss is stack: no heap. */
 _heap_size = 0;
+/* What is left of the RAM after .data and .bss is the stack. A build whose loop leaves less than
+   the 4 KiB that boot and ticks need (at most 3.5 KiB measured, Humanoid's sizes) is refused
+   here, before the stack could run into the loop at run time (`firmware-sim run --target`
+   reports it, exit 2). */
+ASSERT(_stack_start - __estack >= 4K, "mow: less than 4 KiB of RAM is left for the stack")
