@@ -100,10 +100,17 @@ fn closed_loop_switching(
     });
     let ipt = on_target.instructions_per_tick;
     let report =
-        target::report(t, &elf, bytes.len() as u64, &pair.target, ipt, 0.015, profile.as_ref().ok_or("long".into()))
-            .unwrap();
+        target::report(t, &elf, &bytes, &pair.target, ipt, 0.015, profile.as_ref().ok_or("long".into())).unwrap();
     // The cycle estimate: the instructions at the profile's rate; the share of the period
     // follows the cycles.
+    // The blob's format, and the faster one for this core when it is not in it.
+    let v = report["blob_format_version"].as_u64().unwrap();
+    let faster = match (t, v) {
+        (Target::CortexM4f, 1..=3) => Some(4),
+        (Target::Rv32imac | Target::Fe310, 4) => Some(2),
+        _ => None,
+    };
+    assert_eq!(report["faster_format_version"].as_u64(), faster, "{report}");
     // The per-network sums are the layers' sums.
     let (layers, networks) = (report["layers"].as_array().unwrap(), report["networks"].as_array().unwrap());
     let sum = |v: &[serde_json::Value], k: &str| v.iter().map(|x| x[k].as_u64().unwrap()).sum::<u64>();

@@ -968,7 +968,7 @@ impl<A: Controller, B: Controller> Controller for Parity<A, B> {
 pub fn report(
     target: Target,
     elf: &Path,
-    blob_bytes: u64,
+    blob: &[u8],
     fw: &QemuFirmware,
     instructions: Option<(u64, u64, u64)>,
     period_s: f64,
@@ -976,6 +976,15 @@ pub fn report(
 ) -> Result<serde_json::Value, TargetError> {
     let spec = target.spec();
     let fp = footprint(elf, &spec)?;
+    let blob_bytes = blob.len() as u64;
+    let body = mow_core::signature::split(blob).map_or(blob, |(body, _, _)| body);
+    let version = mow_core::blob::read_header(body).map(|h| h.version).ok();
+    // The format that runs fastest on this core, when the blob is not in it (`table` says so).
+    let faster = match (target, version) {
+        (Target::CortexM4f, Some(v)) if v < mow_core::blob::FORMAT_VERSION_4 => Some(4u16),
+        (Target::Rv32imac | Target::Fe310, Some(v)) if v == mow_core::blob::FORMAT_VERSION_4 => Some(2),
+        _ => None,
+    };
     let (min, median, max) = instructions.unwrap_or((0, 0, 0));
     let model = cycle_model(target);
     let cpi = profile.as_ref().map_or(1.0, |p| p.cycles_per_instruction);
@@ -1042,6 +1051,8 @@ pub fn report(
         "flash_bytes": fp.flash_bytes,
         "flash_capacity_bytes": spec.flash.1,
         "blob_bytes": blob_bytes,
+        "blob_format_version": version,
+        "faster_format_version": faster,
         "ram_static_bytes": fp.ram_static_bytes,
         "ram_capacity_bytes": spec.ram.1,
         "stack_bytes": fw.stack.0,
@@ -1117,6 +1128,17 @@ pub fn table(t: &serde_json::Value, parity: &serde_json::Value) -> String {
     }
     if !layers.is_empty() {
         s += "\n";
+    }
+    match t["faster_format_version"].as_u64() {
+        Some(4) => {
+            s += "  hint: this core's kernels read format 4 (int8: 1.56 instructions a MAC against 3.6 for format 2 on the Humanoid policy): mow-train convert --blob B --out B4 --format-version 4\n"
+        }
+        Some(v) => {
+            s += &format!(
+                "  hint: format {v} runs faster on this core than format 4 (its kernel reads format 2's layout; export writes it by default)\n"
+            )
+        }
+        None => {}
     }
     if parity["bit_identical"].as_bool() == Some(true) {
         s += &format!("  parity with the host's ControlLoop: bit for bit on all {} ticks\n", parity["ticks_compared"]);
