@@ -381,7 +381,7 @@ fn run_on_target(
         };
         let ipt = report.instructions_per_tick;
         let profile = profile.as_ref().map_err(String::clone);
-        let target = target::report(t, elf, bytes.len() as u64, &pair.target, ipt, plant.period_s(), profile)?;
+        let target = target::report(t, elf, bytes, &pair.target, ipt, plant.period_s(), profile)?;
         report.target = Some(target);
         report.parity = Some(pair.to_json());
         Ok(report)
