@@ -5,7 +5,8 @@
 # table row per run (instructions and the cycle estimate a tick, per MAC, share of the 15 ms
 # period, flash, static RAM, stack peak, parity). Instruction counts do not depend on the
 # machine's load (QEMU counts them), so this may run beside other work. Not part of the test
-# suite: about 30 minutes here (the f32 rows on the FPU-less cores are 17M instructions a tick). Needs the release binaries and the cross toolchain
+# suite: about 10 minutes here (16:16-16:26 on 2026-12-22, beside two peer cells). Needs the release
+# binaries and the cross toolchain
 # (`bash scripts/setup-cross.sh`).
 #
 #   bash scripts/controller_numbers.sh            all runs
